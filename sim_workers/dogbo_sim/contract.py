@@ -1,0 +1,130 @@
+"""The worker contract: one validated job spec in, one gait result out.
+
+The same ``evaluate`` serves grid chunks, previews and the stand-in robot; ``evaluate_batch`` reuses one
+pybullet client for a chunk. The backend imports these types rather than defining its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Sequence
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from dogbo_sim.costs import Costs, costs
+from dogbo_sim.dog import DogScore, DogThresholds, dog_score
+from dogbo_sim.gait import GaitLog, GaitRecord, segment
+from dogbo_sim.profiles import SpeedProfile
+from dogbo_sim.reactive_controller import RaibertGains
+from dogbo_sim.simulation import RunLog, Simulator
+from dogbo_sim.spaces import get_space
+from dogbo_sim.variants import ModelVariant
+
+MAX_SECONDS = 120.0
+
+
+class Trajectory(BaseModel):
+    """Downsampled replay frames: time, base (x, z, pitch) and the four leg joints."""
+
+    model_config = ConfigDict(frozen=True)
+
+    hz: float
+    columns: tuple[str, ...] = ("t", "x", "z", "pitch", "hip_0", "knee_0", "hip_1", "knee_1")
+    frames: list[list[float]]
+
+
+class JobSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    space: str = Field(description="controller parameter space, e.g. raibert5d")
+    params: list[float] | Literal["default"] = "default"
+    profile: str = Field("0.5", description="speed profile, e.g. '0.4x15,1.0x15,0.2x15,0x5' or '0.5'")
+    seconds: float = Field(5.0, gt=0, le=MAX_SECONDS)
+    variant: ModelVariant = Field(default_factory=ModelVariant)
+    thresholds: DogThresholds = Field(default_factory=DogThresholds)
+    trajectory_hz: float | None = Field(None, ge=1.0, le=200.0, description="keep replay frames at this rate")
+
+    @field_validator("space")
+    @classmethod
+    def _known_space(cls, v: str) -> str:
+        get_space(v)
+        return v
+
+    @field_validator("profile")
+    @classmethod
+    def _valid_profile(cls, v: str) -> str:
+        SpeedProfile.parse(v)
+        return v
+
+    @model_validator(mode="after")
+    def _valid_params(self) -> JobSpec:
+        if self.params != "default":
+            get_space(self.space).validate(self.params)
+        return self
+
+    def parameter_values(self) -> list[float]:
+        space = get_space(self.space)
+        return space.defaults if self.params == "default" else space.validate(self.params)
+
+    def gains(self) -> RaibertGains:
+        return RaibertGains(**get_space(self.space).full_raibert(self.parameter_values()))
+
+
+class JobResult(BaseModel):
+    model_config = ConfigDict(frozen=True)
+
+    spec: JobSpec
+    record: GaitRecord
+    dog: DogScore
+    costs: Costs
+    trajectory: Trajectory | None = None
+
+    @property
+    def phi(self) -> float:
+        return self.dog.phi
+
+    @property
+    def walked(self) -> bool:
+        return not self.record.fell
+
+
+def score_log(log: GaitLog, spec: JobSpec, *, fell: bool | None = None, torque_sq_integral: float = 0.0,
+              torque_abs_integral: float = 0.0, end_reason: str | None = None) -> tuple[GaitRecord, DogScore, Costs]:
+    """Gait record, DoG score and costs of a run log (simulated or the robot's)."""
+    record = segment(
+        log, SpeedProfile.parse(spec.profile), spec.seconds, fell=fell, torque_sq_integral=torque_sq_integral,
+        torque_abs_integral=torque_abs_integral, end_reason=end_reason,
+    )
+    return record, dog_score(record, spec.thresholds), costs(record)
+
+
+def _result(spec: JobSpec, run: RunLog) -> JobResult:
+    log = GaitLog(t=run.t, com_x=run.com_x, com_z=run.com_z, pitch=run.pitch, foot_z=run.foot_z, contact=run.contact)
+    record, dog, cost = score_log(
+        log, spec, fell=run.fell, torque_sq_integral=run.torque_sq_integral,
+        torque_abs_integral=run.torque_abs_integral, end_reason=run.fall_reason or run.end_reason,
+    )
+    trajectory = Trajectory(hz=spec.trajectory_hz, frames=run.frames) if spec.trajectory_hz else None
+    return JobResult(spec=spec, record=record, dog=dog, costs=cost, trajectory=trajectory)
+
+
+def _run(sim: Simulator, spec: JobSpec) -> JobResult:
+    run = sim.run(spec.gains(), SpeedProfile.parse(spec.profile), spec.seconds, spec.variant, spec.trajectory_hz)
+    return _result(spec, run)
+
+
+def evaluate(spec: JobSpec) -> JobResult:
+    """Simulate one controller and score it."""
+    with Simulator() as sim:
+        return _run(sim, spec)
+
+
+def iter_batch(specs: Iterable[JobSpec]) -> Iterator[JobResult]:
+    """Evaluate specs one after another on one pybullet client, yielding as each finishes."""
+    with Simulator() as sim:
+        for spec in specs:
+            yield _run(sim, spec)
+
+
+def evaluate_batch(specs: Sequence[JobSpec]) -> list[JobResult]:
+    return list(iter_batch(specs))

@@ -1,0 +1,167 @@
+"""Gait records: a run (simulated, or a robot's log) segmented into steps at touch-down.
+
+A run is described by the same columns whatever produced it (``GaitLog``): time, CoM x and z, trunk
+pitch, both foot heights, and which foot is in contact. The simulator fills them at 1 kHz; a robot log
+(CSV) is read into the same structure, so one function scores both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from dogbo_sim.profiles import SpeedProfile
+
+WINDOW = 0.020  # s, the start/end windows of a step
+FALL_COM_HEIGHT = 0.6  # m: a log whose CoM drops below this is taken as a fall when no flag is given
+CONTACT_HEIGHT = 0.03  # m above the lowest foot height: contact, when a log has foot heights only
+
+
+class GaitLogError(ValueError):
+    """A run log that cannot be scored; the message says what to fix."""
+
+
+class StepRecord(BaseModel):
+    model_config = ConfigDict(frozen=True)
+
+    index: int
+    start: float
+    end: float
+    stance_leg: int
+    com_z_start: float
+    com_z_end: float
+    pitch_start: float
+    pitch_end: float
+    swing_rise: float  # max swing-foot height above the stance foot during the step, m
+    speed: float  # mean forward CoM speed over the step, m/s
+    target_speed: float
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+
+class GaitRecord(BaseModel):
+    model_config = ConfigDict(frozen=True)
+
+    steps: list[StepRecord]
+    fell: bool
+    fall_time: float | None
+    x_fall: float | None  # distance walked before the fall, m
+    distance: float  # CoM travel over the run, m
+    duration: float  # when the run ended, s
+    t_max: float  # its intended length, s
+    torque_sq_integral: float = 0.0  # sum over motors of int tau^2 dt, N^2 m^2 s (0 when unknown)
+    torque_abs_integral: float = 0.0
+    end_reason: str = "time limit"
+
+
+class GaitLog(BaseModel):
+    """Columns of a run; lengths must agree. ``contact`` may be omitted for logs with foot heights."""
+
+    t: list[float]
+    com_x: list[float]
+    com_z: list[float]
+    pitch: list[float]
+    foot_z: tuple[list[float], list[float]]
+    contact: tuple[list[int], list[int]] | None = None
+
+
+def contacts_from_heights(foot_z: np.ndarray) -> np.ndarray:
+    """Stance foot per sample from two foot-height columns: a foot touches down when it comes within
+    ``CONTACT_HEIGHT`` of the ground (the lowest height seen); the stance foot is the latest to touch
+    down (no double stance)."""
+    ground = float(np.min(foot_z))
+    near = foot_z < ground + CONTACT_HEIGHT
+    stance = np.empty(foot_z.shape[1], dtype=int)
+    current = int(np.argmin(foot_z[:, 0]))
+    for i in range(foot_z.shape[1]):
+        other = 1 - current
+        if near[other, i] and (i == 0 or not near[other, i - 1]):
+            current = other
+        stance[i] = current
+    out = np.zeros_like(foot_z, dtype=int)
+    out[stance, np.arange(foot_z.shape[1])] = 1
+    return out
+
+
+def segment(
+    log: GaitLog,
+    profile: SpeedProfile,
+    t_max: float,
+    fell: bool | None = None,
+    torque_sq_integral: float = 0.0,
+    torque_abs_integral: float = 0.0,
+    end_reason: str | None = None,
+) -> GaitRecord:
+    """Cut a run into steps (touch-down to touch-down) and summarize it."""
+    t = np.asarray(log.t, dtype=float)
+    n = len(t)
+    cols = {"com_x": log.com_x, "com_z": log.com_z, "pitch": log.pitch, "foot_z[0]": log.foot_z[0],
+            "foot_z[1]": log.foot_z[1]}
+    if n < 2:
+        raise GaitLogError(f"run log has {n} samples; it needs at least 2")
+    for name, col in cols.items():
+        if len(col) != n:
+            raise GaitLogError(f"run log column {name} has {len(col)} samples, but time has {n}")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise GaitLogError("run log time must be finite and strictly increasing")
+    x = np.asarray(log.com_x, dtype=float)
+    z = np.asarray(log.com_z, dtype=float)
+    pitch = np.asarray(log.pitch, dtype=float)
+    feet = np.asarray(log.foot_z, dtype=float)
+    for name, arr in (("com_x", x), ("com_z", z), ("pitch", pitch), ("foot_z", feet)):
+        if not np.all(np.isfinite(arr)):
+            raise GaitLogError(f"run log column {name} has NaN or infinite values")
+    if log.contact is not None:
+        contact = np.asarray(log.contact, dtype=int)
+        if contact.shape != (2, n):
+            raise GaitLogError(f"run log contact columns must both have {n} samples")
+    else:
+        contact = contacts_from_heights(feet)
+
+    # Touch-downs: rising edges of either foot's contact; the foot in contact at the start opens step 0.
+    rises = [(0, int(np.argmax(contact[:, 0])))] if contact[:, 0].any() else []
+    for leg in (0, 1):
+        edges = np.flatnonzero((contact[leg, 1:] == 1) & (contact[leg, :-1] == 0)) + 1
+        rises += [(int(i), leg) for i in edges]
+    rises.sort()
+
+    steps: list[StepRecord] = []
+    for k in range(len(rises) - 1):
+        i0, leg = rises[k]
+        i1 = rises[k + 1][0]
+        if i1 <= i0:
+            continue
+        t0, t1 = t[i0], t[i1]
+        start = (t >= t0) & (t < t0 + WINDOW)
+        end = (t > t1 - WINDOW) & (t <= t1)
+        sl = slice(i0, i1 + 1)
+        rise = float(np.max(feet[1 - leg, sl] - feet[leg, sl]))
+        steps.append(
+            StepRecord(
+                index=len(steps), start=float(t0), end=float(t1), stance_leg=leg,
+                com_z_start=float(z[start].mean()), com_z_end=float(z[end].mean()),
+                pitch_start=float(pitch[start].mean()), pitch_end=float(pitch[end].mean()),
+                swing_rise=rise, speed=float((x[i1] - x[i0]) / (t1 - t0)),
+                target_speed=profile.target(len(steps)),
+            )
+        )
+
+    if fell is None:
+        fell = bool(np.any(z < FALL_COM_HEIGHT))
+    fall_time = None
+    x_fall = None
+    duration = float(t[-1] - t[0])
+    if fell:
+        low = np.flatnonzero(z < FALL_COM_HEIGHT)
+        i_fall = int(low[0]) if len(low) else n - 1
+        fall_time = float(t[i_fall] - t[0])
+        x_fall = float(x[i_fall] - x[0])
+        duration = fall_time
+    return GaitRecord(
+        steps=steps, fell=fell, fall_time=fall_time, x_fall=x_fall, distance=float(x[-1] - x[0]),
+        duration=duration, t_max=t_max, torque_sq_integral=torque_sq_integral,
+        torque_abs_integral=torque_abs_integral,
+        end_reason=end_reason or ("fall" if fell else "log end"),
+    )

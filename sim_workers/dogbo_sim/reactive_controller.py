@@ -1,0 +1,212 @@
+"""The reactive stepping controller of the paper (section IV-B), as the authors implemented it.
+
+Stance: desired ground reaction forces
+    F_z = K_pz (z_des - z) - K_dz zdot + m g                    (at least 0.2 m g)
+    F_x = K_pt (theta_des - theta) - K_dt thetadot + F_z d / h  (|F_x| <= 0.5 F_z)
+mapped to joint torques through the leg's Jacobian transpose (the legs are light, so this is the
+leg's inverse dynamics up to a few percent). Swing: a quintic from the lift-off foot state to the
+foot placement
+    x_p = k (v - v_tgt) + C d + 0.5 v max(T, 0.2)              (clipped to +-0.45 m)
+ending at rest relative to the ground (ground-speed matching) and slightly below it, tracked with a
+stiff PD in motor space. No double stance: the swing leg becomes the stance leg at touch-down and the
+other leg lifts at once. With our sign convention (pitch forward positive) the torso gains are negative,
+as in the authors' code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from dogbo_sim import leg_kinematics as kin
+from dogbo_sim.robot_model import GRAVITY, RobotParams
+
+SWING_KP = 2500.0  # motor-space swing PD, N m/rad
+SWING_KD = 145.0
+SWING_APEX = 0.15  # foot apex above the ground, m
+FIRST_STEP_APEX = 0.20
+SWING_END_DEPTH = 0.03  # the swing target ends this far below the ground so touch-down happens
+FOOT_PLACEMENT_LIMIT = 0.45
+MIN_FEEDFORWARD_SWING_TIME = 0.2
+VELOCITY_WINDOW_TICKS = 30  # v is averaged over the last 30 ms
+TOUCHDOWN_LOAD = 0.3  # body weights
+
+
+@dataclass(frozen=True)
+class RaibertGains:
+    k: float
+    T: float
+    C: float
+    K_pt: float
+    K_dt: float
+    theta_des: float
+    z_des: float
+    K_pz: float
+    K_dz: float
+
+
+def _quintic(x0: float, v0: float, x1: float, v1: float, duration: float, t: float) -> tuple[float, float]:
+    """Position and velocity at time t of the quintic with the given end states and zero end
+    accelerations."""
+    if t >= duration:
+        return x1 + v1 * (t - duration), v1
+    T = duration
+    dx = x1 - x0
+    c3 = (20 * dx - (8 * v1 + 12 * v0) * T) / (2 * T**3)
+    c4 = (-30 * dx + (14 * v1 + 16 * v0) * T) / (2 * T**4)
+    c5 = (12 * dx - 6 * (v1 + v0) * T) / (2 * T**5)
+    pos = x0 + v0 * t + c3 * t**3 + c4 * t**4 + c5 * t**5
+    vel = v0 + 3 * c3 * t**2 + 4 * c4 * t**3 + 5 * c5 * t**4
+    return pos, vel
+
+
+def _smoothstep(u: float) -> tuple[float, float]:
+    """3u^2 - 2u^3 on [0, 1] and its derivative."""
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3 - 2 * u), 6 * u * (1 - u)
+
+
+class ReactiveController:
+    """Holds the stepping state; ``control`` maps one tick's measurements to four motor torques."""
+
+    def __init__(self, gains: RaibertGains, dt: float, initial_stance: int = 1) -> None:
+        nominal = RobotParams()
+        self.g = gains
+        self.dt = dt
+        self.mass = nominal.moving_mass  # the controller's model is always the nominal robot
+        self.com_offset = nominal.com_above_hip
+        self.weight = self.mass * GRAVITY
+        self.stance = initial_stance
+        self.swing_start_time = 0.0
+        self.swing_start_foot = (0.0, 0.0)  # swing foot state at lift-off, relative to the hip
+        self.swing_start_vel = (0.0, 0.0)
+        self.swing_lifted = False
+        self.first_step = True
+        self.steps_done = 0
+        self.target_speed = 0.0
+        self._x_hist = [0.0] * VELOCITY_WINDOW_TICKS
+        self._hist_i = 0
+        self._hist_filled = False
+        self._pending_liftoff = True
+
+    def control(
+        self,
+        t: float,
+        q: list[float],
+        qd: list[float],
+        foot_loads: tuple[float, float],
+        ground_z: float,
+    ) -> tuple[list[float], bool]:
+        """One control tick.
+
+        ``q`` and ``qd`` are the seven joint positions and rates (x, z, pitch, hip0, knee0, hip1,
+        knee1), ``foot_loads`` the measured normal load on each foot (N), ``ground_z`` the foot
+        centre's height when standing on the ground. Returns motor torques (a0, b0, a1, b1) and whether
+        a touch-down happened on this tick.
+        """
+        g = self.g
+        x, z, th = q[0], q[1], q[2]
+        xd, zd, thd = qd[0], qd[1], qd[2]
+        s_th, c_th = math.sin(th), math.cos(th)
+        xc = x + self.com_offset * s_th
+        zc = z + self.com_offset * c_th
+        zcd = zd - self.com_offset * s_th * thd
+
+        # Forward speed, averaged over the last 30 ms of CoM positions.
+        i = self._hist_i
+        old = self._x_hist[i]
+        self._x_hist[i] = xc
+        self._hist_i = (i + 1) % VELOCITY_WINDOW_TICKS
+        if not self._hist_filled:
+            if self._hist_i == 0:
+                self._hist_filled = True
+            v = xd + self.com_offset * c_th * thd
+        else:
+            v = (xc - old) / (VELOCITY_WINDOW_TICKS * self.dt)
+
+        angles = []
+        for leg in (0, 1):
+            a = q[3 + 2 * leg] - th
+            b = a + q[4 + 2 * leg]
+            ad = qd[3 + 2 * leg] - thd
+            bd = ad + qd[4 + 2 * leg]
+            angles.append((a, b, ad, bd))
+
+        sw = 1 - self.stance
+        touchdown = False
+        elapsed = t - self.swing_start_time
+        swing_time = g.T * (0.5 if self.first_step else 1.0)
+        if self._pending_liftoff:
+            self._start_swing(t, angles[sw], v)
+        elif foot_loads[sw] <= 0.0:
+            self.swing_lifted = True
+        if (
+            not self._pending_liftoff
+            and foot_loads[sw] > TOUCHDOWN_LOAD * self.weight
+            and (self.swing_lifted or elapsed > swing_time)
+        ):
+            touchdown = True
+            self.stance, sw = sw, self.stance
+            self.steps_done += 1
+            self.first_step = False
+            self._start_swing(t, angles[sw], v)
+            elapsed = 0.0
+            swing_time = g.T
+        self._pending_liftoff = False
+
+        torques = [0.0, 0.0, 0.0, 0.0]
+        # Stance leg: desired GRFs through the Jacobian transpose.
+        a, b, _, _ = angles[self.stance]
+        fx_rel, fz_rel = kin.foot_position(a, b)
+        h = zc - (z + fz_rel)
+        d = xc - (x + fx_rel)
+        fz = g.K_pz * (g.z_des - zc) - g.K_dz * zcd + self.weight
+        fz = max(fz, 0.2 * self.weight)
+        fx = g.K_pt * (g.theta_des - th) - g.K_dt * thd + fz * d / max(h, 0.2)
+        fx = min(max(fx, -0.5 * fz), 0.5 * fz)
+        j11, j12, j21, j22 = kin.jacobian(a, b)
+        # Joint torques for (a, b); the hip joint moves both absolute angles, the knee only b.
+        tau_a_abs = -(j11 * fx + j21 * fz)
+        tau_b_abs = -(j12 * fx + j22 * fz)
+        # Motor space: motor a drives the thigh, motor b the shin link (tau_hip = ta + tb, tau_knee = tb).
+        torques[2 * self.stance] = tau_a_abs
+        torques[2 * self.stance + 1] = tau_b_abs
+
+        # Swing leg: spline target relative to the hip, IK, motor-space PD.
+        a, b, ad, bd = angles[sw]
+        t_ff = max(g.T, MIN_FEEDFORWARD_SWING_TIME)
+        xp = g.k * (v - self.target_speed) + g.C * d + 0.5 * v * t_ff
+        xp = min(max(xp, -FOOT_PLACEMENT_LIMIT), FOOT_PLACEMENT_LIMIT)
+        xp += self.com_offset * s_th  # placement is relative to the CoM; the legs hang from the hip
+        px, pvx = _quintic(self.swing_start_foot[0], self.swing_start_vel[0], xp, -v, swing_time, elapsed)
+        apex = FIRST_STEP_APEX if self.first_step else SWING_APEX
+        half = swing_time / 2
+        lift_z = self.swing_start_foot[1] + z  # world height of the foot at lift-off
+        if elapsed < half:
+            u, du = _smoothstep(elapsed / half)
+            fz_world = lift_z + (ground_z + apex - lift_z) * u
+            fz_rate = (ground_z + apex - lift_z) * du / half
+        else:
+            u, du = _smoothstep((elapsed - half) / half)
+            end = ground_z - SWING_END_DEPTH
+            fz_world = ground_z + apex + (end - ground_z - apex) * u
+            fz_rate = (end - ground_z - apex) * du / half
+        pz = fz_world - z
+        pvz = fz_rate - zd
+        a_des, b_des = kin.inverse(px, pz)
+        ad_des, bd_des = kin.angle_rates(a_des, b_des, pvx, pvz)
+        # Motor angles are relative to the trunk: m_a = a + pitch, m_b = b + pitch.
+        tau_a = SWING_KP * (a_des - a) + SWING_KD * (ad_des - ad)
+        tau_b = SWING_KP * (b_des - b) + SWING_KD * (bd_des - bd)
+        torques[2 * sw] = tau_a
+        torques[2 * sw + 1] = tau_b
+        return torques, touchdown
+
+    def _start_swing(self, t: float, leg_angles: tuple[float, float, float, float], v: float) -> None:
+        a, b, ad, bd = leg_angles
+        px, pz = kin.foot_position(a, b)
+        j11, j12, j21, j22 = kin.jacobian(a, b)
+        self.swing_start_time = t
+        self.swing_start_foot = (px, pz)
+        self.swing_start_vel = (j11 * ad + j12 * bd, j21 * ad + j22 * bd)
+        self.swing_lifted = False

@@ -1,0 +1,176 @@
+"""The planar ATRIAS-on-a-boom model: one parameter set, one generated URDF.
+
+The same URDF is loaded by the simulator and by the 3-D viewer. The chain is
+``world -(slider_x)-> carriage -(slider_z)-> boom_mount -(pitch)-> trunk``, then two legs, each a serial
+0.5 m thigh + 0.5 m shin (the kinematic equivalent of ATRIAS' 4-bar) ending in a point foot.
+
+Conventions, stated once: x forward along the boom circle, z up. Trunk pitch is a rotation about +y, so a
+positive pitch leans the trunk forward. Hip and knee joints turn about -y, so a positive hip angle moves
+the foot forward; a positive knee angle bends the knee backward (the shin swings forward of the thigh).
+Motor space: motor "a" drives the thigh (angle m_a = q_hip, relative to the trunk) and motor "b" the
+shin link (m_b = q_hip + q_knee); leg length is cos((m_b - m_a) / 2) and the absolute leg angle is
+(m_a + m_b) / 2 - pitch.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from dogbo_sim.variants import ModelVariant
+
+GRAVITY = 9.81
+SEGMENT_LENGTH = 0.5  # thigh and shin, m
+FOOT_RADIUS = 0.02  # the "point" foot is a small sphere at the shin's end
+LEG_LENGTH_MIN = 0.5
+LEG_LENGTH_MAX = 0.95
+# Knee bend limits from the 4-bar's segment angle (25.5-160 deg): q_knee = 180 deg - segment angle.
+KNEE_MIN = math.radians(20.0)
+KNEE_MAX = math.radians(154.5)
+# Reflected rotor inertia at the output: rotor 1.5e-3 kg m^2 x 50^2.
+REFLECTED_ROTOR_INERTIA = 3.75
+JOINT_NAMES = ("slider_x", "slider_z", "pitch", "hip_0", "knee_0", "hip_1", "knee_1")
+LEG_NAMES = ("left", "right")
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Physical parameters of the model after a variant is applied."""
+
+    torso_mass: float = 21.9
+    housing_mass: float = 36.0  # two hip motor housings, rigid with the torso in the sagittal plane
+    torso_inertia: float = 2.2  # pitch inertia of the trunk about its COM, kg m^2
+    thigh_mass: float = 1.15
+    shin_mass: float = 1.19  # 2.34 kg per leg in all
+    segment_inertia: float = 0.015
+    boom_mass: float = 3.7  # the boom's share that moves with the robot (66.3 - 62.6 kg)
+    com_above_hip: float = 0.19  # whole-body COM above the hip axis, legs at nominal stance
+    sea_stiffness: float = 3500.0
+    torque_limit: float = 699.0
+    motor_speed_limit: float = 7.88  # rad/s at the output, the torque-speed line's no-load end
+    ground_friction: float = 0.85
+
+    @classmethod
+    def from_variant(cls, variant: ModelVariant) -> RobotParams:
+        base = cls()
+        return cls(
+            torso_mass=base.torso_mass * variant.torso_mass_scale,
+            housing_mass=base.housing_mass * variant.torso_mass_scale,
+            torso_inertia=base.torso_inertia * variant.torso_inertia_scale,
+            thigh_mass=base.thigh_mass * variant.leg_mass_scale,
+            shin_mass=base.shin_mass * variant.leg_mass_scale,
+            boom_mass=base.boom_mass * variant.boom_mass_scale,
+            sea_stiffness=variant.sea_stiffness,
+            torque_limit=variant.torque_limit,
+            motor_speed_limit=variant.motor_speed_limit,
+            ground_friction=variant.ground_friction,
+        )
+
+    @property
+    def torque_time_constant(self) -> float:
+        """SEA torque-loop time constant: a closed loop 3x faster than sqrt(k / J_reflected)."""
+        return 1.0 / (3.0 * math.sqrt(self.sea_stiffness / REFLECTED_ROTOR_INERTIA))
+
+    @property
+    def trunk_mass(self) -> float:
+        return self.torso_mass + self.housing_mass
+
+    @property
+    def leg_mass(self) -> float:
+        return self.thigh_mass + self.shin_mass
+
+    @property
+    def robot_mass(self) -> float:
+        return self.trunk_mass + 2 * self.leg_mass
+
+    @property
+    def moving_mass(self) -> float:
+        """Everything gravity acts on in the planar model: robot plus the boom's share."""
+        return self.robot_mass + self.boom_mass
+
+    @property
+    def trunk_com_height(self) -> float:
+        """Trunk COM above the hip so that the whole-body COM sits ``com_above_hip`` above it with the
+        legs at a nominal 0.75 m stance (each leg's COM about 0.37 m below the hip)."""
+        legs_moment = 2 * self.leg_mass * 0.37
+        return (self.robot_mass * self.com_above_hip + legs_moment) / self.trunk_mass
+
+
+def _inertial(mass: float, z: float, ixx: float, iyy: float, izz: float) -> str:
+    return (
+        f'<inertial><origin xyz="0 0 {z:.6f}"/><mass value="{mass:.6f}"/>'
+        f'<inertia ixx="{ixx:.6f}" iyy="{iyy:.6f}" izz="{izz:.6f}" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+
+
+def _cylinder_visual(length: float, radius: float, rgba: str) -> str:
+    return (
+        f'<visual><origin xyz="0 0 {-length / 2:.4f}"/><geometry><cylinder length="{length}" '
+        f'radius="{radius}"/></geometry><material name="m{rgba.replace(" ", "_")}"><color rgba="{rgba}"/>'
+        "</material></visual>"
+    )
+
+
+def make_urdf(params: RobotParams) -> str:
+    """The URDF text of the model. Self-collision stays off: only the feet and the trunk touch the
+    ground (a trunk contact is a fall)."""
+    tiny = _inertial(0.01, 0.0, 1e-5, 1e-5, 1e-5)
+    h = params.trunk_com_height
+    seg_i = params.segment_inertia
+    parts = [
+        '<?xml version="1.0"?>',
+        '<robot name="atrias_planar">',
+        f'<link name="world">{tiny}</link>',
+        f'<link name="carriage">{tiny}</link>',
+        # The boom's moving share rides with the hip in x and z but does not pitch.
+        f'<link name="boom_mount">{_inertial(params.boom_mass, 0.0, 1e-3, 1e-3, 1e-3)}</link>',
+        '<link name="trunk">',
+        _inertial(params.trunk_mass, h, params.torso_inertia, params.torso_inertia, params.torso_inertia),
+        f'<visual><origin xyz="0 0 {h:.4f}"/><geometry><box size="0.22 0.32 0.55"/></geometry>'
+        '<material name="trunk"><color rgba="0.25 0.35 0.55 1"/></material></visual>',
+        f'<collision><origin xyz="0 0 {h:.4f}"/><geometry><box size="0.22 0.32 0.55"/></geometry></collision>',
+        "</link>",
+        '<joint name="slider_x" type="prismatic"><parent link="world"/><child link="carriage"/>'
+        '<axis xyz="1 0 0"/><limit lower="-1000" upper="1000" effort="0" velocity="100"/></joint>',
+        '<joint name="slider_z" type="prismatic"><parent link="carriage"/><child link="boom_mount"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1000" upper="1000" effort="0" velocity="100"/></joint>',
+        '<joint name="pitch" type="continuous"><parent link="boom_mount"/><child link="trunk"/>'
+        '<axis xyz="0 1 0"/></joint>',
+    ]
+    for leg, side in enumerate((0.09, -0.09)):
+        colour = ("0.85 0.45 0.15 1", "0.15 0.65 0.45 1")[leg]
+        parts += [
+            f'<link name="thigh_{leg}">',
+            _inertial(params.thigh_mass, -SEGMENT_LENGTH / 2, seg_i, seg_i, 1e-4),
+            _cylinder_visual(SEGMENT_LENGTH, 0.02, colour),
+            "</link>",
+            f'<link name="shin_{leg}">',
+            _inertial(params.shin_mass, -SEGMENT_LENGTH / 2, seg_i, seg_i, 1e-4),
+            _cylinder_visual(SEGMENT_LENGTH, 0.015, colour),
+            f'<collision><origin xyz="0 0 {-SEGMENT_LENGTH}"/><geometry><sphere radius="{FOOT_RADIUS}"/>'
+            "</geometry></collision>",
+            "</link>",
+            f'<joint name="hip_{leg}" type="continuous"><parent link="trunk"/><child link="thigh_{leg}"/>'
+            f'<origin xyz="0 {side} 0"/><axis xyz="0 -1 0"/></joint>',
+            f'<joint name="knee_{leg}" type="revolute"><parent link="thigh_{leg}"/><child link="shin_{leg}"/>'
+            f'<origin xyz="0 0 {-SEGMENT_LENGTH}"/><axis xyz="0 -1 0"/>'
+            f'<limit lower="{KNEE_MIN:.5f}" upper="{KNEE_MAX:.5f}" effort="0" velocity="100"/></joint>',
+        ]
+    parts.append("</robot>")
+    return "\n".join(parts)
+
+
+def urdf_path(params: RobotParams) -> Path:
+    """Write the URDF once per parameter set (pybullet loads from files) and return its path."""
+    text = make_urdf(params)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    path = Path(tempfile.gettempdir()) / "dogbo_models" / f"atrias_{digest}.urdf"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{id(text)}.tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+    return path
