@@ -17,7 +17,10 @@ from dogbo_sim.variants import ModelVariant
 def sobol_points(space_name: str, n: int, seed: int) -> np.ndarray:
     """``n`` scrambled-Sobol points in the space's bounds (deterministic given the seed)."""
     space = get_space(space_name)
-    unit = qmc.Sobol(d=space.dim, scramble=True, seed=seed).random(n)
+    # Draw the enclosing power of two (Sobol's balance needs it) and keep the first n: a prefix of the
+    # same sequence, so a smaller grid is a subset of a larger one with the same seed.
+    m = max(0, int(np.ceil(np.log2(max(n, 1)))))
+    unit = qmc.Sobol(d=space.dim, scramble=True, seed=seed).random_base2(m)[:n]
     # Guard against rounding just past a bound.
     return np.clip(space.from_unit(unit), space.lower, space.upper)
 

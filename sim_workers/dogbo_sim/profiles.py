@@ -53,7 +53,9 @@ class SpeedProfile(BaseModel):
                 )
             speed = float(m["speed"])
             if not math.isfinite(speed) or abs(speed) > MAX_SPEED:
-                raise ProfileError(f"speed profile segment {i + 1}: speed {speed} is outside [-{MAX_SPEED}, {MAX_SPEED}] m/s")
+                raise ProfileError(
+                    f"speed profile segment {i + 1}: speed {speed} is outside [-{MAX_SPEED}, {MAX_SPEED}] m/s"
+                )
             steps = int(m["steps"]) if m["steps"] is not None else None
             if steps is None and len(pieces) > 1:
                 raise ProfileError(

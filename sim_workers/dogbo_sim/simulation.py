@@ -153,9 +153,9 @@ class Simulator:
         rng = np.random.default_rng(variant.noise_seed) if variant.sensor_noise_std > 0 else None
         noise_std = variant.sensor_noise_std
         ground_z = FOOT_RADIUS
-        frame_every = int(round(1.0 / (record_frames_hz * DT))) if record_frames_hz else 0
+        frame_every = round(1.0 / (record_frames_hz * DT)) if record_frames_hz else 0
         log = RunLog()
-        n_ticks = int(round(seconds / DT))
+        n_ticks = round(seconds / DT)
         last_touchdown = 0.0
         get_states = pb.getJointStates
         get_contacts = pb.getContactPoints

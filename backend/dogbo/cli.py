@@ -1,0 +1,132 @@
+"""The ``dogbo`` command line."""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Annotated
+
+import numpy as np
+import typer
+from pydantic import ValidationError
+from tqdm import tqdm
+
+app = typer.Typer(help="DoG-BO: tune walking controllers with the Determinants-of-Gait kernel.", no_args_is_help=True)
+
+
+def _fail(message: str) -> None:
+    typer.secho(f"error: {message}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(2)
+
+
+def _describe(exc: Exception) -> str:
+    """One line per problem, without pydantic's internals."""
+    if isinstance(exc, ValidationError):
+        lines = []
+        for err in exc.errors():
+            where = ".".join(str(p) for p in err["loc"])
+            msg = err["msg"].removeprefix("Value error, ")
+            lines.append(f"{where}: {msg}" if where else msg)
+        return "; ".join(lines)
+    return str(exc)
+
+
+def _parse_params(text: str) -> list[float] | str:
+    if text.strip() == "default":
+        return "default"
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        _fail(f"--params must be 'default' or comma-separated numbers, got {text!r}")
+        raise
+
+
+def _variant_json(text: str | None) -> dict:
+    if not text:
+        return {}
+    source = text
+    if os.path.isfile(text):
+        with open(text) as fh:
+            source = fh.read()
+    try:
+        return json.loads(source)
+    except json.JSONDecodeError as exc:
+        _fail(f"--variant is neither a JSON object nor a JSON file: {exc}")
+        raise
+
+
+@app.command()
+def sim(
+    space: Annotated[str, typer.Option(help="controller space: raibert5d or raibert9d")] = "raibert5d",
+    params: Annotated[str, typer.Option(help="'default' or comma-separated values in the space's order")] = "default",
+    profile: Annotated[str, typer.Option(help="speed profile, e.g. paper5d, speed-up-down, 0.4x30 or 0.5")] = "paper5d",
+    seconds: Annotated[float, typer.Option(help="time limit of the run")] = 30.0,
+    variant: Annotated[str | None, typer.Option(help="model variant as JSON text or a JSON file")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print the full result as JSON")] = False,
+) -> None:
+    """Simulate one controller and print its gait summary."""
+    from dogbo_sim.contract import JobSpec, evaluate
+    from dogbo_sim.spaces import ParameterError
+
+    try:
+        spec = JobSpec(space=space, params=_parse_params(params), profile=profile, seconds=seconds,
+                       variant=_variant_json(variant))
+    except (ValidationError, ParameterError, ValueError) as exc:
+        _fail(_describe(exc))
+        return
+    result = evaluate(spec)
+    if as_json:
+        typer.echo(result.model_dump_json(indent=2))
+        return
+    rec = result.record
+    outcome = f"FELL at {rec.fall_time:.2f} s after {rec.x_fall:.2f} m ({rec.end_reason})" if rec.fell else (
+        f"walked ({rec.end_reason})")
+    typer.echo(f"{space} {profile} {seconds:g}s: {outcome}")
+    typer.echo(f"  steps {len(rec.steps)}, distance {rec.distance:.2f} m, duration {rec.duration:.2f} s")
+    d = result.dog
+    typer.echo(f"  phi {d.phi:.2f}  (M1 {d.m1:g}, M2 {d.m2:g}, M3 {d.m3:g}, M4 {d.m4:.2f}; "
+               f"time fraction {d.time_fraction:.2f})")
+    c = result.costs
+    typer.echo(f"  cost: hardware {c.hardware:.3f}, simulation {c.simulation:.3f} (speed error {c.speed_error:.3f}, "
+               f"transport {c.transport:.3f})")
+
+
+@app.command()
+def landscape(
+    space: Annotated[str, typer.Option(help="controller space")] = "raibert5d",
+    n: Annotated[int, typer.Option(help="number of Sobol points", min=1)] = 1000,
+    profile: Annotated[str, typer.Option(help="speed profile")] = "0.5",
+    seconds: Annotated[float, typer.Option(help="simulated seconds per point")] = 5.0,
+    seed: Annotated[int, typer.Option(help="Sobol scrambling seed")] = 0,
+    workers: Annotated[int, typer.Option(help="worker processes")] = os.cpu_count() or 1,
+    out: Annotated[str | None, typer.Option(help="write points, phi and costs to this .npz")] = None,
+) -> None:
+    """Sample N Sobol points of a space: the fraction that walks and the phi histogram."""
+    from dogbo_sim.landscape import evaluate_parallel, sobol_points, specs_for, summarize
+    from dogbo_sim.profiles import ProfileError, SpeedProfile
+    from dogbo_sim.spaces import ParameterError, get_space
+
+    try:
+        get_space(space)
+        SpeedProfile.parse(profile)
+    except (ParameterError, ProfileError) as exc:
+        _fail(str(exc))
+    points = sobol_points(space, n, seed)
+    specs = specs_for(points, space, profile, seconds)
+    with tqdm(total=n, desc=f"{space} landscape", unit="pt") as bar:
+        results = evaluate_parallel(specs, workers, chunk=max(1, min(25, n // (4 * max(workers, 1)) or 1)),
+                                    on_result=bar.update)
+    summary = summarize(results)
+    typer.echo(f"{summary.walked}/{summary.n} walked ({100 * summary.walk_fraction:.1f}%) "
+               f"for {seconds:g} s on profile {profile}")
+    counts, edges = summary.histogram()
+    width = max(counts.max(), 1)
+    for count, lo, hi in zip(counts, edges[:-1], edges[1:], strict=True):
+        typer.echo(f"  phi {lo:7.1f} .. {hi:7.1f} | {'#' * int(40 * count / width):<40} {count}")
+    if out:
+        np.savez(out, points=points, phi=summary.phi, cost=summary.cost, fell=summary.fell)
+        typer.echo(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    app()
