@@ -104,7 +104,7 @@ def _result(spec: JobSpec, run: RunLog) -> JobResult:
         log, spec, fell=run.fell, torque_sq_integral=run.torque_sq_integral,
         torque_abs_integral=run.torque_abs_integral, end_reason=run.fall_reason or run.end_reason,
     )
-    trajectory = Trajectory(hz=spec.trajectory_hz, frames=run.frames) if spec.trajectory_hz else None
+    trajectory = Trajectory(hz=run.frames_hz, frames=run.frames) if run.frames_hz else None
     return JobResult(spec=spec, record=record, dog=dog, costs=cost, trajectory=trajectory)
 
 

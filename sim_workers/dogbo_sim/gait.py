@@ -77,7 +77,7 @@ def contacts_from_heights(foot_z: np.ndarray) -> np.ndarray:
     current = int(np.argmin(foot_z[:, 0]))
     for i in range(foot_z.shape[1]):
         other = 1 - current
-        if near[other, i] and (i == 0 or not near[other, i - 1]):
+        if i > 0 and near[other, i] and not near[other, i - 1]:
             current = other
         stance[i] = current
     out = np.zeros_like(foot_z, dtype=int)
@@ -114,9 +114,9 @@ def segment(
         if not np.all(np.isfinite(arr)):
             raise GaitLogError(f"run log column {name} has NaN or infinite values")
     if log.contact is not None:
-        contact = np.asarray(log.contact, dtype=int)
-        if contact.shape != (2, n):
+        if any(len(col) != n for col in log.contact):
             raise GaitLogError(f"run log contact columns must both have {n} samples")
+        contact = np.asarray(log.contact, dtype=int)
     else:
         contact = contacts_from_heights(feet)
 

@@ -48,6 +48,7 @@ class RunLog:
     foot_z: tuple[list[float], list[float]] = field(default_factory=lambda: ([], []))
     contact: tuple[list[int], list[int]] = field(default_factory=lambda: ([], []))
     frames: list[list[float]] = field(default_factory=list)  # t, x, z, pitch, hip0, knee0, hip1, knee1
+    frames_hz: float | None = None  # the frames' actual rate (a whole number of ticks apart)
     torque_sq_integral: float = 0.0  # sum over motors of the integral of tau^2, N^2 m^2 s
     torque_abs_integral: float = 0.0  # N m s
     fell: bool = False
@@ -154,7 +155,7 @@ class Simulator:
         noise_std = variant.sensor_noise_std
         ground_z = FOOT_RADIUS
         frame_every = round(1.0 / (record_frames_hz * DT)) if record_frames_hz else 0
-        log = RunLog()
+        log = RunLog(frames_hz=1.0 / (frame_every * DT) if frame_every else None)
         n_ticks = round(seconds / DT)
         last_touchdown = 0.0
         get_states = pb.getJointStates

@@ -1,0 +1,51 @@
+"""The ``dogbo sim`` and ``dogbo landscape`` commands, run in-process."""
+
+from __future__ import annotations
+
+import json
+
+from dogbo.cli import app
+from typer.testing import CliRunner
+
+runner = CliRunner()
+
+
+def test_sim_prints_a_walking_summary():
+    result = runner.invoke(app, ["sim", "--space", "raibert5d", "--profile", "0.5", "--seconds", "3"])
+    assert result.exit_code == 0, result.output
+    assert "walked (time limit)" in result.output
+    assert "phi" in result.output and "cost: hardware" in result.output
+
+
+def test_sim_json_is_the_full_result():
+    result = runner.invoke(app, ["sim", "--profile", "0.5", "--seconds", "2", "--json",
+                                 "--variant", '{"torso_mass_scale": 1.15}'])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["spec"]["variant"]["torso_mass_scale"] == 1.15
+    assert data["record"]["fell"] is False
+    assert data["dog"]["phi"] > 0
+
+
+def test_sim_bad_inputs_name_the_problem():
+    cases = [
+        (["--params", "1,2,3"], "takes 5 parameters"),
+        (["--params", "0.5,0.3,0,-100,-150"], "'K_pt' = -100.0 is outside its bounds"),
+        (["--profile", "0.4x"], "segment 1 '0.4x' is malformed"),
+        (["--space", "hopper"], "unknown controller space 'hopper'"),
+        (["--variant", '{"torso_mas_scale": 1.1}'], "torso_mas_scale"),
+        (["--variant", "{not json"], "neither a JSON object nor a JSON file"),
+    ]
+    for args, message in cases:
+        result = runner.invoke(app, ["sim", *args])
+        assert result.exit_code == 2, (args, result.output)
+        assert message in result.output, (args, result.output)
+
+
+def test_landscape_reports_walk_fraction_and_histogram(tmp_path):
+    out = tmp_path / "land.npz"
+    result = runner.invoke(app, ["landscape", "--n", "8", "--seconds", "1", "--workers", "1", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "/8 walked (" in result.output
+    assert result.output.count("phi ") == 12
+    assert out.exists()
