@@ -27,9 +27,10 @@ SEGMENT_LENGTH = 0.5  # thigh and shin, m
 FOOT_RADIUS = 0.02  # the "point" foot is a small sphere at the shin's end
 LEG_LENGTH_MIN = 0.5
 LEG_LENGTH_MAX = 0.95
-# Knee bend limits from the 4-bar's segment angle (25.5-160 deg): q_knee = 180 deg - segment angle.
-KNEE_MIN = math.radians(20.0)
-KNEE_MAX = math.radians(154.5)
+# Knee stops from the leg-length limits: length = cos(q_knee / 2). (The 4-bar's segment-angle limits,
+# 25.5-160 deg, allow more; the leg-length stops bind first.)
+KNEE_MIN = 2 * math.acos(LEG_LENGTH_MAX)
+KNEE_MAX = 2 * math.acos(LEG_LENGTH_MIN)
 # Reflected rotor inertia at the output: rotor 1.5e-3 kg m^2 x 50^2.
 REFLECTED_ROTOR_INERTIA = 3.75
 JOINT_NAMES = ("slider_x", "slider_z", "pitch", "hip_0", "knee_0", "hip_1", "knee_1")
