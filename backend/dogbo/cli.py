@@ -128,5 +128,102 @@ def landscape(
         typer.echo(f"wrote {out}")
 
 
+def _settings(data_dir: str | None, **overrides: object):  # type: ignore[no-untyped-def]
+    from dogbo.core.config import Settings
+
+    values = {k: v for k, v in overrides.items() if v is not None}
+    if data_dir:
+        values["data_dir"] = data_dir
+    return Settings(**values)
+
+
+@app.command()
+def serve(
+    host: Annotated[str, typer.Option(help="bind address; anything but 127.0.0.1 exposes the API")] = "127.0.0.1",
+    port: Annotated[int, typer.Option()] = 8000,
+    data_dir: Annotated[str | None, typer.Option(help="SQLite file, grids, previews, logs")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="tcp://host:port of a Dask scheduler; default: local")] = None,
+    workers: Annotated[int | None, typer.Option(help="local worker processes (default: one per core)")] = None,
+    demo: Annotated[bool, typer.Option(help="create the demo study and run its stand-in robot")] = True,
+) -> None:
+    """Run migrations, start the simulation workers, and serve the API and UI."""
+    import uvicorn
+
+    from dogbo.api import create_app
+    from dogbo.server import start_demo
+
+    settings = _settings(data_dir, host=host, port=port, scheduler=scheduler, n_workers=workers)
+    base_url = f"http://{host}:{port}"
+
+    def ready(application) -> None:  # type: ignore[no-untyped-def]
+        from dogbo.auth.security import issue_token
+
+        with application.state.db.session() as s:
+            link = issue_token(s, "operator (browser)", "operator", kind="login")
+            api_token = issue_token(s, "operator (scripts)", "operator")
+        typer.echo(f"DoG-BO is serving at {base_url}  (data: {settings.data_dir.resolve()})")
+        typer.echo(f"  open in a browser (one-time sign-in link): {base_url}/login?token={link}")
+        typer.echo(f"  operator API token for scripts: {api_token}")
+        typer.echo(f"  resumed {application.state.resumed} unfinished simulation jobs")
+        if demo:
+            start_demo(application, settings, base_url)
+
+    uvicorn.run(create_app(settings, on_ready=ready), host=host, port=port, log_level="warning")
+
+
+@app.command()
+def worker(
+    scheduler: Annotated[str, typer.Option(help="tcp://host:port of the Dask scheduler")],
+    nworkers: Annotated[int, typer.Option(help="worker processes on this machine")] = os.cpu_count() or 1,
+) -> None:
+    """Join a simulation worker pool: one single-threaded process per core."""
+    import asyncio
+
+    from distributed import Nanny
+
+    async def run() -> None:
+        nannies = [Nanny(scheduler, nthreads=1) for _ in range(nworkers)]
+        await asyncio.gather(*nannies)
+        typer.echo(f"{nworkers} simulation workers joined {scheduler}")
+        await asyncio.gather(*(n.finished() for n in nannies))
+
+    asyncio.run(run())
+
+
+@app.command("robot-sim")
+def robot_sim(
+    study: Annotated[int, typer.Option(help="study id")],
+    url: Annotated[str, typer.Option(help="the server")] = "http://127.0.0.1:8000",
+    token: Annotated[str | None, typer.Option(envvar="DOGBO_TOKEN", help="a runner or operator token")] = None,
+    max_trials: Annotated[int | None, typer.Option(help="stop after this many trials")] = None,
+) -> None:
+    """Play the robot with the study's simulator variant: claim approved trials, run them, post logs."""
+    from dogbo.client import DogboClient
+    from dogbo.robot.stand_in import serve_forever
+
+    if not token:
+        _fail("a token is required: --token or DOGBO_TOKEN (create one with 'dogbo token --role runner')")
+    with DogboClient(url, token) as api:
+        n = serve_forever(api, study, max_trials=max_trials)
+    typer.echo(f"ran {n} trials")
+
+
+@app.command()
+def token(
+    role: Annotated[str, typer.Option(help="operator, runner or viewer")],
+    name: Annotated[str, typer.Option(help="who holds it")] = "script",
+    data_dir: Annotated[str | None, typer.Option()] = None,
+    login: Annotated[bool, typer.Option(help="a one-time browser sign-in link token instead")] = False,
+) -> None:
+    """Create an API token (printed once; only its hash is stored)."""
+    from dogbo.core.errors import ServiceError
+    from dogbo.server import issue
+
+    try:
+        typer.echo(issue(_settings(data_dir), name, role, kind="login" if login else "api"))
+    except ServiceError as exc:
+        _fail(exc.message)
+
+
 if __name__ == "__main__":
     app()

@@ -3,9 +3,14 @@
 Every motor's torque is limited by the torque limit and by its torque-speed line (torque that would
 drive the output faster fades to zero at the speed limit).
 
-Stance leg: a torque loop. The commanded output torque passes through a first-order lag whose time
-constant comes from the SEA (``RobotParams.torque_time_constant``: 3x faster than the spring-rotor
-resonance sqrt(k / J_reflected), about 11 ms at 3500 N m/rad), and pybullet applies it as joint torque.
+Stance leg: the SEA itself. Each rotor (3.75 kg m^2 reflected) sits behind the 3500 N m/rad spring
+(damping 0.075 sqrt(k 0.5 0.25^2), about 0.8 N m s/rad) and the output torque is the spring's. The rotor
+is driven by the authors' SEA torque loop (set_control_params_raibert_id.m): motor torque =
+0.75 tau_des + 10 (tau_des - tau_spring) - kd d(tau_spring)/dt, kd = 0.9 * 2 sqrt(10 J / k) (about 16 Hz,
+damping 0.86). So the realized torque falls 2% short at DC, lags, and is loaded by the leg's own motion:
+the rotor must follow the leg's sweep and compression (J q_ddot / 11 of torque error), and the torque-speed
+line applies at the rotor's speed. (The previous model, a first-order 11 ms lag on the command, ignored
+the leg's motion; ``torque_time_constant`` is kept for reference.)
 
 Swing leg: the rotor drives the leg. A swinging leg (2.3 kg) is light next to its motors' reflected
 rotor inertia (3.75 kg m^2 each at the output), so the rotors set how fast it can move: we integrate
@@ -14,9 +19,10 @@ each rotor, J_eff * accel = motor torque, and make the leg follow it with pybull
 The trunk feels only the leg's own reaction, as on the robot, where the gearbox passes the rotor's
 reflected inertia to the output and not to the stator.
 
-Why not explicit springs everywhere: we tried four rotor states behind 3500 N m/rad springs; with the
-paper's open-loop Jacobian-transpose stance forces, the 5 Hz spring-rotor mode let the forces ring and
-the walking speed drifted by +-0.5 m/s over a few steps.
+Why not springs in swing too: a light swinging leg behind a 3500 N m/rad spring rings near 40 Hz, which
+1 ms explicit steps integrate poorly; an earlier attempt with springs on all four motors and a weaker
+inner loop let the forces ring and the walking speed drift. In stance the spring works against the loaded
+leg and the authors' well-damped loop, and integrates cleanly.
 """
 
 from __future__ import annotations
@@ -24,14 +30,19 @@ from __future__ import annotations
 from dogbo_sim.robot_model import REFLECTED_ROTOR_INERTIA, RobotParams
 
 SWING_LEG_INERTIA = 0.3  # the leg's own share about the hip, added to the rotor's, kg m^2
+# The authors' SEA torque loop (stance): feed-forward, proportional and spring-rate gains.
+SEA_K_FF = 0.75
+SEA_KP = 10.0
+SEA_KD = 0.9 * 2 * (SEA_KP / 3500 * REFLECTED_ROTOR_INERTIA) ** 0.5  # s
 
 
 class Actuators:
     def __init__(self, params: RobotParams, dt: float) -> None:
         self.limit = params.torque_limit
         self.speed_limit = params.motor_speed_limit
-        self.alpha = dt / (params.torque_time_constant + dt)
         self.dt = dt
+        self.k = params.sea_stiffness
+        self.b = 0.075 * (params.sea_stiffness * 0.5 * 0.25**2) ** 0.5  # authors' spring damping
         self.inertia = REFLECTED_ROTOR_INERTIA + SWING_LEG_INERTIA
         self.torque = [0.0, 0.0, 0.0, 0.0]  # motor output torques this tick
         self.rotor = [0.0, 0.0, 0.0, 0.0]  # swing-leg rotor angles (motor space)
@@ -49,12 +60,25 @@ class Actuators:
             self.rotor[i] = motor_angles[i]
             self.rotor_rate[i] = motor_rates[i]
 
-    def step(self, cmd: list[float], stance: int, motor_rates: list[float]) -> None:
+    def start_stance(self, leg: int, motor_angles: list[float], motor_rates: list[float]) -> None:
+        """The leg has just touched down: its rotors sit where the spring's present torque puts them."""
+        for i in (2 * leg, 2 * leg + 1):
+            self.rotor[i] = motor_angles[i] + self.torque[i] / self.k
+            self.rotor_rate[i] = motor_rates[i]
+
+    def step(self, cmd: list[float], stance: int, motor_angles: list[float], motor_rates: list[float]) -> None:
         """Advance one tick: stance motors through the torque loop, swing rotors by their dynamics."""
         for i in range(4):
             if i // 2 == stance:
-                u = self._saturate(cmd[i], motor_rates[i])
-                self.torque[i] += self.alpha * (u - self.torque[i])
+                w = self.rotor_rate[i]
+                defl_rate = w - motor_rates[i]
+                tau_s = self.k * (self.rotor[i] - motor_angles[i]) + self.b * defl_rate
+                u = SEA_K_FF * cmd[i] + SEA_KP * (cmd[i] - tau_s) - SEA_KD * self.k * defl_rate
+                u = self._saturate(u, w)
+                w += self.dt * (u - tau_s) / REFLECTED_ROTOR_INERTIA
+                self.rotor_rate[i] = w
+                self.rotor[i] += self.dt * w
+                self.torque[i] = tau_s
             else:
                 w = self.rotor_rate[i]
                 u = self._saturate(cmd[i], w)

@@ -43,6 +43,7 @@ class JobSpec(BaseModel):
     variant: ModelVariant = Field(default_factory=ModelVariant)
     thresholds: DogThresholds = Field(default_factory=DogThresholds)
     trajectory_hz: float | None = Field(None, ge=1.0, le=200.0, description="keep replay frames at this rate")
+    keep_log: bool = Field(False, description="return the 1 kHz run log (the columns a robot log has)")
 
     @field_validator("space")
     @classmethod
@@ -78,6 +79,7 @@ class JobResult(BaseModel):
     dog: DogScore
     costs: Costs
     trajectory: Trajectory | None = None
+    log: GaitLog | None = None
 
     @property
     def phi(self) -> float:
@@ -105,7 +107,8 @@ def _result(spec: JobSpec, run: RunLog) -> JobResult:
         torque_abs_integral=run.torque_abs_integral, end_reason=run.fall_reason or run.end_reason,
     )
     trajectory = Trajectory(hz=run.frames_hz, frames=run.frames) if run.frames_hz else None
-    return JobResult(spec=spec, record=record, dog=dog, costs=cost, trajectory=trajectory)
+    return JobResult(spec=spec, record=record, dog=dog, costs=cost, trajectory=trajectory,
+                     log=log if spec.keep_log else None)
 
 
 def _run(sim: Simulator, spec: JobSpec) -> JobResult:
@@ -128,3 +131,9 @@ def iter_batch(specs: Iterable[JobSpec]) -> Iterator[JobResult]:
 
 def evaluate_batch(specs: Sequence[JobSpec]) -> list[JobResult]:
     return list(iter_batch(specs))
+
+
+def evaluate_json(spec_json: str) -> str:
+    """``evaluate`` over JSON text: what remote workers run, so that no pickled pydantic model has to
+    match across machines."""
+    return evaluate(JobSpec.model_validate_json(spec_json)).model_dump_json()

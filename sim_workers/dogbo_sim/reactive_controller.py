@@ -7,6 +7,7 @@ mapped to joint torques through the leg's Jacobian transpose (the legs are light
 leg's inverse dynamics up to a few percent). Swing: a quintic from the lift-off foot state to the
 foot placement
     x_p = k (v - v_tgt) + C d + 0.5 v max(T, 0.2)              (clipped to +-0.45 m)
+(updated every tick until mid-swing, then held for the descent)
 ending at rest relative to the ground (ground-speed matching) and slightly below it, tracked with a
 stiff PD in motor space. No double stance: the swing leg becomes the stance leg at touch-down and the
 other leg lifts at once. With our sign convention (pitch forward positive) the torso gains are negative,
@@ -30,6 +31,12 @@ FOOT_PLACEMENT_LIMIT = 0.45
 MIN_FEEDFORWARD_SWING_TIME = 0.2
 VELOCITY_WINDOW_TICKS = 30  # v is averaged over the last 30 ms
 TOUCHDOWN_LOAD = 0.3  # body weights
+# x_p is recomputed every tick until the swing's apex (half the swing time), then held: the descent is
+# planned to a fixed landing point, as a swing leg with 3.75 kg m^2 of reflected rotor inertia behind a
+# ~4 Hz position loop cannot follow a target that still moves in the last 100 ms. (The authors' offline
+# swing_trajectory_generator.m plans the whole swing once, from the lift-off state; the paper does not
+# say when x_p is frozen, so the fraction is our choice, not a measured constant.)
+XP_FREEZE_FRACTION = 0.5
 
 
 @dataclass(frozen=True)
@@ -88,6 +95,7 @@ class ReactiveController:
         self._hist_i = 0
         self._hist_filled = False
         self._pending_liftoff = True
+        self._xp: float | None = None  # foot placement, held from mid-swing on
 
     def control(
         self,
@@ -175,8 +183,11 @@ class ReactiveController:
         # Swing leg: spline target relative to the hip, IK, motor-space PD.
         a, b, ad, bd = angles[sw]
         t_ff = max(g.T, MIN_FEEDFORWARD_SWING_TIME)
-        xp = g.k * (v - self.target_speed) + g.C * d + 0.5 * v * t_ff
-        xp = min(max(xp, -FOOT_PLACEMENT_LIMIT), FOOT_PLACEMENT_LIMIT)
+        if elapsed <= XP_FREEZE_FRACTION * swing_time or self._xp is None:
+            xp = g.k * (v - self.target_speed) + g.C * d + 0.5 * v * t_ff
+            xp = min(max(xp, -FOOT_PLACEMENT_LIMIT), FOOT_PLACEMENT_LIMIT)
+            self._xp = xp
+        xp = self._xp
         xp += self.com_offset * s_th  # placement is relative to the CoM; the legs hang from the hip
         px, pvx = _quintic(self.swing_start_foot[0], self.swing_start_vel[0], xp, -v, swing_time, elapsed)
         apex = FIRST_STEP_APEX if self.first_step else SWING_APEX

@@ -41,14 +41,24 @@ LEG_NAMES = ("left", "right")
 class RobotParams:
     """Physical parameters of the model after a variant is applied."""
 
+    # Mass distribution of the trunk as in the authors' simulator (fn_set_MechParams.m): the torso
+    # proper is high (its COM 0.50 m above the hip axis), the two hip motor housings sit at the hip
+    # (0.029 m above it), and the boom attaches at the pitch bearing 0.3176 m above the hip. Lumping it
+    # all at one COM with the torso's own 2.2 kg m^2 gave the trunk less than half its pitch inertia.
     torso_mass: float = 21.9
+    torso_com_height: float = 0.50
+    torso_inertia: float = 2.2  # pitch inertia of the torso proper about its own COM, kg m^2
     housing_mass: float = 36.0  # two hip motor housings, rigid with the torso in the sagittal plane
-    torso_inertia: float = 2.2  # pitch inertia of the trunk about its COM, kg m^2
+    housing_com_height: float = 0.029
+    housing_inertia: float = 0.58  # 2 x 0.29 kg m^2
+    boom_mount_height: float = 0.3176  # pitch bearing above the hip axis
     thigh_mass: float = 1.15
     shin_mass: float = 1.19  # 2.34 kg per leg in all
     segment_inertia: float = 0.015
     boom_mass: float = 3.7  # the boom's share that moves with the robot (66.3 - 62.6 kg)
-    com_above_hip: float = 0.19  # whole-body COM above the hip axis, legs at nominal stance
+    # The controller's model of the COM: 0.19 m above the hip (paper; the authors' controller uses
+    # 0.5 m x m_torso / m_total = 0.193 m). The simulated body's true COM is lower (``true_com_above_hip``).
+    com_above_hip: float = 0.19
     sea_stiffness: float = 3500.0
     torque_limit: float = 699.0
     motor_speed_limit: float = 7.88  # rad/s at the output, the torque-speed line's no-load end
@@ -93,11 +103,31 @@ class RobotParams:
         return self.robot_mass + self.boom_mass
 
     @property
+    def pitching_mass(self) -> float:
+        """Everything that pitches with the trunk link: torso, housings and the boom's share (a point
+        mass on the pitch bearing moves exactly as one fixed to the trunk there)."""
+        return self.trunk_mass + self.boom_mass
+
+    @property
     def trunk_com_height(self) -> float:
-        """Trunk COM above the hip so that the whole-body COM sits ``com_above_hip`` above it with the
-        legs at a nominal 0.75 m stance (each leg's COM about 0.37 m below the hip)."""
-        legs_moment = 2 * self.leg_mass * 0.37
-        return (self.robot_mass * self.com_above_hip + legs_moment) / self.trunk_mass
+        """COM of the trunk link (torso + housings + boom share) above the hip."""
+        moment = (self.torso_mass * self.torso_com_height + self.housing_mass * self.housing_com_height
+                  + self.boom_mass * self.boom_mount_height)
+        return moment / self.pitching_mass
+
+    @property
+    def trunk_inertia(self) -> float:
+        """Pitch inertia of the trunk link about its own COM (parallel axis over its three parts)."""
+        h = self.trunk_com_height
+        return (self.torso_inertia + self.torso_mass * (self.torso_com_height - h) ** 2
+                + self.housing_inertia + self.housing_mass * (self.housing_com_height - h) ** 2
+                + self.boom_mass * (self.boom_mount_height - h) ** 2)
+
+    @property
+    def true_com_above_hip(self) -> float:
+        """The simulated body's COM above the hip (boom share included), legs at a nominal 0.75 m
+        stance (each leg's COM about 0.37 m below the hip): what the logs report."""
+        return (self.pitching_mass * self.trunk_com_height - 2 * self.leg_mass * 0.37) / self.moving_mass
 
 
 def _inertial(mass: float, z: float, ixx: float, iyy: float, izz: float) -> str:
@@ -126,10 +156,10 @@ def make_urdf(params: RobotParams) -> str:
         '<robot name="atrias_planar">',
         f'<link name="world">{tiny}</link>',
         f'<link name="carriage">{tiny}</link>',
-        # The boom's moving share rides with the hip in x and z but does not pitch.
-        f'<link name="boom_mount">{_inertial(params.boom_mass, 0.0, 1e-3, 1e-3, 1e-3)}</link>',
+        # The boom's moving share rides on the pitch bearing; it is part of the trunk link's mass.
+        f'<link name="boom_mount">{tiny}</link>',
         '<link name="trunk">',
-        _inertial(params.trunk_mass, h, params.torso_inertia, params.torso_inertia, params.torso_inertia),
+        _inertial(params.pitching_mass, h, params.trunk_inertia, params.trunk_inertia, params.trunk_inertia),
         f'<visual><origin xyz="0 0 {h:.4f}"/><geometry><box size="0.22 0.32 0.55"/></geometry>'
         '<material name="trunk"><color rgba="0.25 0.35 0.55 1"/></material></visual>',
         f'<collision><origin xyz="0 0 {h:.4f}"/><geometry><box size="0.22 0.32 0.55"/></geometry></collision>',

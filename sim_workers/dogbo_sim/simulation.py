@@ -166,6 +166,7 @@ class Simulator:
         position_mode = pb.POSITION_CONTROL
         velocity_mode = pb.VELOCITY_CONTROL
         plane = self.plane
+        true_com = params.true_com_above_hip
         t = 0.0
         for tick in range(n_ticks + 1):
             t = tick * DT
@@ -184,8 +185,8 @@ class Simulator:
                     trunk_hit = True
             # Log the true state; the controller sees the noisy one.
             th = q[2]
-            xc = q[0] + params.com_above_hip * math.sin(th)
-            zc = q[1] + params.com_above_hip * math.cos(th)
+            xc = q[0] + true_com * math.sin(th)
+            zc = q[1] + true_com * math.cos(th)
             log.t.append(t)
             log.com_x.append(xc)
             log.com_z.append(zc)
@@ -232,14 +233,15 @@ class Simulator:
             # Motor space: m_a = q_hip, m_b = q_hip + q_knee (relative to the trunk).
             m_rate = [qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]]
             stance = ctrl.stance
+            m_angle = [q_true[3], q_true[3] + q_true[4], q_true[5], q_true[5] + q_true[6]]
             if stance != last_stance:
-                m_angle = [q_true[3], q_true[3] + q_true[4], q_true[5], q_true[5] + q_true[6]]
                 act.start_swing(1 - stance, m_angle, m_rate)
+                act.start_stance(stance, m_angle, m_rate)
                 # The new stance leg leaves position control for torque control.
                 sj = stance_joints[stance]
                 set_motors(robot, sj, velocity_mode, forces=[0.0, 0.0], physicsClientId=c)
                 last_stance = stance
-            act.step(cmd, stance, m_rate)
+            act.step(cmd, stance, m_angle, m_rate)
             tau = act.torque
             sq = tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2] + tau[3] * tau[3]
             log.torque_sq_integral += sq * DT

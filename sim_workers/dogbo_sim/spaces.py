@@ -26,11 +26,13 @@ class Parameter:
     description: str
 
 
-# Hand-tuned defaults: the authors' table, except k 0.1 -> 0.5. With k = 0.1 our model walks but
-# settles 40-55% below the target speed (0.18 m/s at 0.4, 0.58 at 1.0); k = 0.5 tracks each segment of
-# the 5-D profile within 0.06-0.13 m/s after three steps.
+# Hand-tuned defaults: the authors' table, except k 0.1 -> 0.15. With the foot placement held from
+# mid-swing on (reactive_controller.py), k = 0.1 walks but tracks the 1.0 and 0.2 m/s segments of the 5-D
+# profile loosely; k = 0.15 tracks each segment within 0.05-0.11 m/s after three steps. k >= 0.3 makes
+# the held placement over-correct (speed oscillates step to step) and k = 0.5, our earlier default for a
+# placement updated until touch-down, falls.
 RAIBERT_PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("k", 0.0, 1.0, 0.5, "foot-placement velocity gain (s)"),
+    Parameter("k", 0.0, 1.0, 0.15, "foot-placement velocity gain (s)"),
     Parameter("T", 0.1, 0.7, 0.3, "swing time (s)"),
     Parameter("C", 0.0, 0.1, 0.0, "foot-placement distance gain"),
     Parameter("K_pt", -1000.0, -200.0, -1000.0, "torso P gain (N/rad; negative: pitch forward is positive)"),

@@ -13,7 +13,7 @@ from dogbo_sim.spaces import RAIBERT_PARAMETERS, ParameterError, get_space
 from dogbo_sim.variants import InitialOffsets, ModelVariant
 from pydantic import ValidationError
 
-DEFAULT_5D = [0.5, 0.3, 0.0, -1000.0, -150.0]
+DEFAULT_5D = [0.15, 0.3, 0.0, -1000.0, -150.0]
 
 # ------------------------------------------------------------------------------------------------- spaces
 
@@ -150,7 +150,7 @@ def test_jobspec_defaults():
     assert spec.parameter_values() == DEFAULT_5D
     g = spec.gains()
     assert (g.k, g.T, g.C, g.K_pt, g.K_dt, g.theta_des, g.z_des, g.K_pz, g.K_dz) == (
-        0.5, 0.3, 0.0, -1000.0, -150.0, 0.0, 0.95, 3000.0, 300.0,
+        0.15, 0.3, 0.0, -1000.0, -150.0, 0.0, 0.95, 3000.0, 300.0,
     )
     g = JobSpec(space="raibert5d", params=[0.2, 0.4, 0.05, -500, -100]).gains()
     assert (g.k, g.T, g.K_pt, g.z_des) == (0.2, 0.4, -500.0, 0.95)

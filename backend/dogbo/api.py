@@ -1,0 +1,56 @@
+"""The FastAPI application: migrations before serving, the Dask dispatcher, routers under /api/v1."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
+
+import anyio
+from fastapi import APIRouter, FastAPI
+
+from dogbo.auth.router import router as auth_router
+from dogbo.core.config import Settings
+from dogbo.core.db import Database, upgrade
+from dogbo.core.errors import install_handlers
+from dogbo.grids.router import router as grids_router
+from dogbo.jobs.dispatch import Dispatcher
+from dogbo.jobs.router import router as jobs_router
+from dogbo.jobs.service import Jobs
+from dogbo.studies.router import router as studies_router
+from dogbo.trials.router import router as trials_router
+
+API_PREFIX = "/api/v1"
+
+
+def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = None) -> FastAPI:
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        await anyio.to_thread.run_sync(upgrade, settings.database_url)
+        app.state.db = Database(settings.database_url)
+        dispatcher = await anyio.to_thread.run_sync(Dispatcher, settings, app.state.db)
+        app.state.jobs = Jobs(dispatcher)
+        app.state.resumed = await anyio.to_thread.run_sync(app.state.jobs.resume)
+        if on_ready:
+            on_ready(app)
+        try:
+            yield
+        finally:
+            await anyio.to_thread.run_sync(dispatcher.close)
+            app.state.db.engine.dispose()
+
+    app = FastAPI(title="DoG-BO", version="0.1.0", lifespan=lifespan,
+                  description="Bayesian optimization of walking controllers with the Determinants-of-Gait kernel.")
+    app.state.settings = settings
+    install_handlers(app)
+    api = APIRouter(prefix=API_PREFIX)
+
+    @api.get("/health", tags=["meta"])
+    def health() -> dict:
+        return {"status": "ok"}
+
+    for router in (studies_router, trials_router, grids_router, jobs_router):
+        api.include_router(router)
+    app.include_router(api)
+    app.include_router(auth_router)
+    return app

@@ -1,0 +1,46 @@
+from __future__ import annotations
+
+from fastapi import APIRouter, Query
+from fastapi.responses import RedirectResponse
+from pydantic import BaseModel, ConfigDict, Field
+
+from dogbo.auth.security import SESSION_COOKIE, Role, exchange_login, issue_token
+from dogbo.deps import Operator, SessionDep, Viewer
+
+router = APIRouter(tags=["auth"])
+
+
+class TokenCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(min_length=1, max_length=200, description="who or what holds it, e.g. robot-runner")
+    role: Role
+
+
+class TokenIssued(BaseModel):
+    name: str
+    role: str
+    token: str = Field(description="shown once; only its hash is stored")
+
+
+class WhoAmI(BaseModel):
+    name: str
+    role: str
+
+
+@router.get("/login", include_in_schema=False)
+def login(session: SessionDep, token: str = Query(...)) -> RedirectResponse:
+    """Exchange a one-time sign-in link for a session cookie."""
+    session_token = exchange_login(session, token)
+    response = RedirectResponse("/", status_code=303)
+    response.set_cookie(SESSION_COOKIE, session_token, httponly=True, samesite="strict", max_age=30 * 24 * 3600)
+    return response
+
+
+@router.post("/api/v1/tokens", status_code=201)
+def create_token(body: TokenCreate, session: SessionDep, who: Operator) -> TokenIssued:
+    return TokenIssued(name=body.name, role=body.role, token=issue_token(session, body.name, body.role))
+
+
+@router.get("/api/v1/me")
+def me(who: Viewer) -> WhoAmI:
+    return WhoAmI(name=who.name, role=who.role)

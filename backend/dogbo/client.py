@@ -1,0 +1,167 @@
+"""A typed Python client for lab scripts, the stand-in robot and the tests.
+
+    from dogbo.client import DogboClient
+    with DogboClient("http://127.0.0.1:8000", token) as api:
+        study = api.create_study({"name": "5-D", "space": "raibert5d", "grid": {"space": "raibert5d", "size": 2000}})
+        for trial in api.trials(study.id, status="approved").items: ...
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import httpx
+
+from dogbo.grids.schemas import GridOut, GridPoints
+from dogbo.studies.schemas import StudyOut
+from dogbo.trials.schemas import TrialOut, TrialPage
+
+
+class ApiError(RuntimeError):
+    """The server refused a request; ``status`` and the server's message say why."""
+
+    def __init__(self, status: int, message: str, body: dict) -> None:
+        super().__init__(f"{status}: {message}")
+        self.status = status
+        self.message = message
+        self.body = body
+
+
+class DogboClient:
+    def __init__(self, base_url: str, token: str, timeout: float = 30.0) -> None:
+        self.http = httpx.Client(base_url=base_url.rstrip("/") + "/api/v1", timeout=timeout,
+                                 headers={"Authorization": f"Bearer {token}"})
+
+    def close(self) -> None:
+        self.http.close()
+
+    def __enter__(self) -> DogboClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _call(self, method: str, path: str, **kwargs: Any) -> Any:
+        response = self.http.request(method, path, **kwargs)
+        if response.status_code >= 400:
+            try:
+                body = response.json()
+            except ValueError:
+                body = {"error": response.text}
+            raise ApiError(response.status_code, str(body.get("error", body)), body)
+        return response.json()
+
+    # studies and grids
+    def create_study(self, spec: dict) -> StudyOut:
+        return StudyOut.model_validate(self._call("POST", "/studies", json=spec))
+
+    def study(self, study_id: int) -> StudyOut:
+        return StudyOut.model_validate(self._call("GET", f"/studies/{study_id}"))
+
+    def studies(self) -> list[StudyOut]:
+        return [StudyOut.model_validate(s) for s in self._call("GET", "/studies")]
+
+    def set_study_status(self, study_id: int, status: str, version: int) -> StudyOut:
+        return StudyOut.model_validate(self._call("POST", f"/studies/{study_id}/status",
+                                                  json={"status": status, "version": version}))
+
+    def create_grid(self, spec: dict) -> GridOut:
+        return GridOut.model_validate(self._call("POST", "/grids", json=spec))
+
+    def grid(self, grid_id: int) -> GridOut:
+        return GridOut.model_validate(self._call("GET", f"/grids/{grid_id}"))
+
+    def grid_points(self, grid_id: int, indices: list[int] | None = None) -> GridPoints:
+        params = {"indices": ",".join(map(str, indices))} if indices else {}
+        return GridPoints.model_validate(self._call("GET", f"/grids/{grid_id}/points", params=params))
+
+    def wait_for_grid(self, grid_id: int, timeout: float = 600.0, poll: float = 0.5) -> GridOut:
+        deadline = time.monotonic() + timeout
+        while True:
+            grid = self.grid(grid_id)
+            if grid.status != "building":
+                return grid
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"grid {grid_id} still building after {timeout} s ({grid.progress})")
+            time.sleep(poll)
+
+    # trials
+    def trials(self, study_id: int, status: str | None = None, order: str = "number", limit: int = 100,
+               offset: int = 0) -> TrialPage:
+        params: dict[str, Any] = {"order": order, "limit": limit, "offset": offset}
+        if status:
+            params["status"] = status
+        return TrialPage.model_validate(self._call("GET", f"/studies/{study_id}/trials", params=params))
+
+    def trial(self, trial_id: int) -> TrialOut:
+        return TrialOut.model_validate(self._call("GET", f"/trials/{trial_id}"))
+
+    def propose(self, study_id: int, count: int = 1) -> list[TrialOut]:
+        return [TrialOut.model_validate(t) for t in self._call("POST", f"/studies/{study_id}/proposals",
+                                                                json={"count": count})]
+
+    def add_manual_trial(self, study_id: int, params: list[float], notes: str = "") -> TrialOut:
+        return TrialOut.model_validate(self._call("POST", f"/studies/{study_id}/trials",
+                                                  json={"params": params, "notes": notes}))
+
+    def preview(self, trial_id: int) -> dict:
+        return self._call("GET", f"/trials/{trial_id}/preview")
+
+    def wait_for_preview(self, trial_id: int, timeout: float = 300.0, poll: float = 0.3) -> TrialOut:
+        deadline = time.monotonic() + timeout
+        while True:
+            trial = self.trial(trial_id)
+            if trial.preview_status in ("done", "failed"):
+                return trial
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"preview of trial {trial_id} not done after {timeout} s")
+            time.sleep(poll)
+
+    def _act(self, trial_id: int, action: str, **body: Any) -> TrialOut:
+        return TrialOut.model_validate(self._call("POST", f"/trials/{trial_id}/{action}", json=body))
+
+    def approve(self, trial_id: int, version: int) -> TrialOut:
+        return self._act(trial_id, "approve", version=version)
+
+    def reject(self, trial_id: int, version: int, reason: str) -> TrialOut:
+        return self._act(trial_id, "reject", version=version, reason=reason)
+
+    def start(self, trial_id: int, version: int) -> TrialOut:
+        return self._act(trial_id, "start", version=version)
+
+    def abort(self, trial_id: int, version: int, reason: str, outcome: str, x_fall: float | None = None) -> TrialOut:
+        return self._act(trial_id, "abort", version=version, reason=reason, outcome=outcome, x_fall=x_fall)
+
+    def fail(self, trial_id: int, version: int, reason: str) -> TrialOut:
+        return self._act(trial_id, "fail", version=version, reason=reason)
+
+    def retry(self, trial_id: int, version: int) -> TrialOut:
+        return self._act(trial_id, "retry", version=version)
+
+    def post_result(self, trial_id: int, version: int, fell: bool, x_fall: float | None = None,
+                    step_speeds: list[float] | None = None, notes: str | None = None) -> TrialOut:
+        return self._act(trial_id, "result", version=version, fell=fell, x_fall=x_fall,
+                         step_speeds=step_speeds or [], notes=notes)
+
+    def post_log(self, trial_id: int, version: int, csv_bytes: bytes, fell: bool | None = None) -> TrialOut:
+        data: dict[str, Any] = {"version": str(version)}
+        if fell is not None:
+            data["fell"] = "true" if fell else "false"
+        return TrialOut.model_validate(self._call("POST", f"/trials/{trial_id}/result/log", data=data,
+                                                  files={"file": ("robot_log.csv", csv_bytes, "text/csv")}))
+
+    def update_notes(self, trial_id: int, notes: str, notes_version: int) -> TrialOut:
+        return TrialOut.model_validate(self._call("PATCH", f"/trials/{trial_id}/notes",
+                                                  json={"notes": notes, "notes_version": notes_version}))
+
+    def jobs(self) -> dict:
+        return self._call("GET", "/jobs")
+
+    def audit(self, entity: str | None = None, entity_id: int | None = None) -> list[dict]:
+        params: dict[str, Any] = {}
+        if entity:
+            params["entity"] = entity
+        if entity_id is not None:
+            params["entity_id"] = entity_id
+        return self._call("GET", "/audit", params=params)

@@ -1,0 +1,37 @@
+"""One settings object for the service, from the environment (prefix DOGBO_) or the command line."""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="DOGBO_", extra="ignore")
+
+    data_dir: Path = Field(Path("./data"), description="SQLite file, grids, previews, robot logs")
+    host: str = "127.0.0.1"
+    port: int = 8000
+    scheduler: str | None = Field(None, description="tcp://host:port of an existing Dask scheduler")
+    n_workers: int = Field(default_factory=lambda: os.cpu_count() or 1)
+    chunk_size: int = Field(50, ge=1, description="grid points per simulation job")
+    task_retries: int = Field(2, ge=0, description="Dask retries of a lost chunk before it is marked failed")
+    viewer_port: int | None = 8080
+    auto_propose: bool = True
+
+    @property
+    def database_path(self) -> Path:
+        return self.data_dir / "dogbo.sqlite"
+
+    @property
+    def database_url(self) -> str:
+        return f"sqlite:///{self.database_path}"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,45 @@
+"""One exception type for the service, rendered by one handler into a clear JSON error."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+
+class ServiceError(Exception):
+    """An error with an HTTP status and a message that says what to fix."""
+
+    def __init__(self, http_status: int, message: str, **detail: object) -> None:
+        super().__init__(message)
+        self.http_status = http_status
+        self.message = message
+        self.detail = detail
+
+
+def not_found(what: str, ident: object) -> ServiceError:
+    return ServiceError(404, f"{what} {ident} does not exist")
+
+
+def conflict(message: str, **detail: object) -> ServiceError:
+    return ServiceError(409, message, **detail)
+
+
+def invalid(message: str, **detail: object) -> ServiceError:
+    return ServiceError(422, message, **detail)
+
+
+def install_handlers(app: FastAPI) -> None:
+    @app.exception_handler(ServiceError)
+    async def _service_error(_: Request, exc: ServiceError) -> JSONResponse:
+        return JSONResponse({"error": exc.message, **jsonable_encoder(exc.detail)}, status_code=exc.http_status)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
+        problems = []
+        for err in exc.errors():
+            where = ".".join(str(p) for p in err["loc"] if p != "body")
+            msg = str(err["msg"]).removeprefix("Value error, ")
+            problems.append(f"{where}: {msg}" if where else msg)
+        return JSONResponse({"error": "; ".join(problems), "problems": problems}, status_code=422)

@@ -1,0 +1,65 @@
+"""Request-scoped dependencies: the database session (the request commits), the caller's role, and
+the app's singletons."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Annotated
+
+from fastapi import Depends, Request
+from sqlalchemy.orm import Session
+
+from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup
+from dogbo.core.config import Settings
+from dogbo.core.errors import ServiceError
+
+
+def get_session(request: Request) -> Iterator[Session]:
+    with request.app.state.db.session() as session:
+        yield session
+
+
+# scope="function": the session commits when the endpoint returns, before the response is sent, so a
+# client that got an answer can read what it wrote.
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]
+
+
+def get_settings_dep(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
+
+
+@dataclass(frozen=True)
+class Principal:
+    name: str
+    role: str
+
+
+def _token_from(request: Request) -> str | None:
+    header = request.headers.get("authorization", "")
+    if header.lower().startswith("bearer "):
+        return header[7:].strip()
+    return request.cookies.get(SESSION_COOKIE)
+
+
+def require(permission: str) -> Callable[[Request, Session], Principal]:
+    def dependency(request: Request, session: SessionDep) -> Principal:
+        token = _token_from(request)
+        row = lookup(session, token)
+        if row is None:
+            raise ServiceError(401, "a valid token is required: send 'Authorization: Bearer <token>' or sign in "
+                                    "with the link that 'dogbo serve' printed")
+        if row.role not in PERMISSIONS[permission]:
+            raise ServiceError(403, f"role {row.role!r} may not do this; it needs one of "
+                                    f"{', '.join(sorted(PERMISSIONS[permission]))}")
+        return Principal(name=row.name, role=row.role)
+
+    return dependency
+
+
+Viewer = Annotated[Principal, Depends(require("read"))]
+Runner = Annotated[Principal, Depends(require("run"))]
+Operator = Annotated[Principal, Depends(require("operate"))]

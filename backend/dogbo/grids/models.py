@@ -1,0 +1,50 @@
+from __future__ import annotations
+
+from datetime import datetime
+
+from sqlalchemy import JSON, Float, ForeignKey, Integer, String, Text, UniqueConstraint
+from sqlalchemy.orm import Mapped, mapped_column, relationship
+
+from dogbo.core.db import Base, utcnow
+
+
+class Grid(Base):
+    """A DoG look-up table: Sobol points of a space, each simulated once. Arrays live in files."""
+
+    __tablename__ = "grids"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    space: Mapped[str] = mapped_column(String(32))
+    size: Mapped[int] = mapped_column(Integer)
+    seed: Mapped[int] = mapped_column(Integer)
+    seconds: Mapped[float] = mapped_column(Float)
+    profile: Mapped[str] = mapped_column(String(200))
+    variant: Mapped[dict] = mapped_column(JSON, default=dict)
+    chunk_size: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(16), default="building")  # building | complete | failed
+    path: Mapped[str | None] = mapped_column(String(500), nullable=True)  # assembled .npz when complete
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    completed_at: Mapped[datetime | None] = mapped_column(nullable=True)
+
+    chunks: Mapped[list[GridChunk]] = relationship(back_populates="grid", order_by="GridChunk.index")
+
+
+class GridChunk(Base):
+    """One simulation job of a grid build: points [start, stop). The database, not Dask, is the record
+    of what is done."""
+
+    __tablename__ = "grid_chunks"
+    __table_args__ = (UniqueConstraint("grid_id", "index", name="uq_chunk_index"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    grid_id: Mapped[int] = mapped_column(ForeignKey("grids.id", ondelete="CASCADE"), index=True)
+    index: Mapped[int] = mapped_column(Integer)
+    start: Mapped[int] = mapped_column(Integer)
+    stop: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(16), default="pending")  # pending | running | done | failed
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    path: Mapped[str | None] = mapped_column(String(500), nullable=True)
+    updated_at: Mapped[datetime] = mapped_column(default=utcnow, onupdate=utcnow)
+
+    grid: Mapped[Grid] = relationship(back_populates="chunks")

@@ -1,0 +1,38 @@
+"""The service's handle on simulation jobs: dispatch after commit, and what the jobs panel shows."""
+
+from __future__ import annotations
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from dogbo.core.db import after_commit
+from dogbo.grids import service as grids
+from dogbo.grids.models import GridChunk
+from dogbo.jobs.dispatch import Dispatcher
+from dogbo.jobs.models import SimJob
+from dogbo.trials.previews import spec_json_for_job
+
+
+class Jobs:
+    def __init__(self, dispatcher: Dispatcher) -> None:
+        self.dispatcher = dispatcher
+
+    def dispatch_grid_after_commit(self, session: Session, grid_id: int) -> None:
+        ids = [c.id for c in grids.chunks_to_run(session, grid_id)]
+        after_commit(session, lambda: self.dispatcher.submit_chunks(ids))
+
+    def submit_preview(self, job_id: int, spec_json: str) -> None:
+        self.dispatcher.submit_preview(job_id, spec_json)
+
+    def resume(self) -> int:
+        def spec(job_id: int) -> str:
+            with self.dispatcher.db.session() as s:
+                return spec_json_for_job(s, job_id)
+
+        return self.dispatcher.resume(spec)
+
+    def summary(self, session: Session) -> dict:
+        chunks = dict(session.execute(select(GridChunk.status, func.count()).group_by(GridChunk.status)).all())
+        previews = dict(session.execute(select(SimJob.status, func.count()).group_by(SimJob.status)).all())
+        return {"in_flight": self.dispatcher.pending(), "grid_chunks": chunks, "previews": previews,
+                "workers": self.dispatcher.workers()}

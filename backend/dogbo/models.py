@@ -1,0 +1,11 @@
+"""Every table of the service, imported in one place for Alembic and the app."""
+
+from dogbo.audit.models import AuditEntry
+from dogbo.auth.models import ApiToken
+from dogbo.core.db import Base
+from dogbo.grids.models import Grid, GridChunk
+from dogbo.jobs.models import SimJob
+from dogbo.studies.models import Study
+from dogbo.trials.models import Trial
+
+__all__ = ["ApiToken", "AuditEntry", "Base", "Grid", "GridChunk", "SimJob", "Study", "Trial"]

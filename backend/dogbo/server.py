@@ -1,0 +1,66 @@
+"""``dogbo serve``: the service with its embedded defaults, and the demo study on the stand-in robot."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+from fastapi import FastAPI
+from sqlalchemy import select
+
+from dogbo.auth.security import issue_token
+from dogbo.core.config import Settings
+from dogbo.core.db import Database, upgrade
+from dogbo.studies.models import Study
+
+log = logging.getLogger(__name__)
+DEMO_STUDY = "demo: 5-D on the stand-in robot"
+
+
+def issue(settings: Settings, name: str, role: str, kind: str = "api") -> str:
+    """A new token (login tokens are one-time sign-in links)."""
+    upgrade(settings.database_url)
+    db = Database(settings.database_url)
+    try:
+        with db.session() as s:
+            return issue_token(s, name, role, kind=kind)  # type: ignore[arg-type]
+    finally:
+        db.engine.dispose()
+
+
+def demo_study_spec() -> dict:
+    return {
+        "name": DEMO_STUDY, "space": "raibert5d", "profile": "paper5d", "seconds": 30, "kernel": "random",
+        "grid": {"space": "raibert5d", "size": 512, "seconds": 3.5, "profile": "0.5"},
+        "robot": {"kind": "stand-in", "perturbed_seed": 1}, "trial_budget": 20,
+    }
+
+
+def start_demo(app: FastAPI, settings: Settings, base_url: str) -> None:
+    """Create the demo study once, and run the stand-in robot for it in a background thread."""
+    from dogbo.client import DogboClient
+    from dogbo.robot.stand_in import serve_forever
+
+    with app.state.db.session() as s:
+        existing = s.scalar(select(Study.id).where(Study.name == DEMO_STUDY))
+        runner = issue_token(s, "stand-in robot", "runner")
+        operator = issue_token(s, "demo setup", "operator") if existing is None else None
+
+    def run() -> None:
+        import time
+
+        time.sleep(1.0)  # the server starts listening right after the lifespan's start-up
+        study_id = existing
+        if operator is not None:
+            with DogboClient(base_url, operator) as api:
+                study_id = api.create_study(demo_study_spec()).id
+        with DogboClient(base_url, runner) as api:
+            while True:
+                try:
+                    serve_forever(api, study_id)
+                    return
+                except Exception:  # keep the stand-in robot alive across transient errors
+                    log.exception("stand-in robot error; retrying")
+                    time.sleep(2.0)
+
+    threading.Thread(target=run, name="stand-in-robot", daemon=True).start()

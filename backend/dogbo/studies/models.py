@@ -1,0 +1,32 @@
+from __future__ import annotations
+
+from datetime import datetime
+
+from sqlalchemy import JSON, Float, ForeignKey, Integer, String
+from sqlalchemy.orm import Mapped, mapped_column
+
+from dogbo.core.db import Base, utcnow
+
+
+class Study(Base):
+    __tablename__ = "studies"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    space: Mapped[str] = mapped_column(String(32))
+    safe_lower: Mapped[list[float]] = mapped_column(JSON)
+    safe_upper: Mapped[list[float]] = mapped_column(JSON)
+    profile: Mapped[str] = mapped_column(String(200))
+    seconds: Mapped[float] = mapped_column(Float)
+    cost_kind: Mapped[str] = mapped_column(String(16))  # hardware | simulation
+    kernel: Mapped[str] = mapped_column(String(16))  # random | se | dog | dog_adjusted | dog_ard
+    hyper_policy: Mapped[str] = mapped_column(String(16))  # fixed | learned | gated
+    hyper_threshold: Mapped[float] = mapped_column(Float, default=50.0)
+    initial_random: Mapped[int] = mapped_column(Integer, default=2)
+    seed: Mapped[int] = mapped_column(Integer, default=0)
+    grid_id: Mapped[int | None] = mapped_column(ForeignKey("grids.id"), nullable=True)
+    robot: Mapped[dict] = mapped_column(JSON)  # {"kind": "hardware"} | {"kind": "stand-in", "variant": {...}}
+    trial_budget: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(16), default="active")  # active | paused | done
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    version: Mapped[int] = mapped_column(Integer, default=1)

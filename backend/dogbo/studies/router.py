@@ -1,0 +1,34 @@
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+
+from dogbo.deps import Operator, SessionDep, SettingsDep, Viewer
+from dogbo.studies import service
+from dogbo.studies.schemas import StudyCreate, StudyOut, StudyStatusChange
+
+router = APIRouter(prefix="/studies", tags=["studies"])
+
+
+@router.post("", status_code=201)
+def create_study(body: StudyCreate, session: SessionDep, settings: SettingsDep, who: Operator,
+                 request: Request) -> StudyOut:
+    study = service.create_study(session, settings.data_dir, body, who.name, settings.chunk_size)
+    if body.grid is not None:
+        request.app.state.jobs.dispatch_grid_after_commit(session, study.grid_id)
+    return service.study_out(session, study)
+
+
+@router.get("")
+def list_studies(session: SessionDep, _: Viewer) -> list[StudyOut]:
+    return [service.study_out(session, s) for s in service.list_studies(session)]
+
+
+@router.get("/{study_id}")
+def get_study(study_id: int, session: SessionDep, _: Viewer) -> StudyOut:
+    return service.study_out(session, service.get_study(session, study_id))
+
+
+@router.post("/{study_id}/status")
+def set_status(study_id: int, body: StudyStatusChange, session: SessionDep, who: Operator) -> StudyOut:
+    study = service.set_status(session, service.get_study(session, study_id), body.status, body.version, who.name)
+    return service.study_out(session, study)

@@ -1,0 +1,135 @@
+from __future__ import annotations
+
+import math
+from datetime import datetime
+from typing import Literal
+
+from dogbo_sim.profiles import SpeedProfile
+from dogbo_sim.spaces import get_space
+from dogbo_sim.variants import ModelVariant
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from dogbo.grids.schemas import GridCreate
+
+KERNELS = ("random", "se", "dog", "dog_adjusted", "dog_ard")
+AVAILABLE_KERNELS = ("random",)
+
+
+class HardwareRobot(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["hardware"] = "hardware"
+
+
+class StandInRobot(BaseModel):
+    """The stand-in robot: a simulator variant (e.g. the paper's perturbed masses) plays the robot."""
+
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["stand-in"] = "stand-in"
+    variant: ModelVariant | None = None
+    perturbed_seed: int | None = Field(None, ge=0, description="use ModelVariant.perturbed(seed) instead")
+
+    @model_validator(mode="after")
+    def _resolve(self) -> StandInRobot:
+        if self.variant is None:
+            self.variant = ModelVariant.perturbed(self.perturbed_seed) if self.perturbed_seed is not None else (
+                ModelVariant())
+        return self
+
+
+class StudyCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1, max_length=200)
+    space: str = Field(examples=["raibert5d"])
+    safe_lower: list[float] | None = Field(None, description="defaults to the space's lower bounds")
+    safe_upper: list[float] | None = Field(None, description="defaults to the space's upper bounds")
+    profile: str = Field("paper5d", description="speed profile of the hardware trials")
+    seconds: float = Field(30.0, gt=0, le=120, description="time limit of a trial")
+    cost_kind: Literal["hardware", "simulation"] = "hardware"
+    kernel: str = "random"
+    hyper_policy: Literal["fixed", "learned", "gated"] = "gated"
+    hyper_threshold: float = Field(50.0, gt=0)
+    initial_random: int = Field(2, ge=0, le=100)
+    seed: int = Field(0, ge=0)
+    grid_id: int | None = Field(None, description="an existing grid of the same space")
+    grid: GridCreate | None = Field(None, description="or build a new grid for this study")
+    robot: HardwareRobot | StandInRobot = Field(default_factory=HardwareRobot, discriminator="kind")
+    trial_budget: int = Field(20, ge=1, le=10_000)
+
+    @field_validator("space")
+    @classmethod
+    def _space(cls, v: str) -> str:
+        get_space(v)
+        return v
+
+    @field_validator("profile")
+    @classmethod
+    def _profile(cls, v: str) -> str:
+        SpeedProfile.parse(v)
+        return v
+
+    @field_validator("kernel")
+    @classmethod
+    def _kernel(cls, v: str) -> str:
+        if v not in KERNELS:
+            raise ValueError(f"unknown kernel {v!r}; known: {', '.join(KERNELS)}")
+        if v not in AVAILABLE_KERNELS:
+            raise ValueError(f"kernel {v!r} comes with the DoG-BO proposer, which this server does not have yet; "
+                             f"use one of {', '.join(AVAILABLE_KERNELS)}")
+        return v
+
+    @model_validator(mode="after")
+    def _box_and_grid(self) -> StudyCreate:
+        space = get_space(self.space)
+        lower = self.safe_lower if self.safe_lower is not None else list(space.lower)
+        upper = self.safe_upper if self.safe_upper is not None else list(space.upper)
+        for label, box in (("safe_lower", lower), ("safe_upper", upper)):
+            if len(box) != space.dim:
+                raise ValueError(f"{label} needs {space.dim} values ({', '.join(space.names)}), got {len(box)}")
+            for p, v in zip(space.parameters, box, strict=True):
+                if not math.isfinite(v):
+                    raise ValueError(f"{label} for {p.name!r} must be finite, got {v}")
+                if v < p.low or v > p.high:
+                    raise ValueError(f"{label} for {p.name!r} = {v} is outside the space's bounds [{p.low}, {p.high}]")
+        for p, lo, hi in zip(space.parameters, lower, upper, strict=True):
+            if lo >= hi:
+                raise ValueError(f"safe box for {p.name!r} is empty: lower {lo} >= upper {hi}")
+        self.safe_lower, self.safe_upper = [float(v) for v in lower], [float(v) for v in upper]
+        if self.grid_id is not None and self.grid is not None:
+            raise ValueError("give either grid_id (an existing grid) or grid (a new one), not both")
+        if self.grid is not None and self.grid.space != self.space:
+            raise ValueError(f"the grid's space {self.grid.space!r} differs from the study's {self.space!r}")
+        return self
+
+
+class StudyOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    space: str
+    parameter_names: list[str]
+    safe_lower: list[float]
+    safe_upper: list[float]
+    profile: str
+    seconds: float
+    cost_kind: str
+    kernel: str
+    hyper_policy: str
+    hyper_threshold: float
+    initial_random: int
+    seed: int
+    grid_id: int | None
+    robot: dict
+    trial_budget: int
+    status: str
+    created_at: datetime
+    version: int
+    trial_counts: dict[str, int] = {}
+    best_cost: float | None = None
+
+
+class StudyStatusChange(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    status: Literal["active", "paused", "done"]
+    version: int

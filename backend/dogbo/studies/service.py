@@ -1,0 +1,73 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+from dogbo_sim.spaces import get_space
+from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from dogbo.audit.service import record
+from dogbo.core.errors import conflict, invalid, not_found
+from dogbo.grids import service as grids
+from dogbo.grids.models import Grid
+from dogbo.studies.models import Study
+from dogbo.studies.schemas import StudyCreate, StudyOut
+from dogbo.trials.models import Trial
+
+
+def create_study(session: Session, data_dir: Path, spec: StudyCreate, actor: str, chunk_size: int) -> Study:
+    if session.scalar(select(Study.id).where(Study.name == spec.name)) is not None:
+        raise conflict(f"a study named {spec.name!r} already exists; choose another name")
+    grid_id = spec.grid_id
+    if grid_id is not None:
+        grid = session.get(Grid, grid_id)
+        if grid is None:
+            raise invalid(f"grid_id {grid_id} does not exist")
+        if grid.space != spec.space:
+            raise invalid(f"grid {grid_id} is of space {grid.space!r}, the study is {spec.space!r}")
+    elif spec.grid is not None:
+        grid_id = grids.create_grid(session, data_dir, spec.grid, chunk_size).id
+    study = Study(
+        name=spec.name, space=spec.space, safe_lower=spec.safe_lower, safe_upper=spec.safe_upper,
+        profile=spec.profile, seconds=spec.seconds, cost_kind=spec.cost_kind, kernel=spec.kernel,
+        hyper_policy=spec.hyper_policy, hyper_threshold=spec.hyper_threshold, initial_random=spec.initial_random,
+        seed=spec.seed, grid_id=grid_id, robot=spec.robot.model_dump(mode="json"), trial_budget=spec.trial_budget,
+    )
+    session.add(study)
+    try:
+        session.flush()
+    except IntegrityError:
+        raise conflict(f"a study named {spec.name!r} already exists; choose another name") from None
+    record(session, actor, "study", study.id, "create", after=spec.model_dump(mode="json"))
+    return study
+
+
+def get_study(session: Session, study_id: int) -> Study:
+    study = session.get(Study, study_id)
+    if study is None:
+        raise not_found("study", study_id)
+    return study
+
+
+def study_out(session: Session, study: Study) -> StudyOut:
+    counts = dict(session.execute(
+        select(Trial.status, func.count()).where(Trial.study_id == study.id).group_by(Trial.status)).all())
+    best = session.scalar(select(func.min(Trial.cost)).where(Trial.study_id == study.id, Trial.status == "completed"))
+    data = {c: getattr(study, c) for c in StudyOut.model_fields if hasattr(study, c)}
+    return StudyOut.model_validate({**data, "parameter_names": get_space(study.space).names,
+                                    "trial_counts": counts, "best_cost": best})
+
+
+def list_studies(session: Session) -> list[Study]:
+    return list(session.scalars(select(Study).order_by(Study.id)))
+
+
+def set_status(session: Session, study: Study, status: str, version: int, actor: str) -> Study:
+    if study.version != version:
+        raise conflict(f"study {study.id} changed since version {version} (now {study.version}); reload and retry",
+                       version=study.version)
+    before = study.status
+    study.status, study.version = status, study.version + 1
+    record(session, actor, "study", study.id, "status", before={"status": before}, after={"status": status})
+    return study

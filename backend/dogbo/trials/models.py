@@ -1,0 +1,46 @@
+from __future__ import annotations
+
+from datetime import datetime
+
+from sqlalchemy import JSON, Boolean, Float, ForeignKey, Integer, String, Text, UniqueConstraint
+from sqlalchemy.orm import Mapped, mapped_column
+
+from dogbo.core.db import Base, utcnow
+
+
+class Trial(Base):
+    __tablename__ = "trials"
+    __table_args__ = (UniqueConstraint("study_id", "number", name="uq_trial_number"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
+    number: Mapped[int] = mapped_column(Integer)
+    params: Mapped[list[float]] = mapped_column(JSON)
+    grid_index: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    origin: Mapped[str] = mapped_column(String(16))  # random | bo | manual
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    # What the proposer saw.
+    proposal: Mapped[dict] = mapped_column(JSON, default=dict)
+    # The preview: a full-length simulation on the nominal model, trajectory kept in a file.
+    preview_status: Mapped[str] = mapped_column(String(16), default="none")  # none | pending | done | failed
+    preview: Mapped[dict | None] = mapped_column(JSON, nullable=True)
+    preview_path: Mapped[str | None] = mapped_column(String(500), nullable=True)
+    # The result.
+    fell: Mapped[bool | None] = mapped_column(Boolean, nullable=True)
+    x_fall: Mapped[float | None] = mapped_column(Float, nullable=True)
+    step_speeds: Mapped[list[float] | None] = mapped_column(JSON, nullable=True)
+    cost: Mapped[float | None] = mapped_column(Float, nullable=True)
+    phi_hw: Mapped[float | None] = mapped_column(Float, nullable=True)
+    result_source: Mapped[str | None] = mapped_column(String(16), nullable=True)  # summary | log
+    log_path: Mapped[str | None] = mapped_column(String(500), nullable=True)
+    reason: Mapped[str | None] = mapped_column(Text, nullable=True)  # reject / abort / failure reason
+    abort_outcome: Mapped[str | None] = mapped_column(String(16), nullable=True)  # fall | abandoned
+    notes: Mapped[str] = mapped_column(Text, default="")
+    notes_version: Mapped[int] = mapped_column(Integer, default=1)
+    operator: Mapped[str | None] = mapped_column(String(200), nullable=True)
+    approved_by: Mapped[str | None] = mapped_column(String(200), nullable=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    approved_at: Mapped[datetime | None] = mapped_column(nullable=True)
+    started_at: Mapped[datetime | None] = mapped_column(nullable=True)
+    completed_at: Mapped[datetime | None] = mapped_column(nullable=True)
+    version: Mapped[int] = mapped_column(Integer, default=1)

@@ -1,0 +1,135 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, Query, Request, UploadFile
+
+from dogbo.core.errors import ServiceError
+from dogbo.deps import Operator, Runner, SessionDep, SettingsDep, Viewer
+from dogbo.studies.service import get_study
+from dogbo.trials import service
+from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
+from dogbo.trials.schemas import (
+    AbortAction,
+    ManualTrialCreate,
+    NotesUpdate,
+    ProposeRequest,
+    ReasonAction,
+    ResultSummary,
+    TrialOut,
+    TrialPage,
+    Versioned,
+)
+
+router = APIRouter(tags=["trials"])
+
+
+def _ctx(request: Request, settings: SettingsDep) -> service.TrialContext:
+    return service.TrialContext(settings.data_dir, request.app.state.jobs.submit_preview, settings.auto_propose)
+
+
+@router.get("/studies/{study_id}/trials")
+def list_trials(study_id: int, session: SessionDep, _: Viewer,
+                status: str | None = Query(None, description="comma-separated statuses, e.g. approved"),
+                order: str = Query("number", description="number, cost or created; prefix - for descending"),
+                limit: int = Query(100, ge=1, le=10_000), offset: int = Query(0, ge=0)) -> TrialPage:
+    get_study(session, study_id)
+    total, trials = service.list_trials(session, study_id, status, limit, offset, order)
+    return TrialPage(total=total, items=[service.trial_out(session, t) for t in trials])
+
+
+@router.post("/studies/{study_id}/proposals", status_code=201)
+def propose(study_id: int, body: ProposeRequest, session: SessionDep, who: Operator, request: Request,
+            settings: SettingsDep) -> list[TrialOut]:
+    trials = service.propose(session, _ctx(request, settings), get_study(session, study_id), body.count, who.name)
+    return [service.trial_out(session, t) for t in trials]
+
+
+@router.post("/studies/{study_id}/trials", status_code=201)
+def create_manual(study_id: int, body: ManualTrialCreate, session: SessionDep, who: Operator, request: Request,
+                  settings: SettingsDep) -> TrialOut:
+    trial = service.create_manual(session, _ctx(request, settings), get_study(session, study_id), body, who.name)
+    return service.trial_out(session, trial)
+
+
+@router.get("/trials/{trial_id}")
+def get_trial(trial_id: int, session: SessionDep, _: Viewer) -> TrialOut:
+    return service.trial_out(session, service.get_trial(session, trial_id))
+
+
+@router.get("/trials/{trial_id}/preview")
+def get_preview(trial_id: int, session: SessionDep, _: Viewer) -> dict:
+    """The full preview simulation: gait record, DoG, costs and the replay trajectory."""
+    trial = service.get_trial(session, trial_id)
+    if trial.preview_status != "done" or not trial.preview_path:
+        raise ServiceError(409, f"the preview of trial {trial_id} is {trial.preview_status}",
+                           status=trial.preview_status)
+    return json.loads(Path(trial.preview_path).read_text())
+
+
+@router.post("/trials/{trial_id}/approve")
+def approve(trial_id: int, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
+    return service.trial_out(session, service.approve(session, service.get_trial(session, trial_id), body.version,
+                                                      who.name))
+
+
+@router.post("/trials/{trial_id}/reject")
+def reject(trial_id: int, body: ReasonAction, session: SessionDep, who: Operator) -> TrialOut:
+    trial = service.reject(session, service.get_trial(session, trial_id), body.version, body.reason, who.name)
+    return service.trial_out(session, trial)
+
+
+@router.post("/trials/{trial_id}/start")
+def start(trial_id: int, body: Versioned, session: SessionDep, who: Runner) -> TrialOut:
+    """Claim an approved trial for the robot (it becomes running)."""
+    return service.trial_out(session, service.start(session, service.get_trial(session, trial_id), body.version,
+                                                    who.name))
+
+
+@router.post("/trials/{trial_id}/abort")
+def abort(trial_id: int, body: AbortAction, session: SessionDep, who: Runner, request: Request,
+          settings: SettingsDep) -> TrialOut:
+    trial = service.abort(session, _ctx(request, settings), service.get_trial(session, trial_id), body, who.name)
+    return service.trial_out(session, trial)
+
+
+@router.post("/trials/{trial_id}/fail")
+def fail(trial_id: int, body: ReasonAction, session: SessionDep, who: Runner) -> TrialOut:
+    trial = service.fail(session, service.get_trial(session, trial_id), body.version, body.reason, who.name)
+    return service.trial_out(session, trial)
+
+
+@router.post("/trials/{trial_id}/retry")
+def retry(trial_id: int, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
+    return service.trial_out(session, service.retry(session, service.get_trial(session, trial_id), body.version,
+                                                    who.name))
+
+
+@router.post("/trials/{trial_id}/result")
+def post_result(trial_id: int, body: ResultSummary, session: SessionDep, who: Runner, request: Request,
+                settings: SettingsDep) -> TrialOut:
+    """Score a running trial from a summary (or correct a completed one; the old result stays in the audit
+    log)."""
+    trial = service.post_summary(session, _ctx(request, settings), service.get_trial(session, trial_id), body,
+                                 who.name)
+    return service.trial_out(session, trial)
+
+
+@router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC)
+def post_log(trial_id: int, session: SessionDep, who: Runner, request: Request, settings: SettingsDep,
+                   file: Annotated[UploadFile, File(description="the robot log CSV")],
+                   version: Annotated[int, Form(ge=1)],
+                   fell: Annotated[bool | None, Form(description="override the fall detection")] = None) -> TrialOut:
+    data = file.file.read()
+    trial = service.post_log(session, _ctx(request, settings), service.get_trial(session, trial_id), data, version,
+                             who.name, fell=fell)
+    return service.trial_out(session, trial)
+
+
+@router.patch("/trials/{trial_id}/notes")
+def update_notes(trial_id: int, body: NotesUpdate, session: SessionDep, who: Operator) -> TrialOut:
+    trial = service.update_notes(session, service.get_trial(session, trial_id), body.notes, body.notes_version,
+                                 who.name)
+    return service.trial_out(session, trial)

@@ -1,0 +1,112 @@
+from __future__ import annotations
+
+import math
+from datetime import datetime
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+MAX_STEPS = 10_000
+
+
+class ProposeRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    count: int = Field(1, ge=1, le=20, description="batch size: proposals made together, each seeing the others")
+
+
+class ManualTrialCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    params: list[float] = Field(description="controller parameters in the study space's order")
+    notes: str = Field("", max_length=10_000)
+
+
+class Versioned(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    version: int = Field(ge=1, description="the trial version you saw; a stale one gets 409")
+
+
+class ReasonAction(Versioned):
+    reason: str = Field(min_length=1, max_length=2000)
+
+
+class AbortAction(ReasonAction):
+    outcome: Literal["fall", "abandoned"] = Field(description="score it as a fall, or abandon it unscored")
+    x_fall: float | None = Field(None, description="distance walked before the fall, m (outcome fall)")
+
+    @model_validator(mode="after")
+    def _x_fall(self) -> AbortAction:
+        if self.outcome == "fall" and self.x_fall is None:
+            raise ValueError("an abort scored as a fall needs x_fall (the distance walked before the fall)")
+        if self.x_fall is not None and not math.isfinite(self.x_fall):
+            raise ValueError("x_fall must be finite")
+        return self
+
+
+class ResultSummary(Versioned):
+    """A hardware trial's outcome as the robot-side runner or the operator saw it."""
+
+    fell: bool
+    x_fall: float | None = Field(None, ge=-100, le=1000, description="distance before the fall, m")
+    step_speeds: list[float] = Field(default_factory=list, max_length=MAX_STEPS,
+                                     description="mean forward speed of each step, m/s")
+    notes: str | None = Field(None, max_length=10_000)
+
+    @field_validator("step_speeds")
+    @classmethod
+    def _speeds(cls, v: list[float]) -> list[float]:
+        for i, s in enumerate(v):
+            if not math.isfinite(s) or abs(s) > 10:
+                raise ValueError(f"step_speeds[{i}] = {s} is not a plausible speed (finite, |v| <= 10 m/s)")
+        return v
+
+    @model_validator(mode="after")
+    def _fall(self) -> ResultSummary:
+        if self.fell and self.x_fall is None:
+            raise ValueError("a fall needs x_fall (the distance walked before the fall)")
+        if not self.fell and not self.step_speeds:
+            raise ValueError("a walk needs step_speeds (the mean speed of each step)")
+        return self
+
+
+class NotesUpdate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    notes: str = Field(max_length=10_000)
+    notes_version: int = Field(ge=1, description="the notes version you edited; a stale one gets 409")
+
+
+class TrialOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    study_id: int
+    number: int
+    params: list[float]
+    grid_index: int | None
+    origin: str
+    status: str
+    proposal: dict
+    preview_status: str
+    preview: dict | None
+    fell: bool | None
+    x_fall: float | None
+    step_speeds: list[float] | None
+    cost: float | None
+    phi_hw: float | None
+    phi_hw_comparable: float | None = None
+    result_source: str | None
+    reason: str | None
+    abort_outcome: str | None
+    notes: str
+    notes_version: int
+    operator: str | None
+    approved_by: str | None
+    created_at: datetime
+    approved_at: datetime | None
+    started_at: datetime | None
+    completed_at: datetime | None
+    version: int
+
+
+class TrialPage(BaseModel):
+    total: int
+    items: list[TrialOut]

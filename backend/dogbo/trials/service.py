@@ -1,0 +1,289 @@
+"""Trials: proposals, manual trials, the lifecycle's moves, results (summary or robot log), notes."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from dogbo_sim.contract import JobSpec, score_log
+from dogbo_sim.costs import FALL_BASE
+from dogbo_sim.profiles import SpeedProfile
+from dogbo_sim.spaces import ParameterError, get_space
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session
+
+from dogbo.audit.service import record
+from dogbo.core.db import after_commit, utcnow
+from dogbo.core.errors import conflict, invalid, not_found
+from dogbo.grids import service as grids
+from dogbo.grids.models import Grid
+from dogbo.jobs.models import SimJob
+from dogbo.proposers.base import Candidates, Observation
+from dogbo.proposers.random_proposer import get_proposer
+from dogbo.robot.logs import parse_robot_log
+from dogbo.studies.models import Study
+from dogbo.trials import lifecycle, previews
+from dogbo.trials.models import Trial
+from dogbo.trials.schemas import AbortAction, ManualTrialCreate, ResultSummary, TrialOut
+
+RESULT_FIELDS = ("fell", "x_fall", "step_speeds", "cost", "phi_hw", "result_source", "log_path", "notes")
+
+
+@dataclass
+class TrialContext:
+    """What trial services need beyond the session: where files go and how jobs are dispatched."""
+
+    data_dir: Path
+    submit_preview: Any  # Callable[[int, str], None]
+    auto_propose: bool = True
+
+
+def get_trial(session: Session, trial_id: int) -> Trial:
+    trial = session.get(Trial, trial_id)
+    if trial is None:
+        raise not_found("trial", trial_id)
+    return trial
+
+
+def trial_out(session: Session, trial: Trial) -> TrialOut:
+    out = TrialOut.model_validate(trial)
+    if trial.phi_hw is not None:
+        study = session.get(Study, trial.study_id)
+        grid = session.get(Grid, study.grid_id) if study.grid_id else None
+        if grid is not None:
+            # Put the hardware score on the grid's window (the authors scale a 30 s score by 5/30).
+            out.phi_hw_comparable = trial.phi_hw * grid.seconds / study.seconds
+    return out
+
+
+def list_trials(session: Session, study_id: int, status: str | None, limit: int, offset: int,
+                order: str) -> tuple[int, list[Trial]]:
+    q = select(Trial).where(Trial.study_id == study_id)
+    if status:
+        wanted = [s.strip() for s in status.split(",") if s.strip()]
+        unknown = [s for s in wanted if s not in lifecycle.STATUSES]
+        if unknown:
+            raise invalid(f"unknown status {', '.join(unknown)}; known: {', '.join(lifecycle.STATUSES)}")
+        q = q.where(Trial.status.in_(wanted))
+    total = session.scalar(select(func.count()).select_from(q.subquery()))
+    column = {"number": Trial.number, "cost": Trial.cost, "created": Trial.created_at}.get(order.lstrip("-"))
+    if column is None:
+        raise invalid(f"cannot sort by {order!r}; use number, cost or created (prefix - for descending)")
+    q = q.order_by(column.desc() if order.startswith("-") else column.asc(), Trial.number)
+    return total, list(session.scalars(q.limit(limit).offset(offset)))
+
+
+def _next_number(session: Session, study_id: int) -> int:
+    return (session.scalar(select(func.max(Trial.number)).where(Trial.study_id == study_id)) or 0) + 1
+
+
+def _enqueue_preview(session: Session, ctx: TrialContext, study: Study, trial: Trial) -> None:
+    job = SimJob(kind="preview", trial_id=trial.id)
+    session.add(job)
+    session.flush()
+    trial.preview_status = "pending"
+    spec_json = previews.preview_spec(study, trial.params).model_dump_json()
+    after_commit(session, lambda: ctx.submit_preview(job.id, spec_json))
+
+
+def _require_active(study: Study) -> None:
+    if study.status != "active":
+        raise conflict(f"study {study.id} is {study.status}; set it active to propose or add trials",
+                       status=study.status)
+
+
+def candidates(session: Session, study: Study) -> Candidates:
+    """Grid points inside the safe box that no trial of this study holds (evaluated, pending or rejected)."""
+    if study.grid_id is None:
+        raise conflict(f"study {study.id} has no grid to propose from; create it with a grid")
+    grid = session.get(Grid, study.grid_id)
+    table = grids.load_table(grid)
+    points = table["points"]
+    lo, hi = np.asarray(study.safe_lower), np.asarray(study.safe_upper)
+    inside = np.all((points >= lo) & (points <= hi), axis=1)
+    taken = list(session.scalars(select(Trial.grid_index).where(
+        Trial.study_id == study.id, Trial.grid_index.is_not(None), Trial.status.in_(lifecycle.OCCUPYING))))
+    inside[np.asarray(taken, dtype=int)] = False
+    idx = np.flatnonzero(inside)
+    return Candidates(indices=idx, points=points[idx], phi=table["phi"][idx])
+
+
+def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor: str) -> list[Trial]:
+    _require_active(study)
+    existing = session.scalar(select(func.count()).where(Trial.study_id == study.id)) or 0
+    if existing + count > study.trial_budget:
+        raise conflict(f"study {study.id} has used {existing} of its {study.trial_budget} trials; "
+                       f"{count} more would exceed the budget")
+    cands = candidates(session, study)
+    if len(cands.indices) < count:
+        raise conflict(f"only {len(cands.indices)} grid points remain in the safe box; asked for {count}")
+    done = session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status == "completed")).all()
+    observations = [Observation(t.grid_index, t.params, t.cost, t.phi_hw) for t in done if t.cost is not None]
+    pending = list(session.scalars(select(Trial.grid_index).where(
+        Trial.study_id == study.id, Trial.status.in_(lifecycle.PENDING), Trial.grid_index.is_not(None))))
+    # Deterministic: the study's seed and how many trials it already has fix the draw.
+    rng = np.random.default_rng([study.seed, existing])
+    proposals = get_proposer(study.kernel).propose(cands, observations, pending, count, rng)
+    number = _next_number(session, study.id)
+    made = []
+    for offset, p in enumerate(proposals):
+        trial = Trial(study_id=study.id, number=number + offset, params=p.params, grid_index=p.grid_index,
+                      origin=p.origin, status="proposed", proposal=p.seen)
+        session.add(trial)
+        session.flush()
+        _enqueue_preview(session, ctx, study, trial)
+        record(session, actor, "trial", trial.id, "propose", after={"params": p.params, "grid_index": p.grid_index})
+        made.append(trial)
+    return made
+
+
+def create_manual(session: Session, ctx: TrialContext, study: Study, spec: ManualTrialCreate, actor: str) -> Trial:
+    _require_active(study)
+    space = get_space(study.space)
+    try:
+        params = space.validate(spec.params)
+    except ParameterError as exc:
+        raise invalid(str(exc)) from None
+    for p, v, lo, hi in zip(space.parameters, params, study.safe_lower, study.safe_upper, strict=True):
+        if v < lo or v > hi:
+            raise invalid(f"parameter {p.name!r} = {v} is outside the study's safe box [{lo}, {hi}]")
+    existing = session.scalar(select(func.count()).where(Trial.study_id == study.id)) or 0
+    if existing >= study.trial_budget:
+        raise conflict(f"study {study.id} has used all {study.trial_budget} trials")
+    trial = Trial(study_id=study.id, number=_next_number(session, study.id), params=params, origin="manual",
+                  status="proposed", notes=spec.notes, proposal={"kernel": "manual"})
+    session.add(trial)
+    session.flush()
+    _enqueue_preview(session, ctx, study, trial)
+    record(session, actor, "trial", trial.id, "create manual", after={"params": params})
+    return trial
+
+
+def _snapshot(trial: Trial) -> dict[str, Any]:
+    return {"status": trial.status, "version": trial.version, **{f: getattr(trial, f) for f in RESULT_FIELDS}}
+
+
+def transition(session: Session, trial: Trial, action: str, version: int, actor: str, **values: Any) -> Trial:
+    """Move a trial through the state machine with optimistic concurrency: the update applies only if
+    the trial is still at ``version`` and in the state it was read in, so of two clients acting on the
+    same version exactly one wins; the other gets 409."""
+    current = trial.status
+    target = lifecycle.check_move(action, current)
+    if trial.version != version:
+        raise conflict(f"trial {trial.id} is at version {trial.version}, not {version}: someone changed it "
+                       f"(it is {current}); reload and retry", status=current, version=trial.version)
+    before = _snapshot(trial)
+    result = session.execute(
+        update(Trial).where(Trial.id == trial.id, Trial.version == version, Trial.status == current)
+        .values(status=target, version=version + 1, **values).execution_options(synchronize_session=False)
+    )
+    if result.rowcount != 1:
+        session.expire(trial)
+        raise conflict(f"trial {trial.id} changed while you acted on it (now {trial.status}, version "
+                       f"{trial.version}); reload and retry", status=trial.status, version=trial.version)
+    session.refresh(trial)
+    record(session, actor, "trial", trial.id, action, before=before, after=_snapshot(trial))
+    return trial
+
+
+def approve(session: Session, trial: Trial, version: int, actor: str) -> Trial:
+    return transition(session, trial, "approve", version, actor, approved_by=actor, approved_at=utcnow())
+
+
+def reject(session: Session, trial: Trial, version: int, reason: str, actor: str) -> Trial:
+    return transition(session, trial, "reject", version, actor, reason=reason)
+
+
+def start(session: Session, trial: Trial, version: int, actor: str) -> Trial:
+    return transition(session, trial, "start", version, actor, operator=actor, started_at=utcnow())
+
+
+def fail(session: Session, trial: Trial, version: int, reason: str, actor: str) -> Trial:
+    return transition(session, trial, "fail", version, actor, reason=reason)
+
+
+def retry(session: Session, trial: Trial, version: int, actor: str) -> Trial:
+    return transition(session, trial, "retry", version, actor, reason=None)
+
+
+def abort(session: Session, ctx: TrialContext, trial: Trial, body: AbortAction, actor: str) -> Trial:
+    values: dict[str, Any] = {"reason": body.reason, "abort_outcome": body.outcome, "completed_at": utcnow()}
+    if body.outcome == "fall":
+        values.update(fell=True, x_fall=body.x_fall, cost=FALL_BASE - body.x_fall, result_source="abort")
+    trial = transition(session, trial, "abort", body.version, actor, **values)
+    _maybe_auto_propose(session, ctx, trial, actor)
+    return trial
+
+
+def _study_spec(study: Study, trial: Trial) -> JobSpec:
+    return JobSpec(space=study.space, params=trial.params, profile=study.profile, seconds=study.seconds)
+
+
+def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: ResultSummary, actor: str) -> Trial:
+    study = session.get(Study, trial.study_id)
+    profile = SpeedProfile.parse(study.profile)
+    if body.fell:
+        cost = FALL_BASE - body.x_fall
+    else:
+        cost = math.sqrt(sum((v - profile.target(i)) ** 2 for i, v in enumerate(body.step_speeds)))
+    values: dict[str, Any] = {"fell": body.fell, "x_fall": body.x_fall if body.fell else None,
+                              "step_speeds": body.step_speeds, "cost": cost, "phi_hw": None,
+                              "result_source": "summary", "log_path": None, "completed_at": utcnow()}
+    if body.notes is not None:
+        values["notes"] = body.notes
+    trial = transition(session, trial, "complete", body.version, actor, **values)
+    _maybe_auto_propose(session, ctx, trial, actor)
+    return trial
+
+
+def post_log(session: Session, ctx: TrialContext, trial: Trial, data: bytes, version: int, actor: str,
+             fell: bool | None = None) -> Trial:
+    """Score a robot log with the simulator's own code: per-step records, phi_hw and the cost."""
+    lifecycle.check_move("complete", trial.status)
+    study = session.get(Study, trial.study_id)
+    log = parse_robot_log(data)
+    rec, dog, costs = score_log(log, _study_spec(study, trial), fell=fell)
+    folder = ctx.data_dir / "robot_logs"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"trial_{trial.id}_v{version}.csv"
+    path.write_bytes(data)
+    cost = costs.simulation if study.cost_kind == "simulation" else costs.hardware
+    values = {"fell": rec.fell, "x_fall": rec.x_fall, "step_speeds": [s.speed for s in rec.steps], "cost": cost,
+              "phi_hw": dog.phi, "result_source": "log", "log_path": str(path), "completed_at": utcnow()}
+    trial = transition(session, trial, "complete", version, actor, **values)
+    _maybe_auto_propose(session, ctx, trial, actor)
+    return trial
+
+
+def update_notes(session: Session, trial: Trial, notes: str, notes_version: int, actor: str) -> Trial:
+    result = session.execute(
+        update(Trial).where(Trial.id == trial.id, Trial.notes_version == notes_version)
+        .values(notes=notes, notes_version=notes_version + 1).execution_options(synchronize_session=False)
+    )
+    if result.rowcount != 1:
+        session.refresh(trial)
+        raise conflict(f"the notes of trial {trial.id} were edited by someone else (now version "
+                       f"{trial.notes_version}, you edited {notes_version}); reload them and reapply your edit",
+                       notes_version=trial.notes_version, notes=trial.notes)
+    before = trial.notes
+    session.refresh(trial)
+    record(session, actor, "trial", trial.id, "notes", before={"notes": before}, after={"notes": notes})
+    return trial
+
+
+def _maybe_auto_propose(session: Session, ctx: TrialContext, trial: Trial, actor: str) -> None:
+    """After a result, propose the next trial if the study is active, within budget, and idle."""
+    if not ctx.auto_propose:
+        return
+    study = session.get(Study, trial.study_id)
+    if study.status != "active" or study.grid_id is None:
+        return
+    total = session.scalar(select(func.count()).where(Trial.study_id == study.id)) or 0
+    busy = session.scalar(select(func.count()).where(Trial.study_id == study.id,
+                                                     Trial.status.in_(lifecycle.PENDING))) or 0
+    grid = session.get(Grid, study.grid_id)
+    if total < study.trial_budget and busy == 0 and grid.status == "complete":
+        propose(session, ctx, study, 1, f"auto (after {actor})")

@@ -1,0 +1,33 @@
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from service_harness import RunningServer, start_server  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory: pytest.TempPathFactory) -> RunningServer:
+    """One real server for the tests that do not restart it."""
+    data = tmp_path_factory.mktemp("service") / "data"
+    srv = start_server(data, workers=2, chunk_size=25)
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture(scope="session")
+def ready_study(server: RunningServer) -> dict:
+    """A stand-in-robot study with a small finished grid."""
+    with server.client() as api:
+        study = api.create_study({
+            "name": "shared: 5-D stand-in", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
+            "grid": {"space": "raibert5d", "size": 96, "seconds": 2.0},
+            "robot": {"kind": "stand-in", "perturbed_seed": 7}, "trial_budget": 200,
+        })
+        grid = api.wait_for_grid(study.grid_id, timeout=300)
+        assert grid.status == "complete", grid
+    return {"study_id": study.id, "grid_id": study.grid_id}

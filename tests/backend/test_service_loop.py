@@ -1,0 +1,76 @@
+"""The whole loop over a real server: SQLite file, LocalCluster with 2 worker processes, stand-in robot."""
+
+from __future__ import annotations
+
+import httpx
+import numpy as np
+from dogbo.robot.stand_in import run_one
+from dogbo_sim.grid_chunk import run_grid_chunk
+from dogbo_sim.landscape import sobol_points
+from openapi_spec_validator import validate
+
+
+def test_openapi_document_is_valid(server):
+    doc = httpx.get(f"{server.url}/openapi.json").json()
+    validate(doc)
+    assert "/api/v1/trials/{trial_id}/approve" in doc["paths"]
+    assert "/api/v1/trials/{trial_id}/result/log" in doc["paths"]
+
+
+def test_grid_values_match_the_simulator(server, ready_study):
+    with server.client() as api:
+        grid = api.grid(ready_study["grid_id"])
+        assert grid.progress.points_done == 96 and grid.progress.chunks_done == 4
+        pts = api.grid_points(grid.id, indices=[0, 50, 95])
+    expected = run_grid_chunk("raibert5d", sobol_points("raibert5d", 96, 0)[[0, 50, 95]], "0.5", 2.0)
+    assert np.allclose(pts.phi, expected["phi"])
+    assert pts.fell == [bool(v) for v in expected["fell"]]
+
+
+def test_propose_preview_approve_run_score(server):
+    with server.client() as api:
+        study = api.create_study({"name": "loop", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
+                                  "grid": {"space": "raibert5d", "size": 48, "seconds": 2.0},
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 2}})
+        assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
+        study_id = study.id
+        (trial,) = api.propose(study_id)
+        assert trial.status == "proposed" and trial.origin == "random" and trial.grid_index is not None
+        assert "phi_sim" in trial.proposal
+        study = api.study(study_id)
+        assert all(lo <= v <= hi for v, lo, hi in zip(trial.params, study.safe_lower, study.safe_upper, strict=True))
+        trial = api.wait_for_preview(trial.id)
+        assert trial.preview_status == "done"
+        assert trial.preview["steps"] >= 1 and "phi" in trial.preview
+        preview = api.preview(trial.id)
+        assert len(preview["trajectory"]["frames"]) > 10
+        approved = api.approve(trial.id, trial.version)
+        assert approved.status == "approved" and approved.approved_by == "operator (scripts)"
+        ran = run_one(api, study_id)
+        assert ran == trial.id
+        done = api.trial(trial.id)
+        assert done.status == "completed" and done.result_source == "log"
+        assert done.cost is not None and done.phi_hw is not None
+        if done.fell:
+            assert done.cost == 100 - done.x_fall
+        # The robot's per-step speeds come from its log, scored by the simulator's own code.
+        assert done.step_speeds
+        actions = [a["action"] for a in api.audit("trial", trial.id)]
+        assert actions[::-1][:4] == ["propose", "approve", "start", "complete"]
+        # After the result, the next trial was proposed automatically.
+        proposed = api.trials(study_id, status="proposed")
+        assert proposed.total == 1
+        assert api.study(study_id).trial_counts == {"completed": 1, "proposed": 1}
+
+
+def test_batch_proposals_never_repeat_a_point(server, ready_study):
+    study_id = ready_study["study_id"]
+    with server.client() as api:
+        batch = api.propose(study_id, count=5)
+        seen = [t.grid_index for t in api.trials(study_id, limit=1000).items if t.grid_index is not None]
+        assert len(batch) == 5
+        assert len(seen) == len(set(seen))
+        rejected = api.reject(batch[0].id, batch[0].version, "too aggressive")
+        assert rejected.status == "rejected"
+        more = api.propose(study_id, count=5)
+        assert batch[0].grid_index not in [t.grid_index for t in more]

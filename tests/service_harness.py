@@ -1,0 +1,88 @@
+"""Run the real server (``dogbo serve``) in a subprocess on a free loopback port, over a real SQLite file
+and a real LocalCluster of worker processes."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import httpx
+
+from dogbo.client import DogboClient
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class RunningServer:
+    data_dir: Path
+    port: int
+    proc: subprocess.Popen
+    token: str
+    login_token: str
+    output: list[str] = field(default_factory=list)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def client(self, token: str | None = None) -> DogboClient:
+        return DogboClient(self.url, token or self.token)
+
+    def kill(self) -> None:
+        """A crash: SIGKILL the server and its worker processes."""
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(timeout=10)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.kill()
+
+
+def start_server(data_dir: Path, workers: int = 2, chunk_size: int = 50, timeout: float = 90.0,
+                 extra_env: dict[str, str] | None = None) -> RunningServer:
+    port = free_port()
+    env = {**os.environ, "DOGBO_CHUNK_SIZE": str(chunk_size), "PYTHONUNBUFFERED": "1", **(extra_env or {})}
+    log_path = data_dir.parent / f"server-{port}.log"
+    log_file = open(log_path, "w")  # noqa: SIM115 - lives as long as the server
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dogbo.cli", "serve", "--port", str(port), "--data-dir", str(data_dir),
+         "--workers", str(workers), "--no-demo"],
+        stdout=log_file, stderr=subprocess.STDOUT, env=env, start_new_session=True,
+    )
+    deadline = time.monotonic() + timeout
+    token = login = None
+    while time.monotonic() < deadline:
+        text = log_path.read_text()
+        m = re.search(r"operator API token for scripts: (\S+)", text)
+        n = re.search(r"/login\?token=(\S+)", text)
+        if m and n:
+            token, login = m.group(1), n.group(1)
+            try:
+                if httpx.get(f"http://127.0.0.1:{port}/api/v1/health", timeout=2).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+        if proc.poll() is not None:
+            raise RuntimeError(f"server exited early:\n{text}")
+        time.sleep(0.2)
+    else:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise RuntimeError(f"server did not start in {timeout} s:\n{log_path.read_text()}")
+    return RunningServer(data_dir=data_dir, port=port, proc=proc, token=token, login_token=login)
