@@ -37,7 +37,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
             yield
         finally:
             await anyio.to_thread.run_sync(dispatcher.close)
-            app.state.db.engine.dispose()
+            app.state.db.dispose()
 
     app = FastAPI(title="DoG-BO", version="0.1.0", lifespan=lifespan,
                   description="Bayesian optimization of walking controllers with the Determinants-of-Gait kernel.")

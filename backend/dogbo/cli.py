@@ -173,16 +173,30 @@ def serve(
 
 @app.command()
 def worker(
-    scheduler: Annotated[str, typer.Option(help="tcp://host:port of the Dask scheduler")],
+    scheduler: Annotated[str, typer.Option(help="tcp:// (loopback) or tls://host:port of the Dask scheduler")],
     nworkers: Annotated[int, typer.Option(help="worker processes on this machine")] = os.cpu_count() or 1,
+    tls_dir: Annotated[str | None, typer.Option(envvar="DOGBO_TLS_DIR", help="certificates for tls://")] = None,
+    allow_plain: Annotated[bool, typer.Option(envvar="DOGBO_ALLOW_PLAIN_SCHEDULER",
+                                              help="allow tcp:// beyond loopback (private networks only)")] = False,
 ) -> None:
     """Join a simulation worker pool: one single-threaded process per core."""
     import asyncio
+    from pathlib import Path
 
     from distributed import Nanny
 
+    from dogbo.core.tls import check_scheduler_address, security
+
+    try:
+        if not allow_plain:
+            check_scheduler_address(scheduler, Path(tls_dir) if tls_dir else None)
+        sec = security(Path(tls_dir)) if tls_dir else None
+    except (ValueError, FileNotFoundError) as exc:
+        _fail(str(exc))
+        return
+
     async def run() -> None:
-        nannies = [Nanny(scheduler, nthreads=1) for _ in range(nworkers)]
+        nannies = [Nanny(scheduler, nthreads=1, security=sec) for _ in range(nworkers)]
         await asyncio.gather(*nannies)
         typer.echo(f"{nworkers} simulation workers joined {scheduler}")
         await asyncio.gather(*(n.finished() for n in nannies))
@@ -206,6 +220,22 @@ def robot_sim(
     with DogboClient(url, token) as api:
         n = serve_forever(api, study, max_trials=max_trials)
     typer.echo(f"ran {n} trials")
+
+
+@app.command("tls-certs")
+def tls_certs(
+    out: Annotated[str, typer.Option(help="folder for ca.pem, node.pem, node-key.pem")],
+    host: Annotated[list[str], typer.Option(help="a host name or IP the scheduler is reached at (repeat)")],
+) -> None:
+    """Create the certificates that let a Dask scheduler listen beyond 127.0.0.1 (mutual TLS)."""
+    from pathlib import Path
+
+    from dogbo.core.tls import make_certificates
+
+    make_certificates(Path(out), host)
+    typer.echo(f"wrote {out}/ca.pem, node.pem, node-key.pem; start the scheduler with\n"
+               f"  dask scheduler --tls-ca-file {out}/ca.pem --tls-cert {out}/node.pem --tls-key {out}/node-key.pem\n"
+               f"and the server and workers with DOGBO_TLS_DIR={out} and a tls:// address")
 
 
 @app.command()

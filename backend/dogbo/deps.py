@@ -14,15 +14,24 @@ from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup
 from dogbo.core.config import Settings
 from dogbo.core.errors import ServiceError
 
+READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+
 
 def get_session(request: Request) -> Iterator[Session]:
-    with request.app.state.db.session() as session:
+    """Reads get a plain session; anything that may write gets a writer session (BEGIN IMMEDIATE)."""
+    with request.app.state.db.session(write=request.method not in READ_METHODS) as session:
+        yield session
+
+
+def get_write_session(request: Request) -> Iterator[Session]:
+    with request.app.state.db.session(write=True) as session:
         yield session
 
 
 # scope="function": the session commits when the endpoint returns, before the response is sent, so a
 # client that got an answer can read what it wrote.
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
+WriteSessionDep = Annotated[Session, Depends(get_write_session, scope="function")]
 
 
 def get_settings_dep(request: Request) -> Settings:

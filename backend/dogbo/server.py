@@ -25,7 +25,7 @@ def issue(settings: Settings, name: str, role: str, kind: str = "api") -> str:
         with db.session() as s:
             return issue_token(s, name, role, kind=kind)  # type: ignore[arg-type]
     finally:
-        db.engine.dispose()
+        db.dispose()
 
 
 def demo_study_spec() -> dict:

@@ -1,13 +1,7 @@
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from service_harness import RunningServer, start_server  # noqa: E402
+from dogbo.testing import RunningServer, start_server
 
 
 @pytest.fixture(scope="session")

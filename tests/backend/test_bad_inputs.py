@@ -96,11 +96,7 @@ def test_malformed_robot_log_is_refused(server, ready_study, csv, message):
                    files={"file": ("log.csv", csv, "text/csv")}, headers={"Authorization": f"Bearer {server.token}"})
     assert r.status_code == 422, r.text
     assert message in r.json()["error"]
-    after = snapshot(server)
-    if after != before:
-        with server.client() as api:
-            print("AUDIT", api.audit()[:3])
-    assert after == before
+    assert snapshot(server) == before
     with server.client() as api:
         assert api.trial(t.id).status == "running"
 
@@ -117,7 +113,8 @@ def test_truncated_robot_log_is_refused(server, ready_study):
         t = api.start(t.id, api.approve(t.id, t.version).version)
     before = snapshot(server)
     r = httpx.post(f"{server.url}/api/v1/trials/{t.id}/result/log", data={"version": str(t.version)},
-                   files={"file": ("log.csv", truncated, "text/csv")}, headers={"Authorization": f"Bearer {server.token}"})
+                   files={"file": ("log.csv", truncated, "text/csv")},
+                   headers={"Authorization": f"Bearer {server.token}"})
     assert r.status_code == 422 and "truncated" in r.json()["error"]
     assert snapshot(server) == before
 

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import sqlite3
 
-from dogbo.core.db import Base, downgrade, upgrade
-
 import dogbo.models  # noqa: F401  (registers every table)
+from dogbo.core.db import Base, downgrade, upgrade
 
 
 def tables(path) -> set[str]:

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import psutil
 import pytest
-from service_harness import free_port, start_server
+from dogbo.testing import free_port, start_server
 
 pytestmark = pytest.mark.slow
 

@@ -5,7 +5,7 @@ from fastapi.responses import RedirectResponse
 from pydantic import BaseModel, ConfigDict, Field
 
 from dogbo.auth.security import SESSION_COOKIE, Role, exchange_login, issue_token
-from dogbo.deps import Operator, SessionDep, Viewer
+from dogbo.deps import Operator, SessionDep, Viewer, WriteSessionDep
 
 router = APIRouter(tags=["auth"])
 
@@ -28,7 +28,7 @@ class WhoAmI(BaseModel):
 
 
 @router.get("/login", include_in_schema=False)
-def login(session: SessionDep, token: str = Query(...)) -> RedirectResponse:
+def login(session: WriteSessionDep, token: str = Query(...)) -> RedirectResponse:
     """Exchange a one-time sign-in link for a session cookie."""
     session_token = exchange_login(session, token)
     response = RedirectResponse("/", status_code=303)

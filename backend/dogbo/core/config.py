@@ -16,7 +16,9 @@ class Settings(BaseSettings):
     data_dir: Path = Field(Path("./data"), description="SQLite file, grids, previews, robot logs")
     host: str = "127.0.0.1"
     port: int = 8000
-    scheduler: str | None = Field(None, description="tcp://host:port of an existing Dask scheduler")
+    scheduler: str | None = Field(None, description="tcp:// or tls://host:port of an existing Dask scheduler")
+    tls_dir: Path | None = Field(None, description="certificates from 'dogbo tls-certs' for a tls:// scheduler")
+    allow_plain_scheduler: bool = Field(False, description="allow tcp:// beyond loopback (private networks only)")
     n_workers: int = Field(default_factory=lambda: os.cpu_count() or 1)
     chunk_size: int = Field(50, ge=1, description="grid points per simulation job")
     task_retries: int = Field(2, ge=0, description="Dask retries of a lost chunk before it is marked failed")

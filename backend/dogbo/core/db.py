@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
@@ -22,7 +23,11 @@ def utcnow() -> datetime:
     return datetime.now(UTC).replace(tzinfo=None)
 
 
-def make_engine(url: str) -> Engine:
+def make_engine(url: str, writer: bool = False) -> Engine:
+    """An engine on the SQLite file. A ``writer`` engine opens every transaction with BEGIN IMMEDIATE: it
+    takes the write lock up front (waiting up to the busy timeout), so a transaction that read first can
+    never fail on upgrading to a write ("database is locked"), which is what deferred transactions do
+    under concurrent writers."""
     engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": BUSY_TIMEOUT_MS / 1000})
 
     @event.listens_for(engine, "connect")
@@ -33,6 +38,13 @@ def make_engine(url: str) -> Engine:
         cur.execute("PRAGMA foreign_keys=ON")
         cur.execute("PRAGMA synchronous=NORMAL")
         cur.close()
+        if writer:
+            dbapi_conn.isolation_level = None  # let the begin hook below issue BEGIN itself
+
+    if writer:
+        @event.listens_for(engine, "begin")
+        def _begin_immediate(conn) -> None:  # type: ignore[no-untyped-def]
+            conn.exec_driver_sql("BEGIN IMMEDIATE")
 
     return engine
 
@@ -60,19 +72,9 @@ def alembic_config(url: str):  # type: ignore[no-untyped-def]
 
 
 def after_commit(session: Session, fn: Callable[[], None]) -> None:
-    """Run ``fn`` once the session's transaction has committed (e.g. dispatch jobs for new rows)."""
+    """Run ``fn`` once the unit of work has committed and released the write lock (e.g. dispatch jobs
+    for new rows); dropped if it rolls back."""
     session.info.setdefault("after_commit", []).append(fn)
-
-
-@event.listens_for(Session, "after_commit")
-def _run_after_commit(session: Session) -> None:
-    for fn in session.info.pop("after_commit", []):
-        fn()
-
-
-@event.listens_for(Session, "after_rollback")
-def _drop_after_commit(session: Session) -> None:
-    session.info.pop("after_commit", None)
 
 
 class Database:
@@ -80,16 +82,38 @@ class Database:
 
     def __init__(self, url: str) -> None:
         self.url = url
-        self.engine = make_engine(url)
+        self.engine = make_engine(url, writer=True)
+        self.read_engine = make_engine(url)
         self.sessions = sessionmaker(self.engine, expire_on_commit=False)
+        self.read_sessions = sessionmaker(self.read_engine, expire_on_commit=False)
+        # One server process owns the writes: its writers queue here, in order, rather than in SQLite's
+        # busy handler (which polls and can time out under load); BEGIN IMMEDIATE still guards against
+        # other processes (e.g. 'dogbo token' run beside a live server).
+        # A plain Lock: FastAPI may enter and exit a request's session in different threads.
+        self._write_lock = threading.Lock()
+
+    def dispose(self) -> None:
+        self.engine.dispose()
+        self.read_engine.dispose()
 
     @contextmanager
-    def session(self) -> Iterator[Session]:
-        """A unit of work: commits at the end, rolls back on error (services never commit)."""
-        with self.sessions() as s:
-            try:
-                yield s
-                s.commit()
-            except BaseException:
-                s.rollback()
-                raise
+    def session(self, write: bool = True) -> Iterator[Session]:
+        """A unit of work: commits at the end, rolls back on error (services never commit). Read-only work
+        passes ``write=False`` and does not queue behind writers."""
+        hooks: list[Callable[[], None]] = []
+        if write:
+            self._write_lock.acquire()
+        try:
+            with (self.sessions if write else self.read_sessions)() as s:
+                try:
+                    yield s
+                    s.commit()
+                    hooks = s.info.pop("after_commit", [])
+                except BaseException:
+                    s.rollback()
+                    raise
+        finally:
+            if write:
+                self._write_lock.release()
+        for fn in hooks:
+            fn()

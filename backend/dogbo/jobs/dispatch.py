@@ -21,6 +21,7 @@ from sqlalchemy import select
 
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, utcnow
+from dogbo.core.tls import check_scheduler_address, security
 from dogbo.grids import service as grids
 from dogbo.grids.models import GridChunk
 from dogbo.jobs.models import SimJob
@@ -34,7 +35,10 @@ class Dispatcher:
         self.db = db
         self.cluster: LocalCluster | None = None
         if settings.scheduler:
-            self.client = Client(settings.scheduler, timeout="20s")
+            if not settings.allow_plain_scheduler:
+                check_scheduler_address(settings.scheduler, settings.tls_dir)
+            sec = security(settings.tls_dir) if settings.tls_dir else None
+            self.client = Client(settings.scheduler, timeout="20s", security=sec)
         else:
             self.cluster = LocalCluster(n_workers=settings.n_workers, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", dashboard_address=None, silence_logs=logging.WARNING)

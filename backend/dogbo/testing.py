@@ -1,5 +1,6 @@
 """Run the real server (``dogbo serve``) in a subprocess on a free loopback port, over a real SQLite file
-and a real LocalCluster of worker processes."""
+and a real LocalCluster of worker processes: for the project's tests and benchmarks, and for a lab's own
+integration tests."""
 
 from __future__ import annotations
 

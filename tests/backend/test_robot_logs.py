@@ -1,0 +1,45 @@
+"""Robot log CSV: the stand-in robot's upload scores exactly like the simulation it came from."""
+
+from __future__ import annotations
+
+import pytest
+from dogbo.core.errors import ServiceError
+from dogbo.robot.logs import parse_robot_log, write_robot_log
+from dogbo_sim.contract import JobSpec, evaluate, score_log
+
+
+@pytest.fixture(scope="module")
+def run():
+    return evaluate(JobSpec(space="raibert5d", profile="0.4x10", seconds=6, keep_log=True))
+
+
+def test_round_trip_scores_like_the_simulation(run):
+    parsed = parse_robot_log(write_robot_log(run.log))
+    assert len(parsed.t) == len(run.log.t)
+    record, dog, costs = score_log(parsed, run.spec, fell=run.record.fell)
+    assert len(record.steps) == len(run.record.steps)
+    assert dog.phi == pytest.approx(run.dog.phi, abs=0.05)  # 5-decimal CSV rounding only
+    assert costs.hardware == pytest.approx(run.costs.hardware, abs=1e-3)
+
+
+def test_log_without_contact_columns_uses_foot_heights(run):
+    text = write_robot_log(run.log).decode().splitlines()
+    stripped = "\n".join(",".join(line.split(",")[:6]) for line in text).encode()
+    parsed = parse_robot_log(stripped)
+    assert parsed.contact is None
+    record, _, _ = score_log(parsed, run.spec, fell=False)
+    assert abs(len(record.steps) - len(run.record.steps)) <= 1
+
+
+def test_columns_in_any_order(run):
+    lines = write_robot_log(run.log).decode().splitlines()
+    rows = [line.split(",") for line in lines]
+    order = [5, 4, 3, 2, 1, 0, 6, 7]
+    shuffled = "\n".join(",".join(r[i] for i in order) for r in rows).encode()
+    assert parse_robot_log(shuffled).com_x == parse_robot_log(write_robot_log(run.log)).com_x
+
+
+def test_nan_is_refused():
+    data = b"t,com_x,com_z,pitch,foot_z_left,foot_z_right\n0,0,1,0,0,0\n0.001,nan,1,0,0,0\n"
+    with pytest.raises(ServiceError, match="line 3, column com_x: 'nan' is not finite"):
+        parse_robot_log(data)
