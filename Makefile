@@ -1,14 +1,17 @@
-# The two commands of the README: `make demo` (set up, then run the stand-in robot) and `make test`.
+# The two commands of the README: `make serve` (set up, then start the service with its demo study)
+# and `make test` (set up, then lint and run every test).
 PYTHON ?= python3
 
-.PHONY: setup demo test lint
+.PHONY: setup serve demo-sim test lint
 
 setup:
 	$(PYTHON) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
 
-demo: setup
+serve: setup
+	dogbo serve
+
+demo-sim: setup
 	dogbo sim --space raibert5d --params default --profile paper5d --seconds 30
-	dogbo landscape --space raibert5d --n 64 --seconds 5
 
 test: setup
 	$(PYTHON) -m ruff check backend sim_workers tests benchmarks

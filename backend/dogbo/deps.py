@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup
@@ -47,16 +48,15 @@ class Principal:
     role: str
 
 
-def _token_from(request: Request) -> str | None:
-    header = request.headers.get("authorization", "")
-    if header.lower().startswith("bearer "):
-        return header[7:].strip()
-    return request.cookies.get(SESSION_COOKIE)
+# Declares the bearer scheme in the OpenAPI document (the docs page's "Authorize" button); the token
+# may also come from the browser's session cookie.
+bearer = HTTPBearer(auto_error=False, description="a token from 'dogbo serve' or 'dogbo token'")
 
 
-def require(permission: str) -> Callable[[Request, Session], Principal]:
-    def dependency(request: Request, session: SessionDep) -> Principal:
-        token = _token_from(request)
+def require(permission: str) -> Callable[..., Principal]:
+    def dependency(request: Request, session: SessionDep,
+                   credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
+        token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
         row = lookup(session, token)
         if row is None:
             raise ServiceError(401, "a valid token is required: send 'Authorization: Bearer <token>' or sign in "

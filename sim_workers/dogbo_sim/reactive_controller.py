@@ -7,7 +7,7 @@ mapped to joint torques through the leg's Jacobian transpose (the legs are light
 leg's inverse dynamics up to a few percent). Swing: a quintic from the lift-off foot state to the
 foot placement
     x_p = k (v - v_tgt) + C d + 0.5 v max(T, 0.2)              (clipped to +-0.45 m)
-(updated every tick until mid-swing, then held for the descent)
+(updated every tick for the first XP_FREEZE_FRACTION = 30% of the swing, then held)
 ending at rest relative to the ground (ground-speed matching) and slightly below it, tracked with a
 stiff PD in motor space. No double stance: the swing leg becomes the stance leg at touch-down and the
 other leg lifts at once. With our sign convention (pitch forward positive) the torso gains are negative,
@@ -31,12 +31,16 @@ FOOT_PLACEMENT_LIMIT = 0.45
 MIN_FEEDFORWARD_SWING_TIME = 0.2
 VELOCITY_WINDOW_TICKS = 30  # v is averaged over the last 30 ms
 TOUCHDOWN_LOAD = 0.3  # body weights
-# x_p is recomputed every tick until the swing's apex (half the swing time), then held: the descent is
-# planned to a fixed landing point, as a swing leg with 3.75 kg m^2 of reflected rotor inertia behind a
-# ~4 Hz position loop cannot follow a target that still moves in the last 100 ms. (The authors' offline
-# swing_trajectory_generator.m plans the whole swing once, from the lift-off state; the paper does not
-# say when x_p is frozen, so the fraction is our choice, not a measured constant.)
-XP_FREEZE_FRACTION = 0.5
+# x_p is recomputed every tick for the first 30% of the swing time, then held: "retarget the landing
+# until this fraction of the swing, then commit". A swing leg with 3.75 kg m^2 of reflected rotor
+# inertia behind a ~4 Hz position loop cannot follow a target that still moves late in the swing. The
+# fraction is our design choice, not a measured constant: the paper does not say when x_p is frozen (the
+# authors' offline swing_trajectory_generator.m plans the whole swing once, from the lift-off state).
+# It sets how forgiving the controller is. On the 5-D Sobol landscape (5 s at 0.5 m/s, 512 points,
+# earlier defaults) about 51% of points walked when held from the apex (0.5), about 30% at 0.3 (paper:
+# 27.6%) and about 20% at lift-off (0.0), where no hand-tuned default tracked the 5-D speed profile.
+# We picked 0.3 and re-tuned the defaults in spaces.py for it; see BENCHMARKS.md for the current figures.
+XP_FREEZE_FRACTION = 0.3
 
 
 @dataclass(frozen=True)
@@ -95,7 +99,7 @@ class ReactiveController:
         self._hist_i = 0
         self._hist_filled = False
         self._pending_liftoff = True
-        self._xp: float | None = None  # foot placement, held from mid-swing on
+        self._xp: float | None = None  # foot placement, held from XP_FREEZE_FRACTION of the swing on
 
     def control(
         self,

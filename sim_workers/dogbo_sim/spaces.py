@@ -26,19 +26,24 @@ class Parameter:
     description: str
 
 
-# Hand-tuned defaults: the authors' table, except k 0.1 -> 0.15. With the foot placement held from
-# mid-swing on (reactive_controller.py), k = 0.1 walks but tracks the 1.0 and 0.2 m/s segments of the 5-D
-# profile loosely; k = 0.15 tracks each segment within 0.05-0.11 m/s after three steps. k >= 0.3 makes
-# the held placement over-correct (speed oscillates step to step) and k = 0.5, our earlier default for a
-# placement updated until touch-down, falls.
+# Hand-tuned defaults: the authors' table except k 0.1 -> 0.16, C 0 -> 0.1 (its upper bound),
+# theta_des 0 -> 0.1 rad and z_des 0.95 -> 1.05 m; T and the torso and height gains are the authors'.
+# They were re-tuned by a hand-guided grid search for the foot placement held from 30% of the swing on
+# (reactive_controller.XP_FREEZE_FRACTION). When the controller commits that early, the authors' values
+# (k 0.1) track the 0.4, 0.2 and 0 m/s segments of the 5-D profile 0.14-0.18 m/s off, and k 0.15 on its
+# own tracks the 1.0 and 0.2 m/s segments about 0.19 m/s off; either way the speed settles below each
+# target. The distance term (C), a taller stance (z_des) and a slight forward lean (theta_des) bring
+# every segment within about 0.08-0.12 m/s after its first three steps. Neighbouring values (k 0.15-0.17,
+# z_des 1.03-1.05, theta_des 0-0.12, T 0.3) stay within 0.14. k >= 0.2 over-corrects: the speed swings
+# from step to step and undershoots the 1.0 -> 0.2 m/s drop.
 RAIBERT_PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("k", 0.0, 1.0, 0.15, "foot-placement velocity gain (s)"),
+    Parameter("k", 0.0, 1.0, 0.16, "foot-placement velocity gain (s)"),
     Parameter("T", 0.1, 0.7, 0.3, "swing time (s)"),
-    Parameter("C", 0.0, 0.1, 0.0, "foot-placement distance gain"),
+    Parameter("C", 0.0, 0.1, 0.1, "foot-placement distance gain"),
     Parameter("K_pt", -1000.0, -200.0, -1000.0, "torso P gain (N/rad; negative: pitch forward is positive)"),
     Parameter("K_dt", -200.0, -50.0, -150.0, "torso D gain (N s/rad)"),
-    Parameter("theta_des", -math.pi / 8, math.pi / 4, 0.0, "desired trunk pitch (rad, forward positive)"),
-    Parameter("z_des", 0.7, 1.2, 0.95, "desired CoM height (m)"),
+    Parameter("theta_des", -math.pi / 8, math.pi / 4, 0.1, "desired trunk pitch (rad, forward positive)"),
+    Parameter("z_des", 0.7, 1.2, 1.05, "desired CoM height (m)"),
     Parameter("K_pz", 1000.0, 3500.0, 3000.0, "height P gain (N/m)"),
     Parameter("K_dz", 100.0, 350.0, 300.0, "height D gain (N s/m)"),
 )

@@ -74,3 +74,14 @@ def test_batch_proposals_never_repeat_a_point(server, ready_study):
         assert rejected.status == "rejected"
         more = api.propose(study_id, count=5)
         assert batch[0].grid_index not in [t.grid_index for t in more]
+
+
+def test_proposals_stay_in_the_safe_box(server):
+    lower, upper = [0.2, 0.2, 0.0, -1000, -200], [0.8, 0.5, 0.1, -200, -50]
+    with server.client() as api:
+        study = api.create_study({"name": "narrow safe box", "space": "raibert5d", "safe_lower": lower,
+                                  "safe_upper": upper, "grid": {"space": "raibert5d", "size": 400, "seconds": 0.5}})
+        api.wait_for_grid(study.grid_id, timeout=300)
+        trials = api.propose(study.id, count=10)
+    for t in trials:
+        assert all(lo <= v <= hi for v, lo, hi in zip(t.params, lower, upper, strict=True)), t.params

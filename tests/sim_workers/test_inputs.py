@@ -13,7 +13,7 @@ from dogbo_sim.spaces import RAIBERT_PARAMETERS, ParameterError, get_space
 from dogbo_sim.variants import InitialOffsets, ModelVariant
 from pydantic import ValidationError
 
-DEFAULT_5D = [0.15, 0.3, 0.0, -1000.0, -150.0]
+DEFAULT_5D = [0.16, 0.3, 0.1, -1000.0, -150.0]
 
 # ------------------------------------------------------------------------------------------------- spaces
 
@@ -23,12 +23,12 @@ def test_spaces_and_defaults():
     assert s5.names == ["k", "T", "C", "K_pt", "K_dt"]
     assert s9.names == ["k", "T", "C", "K_pt", "K_dt", "theta_des", "z_des", "K_pz", "K_dz"]
     assert s5.defaults == DEFAULT_5D
-    assert s9.defaults == [*DEFAULT_5D, 0.0, 0.95, 3000.0, 300.0]
+    assert s9.defaults == [*DEFAULT_5D, 0.1, 1.05, 3000.0, 300.0]
     assert s5.validate([1, 0.7, 0.1, -200, -50]) == [1.0, 0.7, 0.1, -200.0, -50.0]
     # Parameters outside the space keep their defaults.
     full = s5.full_raibert([0.2, 0.4, 0.05, -500, -100])
     assert full == {"k": 0.2, "T": 0.4, "C": 0.05, "K_pt": -500.0, "K_dt": -100.0,
-                    "theta_des": 0.0, "z_des": 0.95, "K_pz": 3000.0, "K_dz": 300.0}
+                    "theta_des": 0.1, "z_des": 1.05, "K_pz": 3000.0, "K_dz": 300.0}
 
 
 def test_unit_mapping_round_trip():
@@ -150,10 +150,10 @@ def test_jobspec_defaults():
     assert spec.parameter_values() == DEFAULT_5D
     g = spec.gains()
     assert (g.k, g.T, g.C, g.K_pt, g.K_dt, g.theta_des, g.z_des, g.K_pz, g.K_dz) == (
-        0.15, 0.3, 0.0, -1000.0, -150.0, 0.0, 0.95, 3000.0, 300.0,
+        0.16, 0.3, 0.1, -1000.0, -150.0, 0.1, 1.05, 3000.0, 300.0,
     )
     g = JobSpec(space="raibert5d", params=[0.2, 0.4, 0.05, -500, -100]).gains()
-    assert (g.k, g.T, g.K_pt, g.z_des) == (0.2, 0.4, -500.0, 0.95)
+    assert (g.k, g.T, g.K_pt, g.z_des) == (0.2, 0.4, -500.0, 1.05)
 
 
 @pytest.mark.parametrize(

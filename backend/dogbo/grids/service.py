@@ -79,26 +79,30 @@ def store_chunk_result(session: Session, data_dir: Path, chunk_id: int, arrays: 
     tmp.replace(path)
     chunk.status, chunk.path, chunk.error = "done", str(path), None
     session.flush()
-    grid = chunk.grid
-    remaining = session.scalar(
-        select(func.count()).where(GridChunk.grid_id == grid.id, GridChunk.status != "done"))
-    if remaining == 0:
-        assemble(data_dir, grid)
-        return grid
-    return None
+    return _settle(session, data_dir, chunk.grid)
 
 
-def mark_chunk_failed(session: Session, chunk_id: int, reason: str) -> None:
+def mark_chunk_failed(session: Session, data_dir: Path, chunk_id: int, reason: str) -> None:
     chunk = session.get(GridChunk, chunk_id)
     if chunk is None or chunk.status == "done":
         return
     chunk.status, chunk.error = "failed", reason
     session.flush()
-    grid = chunk.grid
-    open_chunks = session.scalar(select(func.count()).where(
-        GridChunk.grid_id == grid.id, GridChunk.status.in_(("pending", "running"))))
-    if open_chunks == 0:
+    _settle(session, data_dir, chunk.grid)
+
+
+def _settle(session: Session, data_dir: Path, grid: Grid) -> Grid | None:
+    """Once no chunk is open: complete (assembled) if all are done, else failed. Returns the grid when it
+    just completed."""
+    counts = dict(session.execute(select(GridChunk.status, func.count()).where(GridChunk.grid_id == grid.id)
+                                  .group_by(GridChunk.status)).all())
+    if counts.get("pending", 0) or counts.get("running", 0):
+        return None
+    if counts.get("failed", 0):
         grid.status = "failed"
+        return None
+    assemble(data_dir, grid)
+    return grid
 
 
 def assemble(data_dir: Path, grid: Grid) -> None:

@@ -113,7 +113,7 @@ class Dispatcher:
                         if error is None:
                             grids.store_chunk_result(s, self.settings.data_dir, ident, value)
                         else:
-                            grids.mark_chunk_failed(s, ident, f"failed after {self.settings.task_retries} "
+                            grids.mark_chunk_failed(s, self.settings.data_dir, ident, f"failed after {self.settings.task_retries} "
                                                               f"retries: {error}")
                     else:
                         job = s.get(SimJob, ident)
