@@ -113,8 +113,8 @@ class Dispatcher:
                         if error is None:
                             grids.store_chunk_result(s, self.settings.data_dir, ident, value)
                         else:
-                            grids.mark_chunk_failed(s, self.settings.data_dir, ident, f"failed after {self.settings.task_retries} "
-                                                              f"retries: {error}")
+                            reason = f"failed after {self.settings.task_retries} retries: {error}"
+                            grids.mark_chunk_failed(s, self.settings.data_dir, ident, reason)
                     else:
                         job = s.get(SimJob, ident)
                         if job is not None and job.status != "done":
