@@ -30,8 +30,8 @@ def issue(settings: Settings, name: str, role: str, kind: str = "api") -> str:
 
 def demo_study_spec() -> dict:
     return {
-        "name": DEMO_STUDY, "space": "raibert5d", "profile": "paper5d", "seconds": 30, "kernel": "random",
-        "grid": {"space": "raibert5d", "size": 512, "seconds": 3.5, "profile": "0.5"},
+        "name": DEMO_STUDY, "space": "raibert5d", "profile": "paper5d", "seconds": 30, "kernel": "dog",
+        "grid": {"space": "raibert5d", "size": 1024, "seconds": 3.5, "profile": "0.5"},
         "robot": {"kind": "stand-in", "perturbed_seed": 1}, "trial_budget": 20,
     }
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import httpx
 import numpy as np
+import pytest
 from dogbo.robot.stand_in import run_one
 from dogbo_sim.grid_chunk import run_grid_chunk
 from dogbo_sim.landscape import sobol_points
@@ -85,3 +86,31 @@ def test_proposals_stay_in_the_safe_box(server):
         trials = api.propose(study.id, count=10)
     for t in trials:
         assert all(lo <= v <= hi for v, lo, hi in zip(t.params, lower, upper, strict=True)), t.params
+
+
+def test_five_bo_trials_through_the_api(server):
+    """DoG-BO as a lab script drives it: two random trials, then five proposed by the adjusted DoG kernel
+    (the stand-in robot's logs give it robot scores), each approved, run, scored and its record kept."""
+    with server.client() as api:
+        study = api.create_study({"name": "bo loop", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
+                                  "kernel": "dog_adjusted", "initial_random": 2, "trial_budget": 7, "seed": 3,
+                                  "grid": {"space": "raibert5d", "size": 256, "seconds": 2.0},
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 4}})
+        assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
+        api.propose(study.id)
+        for _ in range(7):
+            (trial,) = api.trials(study.id, status="proposed").items
+            api.approve(trial.id, trial.version)
+            assert run_one(api, study.id) == trial.id  # completing it proposes the next (until the budget)
+        trials = sorted(api.trials(study.id, limit=100).items, key=lambda t: t.number)
+        grid = api.grid_points(study.grid_id, indices=[t.grid_index for t in trials])
+    assert [t.status for t in trials] == ["completed"] * 7
+    assert [t.origin for t in trials] == ["random"] * 2 + ["bo"] * 5
+    assert len({t.grid_index for t in trials}) == 7
+    for n, (t, phi) in enumerate(zip(trials, grid.phi, strict=True)):
+        assert t.cost is not None and t.phi_hw is not None
+        assert t.proposal["kernel"] == "dog_adjusted" and t.proposal["phi_sim"] == pytest.approx(phi)
+        if t.origin == "bo":
+            # What the proposer saw: every earlier trial scored, with the robot's scores in the mismatch map.
+            assert t.proposal["observations"] == n and t.proposal["mismatch_points"] == n
+            assert {"value", "mean", "std", "hypers", "g_star", "feature"} <= set(t.proposal)

@@ -20,6 +20,7 @@ class Study(Base):
     seconds: Mapped[float] = mapped_column(Float)
     cost_kind: Mapped[str] = mapped_column(String(16))  # hardware | simulation
     kernel: Mapped[str] = mapped_column(String(16))  # random | se | dog | dog_adjusted | dog_ard
+    acquisition: Mapped[str] = mapped_column(String(16), default="log_ei", server_default="log_ei")  # log_ei | ucb
     hyper_policy: Mapped[str] = mapped_column(String(16))  # fixed | learned | gated
     hyper_threshold: Mapped[float] = mapped_column(Float, default=50.0)
     initial_random: Mapped[int] = mapped_column(Integer, default=2)

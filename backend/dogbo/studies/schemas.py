@@ -10,9 +10,7 @@ from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from dogbo.grids.schemas import GridCreate
-
-KERNELS = ("random", "se", "dog", "dog_adjusted", "dog_ard")
-AVAILABLE_KERNELS = ("random",)
+from dogbo.proposers.registry import KERNELS
 
 
 class HardwareRobot(BaseModel):
@@ -46,7 +44,8 @@ class StudyCreate(BaseModel):
     profile: str = Field("paper5d", description="speed profile of the hardware trials")
     seconds: float = Field(30.0, gt=0, le=120, description="time limit of a trial")
     cost_kind: Literal["hardware", "simulation"] = "hardware"
-    kernel: str = "random"
+    kernel: str = Field("dog", description="random | se | dog | dog_adjusted | dog_ard")
+    acquisition: Literal["log_ei", "ucb"] = "log_ei"
     hyper_policy: Literal["fixed", "learned", "gated"] = "gated"
     hyper_threshold: float = Field(50.0, gt=0)
     initial_random: int = Field(2, ge=0, le=100)
@@ -73,9 +72,6 @@ class StudyCreate(BaseModel):
     def _kernel(cls, v: str) -> str:
         if v not in KERNELS:
             raise ValueError(f"unknown kernel {v!r}; known: {', '.join(KERNELS)}")
-        if v not in AVAILABLE_KERNELS:
-            raise ValueError(f"kernel {v!r} comes with the DoG-BO proposer, which this server does not have yet; "
-                             f"use one of {', '.join(AVAILABLE_KERNELS)}")
         return v
 
     @model_validator(mode="after")
@@ -115,6 +111,7 @@ class StudyOut(BaseModel):
     seconds: float
     cost_kind: str
     kernel: str
+    acquisition: str
     hyper_policy: str
     hyper_threshold: float
     initial_random: int

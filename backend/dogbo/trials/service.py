@@ -21,8 +21,8 @@ from dogbo.core.errors import conflict, invalid, not_found
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
-from dogbo.proposers.base import Candidates, Observation
-from dogbo.proposers.random_proposer import get_proposer
+from dogbo.proposers.base import GridTable, Observation
+from dogbo.proposers.registry import get_proposer
 from dogbo.robot.logs import parse_robot_log
 from dogbo.studies.models import Study
 from dogbo.trials import lifecycle, previews
@@ -95,20 +95,31 @@ def _require_active(study: Study) -> None:
                        status=study.status)
 
 
-def candidates(session: Session, study: Study) -> Candidates:
-    """Grid points inside the safe box that no trial of this study holds (evaluated, pending or rejected)."""
+def grid_table(session: Session, study: Study) -> tuple[Grid, GridTable]:
     if study.grid_id is None:
         raise conflict(f"study {study.id} has no grid to propose from; create it with a grid")
     grid = session.get(Grid, study.grid_id)
-    table = grids.load_table(grid)
-    points = table["points"]
-    lo, hi = np.asarray(study.safe_lower), np.asarray(study.safe_upper)
-    inside = np.all((points >= lo) & (points <= hi), axis=1)
+    table = GridTable.from_arrays(grids.load_table(grid), np.asarray(study.safe_lower), np.asarray(study.safe_upper),
+                                  grid.seconds)
+    return grid, table
+
+
+def candidates(session: Session, study: Study, table: GridTable) -> np.ndarray:
+    """Grid rows inside the safe box that no trial of this study holds (evaluated, pending or rejected)."""
+    inside = np.all((table.points >= table.lower) & (table.points <= table.upper), axis=1)
     taken = list(session.scalars(select(Trial.grid_index).where(
         Trial.study_id == study.id, Trial.grid_index.is_not(None), Trial.status.in_(lifecycle.OCCUPYING))))
     inside[np.asarray(taken, dtype=int)] = False
-    idx = np.flatnonzero(inside)
-    return Candidates(indices=idx, points=points[idx], phi=table["phi"][idx])
+    return np.flatnonzero(inside)
+
+
+def observations(session: Session, study: Study, grid: Grid) -> list[Observation]:
+    """Scored trials, with the robot's phi put on the grid's window (the authors scale a 30 s score by 5/30)."""
+    done = session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status == "completed")
+                           .order_by(Trial.number)).all()
+    scale = grid.seconds / study.seconds
+    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw * scale if t.phi_hw is not None else None)
+            for t in done if t.cost is not None]
 
 
 def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor: str) -> list[Trial]:
@@ -117,16 +128,17 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
     if existing + count > study.trial_budget:
         raise conflict(f"study {study.id} has used {existing} of its {study.trial_budget} trials; "
                        f"{count} more would exceed the budget")
-    cands = candidates(session, study)
-    if len(cands.indices) < count:
-        raise conflict(f"only {len(cands.indices)} grid points remain in the safe box; asked for {count}")
-    done = session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status == "completed")).all()
-    observations = [Observation(t.grid_index, t.params, t.cost, t.phi_hw) for t in done if t.cost is not None]
+    grid, table = grid_table(session, study)
+    cands = candidates(session, study, table)
+    if len(cands) < count:
+        raise conflict(f"only {len(cands)} grid points remain in the safe box; asked for {count}")
     pending = list(session.scalars(select(Trial.grid_index).where(
         Trial.study_id == study.id, Trial.status.in_(lifecycle.PENDING), Trial.grid_index.is_not(None))))
     # Deterministic: the study's seed and how many trials it already has fix the draw.
     rng = np.random.default_rng([study.seed, existing])
-    proposals = get_proposer(study.kernel).propose(cands, observations, pending, count, rng)
+    proposer = get_proposer(study.kernel, study.acquisition, study.hyper_policy, study.hyper_threshold,
+                            study.initial_random)
+    proposals = proposer.propose(table, cands, observations(session, study, grid), pending, count, rng)
     number = _next_number(session, study.id)
     made = []
     for offset, p in enumerate(proposals):

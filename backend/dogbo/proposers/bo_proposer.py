@@ -1,0 +1,156 @@
+"""DoG-BO: Bayesian optimization over the remaining grid points (paper section III).
+
+The cost is minimized. A GP (constant mean, learned noise, SE with ARD on the kernel's features) is fitted
+to the standardized costs; the acquisition (log-EI, or a confidence bound) is evaluated on every candidate
+row and the best one taken, ties broken at random. The first ``initial_random`` trials are random.
+Hyperparameters: ``fixed`` keeps the defaults; ``learned`` refits them by marginal likelihood every
+proposal; ``gated`` refits only once the observed costs span more than ``hyper_threshold`` (the authors:
+50, that is, once something walked), since a GP fitted to a handful of falls learns nothing useful.
+Batches (q > 1) and pending trials use the kriging believer: each pending or already picked point counts
+as observed at its posterior mean, which shrinks the uncertainty there without moving the incumbent.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from botorch.acquisition import LogExpectedImprovement, UpperConfidenceBound
+
+from dogbo.proposers import features as feats
+from dogbo.proposers import gp as gps
+from dogbo.proposers.base import GridTable, Observation, Proposal
+from dogbo.proposers.random_proposer import RandomProposer
+
+ACQUISITIONS = ("log_ei", "ucb")
+HYPER_POLICIES = ("fixed", "learned", "gated")
+# Defaults before (or instead of) a fit, on standardized costs. Length scales are per feature in [0, 1]:
+# phi-like features are 1-4 dimensions where a fifth of the range is "near"; the parameters' box is 5-9
+# dimensions, where the same share of each axis would make every grid point far from every other.
+DEFAULT_LENGTHSCALE = {"se": 0.5, "dog": 0.2, "dog_adjusted": 0.2, "dog_ard": 0.3}
+DEFAULT_OUTPUTSCALE = 1.0
+DEFAULT_NOISE = 0.01
+ACQ_CHUNK = 65536
+TIE_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class BOSettings:
+    kernel: str  # se | dog | dog_adjusted | dog_ard
+    acquisition: str = "log_ei"
+    hyper_policy: str = "gated"
+    hyper_threshold: float = 50.0
+    initial_random: int = 2
+    ucb_beta: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.kernel not in feats.FEATURE_KERNELS:
+            raise ValueError(f"unknown kernel {self.kernel!r}; known: {', '.join(feats.FEATURE_KERNELS)}")
+        if self.acquisition not in ACQUISITIONS:
+            raise ValueError(f"unknown acquisition {self.acquisition!r}; known: {', '.join(ACQUISITIONS)}")
+        if self.hyper_policy not in HYPER_POLICIES:
+            raise ValueError(f"unknown hyperparameter policy {self.hyper_policy!r}; known: "
+                             f"{', '.join(HYPER_POLICIES)}")
+
+    def default_hypers(self) -> gps.Hypers:
+        return gps.Hypers(lengthscale=(DEFAULT_LENGTHSCALE[self.kernel],), outputscale=DEFAULT_OUTPUTSCALE,
+                          noise=DEFAULT_NOISE)
+
+
+def standardize(costs: np.ndarray) -> tuple[np.ndarray, float, float]:
+    mean = float(costs.mean())
+    std = float(costs.std()) if len(costs) > 1 else 1.0
+    std = std if std > 1e-6 else 1.0
+    return (costs - mean) / std, mean, std
+
+
+def pick(values: np.ndarray, rng: np.random.Generator) -> int:
+    """The index of the largest value; exact (to 1e-9) ties broken at random."""
+    best = float(values.max())
+    ties = np.flatnonzero(values >= best - TIE_TOLERANCE * max(1.0, abs(best)))
+    return int(ties[0] if len(ties) == 1 else rng.choice(ties))
+
+
+class BOProposer:
+    def __init__(self, settings: BOSettings) -> None:
+        self.settings = settings
+        self.kernel = settings.kernel
+
+    def propose(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
+                pending: list[int], count: int, rng: np.random.Generator) -> list[Proposal]:
+        s = self.settings
+        made: list[Proposal] = []
+        n_random = count if not observations else min(count, max(0, s.initial_random - len(observations)
+                                                                  - len(pending)))
+        if n_random:
+            for p in RandomProposer().propose(grid, candidates, observations, pending, n_random, rng):
+                made.append(Proposal(p.grid_index, p.params, "random",
+                                     {**p.seen, "kernel": s.kernel, "why": "initial random point"}))
+        if len(made) < count:
+            taken = {p.grid_index for p in made}
+            remaining = candidates[~np.isin(candidates, list(taken))]
+            made.extend(self._bo(grid, remaining, observations, [*pending, *taken], count - len(made), rng))
+        return made
+
+    def _bo(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation], pending: list[int],
+            count: int, rng: np.random.Generator) -> list[Proposal]:
+        s = self.settings
+        t0 = time.perf_counter()
+        f = feats.build(s.kernel, grid, observations)
+        costs = np.array([o.cost for o in observations], dtype=float)
+        y, y_mean, y_std = standardize(costs)
+        gp = gps.build_gp(f.train, y, s.default_hypers())
+        span = float(np.ptp(costs))
+        fit_error = None
+        fitted = s.hyper_policy == "learned" or (s.hyper_policy == "gated" and span > s.hyper_threshold)
+        if fitted:
+            fit_error = gps.fit(gp)
+        hypers = gps.hypers_of(gp)
+        x_train, y_train = f.train, y
+        if pending:
+            believed, _ = gps.posterior(gp, f.grid[pending])
+            x_train, y_train = np.vstack([x_train, f.grid[pending]]), np.concatenate([y_train, believed])
+            gp = gps.build_gp(x_train, y_train, hypers)
+        best_f = float(y.min())
+        free = np.ones(len(candidates), dtype=bool)
+        made = []
+        for _ in range(count):
+            rows = candidates[free]
+            values = self._acquisition(gp, f.grid[rows], best_f)
+            i = pick(values, rng)
+            row = int(rows[i])
+            mean, std = gps.posterior(gp, f.grid[[row]])
+            seen = {
+                "kernel": s.kernel, "acquisition": s.acquisition, "value": float(values[i]),
+                "mean": float(mean[0] * y_std + y_mean), "std": float(std[0] * y_std),
+                "best_cost": float(costs.min()), "phi_sim": float(grid.phi[row]),
+                "feature": [float(v) for v in f.grid[row]], "observations": len(observations),
+                "pending": len(pending) + len(made), "candidates": len(rows),
+                "hyper_policy": s.hyper_policy, "fitted": fitted and fit_error is None, "cost_span": span,
+                "hypers": hypers.as_dict(), **({"fit_error": fit_error} if fit_error else {}),
+                **{k: v for k, v in f.info.items() if k != "mismatch"},
+                "seconds": round(time.perf_counter() - t0, 4),
+            }
+            if s.kernel == "dog_adjusted":
+                seen["g_star"] = float(f.grid[row, 1])
+            made.append(Proposal(row, [float(v) for v in grid.points[row]], "bo", seen))
+            free[np.flatnonzero(free)[i]] = False
+            if len(made) < count:  # believe the pick at its mean before choosing the next
+                x_train, y_train = np.vstack([x_train, f.grid[[row]]]), np.concatenate([y_train, mean])
+                gp = gps.build_gp(x_train, y_train, hypers)
+        return made
+
+    def _acquisition(self, gp: object, x: np.ndarray, best_f: float) -> np.ndarray:
+        s = self.settings
+        if s.acquisition == "log_ei":
+            acq = LogExpectedImprovement(gp, best_f=best_f, maximize=False)
+        else:
+            acq = UpperConfidenceBound(gp, beta=s.ucb_beta, maximize=False)
+        out = []
+        with torch.no_grad():
+            for start in range(0, len(x), ACQ_CHUNK):
+                xt = torch.as_tensor(x[start:start + ACQ_CHUNK], dtype=gps.DTYPE).unsqueeze(1)
+                out.append(acq(xt).numpy())
+        return np.concatenate(out)

@@ -1,0 +1,17 @@
+"""The proposer a study's settings name."""
+
+from __future__ import annotations
+
+from dogbo.proposers.base import Proposer
+from dogbo.proposers.bo_proposer import BOProposer, BOSettings
+from dogbo.proposers.random_proposer import RandomProposer
+
+KERNELS = ("random", "se", "dog", "dog_adjusted", "dog_ard")
+
+
+def get_proposer(kernel: str, acquisition: str = "log_ei", hyper_policy: str = "gated",
+                 hyper_threshold: float = 50.0, initial_random: int = 2) -> Proposer:
+    if kernel == "random":
+        return RandomProposer()
+    return BOProposer(BOSettings(kernel=kernel, acquisition=acquisition, hyper_policy=hyper_policy,
+                                 hyper_threshold=hyper_threshold, initial_random=initial_random))

@@ -1,0 +1,221 @@
+"""Kernels against hand computations, the proposer's invariants, and DoG against SE on a synthetic
+landscape where phi predicts the cost."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from dogbo.proposers import features as feats
+from dogbo.proposers import gp as gps
+from dogbo.proposers.base import GridTable, Observation
+from dogbo.proposers.bo_proposer import BOProposer, BOSettings
+from dogbo.proposers.registry import get_proposer
+from scipy.stats import qmc
+
+
+def tiny_grid() -> GridTable:
+    # Three 2-D points; phi -20 (clipped to -10), 10, 90; metrics chosen so each column has its own range.
+    return GridTable(points=np.array([[0.0, 0.0], [1.0, 2.0], [2.0, 4.0]]), phi=np.array([-20.0, 10.0, 90.0]),
+                     metrics=np.array([[0.0, 1.0, 0.0, -1.0], [2.0, 1.5, 4.0, 0.0], [4.0, 3.0, 8.0, 1.0]]),
+                     lower=np.array([0.0, 0.0]), upper=np.array([2.0, 4.0]))
+
+
+def kernel_value(dim: int, a: np.ndarray, b: np.ndarray, lengthscale: tuple[float, ...], outputscale: float) -> float:
+    gp = gps.build_gp(np.zeros((1, dim)), np.zeros(1), gps.Hypers(lengthscale, outputscale, 0.01))
+    k = gp.covar_module(torch.tensor(a[None, :], dtype=gps.DTYPE), torch.tensor(b[None, :], dtype=gps.DTYPE))
+    return float(k.to_dense().detach()[0, 0])
+
+
+def synthetic(seed: int, n: int = 1024, d: int = 6) -> tuple[GridTable, np.ndarray]:
+    """phi is a bump around a hidden centre; controllers with phi > 40 "walk" and cost less the higher
+    their phi, the others "fall" (cost near 100). The best point is the one with the largest phi."""
+    pts = qmc.Sobol(d, seed=seed).random(n)
+    rng = np.random.default_rng(seed)
+    centre = rng.random(d)
+    phi = 100 * np.exp(-((pts - centre) ** 2).sum(1) / 0.15) + rng.normal(0, 1, n)
+    cost = np.where(phi > 40, 10 - phi / 10, 100 - phi / 20)
+    return GridTable(points=pts, phi=phi, metrics=np.stack([phi / 4] * 4, axis=1), lower=np.zeros(d),
+                     upper=np.ones(d)), cost
+
+
+def run_bo(kernel: str, grid: GridTable, cost: np.ndarray, seed: int, budget: int) -> list[int]:
+    proposer = get_proposer(kernel)
+    candidates, obs, rows = np.arange(len(cost)), [], []
+    for t in range(budget):
+        (p,) = proposer.propose(grid, candidates, obs, [], 1, np.random.default_rng([seed, t]))
+        rows.append(p.grid_index)
+        candidates = candidates[candidates != p.grid_index]
+        obs.append(Observation(p.grid_index, p.params, float(cost[p.grid_index]), None))
+    return rows
+
+
+# --------------------------------------------------------------------------------------------------- kernels
+
+def test_se_kernel_matches_the_formula():
+    a, b = np.array([0.1, 0.5, 0.9]), np.array([0.3, 0.2, 0.9])
+    ls, s2 = (0.2, 0.5, 1.0), 1.7
+    expected = s2 * math.exp(-((0.2 / 0.2) ** 2 + (0.3 / 0.5) ** 2) / 2)
+    assert kernel_value(3, a, b, ls, s2) == pytest.approx(expected, rel=1e-9)
+
+
+def test_se_features_are_the_parameters_normalized_by_the_safe_box():
+    g = tiny_grid()
+    obs = [Observation(None, [1.0, 1.0], 50.0, None)]
+    f = feats.build("se", g, obs)
+    assert np.allclose(f.grid, [[0, 0], [0.5, 0.5], [1, 1]])
+    assert np.allclose(f.train, [[0.5, 0.25]])  # off the grid: its own parameters, not the nearest row's
+
+
+def test_dog_kernel_is_se_on_scaled_phi():
+    g = tiny_grid()
+    f = feats.build("dog", g, [Observation(1, [1.0, 2.0], 90.0, None)])
+    # phi clipped at -10, then scaled by the grid's range -10..90.
+    assert np.allclose(f.grid[:, 0], [0.0, 0.2, 1.0]) and np.allclose(f.train, [[0.2]])
+    k = kernel_value(1, f.grid[1], f.grid[2], (0.2,), 1.0)
+    assert k == pytest.approx(math.exp(-((1.0 - 0.2) ** 2) / (2 * 0.2**2)), rel=1e-9)
+    # An off-grid trial takes the phi of its nearest row.
+    f2 = feats.build("dog", g, [Observation(None, [1.9, 3.7], 5.0, None)])
+    assert np.allclose(f2.train, [[1.0]])
+
+
+def test_dog_ard_features_are_the_per_metric_sums_each_scaled():
+    f = feats.build("dog_ard", tiny_grid(), [Observation(2, [2.0, 4.0], 1.0, None)])
+    assert np.allclose(f.grid, [[0, 0, 0, 0], [0.5, 0.25, 0.5, 0.5], [1, 1, 1, 1]])
+    a, b = f.grid[0], f.grid[1]
+    ls = (1.0, 0.5, 0.25, 2.0)
+    expected = math.exp(-sum((x - y) ** 2 / ell**2 for x, y, ell in zip(a, b, ls, strict=True)) / 2)
+    assert kernel_value(4, a, b, ls, 1.0) == pytest.approx(expected, rel=1e-9)
+
+
+def test_adjusted_kernel_equals_dog_without_robot_scores():
+    g = tiny_grid()
+    obs = [Observation(0, [0.0, 0.0], 99.0, None), Observation(2, [2.0, 4.0], 2.0, None)]
+    adj, dog = feats.build("dog_adjusted", g, obs), feats.build("dog", g, obs)
+    assert np.allclose(adj.grid[:, 1], 0.0)
+    for i in range(3):
+        for j in range(3):
+            assert kernel_value(2, adj.grid[i], adj.grid[j], (0.2,), 1.0) == pytest.approx(
+                kernel_value(1, dog.grid[i], dog.grid[j], (0.2,), 1.0), rel=1e-12)
+
+
+def test_adjusted_feature_is_the_mismatch_posterior_mean():
+    g = tiny_grid()
+    # The robot scored 40 where the simulator said 90: d = (90 - 40) / 100 = 0.5 in scaled units.
+    obs = [Observation(2, [2.0, 4.0], 3.0, 40.0)]
+    f = feats.build("dog_adjusted", g, obs)
+    assert f.info["mismatch"] == pytest.approx([0.5])
+    # Hand computation of the zero-mean GP's posterior mean: k(x, x2) / (k(x2, x2) + noise) * d.
+    ell = feats.MISMATCH_LENGTHSCALE_PER_SQRT_DIM * math.sqrt(2)
+    s2, noise = feats.MISMATCH_OUTPUTSCALE, feats.MISMATCH_NOISE
+    xn = np.array([[0, 0], [0.5, 0.5], [1, 1]])
+    for i in range(3):
+        k = s2 * math.exp(-((xn[i] - xn[2]) ** 2).sum() / (2 * ell**2))
+        assert f.grid[i, 1] == pytest.approx(k / (s2 + noise) * 0.5, rel=1e-6)
+    assert f.grid[2, 1] > f.grid[1, 1] > f.grid[0, 1] > 0
+
+
+# ------------------------------------------------------------------------------------------ the proposer
+
+@pytest.mark.parametrize("kernel", ["se", "dog", "dog_adjusted", "dog_ard", "random"])
+def test_never_repeats_and_stays_among_the_candidates(kernel):
+    grid, cost = synthetic(3, n=256)
+    inside = np.flatnonzero(np.all(grid.points[:, :2] <= 0.6, axis=1))  # a safe box on two parameters
+    rejected = set(inside[:5].tolist())
+    candidates = np.array([r for r in inside if r not in rejected])
+    proposer = get_proposer(kernel)
+    obs, seen = [], set()
+    for t in range(12):
+        (p,) = proposer.propose(grid, candidates, obs, [], 1, np.random.default_rng([1, t]))
+        assert p.grid_index in set(candidates.tolist()) and p.grid_index not in seen
+        assert p.grid_index not in rejected
+        assert np.all(np.asarray(p.params)[:2] <= 0.6)
+        seen.add(p.grid_index)
+        candidates = candidates[candidates != p.grid_index]
+        obs.append(Observation(p.grid_index, p.params, float(cost[p.grid_index]), None))
+
+
+def test_initial_points_are_random_then_bo_records_what_it_saw():
+    grid, cost = synthetic(0, n=256)
+    proposer = BOProposer(BOSettings(kernel="dog", initial_random=2))
+    cands = np.arange(256)
+    first = proposer.propose(grid, cands, [], [], 2, np.random.default_rng(0))
+    assert [p.origin for p in first] == ["random", "random"]
+    obs = [Observation(p.grid_index, p.params, float(cost[p.grid_index]), None) for p in first]
+    (p,) = proposer.propose(grid, cands[~np.isin(cands, [q.grid_index for q in first])], obs, [], 1,
+                            np.random.default_rng(1))
+    assert p.origin == "bo"
+    seen = p.seen
+    assert seen["kernel"] == "dog" and seen["acquisition"] == "log_ei" and seen["observations"] == 2
+    assert seen["phi_sim"] == pytest.approx(float(grid.phi[p.grid_index]))
+    assert seen["candidates"] == 254 and math.isfinite(seen["value"]) and seen["std"] > 0
+    assert seen["best_cost"] == pytest.approx(min(o.cost for o in obs))
+
+
+def test_same_seed_same_proposals_and_ucb_differs_from_ei():
+    grid, cost = synthetic(1, n=512)
+    a = run_bo("dog", grid, cost, seed=5, budget=8)
+    assert a == run_bo("dog", grid, cost, seed=5, budget=8)
+    cands = np.arange(512)
+    obs = [Observation(int(r), grid.points[r].tolist(), float(cost[r]), None) for r in a[:4]]
+    left = cands[~np.isin(cands, a[:4])]
+    ei = BOProposer(BOSettings(kernel="se", acquisition="log_ei")).propose(grid, left, obs, [], 1,
+                                                                         np.random.default_rng(0))[0]
+    ucb = BOProposer(BOSettings(kernel="se", acquisition="ucb")).propose(grid, left, obs, [], 1,
+                                                                       np.random.default_rng(0))[0]
+    assert ucb.seen["acquisition"] == "ucb"
+    # UCB (beta = 1) scores the mean minus one standard deviation; check it against the posterior.
+    assert ucb.seen["value"] == pytest.approx(-(ucb.seen["mean"] - ucb.seen["std"]) / np.std(
+        [o.cost for o in obs]) + np.mean([o.cost for o in obs]) / np.std([o.cost for o in obs]), rel=1e-6)
+    assert ei.seen["acquisition"] == "log_ei"
+
+
+def test_batches_account_for_pending_points():
+    grid, cost = synthetic(2, n=512)
+    rows = run_bo("dog", grid, cost, seed=0, budget=4)
+    obs = [Observation(int(r), grid.points[r].tolist(), float(cost[r]), None) for r in rows]
+    cands = np.setdiff1d(np.arange(512), rows)
+    proposer = BOProposer(BOSettings(kernel="dog"))
+    batch = proposer.propose(grid, cands, obs, [], 3, np.random.default_rng(0))
+    assert len({p.grid_index for p in batch}) == 3 and [p.origin for p in batch] == ["bo"] * 3
+    assert [p.seen["pending"] for p in batch] == [0, 1, 2]
+    # The first of a batch is what a single proposal picks; a pending trial changes the next pick.
+    (single,) = proposer.propose(grid, cands, obs, [], 1, np.random.default_rng(0))
+    assert single.grid_index == batch[0].grid_index
+    rest = cands[cands != single.grid_index]
+    (after_pending,) = proposer.propose(grid, rest, obs, [single.grid_index], 1, np.random.default_rng(0))
+    assert after_pending.grid_index == batch[1].grid_index
+
+
+def test_hyperparameters_follow_the_policy():
+    grid, cost = synthetic(0)
+    order = np.argsort(grid.phi)
+    rows = [int(order[0]), int(order[1]), int(order[-1])]  # two falls and the best walker
+    obs = [Observation(r, grid.points[r].tolist(), float(cost[r]), None) for r in rows]
+    assert np.ptp([o.cost for o in obs]) > 50  # the gate opens once something walked
+    cands = np.setdiff1d(np.arange(1024), rows)
+    falls = obs[:2]
+
+    def seen(policy: str, observations: list[Observation]) -> dict:
+        return BOProposer(BOSettings(kernel="dog", hyper_policy=policy)).propose(
+            grid, cands, observations, [], 1, np.random.default_rng(0))[0].seen
+
+    fixed = seen("fixed", obs)
+    assert not fixed["fitted"] and fixed["hypers"]["lengthscale"] == pytest.approx([0.2])
+    assert seen("gated", obs)["fitted"] and seen("gated", obs)["hypers"] != fixed["hypers"]
+    assert not seen("gated", falls)["fitted"]  # two falls: costs span less than 50
+    assert seen("learned", falls)["fitted"]
+
+
+def test_dog_finds_the_optimum_in_fewer_trials_than_se():
+    budget, trials = 20, {"dog": [], "se": []}
+    for seed in range(4):
+        grid, cost = synthetic(seed)
+        best = int(np.argmin(cost))
+        for kernel in trials:
+            rows = run_bo(kernel, grid, cost, seed, budget)
+            trials[kernel].append(rows.index(best) + 1 if best in rows else budget + 1)
+    assert all(t <= 10 for t in trials["dog"]), trials
+    assert np.mean(trials["dog"]) < np.mean(trials["se"]) - 5, trials
