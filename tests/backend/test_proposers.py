@@ -8,6 +8,8 @@ import math
 import numpy as np
 import pytest
 import torch
+from botorch.acquisition import LogExpectedImprovement
+from dogbo.proposers import acquisition
 from dogbo.proposers import features as feats
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation
@@ -115,6 +117,21 @@ def test_adjusted_feature_is_the_mismatch_posterior_mean():
         k = s2 * math.exp(-((xn[i] - xn[2]) ** 2).sum() / (2 * ell**2))
         assert f.grid[i, 1] == pytest.approx(k / (s2 + noise) * 0.5, rel=1e-6)
     assert f.grid[2, 1] > f.grid[1, 1] > f.grid[0, 1] > 0
+
+
+def test_posterior_and_log_ei_match_botorch():
+    rng = np.random.default_rng(0)
+    gp = gps.build_gp(rng.random((15, 2)), rng.normal(size=15), gps.Hypers((0.3, 0.5), 1.3, 0.02, 0.1))
+    x = np.vstack([rng.random((200, 2)), 5 * rng.random((5, 2))])  # some far from the data
+    mean, std = gps.posterior(gp, x)
+    with torch.no_grad():
+        post = gp.posterior(torch.tensor(x).unsqueeze(1))
+        assert np.allclose(post.mean.reshape(-1).numpy(), mean, atol=1e-10)
+        assert np.allclose(post.variance.sqrt().reshape(-1).numpy(), std, atol=1e-10)
+        for best in (0.5, -1.5, -8.0):  # down to log-EI of about -6000, where EI itself underflows
+            ref = LogExpectedImprovement(gp, best_f=best, maximize=False)(torch.tensor(x).unsqueeze(1)).numpy()
+            assert np.allclose(acquisition.log_ei(mean, std, best), ref, rtol=1e-9, atol=1e-8)
+    assert np.allclose(acquisition.ucb(mean, std, 4.0), -(mean - 2 * std))
 
 
 # ------------------------------------------------------------------------------------------ the proposer

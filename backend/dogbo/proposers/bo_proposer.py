@@ -16,9 +16,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import torch
-from botorch.acquisition import LogExpectedImprovement, UpperConfidenceBound
 
+from dogbo.proposers import acquisition
 from dogbo.proposers import features as feats
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal
@@ -32,7 +31,6 @@ HYPER_POLICIES = ("fixed", "learned", "gated")
 DEFAULT_LENGTHSCALE = {"se": 0.5, "dog": 0.2, "dog_adjusted": 0.2, "dog_ard": 0.3}
 DEFAULT_OUTPUTSCALE = 1.0
 DEFAULT_NOISE = 0.01
-ACQ_CHUNK = 65536
 TIE_TOLERANCE = 1e-9
 
 
@@ -143,14 +141,7 @@ class BOProposer:
         return made
 
     def _acquisition(self, gp: object, x: np.ndarray, best_f: float) -> np.ndarray:
-        s = self.settings
-        if s.acquisition == "log_ei":
-            acq = LogExpectedImprovement(gp, best_f=best_f, maximize=False)
-        else:
-            acq = UpperConfidenceBound(gp, beta=s.ucb_beta, maximize=False)
-        out = []
-        with torch.no_grad():
-            for start in range(0, len(x), ACQ_CHUNK):
-                xt = torch.as_tensor(x[start:start + ACQ_CHUNK], dtype=gps.DTYPE).unsqueeze(1)
-                out.append(acq(xt).numpy())
-        return np.concatenate(out)
+        mean, std = gps.posterior(gp, x)
+        if self.settings.acquisition == "log_ei":
+            return acquisition.log_ei(mean, std, best_f)
+        return acquisition.ucb(mean, std, self.settings.ucb_beta)

@@ -17,6 +17,9 @@ from gpytorch.means import ConstantMean, ZeroMean
 from gpytorch.mlls import ExactMarginalLogLikelihood
 
 DTYPE = torch.float64
+# The GPs here hold tens of points: torch's intra-op threads only add contention with the simulation
+# workers and the web server (a 20-point fit takes 3x longer with two threads on a busy 2-core machine).
+torch.set_num_threads(1)
 # Bounds that keep a fit on a handful of points sane: features live in about [0, 1].
 LENGTHSCALE_BOUNDS = (0.01, 5.0)
 OUTPUTSCALE_BOUNDS = (1e-3, 20.0)
@@ -92,7 +95,9 @@ def fit(gp: SingleTaskGP) -> str | None:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            fit_gpytorch_mll(mll)
+            # One attempt: BoTorch's retries restart from random draws, which would make proposals depend
+            # on the global torch seed.
+            fit_gpytorch_mll(mll, max_attempts=1)
     except Exception as exc:  # a failed fit must not stop a proposal: keep the previous values
         set_hypers(gp, before)
         gp.eval()
@@ -101,14 +106,29 @@ def fit(gp: SingleTaskGP) -> str | None:
     return None
 
 
-def posterior(gp: SingleTaskGP, x: np.ndarray, chunk: int = 65536) -> tuple[np.ndarray, np.ndarray]:
-    """Posterior mean and standard deviation of the latent function at ``x`` (m, f)."""
+def posterior(gp: SingleTaskGP, x: np.ndarray, chunk: int = 131072) -> tuple[np.ndarray, np.ndarray]:
+    """Posterior mean and standard deviation of the latent function at each row of ``x`` (m, f), each
+    point on its own (no joint covariance). Computed from the GP's Cholesky factor directly: BoTorch's
+    batched posterior costs about 5 us per point, too slow for a 250,000-point grid every proposal."""
+    h = hypers_of(gp)
+    x_train = gp.train_inputs[0].detach().numpy()
+    y_train = gp.train_targets.detach().numpy()
+    ls = np.asarray(h.lengthscale)
+    k_train = _se(x_train / ls, x_train / ls, h.outputscale) + h.noise * np.eye(len(x_train))
+    chol = np.linalg.cholesky(k_train)
+    alpha = np.linalg.solve(chol.T, np.linalg.solve(chol, y_train - h.mean))
     means, stds = [], []
-    with torch.no_grad():
-        for start in range(0, len(x), chunk):
-            post = gp.posterior(_tensor(x[start:start + chunk]))
-            means.append(post.mean.reshape(-1).numpy())
-            stds.append(post.variance.clamp_min(0).sqrt().reshape(-1).numpy())
+    for start in range(0, len(x), chunk):
+        k_star = _se(np.asarray(x[start:start + chunk], dtype=float) / ls, x_train / ls, h.outputscale)
+        v = np.linalg.solve(chol, k_star.T)
+        means.append(h.mean + k_star @ alpha)
+        stds.append(np.sqrt(np.maximum(h.outputscale - np.einsum("ij,ij->j", v, v), 1e-12)))
     if not means:
         return np.empty(0), np.empty(0)
     return np.concatenate(means), np.concatenate(stds)
+
+
+def _se(a: np.ndarray, b: np.ndarray, outputscale: float) -> np.ndarray:
+    """s^2 exp(-|a - b|^2 / 2) between rows of already length-scaled inputs."""
+    d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+    return outputscale * np.exp(-0.5 * np.maximum(d2, 0.0))
