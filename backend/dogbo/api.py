@@ -6,6 +6,8 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
 import anyio
+from dogbo_sim.profiles import NAMED_PROFILES
+from dogbo_sim.spaces import SPACES
 from fastapi import APIRouter, FastAPI
 
 from dogbo.auth.router import router as auth_router
@@ -16,8 +18,11 @@ from dogbo.grids.router import router as grids_router
 from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.router import router as jobs_router
 from dogbo.jobs.service import Jobs
+from dogbo.proposers.registry import KERNELS
 from dogbo.studies.router import router as studies_router
 from dogbo.trials.router import router as trials_router
+from dogbo.viewer import ViewerHolder
+from dogbo.web import mount_frontend
 
 API_PREFIX = "/api/v1"
 
@@ -31,11 +36,13 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         dispatcher = await anyio.to_thread.run_sync(Dispatcher, settings, app.state.db)
         app.state.jobs = Jobs(dispatcher)
         app.state.resumed = await anyio.to_thread.run_sync(app.state.jobs.resume)
+        app.state.viewer = ViewerHolder(settings.viewer_host, settings.viewer_port)
         if on_ready:
             on_ready(app)
         try:
             yield
         finally:
+            await anyio.to_thread.run_sync(app.state.viewer.close)
             await anyio.to_thread.run_sync(dispatcher.close)
             app.state.db.dispose()
 
@@ -49,8 +56,16 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     def health() -> dict:
         return {"status": "ok"}
 
+    @api.get("/spaces", tags=["meta"])
+    def spaces() -> dict:
+        """The controller spaces (names, bounds, hand-tuned defaults) and the named speed profiles."""
+        return {"spaces": {name: {"names": sp.names, "lower": list(sp.lower), "upper": list(sp.upper),
+                                  "defaults": sp.defaults} for name, sp in SPACES.items()},
+                "profiles": NAMED_PROFILES, "kernels": list(KERNELS)}
+
     for router in (studies_router, trials_router, grids_router, jobs_router):
         api.include_router(router)
     app.include_router(api)
     app.include_router(auth_router)
+    mount_frontend(app)
     return app

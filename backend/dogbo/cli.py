@@ -145,6 +145,7 @@ def serve(
     scheduler: Annotated[str | None, typer.Option(help="tcp://host:port of a Dask scheduler; default: local")] = None,
     workers: Annotated[int | None, typer.Option(help="local worker processes (default: one per core)")] = None,
     demo: Annotated[bool, typer.Option(help="create the demo study and run its stand-in robot")] = True,
+    viewer_port: Annotated[int | None, typer.Option(help="port of the 3-D view (viser; default 8080)")] = None,
 ) -> None:
     """Run migrations, start the simulation workers, and serve the API and UI."""
     import uvicorn
@@ -152,7 +153,8 @@ def serve(
     from dogbo.api import create_app
     from dogbo.server import start_demo
 
-    settings = _settings(data_dir, host=host, port=port, scheduler=scheduler, n_workers=workers)
+    settings = _settings(data_dir, host=host, port=port, scheduler=scheduler, n_workers=workers,
+                         viewer_port=viewer_port)
     base_url = f"http://{host}:{port}"
 
     def ready(application) -> None:  # type: ignore[no-untyped-def]

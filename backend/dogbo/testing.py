@@ -59,7 +59,8 @@ class RunningServer:
 def start_server(data_dir: Path, workers: int = 2, chunk_size: int = 50, timeout: float = 90.0,
                  extra_env: dict[str, str] | None = None) -> RunningServer:
     port = free_port()
-    env = {**os.environ, "DOGBO_CHUNK_SIZE": str(chunk_size), "PYTHONUNBUFFERED": "1", **(extra_env or {})}
+    env = {**os.environ, "DOGBO_CHUNK_SIZE": str(chunk_size), "DOGBO_VIEWER_PORT": str(free_port()),
+           "PYTHONUNBUFFERED": "1", **(extra_env or {})}
     log_path = data_dir.parent / f"server-{port}.log"
     log_file = open(log_path, "w")  # noqa: SIM115 - lives as long as the server
     proc = subprocess.Popen(

@@ -41,6 +41,22 @@ def create_token(body: TokenCreate, session: SessionDep, who: Operator) -> Token
     return TokenIssued(name=body.name, role=body.role, token=issue_token(session, body.name, body.role))
 
 
+class LoginLink(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(min_length=1, max_length=200, description="who signs in with it, e.g. tablet at the robot")
+    role: Role = "operator"
+
+
+class LoginLinkIssued(BaseModel):
+    path: str = Field(description="open it once in the browser to sign in: /login?token=...")
+
+
+@router.post("/api/v1/login-links", status_code=201)
+def create_login_link(body: LoginLink, session: SessionDep, who: Operator) -> LoginLinkIssued:
+    """A one-time sign-in link for another browser (a tablet at the robot, a colleague)."""
+    return LoginLinkIssued(path=f"/login?token={issue_token(session, body.name, body.role, kind='login')}")
+
+
 @router.get("/api/v1/me")
 def me(who: Viewer) -> WhoAmI:
     return WhoAmI(name=who.name, role=who.role)

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request
+from pydantic import BaseModel
 
 from dogbo.deps import Operator, SessionDep, SettingsDep, Viewer
 from dogbo.studies import service
@@ -32,3 +33,14 @@ def get_study(study_id: int, session: SessionDep, _: Viewer) -> StudyOut:
 def set_status(study_id: int, body: StudyStatusChange, session: SessionDep, who: Operator) -> StudyOut:
     study = service.set_status(session, service.get_study(session, study_id), body.status, body.version, who.name)
     return service.study_out(session, study)
+
+
+class Revision(BaseModel):
+    revision: str
+
+
+@router.get("/{study_id}/revision")
+def revision(study_id: int, session: SessionDep, _: Viewer) -> Revision:
+    """A cheap token that changes whenever anything the study page shows changes (a trial move, a note, a
+    preview or grid chunk finishing): browsers poll it and reload only when it differs."""
+    return Revision(revision=service.revision(session, service.get_study(session, study_id)))

@@ -7,10 +7,11 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from dogbo.audit.models import AuditEntry
 from dogbo.audit.service import record
 from dogbo.core.errors import conflict, invalid, not_found
 from dogbo.grids import service as grids
-from dogbo.grids.models import Grid
+from dogbo.grids.models import Grid, GridChunk
 from dogbo.studies.models import Study
 from dogbo.studies.schemas import StudyCreate, StudyOut
 from dogbo.trials.models import Trial
@@ -72,3 +73,15 @@ def set_status(session: Session, study: Study, status: str, version: int, actor:
     study.status, study.version = status, study.version + 1
     record(session, actor, "study", study.id, "status", before={"status": before}, after={"status": status})
     return study
+
+
+def revision(session: Session, study: Study) -> str:
+    last_change = session.scalar(select(func.max(AuditEntry.id))) or 0
+    previews = session.scalar(select(func.count()).where(Trial.study_id == study.id,
+                                                         Trial.preview_status.in_(("done", "failed")))) or 0
+    chunks, grid_status = 0, ""
+    if study.grid_id is not None:
+        chunks = session.scalar(select(func.count()).where(
+            GridChunk.grid_id == study.grid_id, GridChunk.status.in_(("done", "failed")))) or 0
+        grid_status = session.scalar(select(Grid.status).where(Grid.id == study.grid_id))
+    return f"{last_change}.{previews}.{chunks}.{grid_status}.{study.version}"

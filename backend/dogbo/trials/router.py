@@ -4,12 +4,14 @@ import json
 from pathlib import Path
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, Query, Request, UploadFile
+from dogbo_sim.contract import JobResult
+from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
+from pydantic import BaseModel, Field
 
 from dogbo.core.errors import ServiceError
 from dogbo.deps import Operator, Runner, SessionDep, SettingsDep, Viewer
 from dogbo.studies.service import get_study
-from dogbo.trials import service
+from dogbo.trials import export, service
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
     AbortAction,
@@ -38,6 +40,38 @@ def list_trials(study_id: int, session: SessionDep, _: Viewer,
     get_study(session, study_id)
     total, trials = service.list_trials(session, study_id, status, limit, offset, order)
     return TrialPage(total=total, items=[service.trial_out(session, t) for t in trials])
+
+
+@router.get("/studies/{study_id}/export", response_class=Response,
+            responses={200: {"content": {"text/csv": {}, "application/json": {}}}})
+def export_trials(study_id: int, session: SessionDep, _: Viewer,
+                  format: str = Query("csv", pattern="^(csv|json)$", description="csv or json")) -> Response:
+    """Every trial of the study: CSV (a column per parameter) or JSON (the full records)."""
+    study = get_study(session, study_id)
+    name = f"study_{study.id}_trials.{format}"
+    headers = {"Content-Disposition": f'attachment; filename="{name}"'}
+    if format == "csv":
+        return Response(export.as_csv(session, study), media_type="text/csv", headers=headers)
+    return Response(export.as_json(session, study, service.trial_out), media_type="application/json",
+                    headers=headers)
+
+
+class ViewerOut(BaseModel):
+    url: str = Field(description="the 3-D view (viser), now showing this trial")
+
+
+@router.post("/trials/{trial_id}/viewer")
+def open_viewer(trial_id: int, session: SessionDep, _: Viewer, request: Request, settings: SettingsDep) -> ViewerOut:
+    """Load the trial's simulated preview into the 3-D view and return where to open it."""
+    trial = service.get_trial(session, trial_id)
+    if trial.preview_status != "done" or not trial.preview_path:
+        raise ServiceError(409, f"trial {trial_id} has no finished preview yet (preview {trial.preview_status})")
+    trajectory = JobResult.model_validate_json(Path(trial.preview_path).read_text()).trajectory
+    if trajectory is None:
+        raise ServiceError(409, f"the preview of trial {trial_id} kept no trajectory")
+    viewer = request.app.state.viewer.get()
+    viewer.load(f"Trial {trial.number} of study {trial.study_id}: simulated preview", trajectory)
+    return ViewerOut(url=f"http://{settings.viewer_host}:{viewer.port}")
 
 
 @router.post("/studies/{study_id}/proposals", status_code=201)

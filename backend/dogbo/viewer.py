@@ -1,0 +1,124 @@
+"""The 3-D view: a viser server in the service's process that replays a trial's simulated gait.
+
+The robot is the simulator's own URDF (``dogbo_sim.robot_model``); a replay frame sets every joint of it,
+the planar base included (slider_x, slider_z, pitch), so what is drawn is exactly what was simulated. The
+operator plays, pauses, scrubs and changes the speed in viser's panel; the ground grid and the boom's path
+(the line the robot walks along) are drawn with it.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import viser
+from dogbo_sim.contract import Trajectory
+from dogbo_sim.robot_model import RobotParams, urdf_path
+from viser.extras import ViserUrdf
+
+SPEEDS = ("0.25", "0.5", "1", "2")
+# Frame columns (dogbo_sim.contract.Trajectory) that drive each URDF joint.
+JOINT_COLUMNS = {"slider_x": "x", "slider_z": "z", "pitch": "pitch", "hip_0": "hip_0", "knee_0": "knee_0",
+                 "hip_1": "hip_1", "knee_1": "knee_1"}
+
+
+class ReplayViewer:
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080) -> None:
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.server.scene.set_up_direction("+z")
+        self.robot = ViserUrdf(self.server, urdf_path(RobotParams()), root_node_name="/robot")
+        self.joint_names = list(self.robot.get_actuated_joint_names())
+        self.server.scene.add_grid("/ground", width=60.0, height=4.0, position=(25.0, 0.0, 0.0), cell_size=0.5)
+        self._lock = threading.Lock()
+        self.trajectory: Trajectory | None = None
+        self.label = ""
+        gui = self.server.gui
+        self.title = gui.add_markdown("No trial loaded.")
+        self.playing = gui.add_checkbox("Play", initial_value=False)
+        self.frame = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0)
+        self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1")
+        self.frame.on_update(lambda _: self.show_frame(int(self.frame.value)))
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._play_loop, name="dogbo-viewer", daemon=True)
+        self._thread.start()
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def load(self, label: str, trajectory: Trajectory) -> None:
+        """Show a trial: its frames, the boom path it walks along, and its first frame."""
+        with self._lock:
+            self.trajectory, self.label = trajectory, label
+            n = len(trajectory.frames)
+            self.frame.max = max(1, n - 1)
+            self.frame.value = 0
+            self.title.content = f"**{label}**: {n} frames at {trajectory.hz:g} Hz"
+            xs = [f[trajectory.columns.index("x")] for f in trajectory.frames]
+            x0, x1 = (min(xs) - 1.0, max(xs) + 1.0) if xs else (-1.0, 1.0)
+            self.server.scene.add_line_segments("/boom_path", points=np.array([[[x0, 0.0, 0.002], [x1, 0.0, 0.002]]]),
+                                                colors=(200, 120, 40), line_width=3.0)
+        self.show_frame(0)
+
+    def config(self, index: int) -> np.ndarray:
+        """The joint configuration of frame ``index``, in the URDF's actuated-joint order."""
+        assert self.trajectory is not None
+        frame = self.trajectory.frames[index]
+        cols = self.trajectory.columns
+        return np.array([frame[cols.index(JOINT_COLUMNS[name])] for name in self.joint_names])
+
+    def show_frame(self, index: int) -> np.ndarray | None:
+        with self._lock:
+            if self.trajectory is None or not self.trajectory.frames:
+                return None
+            index = int(np.clip(index, 0, len(self.trajectory.frames) - 1))
+            cfg = self.config(index)
+            self.robot.update_cfg(cfg)
+            self.shown = index
+            return cfg
+
+    def _play_loop(self) -> None:
+        while not self._stop.is_set():
+            traj = self.trajectory
+            if traj is None or not self.playing.value:
+                time.sleep(0.05)
+                continue
+            dt = 1.0 / (traj.hz * float(self.speed.value))
+            nxt = int(self.frame.value) + 1
+            if nxt >= len(traj.frames):
+                nxt = 0
+            self.frame.value = nxt  # its on_update shows the frame
+            time.sleep(dt)
+
+    def joint_transforms(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """What the scene shows now: each joint's child-link frame as (position, wxyz) relative to its
+        parent, keyed by joint name."""
+        handles = self.robot._joint_frames  # viser keeps one frame per joint, in the URDF's joint order
+        joints = self.robot._urdf.joint_map
+        return {name: (np.asarray(h.position), np.asarray(h.wxyz)) for name, h in zip(joints, handles, strict=True)}
+
+    def close(self) -> None:
+        self._stop.set()
+        self.server.stop()
+
+
+class ViewerHolder:
+    """Starts the viewer on first use (it costs a port and a thread), and stops it with the service."""
+
+    def __init__(self, host: str, port: int) -> None:
+        self.host, self.port = host, port
+        self._viewer: ReplayViewer | None = None
+        self._lock = threading.Lock()
+
+    def get(self) -> ReplayViewer:
+        with self._lock:
+            if self._viewer is None:
+                self._viewer = ReplayViewer(self.host, self.port)
+            return self._viewer
+
+    def close(self) -> None:
+        with self._lock:
+            if self._viewer is not None:
+                self._viewer.close()
+                self._viewer = None

@@ -1,0 +1,192 @@
+// The REST API as the UI uses it: typed records and one fetch wrapper that turns errors into messages.
+
+export interface Study {
+  id: number;
+  name: string;
+  space: string;
+  parameter_names: string[];
+  safe_lower: number[];
+  safe_upper: number[];
+  profile: string;
+  seconds: number;
+  cost_kind: string;
+  kernel: string;
+  acquisition: string;
+  hyper_policy: string;
+  hyper_threshold: number;
+  initial_random: number;
+  seed: number;
+  grid_id: number | null;
+  robot: { kind: string; variant?: Record<string, unknown> };
+  trial_budget: number;
+  status: string;
+  version: number;
+  trial_counts: Record<string, number>;
+  best_cost: number | null;
+}
+
+export interface Preview {
+  walked?: boolean;
+  fell?: boolean;
+  x_fall?: number | null;
+  distance?: number;
+  duration?: number;
+  steps?: number;
+  step_speeds?: number[];
+  target_speeds?: number[];
+  phi?: number;
+  cost?: number;
+  error?: string;
+}
+
+export interface Trial {
+  id: number;
+  study_id: number;
+  number: number;
+  params: number[];
+  grid_index: number | null;
+  origin: string;
+  status: string;
+  proposal: Record<string, unknown> & { mean?: number; std?: number; phi_sim?: number; kernel?: string };
+  preview_status: string;
+  preview: Preview | null;
+  fell: boolean | null;
+  x_fall: number | null;
+  step_speeds: number[] | null;
+  cost: number | null;
+  phi_hw: number | null;
+  phi_hw_comparable: number | null;
+  result_source: string | null;
+  reason: string | null;
+  abort_outcome: string | null;
+  notes: string;
+  notes_version: number;
+  operator: string | null;
+  approved_by: string | null;
+  created_at: string;
+  version: number;
+}
+
+export interface TrialPage {
+  total: number;
+  items: Trial[];
+}
+
+export interface Grid {
+  id: number;
+  space: string;
+  size: number;
+  seconds: number;
+  status: string;
+  progress: { chunks_total: number; chunks_done: number; chunks_failed: number; points_done: number; fraction: number };
+  failures: string[];
+}
+
+export interface GridPoints {
+  indices: number[];
+  params: number[][];
+  phi: number[];
+  cost: number[];
+  fell: boolean[];
+}
+
+export interface SpaceInfo {
+  names: string[];
+  lower: number[];
+  upper: number[];
+  defaults: number[];
+}
+
+export class ApiError extends Error {
+  constructor(
+    public status: number,
+    message: string,
+    public detail: Record<string, unknown> = {},
+  ) {
+    super(message);
+  }
+}
+
+const TOKEN_KEY = "dogbo.token";
+
+export function setToken(token: string | null): void {
+  if (token) sessionStorage.setItem(TOKEN_KEY, token);
+  else sessionStorage.removeItem(TOKEN_KEY);
+}
+
+export async function request<T>(method: string, path: string, body?: unknown): Promise<T> {
+  const headers: Record<string, string> = {};
+  const token = sessionStorage.getItem(TOKEN_KEY);
+  if (token) headers["Authorization"] = `Bearer ${token}`;
+  let payload: BodyInit | undefined;
+  if (body instanceof FormData) payload = body;
+  else if (body !== undefined) {
+    headers["Content-Type"] = "application/json";
+    payload = JSON.stringify(body);
+  }
+  let res: Response;
+  try {
+    res = await fetch(`/api/v1${path}`, { method, headers, body: payload, credentials: "same-origin" });
+  } catch {
+    throw new ApiError(0, "the server cannot be reached; is `dogbo serve` running?");
+  }
+  const text = await res.text();
+  const data = text ? safeJson(text) : null;
+  if (!res.ok) {
+    const detail = (data && typeof data === "object" ? data : {}) as Record<string, unknown>;
+    const message = typeof detail.error === "string" ? detail.error : `${res.status} ${res.statusText}`;
+    throw new ApiError(res.status, message, detail);
+  }
+  return data as T;
+}
+
+function safeJson(text: string): unknown {
+  try {
+    return JSON.parse(text);
+  } catch {
+    return { error: text.slice(0, 300) };
+  }
+}
+
+export const api = {
+  me: () => request<{ name: string; role: string }>("GET", "/me"),
+  studies: () => request<Study[]>("GET", "/studies"),
+  study: (id: number) => request<Study>("GET", `/studies/${id}`),
+  createStudy: (spec: unknown) => request<Study>("POST", "/studies", spec),
+  setStudyStatus: (id: number, status: string, version: number) =>
+    request<Study>("POST", `/studies/${id}/status`, { status, version }),
+  revision: (id: number) => request<{ revision: string }>("GET", `/studies/${id}/revision`),
+  trials: (id: number, q: { status?: string; order?: string; limit?: number; offset?: number }) => {
+    const p = new URLSearchParams();
+    if (q.status) p.set("status", q.status);
+    p.set("order", q.order ?? "number");
+    p.set("limit", String(q.limit ?? 50));
+    p.set("offset", String(q.offset ?? 0));
+    return request<TrialPage>("GET", `/studies/${id}/trials?${p}`);
+  },
+  allTrials: (id: number) => request<Trial[]>("GET", `/studies/${id}/export?format=json`),
+  propose: (id: number, count = 1) => request<Trial[]>("POST", `/studies/${id}/proposals`, { count }),
+  trial: (id: number) => request<Trial>("GET", `/trials/${id}`),
+  preview: (id: number) => request<Record<string, unknown>>("GET", `/trials/${id}/preview`),
+  approve: (t: Trial) => request<Trial>("POST", `/trials/${t.id}/approve`, { version: t.version }),
+  reject: (t: Trial, reason: string) => request<Trial>("POST", `/trials/${t.id}/reject`, { version: t.version, reason }),
+  start: (t: Trial) => request<Trial>("POST", `/trials/${t.id}/start`, { version: t.version }),
+  abort: (t: Trial, reason: string, outcome: string, x_fall: number | null) =>
+    request<Trial>("POST", `/trials/${t.id}/abort`, { version: t.version, reason, outcome, x_fall }),
+  postResult: (t: Trial, body: Record<string, unknown>) =>
+    request<Trial>("POST", `/trials/${t.id}/result`, { version: t.version, ...body }),
+  postLog: (t: Trial, file: File) => {
+    const form = new FormData();
+    form.set("version", String(t.version));
+    form.set("file", file);
+    return request<Trial>("POST", `/trials/${t.id}/result/log`, form);
+  },
+  notes: (t: Trial, notes: string, notesVersion: number) =>
+    request<Trial>("PATCH", `/trials/${t.id}/notes`, { notes, notes_version: notesVersion }),
+  grid: (id: number) => request<Grid>("GET", `/grids/${id}`),
+  grids: () => request<Grid[]>("GET", "/grids"),
+  gridPoints: (id: number, limit = 5000) => request<GridPoints>("GET", `/grids/${id}/points?limit=${limit}`),
+  jobs: () => request<Record<string, unknown>>("GET", "/jobs"),
+  meta: () => request<{ spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[] }>("GET", "/spaces"),
+  loginLink: (name: string) => request<{ path: string }>("POST", "/login-links", { name, role: "operator" }),
+};

@@ -1,0 +1,121 @@
+// The studies list and the create-study form.
+
+import { type SpaceInfo, type Study, api } from "../api";
+import { act, errorText, fmt, h } from "../ui";
+
+export async function renderStudies(root: HTMLElement): Promise<void> {
+  const [studies, meta, grids] = await Promise.all([api.studies(), api.meta(), api.grids()]);
+  root.append(h("h1", {}, "Studies"), studiesTable(studies), createForm(meta, grids));
+}
+
+function studiesTable(studies: Study[]): HTMLElement {
+  if (!studies.length) return h("p", { class: "muted" }, "No studies yet: create one below.");
+  const rows = studies.map((s) => {
+    const counts = Object.entries(s.trial_counts).map(([k, v]) => `${v} ${k}`).join(", ") || "no trials";
+    return h(
+      "tr",
+      {},
+      h("td", {}, h("a", { href: `#/studies/${s.id}` }, s.name)),
+      h("td", {}, s.space),
+      h("td", {}, s.kernel),
+      h("td", {}, h("span", { class: `badge ${s.status}` }, s.status)),
+      h("td", {}, counts),
+      h("td", { class: "num" }, fmt(s.best_cost)),
+    );
+  });
+  return h(
+    "table",
+    { class: "table", id: "studies" },
+    h("thead", {}, h("tr", {}, ...["study", "space", "kernel", "status", "trials", "best cost"].map((c) => h("th", {}, c)))),
+    h("tbody", {}, ...rows),
+  );
+}
+
+function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[] },
+                    grids: { id: number; space: string; size: number; status: string }[]): HTMLElement {
+  const spaceNames = Object.keys(meta.spaces);
+  const field = (label: string, input: HTMLElement, hint?: string) => {
+    input.id = `new-${input.getAttribute("name")}`;
+    return h("div", { class: "field" }, h("label", { for: input.id }, label), input, hint ? h("small", { class: "muted" }, hint) : null);
+  };
+  const name = h("input", { name: "name", required: true, placeholder: "e.g. 5-D, new feet" });
+  const space = h("select", { name: "space" }, ...spaceNames.map((s) => h("option", { value: s }, s)));
+  const profile = h("input", { name: "profile", value: "paper5d", list: "profiles" });
+  const profiles = h("datalist", { id: "profiles" }, ...Object.entries(meta.profiles).map(([k, v]) => h("option", { value: k }, v)));
+  const seconds = h("input", { name: "seconds", type: "number", value: "30", min: "1", max: "120", step: "any" });
+  const cost = h("select", { name: "cost_kind" }, h("option", { value: "hardware" }, "hardware (eq. 1)"), h("option", { value: "simulation" }, "simulation (eq. 2)"));
+  const kernel = h("select", { name: "kernel" }, ...meta.kernels.map((k) => h("option", { value: k, selected: k === "dog" }, k)));
+  const acquisition = h("select", { name: "acquisition" }, h("option", { value: "log_ei" }, "log-EI"), h("option", { value: "ucb" }, "UCB"));
+  const hyper = h("select", { name: "hyper_policy" }, ...["gated", "learned", "fixed"].map((p) => h("option", { value: p }, p)));
+  const initial = h("input", { name: "initial_random", type: "number", value: "2", min: "0" });
+  const budget = h("input", { name: "trial_budget", type: "number", value: "20", min: "1" });
+  const seed = h("input", { name: "seed", type: "number", value: "0", min: "0" });
+  const gridChoice = h("select", { name: "grid_choice" });
+  const gridSize = h("input", { name: "grid_size", type: "number", value: "1000", min: "1" });
+  const gridSeconds = h("input", { name: "grid_seconds", type: "number", value: "3.5", step: "any", min: "0.1" });
+  const robot = h("select", { name: "robot" }, h("option", { value: "hardware" }, "hardware"), h("option", { value: "stand-in" }, "stand-in (simulated robot)"));
+  const perturbed = h("input", { name: "perturbed_seed", type: "number", value: "1", min: "0" });
+  const box = h("div", { class: "box-grid" });
+  const error = h("p", { class: "error", role: "alert" });
+
+  const refreshSpace = () => {
+    const sp = meta.spaces[space.value];
+    box.replaceChildren(
+      h("span", { class: "muted" }, "parameter"), h("span", { class: "muted" }, "safe lower"), h("span", { class: "muted" }, "safe upper"),
+      ...sp.names.flatMap((n, i) => [
+        h("span", {}, n),
+        h("input", { name: `lo_${i}`, type: "number", step: "any", value: String(sp.lower[i]), "aria-label": `${n} safe lower` }),
+        h("input", { name: `hi_${i}`, type: "number", step: "any", value: String(sp.upper[i]), "aria-label": `${n} safe upper` }),
+      ]),
+    );
+    gridChoice.replaceChildren(
+      h("option", { value: "new" }, "build a new grid"),
+      ...grids.filter((g) => g.space === space.value).map((g) => h("option", { value: String(g.id) }, `grid ${g.id}: ${g.size} points (${g.status})`)),
+    );
+  };
+  space.addEventListener("change", refreshSpace);
+  refreshSpace();
+
+  const submit = h("button", { type: "submit" }, "Create study");
+  const form = h(
+    "form",
+    { class: "card stack", id: "create-study" },
+    h("h2", {}, "New study"),
+    h("div", { class: "form-grid" },
+      field("Name", name), field("Controller space", space), field("Speed profile", profile, "named, or e.g. 0.4x15,1.0x15"),
+      field("Trial length (s)", seconds), field("Cost", cost), field("Kernel", kernel), field("Acquisition", acquisition),
+      field("Hyperparameters", hyper, "gated: fit once something walked"), field("Random initial trials", initial),
+      field("Trial budget", budget), field("Seed", seed), field("Grid", gridChoice), field("New grid: points", gridSize),
+      field("New grid: seconds per run", gridSeconds), field("Robot", robot), field("Stand-in: perturbation seed", perturbed)),
+    h("fieldset", {}, h("legend", {}, "Safe box (no proposal leaves it)"), box),
+    profiles,
+    submit,
+    error,
+  );
+  form.addEventListener("submit", async (e) => {
+    e.preventDefault();
+    error.textContent = "";
+    const sp = meta.spaces[space.value];
+    const values = new FormData(form);
+    const spec: Record<string, unknown> = {
+      name: name.value, space: space.value, profile: profile.value, seconds: Number(seconds.value), cost_kind: cost.value,
+      kernel: kernel.value, acquisition: acquisition.value, hyper_policy: hyper.value, initial_random: Number(initial.value),
+      trial_budget: Number(budget.value), seed: Number(seed.value),
+      safe_lower: sp.names.map((_, i) => Number(values.get(`lo_${i}`))),
+      safe_upper: sp.names.map((_, i) => Number(values.get(`hi_${i}`))),
+      robot: robot.value === "hardware" ? { kind: "hardware" } : { kind: "stand-in", perturbed_seed: Number(perturbed.value) },
+    };
+    if (gridChoice.value === "new") spec.grid = { space: space.value, size: Number(gridSize.value), seconds: Number(gridSeconds.value) };
+    else spec.grid_id = Number(gridChoice.value);
+    await act(submit, async () => {
+      try {
+        const study = await api.createStudy(spec);
+        location.hash = `#/studies/${study.id}`;
+      } catch (err) {
+        error.textContent = errorText(err);
+        throw err;
+      }
+    });
+  });
+  return form;
+}

@@ -1,0 +1,193 @@
+// The trial card: what is proposed (parameters against their bounds, prediction, preview, warnings), the
+// lifecycle's actions for its state, the score form, and the notes editor.
+
+import * as echarts from "echarts/core";
+import { type Study, type Trial, api, request } from "../api";
+import { act, ask, fmt, h, toast } from "../ui";
+
+export interface CardContext {
+  study: Study;
+  spaceLower: number[];
+  spaceUpper: number[];
+  allFell: number; // completed trials so far, if all of them fell (0 otherwise)
+  onChanged: () => void;
+  openViewer: (trial: Trial) => void;
+}
+
+export function trialCard(trial: Trial | null, ctx: CardContext): HTMLElement {
+  if (!trial) {
+    return h("section", { class: "card", id: "trial-card" }, h("h2", {}, "Next proposal"),
+      h("p", { class: "muted" }, "Nothing proposed. Press Propose (the grid must be complete)."));
+  }
+  const p = trial.proposal;
+  const pv = trial.preview;
+  const card = h(
+    "section",
+    { class: "card", id: "trial-card", "data-trial": trial.id, "data-status": trial.status },
+    h("div", { class: "row spread" },
+      h("h2", {}, `Trial ${trial.number}`),
+      h("span", { class: `badge ${trial.status}`, id: "trial-status" }, trial.status)),
+    h("p", { class: "muted" }, `${trial.origin}${p.kernel ? ` · kernel ${p.kernel}` : ""}${trial.grid_index !== null ? ` · grid row ${trial.grid_index}` : ""}`),
+    paramBars(trial, ctx),
+    h("dl", { class: "facts" },
+      h("dt", {}, "predicted cost"), h("dd", { id: "predicted" }, p.mean !== undefined ? `${fmt(p.mean)} ± ${fmt(p.std)}` : "– (random or manual)"),
+      h("dt", {}, "phi (simulated)"), h("dd", {}, fmt(p.phi_sim ?? pv?.phi)),
+      h("dt", {}, "preview"), h("dd", { id: "preview-outcome" }, previewText(trial)),
+      ...(trial.cost !== null ? [h("dt", {}, "result"), h("dd", { id: "result" }, resultText(trial))] : []),
+      ...(trial.phi_hw !== null ? [h("dt", {}, "phi (robot, grid window)"), h("dd", {}, fmt(trial.phi_hw_comparable))] : []),
+      ...(trial.reason ? [h("dt", {}, "reason"), h("dd", {}, trial.reason)] : []),
+    ),
+  );
+  const warnings = warningsFor(trial, ctx);
+  if (warnings.length) card.append(h("ul", { class: "warnings", id: "warnings" }, ...warnings.map((w) => h("li", {}, w))));
+  if (pv?.step_speeds?.length) card.append(speedChart(pv.step_speeds, pv.target_speeds ?? [], trial.step_speeds ?? []));
+  card.append(actions(trial, ctx));
+  if (trial.status === "running") card.append(scoreForm(trial, ctx));
+  card.append(notesEditor(trial, ctx));
+  return card;
+}
+
+function previewText(t: Trial): string {
+  if (t.preview_status === "pending") return "simulating…";
+  if (t.preview_status === "failed") return `failed: ${t.preview?.error ?? "unknown"}`;
+  const pv = t.preview;
+  if (!pv) return "none";
+  return pv.walked ? `walked ${fmt(pv.distance)} m in ${fmt(pv.duration, 1)} s (${pv.steps} steps), cost ${fmt(pv.cost)}`
+    : `fell at ${fmt(pv.x_fall)} m after ${fmt(pv.duration, 1)} s`;
+}
+
+function resultText(t: Trial): string {
+  const what = t.fell ? `fell at ${fmt(t.x_fall)} m` : `walked ${t.step_speeds?.length ?? 0} steps`;
+  return `${what}; cost ${fmt(t.cost)} (${t.result_source})`;
+}
+
+function paramBars(trial: Trial, ctx: CardContext): HTMLElement {
+  const rows = ctx.study.parameter_names.map((name, i) => {
+    const lo = ctx.spaceLower[i], hi = ctx.spaceUpper[i];
+    const pct = (v: number) => `${(100 * (v - lo)) / (hi - lo || 1)}%`;
+    const v = trial.params[i];
+    const safe = h("div", { class: "safe", style: `left:${pct(ctx.study.safe_lower[i])};width:calc(${pct(ctx.study.safe_upper[i])} - ${pct(ctx.study.safe_lower[i])})` });
+    const mark = h("div", { class: "mark", style: `left:${pct(v)}`, title: String(v) });
+    return h("div", { class: "param" },
+      h("span", { class: "pname" }, name),
+      h("div", { class: "bar", role: "img", "aria-label": `${name} = ${v} in [${lo}, ${hi}]` }, safe, mark),
+      h("span", { class: "num" }, fmt(v, 3)));
+  });
+  return h("div", { class: "params" }, ...rows);
+}
+
+function warningsFor(t: Trial, ctx: CardContext): string[] {
+  const out: string[] = [];
+  if (t.preview?.fell) out.push(`The simulated preview fell at ${fmt(t.preview.x_fall)} m: expect a fall; keep the catch rope ready.`);
+  if (t.preview_status === "failed") out.push("The preview simulation failed: nothing is known about this controller.");
+  ctx.study.parameter_names.forEach((n, i) => {
+    const lo = ctx.study.safe_lower[i], hi = ctx.study.safe_upper[i];
+    const margin = 0.02 * (hi - lo);
+    if (t.params[i] <= lo + margin || t.params[i] >= hi - margin) out.push(`${n} = ${fmt(t.params[i], 3)} is at the edge of the safe box.`);
+  });
+  if (typeof t.proposal.std === "number" && t.proposal.std > 30) out.push(`The model is unsure here (± ${fmt(t.proposal.std)}).`);
+  if (ctx.allFell >= 2 && t.status === "proposed") out.push(`All ${ctx.allFell} trials so far fell: hyperparameters stay at their defaults until something walks.`);
+  if (t.origin === "manual") out.push("Manual trial: not proposed by the optimizer.");
+  return out;
+}
+
+function speedChart(speeds: number[], targets: number[], robot: number[]): HTMLElement {
+  const el = h("div", { class: "chart small", id: "speed-chart", "aria-label": "per-step speed of the preview against the target" });
+  requestAnimationFrame(() => {
+    const chart = echarts.init(el);
+    chart.setOption({
+      animation: false, grid: { left: 40, right: 10, top: 24, bottom: 28 }, legend: { top: 0, textStyle: { fontSize: 10 } },
+      tooltip: { trigger: "axis" }, xAxis: { type: "category", data: speeds.map((_, i) => i + 1), name: "step" },
+      yAxis: { type: "value", name: "m/s" },
+      series: [
+        { name: "preview", type: "line", data: speeds, showSymbol: false },
+        { name: "target", type: "line", data: targets, step: "middle", showSymbol: false, lineStyle: { type: "dashed" } },
+        ...(robot.length ? [{ name: "robot", type: "line", data: robot, showSymbol: false }] : []),
+      ],
+    });
+  });
+  return el;
+}
+
+function actions(t: Trial, ctx: CardContext): HTMLElement {
+  const row = h("div", { class: "row actions" });
+  const button = (label: string, id: string, run: (b: HTMLButtonElement) => Promise<unknown>, cls = "") => {
+    const b = h("button", { type: "button", id, class: cls }, label);
+    b.addEventListener("click", async () => {
+      if (await act(b, () => run(b))) ctx.onChanged();
+    });
+    row.append(b);
+  };
+  if (t.status === "proposed") {
+    button("Approve", "approve", () => api.approve(t));
+    button("Reject…", "reject", async () => {
+      const v = await ask("Reject this proposal", [{ name: "reason", label: "Why (kept with the trial)", type: "textarea", required: true }]);
+      if (v) await api.reject(t, v.reason);
+    }, "secondary");
+  }
+  if (t.status === "approved") button("Start", "start", () => api.start(t));
+  if (t.status === "approved" || t.status === "running") {
+    button("Abort…", "abort", async () => {
+      const v = await ask("Abort this trial", [
+        { name: "reason", label: "Reason", type: "textarea", required: true },
+        { name: "outcome", label: "Score it as", options: ["fall", "abandoned"], value: "fall" },
+        { name: "x_fall", label: "Distance before the fall (m, for a fall)", type: "number", value: "0" },
+      ]);
+      if (v) await api.abort(t, v.reason, v.outcome, v.outcome === "fall" ? Number(v.x_fall) : null);
+    }, "danger");
+  }
+  if (t.status === "failed") button("Retry", "retry", () => fetchRetry(t));
+  if (t.preview_status === "done") {
+    const b = h("button", { type: "button", id: "open-3d", class: "secondary" }, "3-D view");
+    b.addEventListener("click", () => ctx.openViewer(t));
+    row.append(b);
+  }
+  return row;
+}
+
+function fetchRetry(t: Trial): Promise<unknown> {
+  return request("POST", `/trials/${t.id}/retry`, { version: t.version });
+}
+
+function scoreForm(t: Trial, ctx: CardContext): HTMLElement {
+  const outcome = h("select", { name: "outcome", id: "score-outcome" }, h("option", { value: "walked" }, "walked"), h("option", { value: "fell" }, "fell"));
+  const xFall = h("input", { name: "x_fall", id: "score-x-fall", type: "number", step: "any", value: "0" });
+  const speeds = h("input", { name: "speeds", id: "score-speeds", placeholder: "0.41, 0.45, 0.52, …" });
+  const notes = h("input", { name: "notes", id: "score-notes" });
+  const file = h("input", { type: "file", id: "score-log", accept: ".csv,text/csv" });
+  const submit = h("button", { type: "submit", id: "score-submit" }, "Save result");
+  const form = h("form", { class: "stack score", id: "score-form" },
+    h("h3", {}, "Score the trial"),
+    h("div", { class: "form-grid" },
+      h("div", { class: "field" }, h("label", { for: outcome.id }, "Outcome"), outcome),
+      h("div", { class: "field" }, h("label", { for: xFall.id }, "Distance before the fall (m)"), xFall),
+      h("div", { class: "field wide" }, h("label", { for: speeds.id }, "Per-step speeds (m/s, comma-separated)"), speeds),
+      h("div", { class: "field wide" }, h("label", { for: notes.id }, "Notes"), notes),
+      h("div", { class: "field wide" }, h("label", { for: file.id }, "…or upload the robot log (CSV)"), file)),
+    submit);
+  form.addEventListener("submit", async (e) => {
+    e.preventDefault();
+    const ok = await act(submit, async () => {
+      if (file.files && file.files[0]) return api.postLog(t, file.files[0]);
+      const fell = outcome.value === "fell";
+      const list = speeds.value.split(/[,\s]+/).filter(Boolean).map(Number);
+      if (list.some((v) => !Number.isFinite(v))) throw new Error("per-step speeds must be numbers separated by commas");
+      return api.postResult(t, { fell, x_fall: fell ? Number(xFall.value) : null, step_speeds: list, notes: notes.value || null });
+    }, "Result saved");
+    if (ok) ctx.onChanged();
+  });
+  return form;
+}
+
+function notesEditor(t: Trial, ctx: CardContext): HTMLElement {
+  const area = h("textarea", { id: "notes", rows: 3, "aria-label": "notes" });
+  area.value = t.notes;
+  const save = h("button", { type: "button", id: "save-notes", class: "secondary" }, "Save notes");
+  const seenVersion = t.notes_version;
+  save.addEventListener("click", async () => {
+    const ok = await act(save, () => api.notes(t, area.value, seenVersion), "Notes saved");
+    if (ok) ctx.onChanged();
+    else toast("Your text is still in the box: copy it, reload the trial, and apply it again.", "error");
+  });
+  return h("div", { class: "stack notes" }, h("h3", {}, "Notes"), area, save);
+}
