@@ -114,3 +114,24 @@ def test_five_bo_trials_through_the_api(server):
             # What the proposer saw: every earlier trial scored, with the robot's scores in the mismatch map.
             assert t.proposal["observations"] == n and t.proposal["mismatch_points"] == n
             assert {"value", "mean", "std", "hypers", "g_star", "feature"} <= set(t.proposal)
+
+
+def test_export_and_revision(server, ready_study):
+    study_id = ready_study["study_id"]
+    headers = {"Authorization": f"Bearer {server.token}"}
+    with server.client() as api:
+        before = httpx.get(f"{server.url}/api/v1/studies/{study_id}/revision", headers=headers).json()["revision"]
+        (trial,) = api.propose(study_id)
+        after = httpx.get(f"{server.url}/api/v1/studies/{study_id}/revision", headers=headers).json()["revision"]
+        assert after != before  # browsers polling the revision reload
+        total = api.trials(study_id, limit=1000).total
+    csv_text = httpx.get(f"{server.url}/api/v1/studies/{study_id}/export?format=csv", headers=headers).text
+    lines = csv_text.strip().splitlines()
+    assert lines[0].startswith("number,status,origin,grid_index,k,T,C,K_pt,K_dt,cost,")
+    assert len(lines) == 1 + total
+    row = next(r for r in lines[1:] if r.startswith(f"{trial.number},"))
+    assert float(row.split(",")[4]) == trial.params[0]
+    data = httpx.get(f"{server.url}/api/v1/studies/{study_id}/export?format=json", headers=headers).json()
+    assert len(data) == total and {t["number"] for t in data} >= {trial.number}
+    bad = httpx.get(f"{server.url}/api/v1/studies/{study_id}/export?format=xls", headers=headers)
+    assert bad.status_code == 422 and "format" in bad.json()["error"]
