@@ -144,12 +144,15 @@ class DogboClient:
         return self._act(trial_id, "result", version=version, fell=fell, x_fall=x_fall,
                          step_speeds=step_speeds or [], notes=notes)
 
-    def post_log(self, trial_id: int, version: int, csv_bytes: bytes, fell: bool | None = None) -> TrialOut:
+    def post_log(self, trial_id: int, version: int, csv_bytes: bytes, fell: bool | None = None,
+                 replay_json: str | None = None) -> TrialOut:
         data: dict[str, Any] = {"version": str(version)}
         if fell is not None:
             data["fell"] = "true" if fell else "false"
-        return TrialOut.model_validate(self._call("POST", f"/trials/{trial_id}/result/log", data=data,
-                                                  files={"file": ("robot_log.csv", csv_bytes, "text/csv")}))
+        files: dict[str, Any] = {"file": ("robot_log.csv", csv_bytes, "text/csv")}
+        if replay_json is not None:
+            files["replay"] = ("replay.json", replay_json.encode(), "application/json")
+        return TrialOut.model_validate(self._call("POST", f"/trials/{trial_id}/result/log", data=data, files=files))
 
     def update_notes(self, trial_id: int, notes: str, notes_version: int) -> TrialOut:
         return TrialOut.model_validate(self._call("PATCH", f"/trials/{trial_id}/notes",

@@ -57,6 +57,7 @@ export interface Trial {
   phi_hw: number | null;
   phi_hw_comparable: number | null;
   result_source: string | null;
+  has_replay: boolean;
   reason: string | null;
   abort_outcome: string | null;
   notes: string;

@@ -71,3 +71,23 @@ def test_the_service_opens_a_trials_preview_in_the_view(server, ready_study):
     url = r.json()["url"]
     assert url.startswith("http://127.0.0.1:")
     assert httpx.get(url, timeout=10).status_code == 200
+
+
+def test_a_stand_in_run_replays_in_the_view(server, ready_study):
+    """The stand-in robot uploads its run's replay frames with the log; the view shows that run."""
+    from dogbo.robot.stand_in import run_one
+
+    headers = {"Authorization": f"Bearer {server.token}"}
+    with server.client() as api:
+        (trial,) = api.propose(ready_study["study_id"])
+        refused = httpx.post(f"{server.url}/api/v1/trials/{trial.id}/viewer?source=robot", headers=headers)
+        assert refused.status_code == 409 and "no replay frames" in refused.json()["error"]
+        api.approve(trial.id, trial.version)
+        while (ran := run_one(api, ready_study["study_id"])) not in (trial.id, None):
+            pass  # earlier tests may have left approved trials: run them first
+        assert ran == trial.id
+        done = api.trial(trial.id)
+        assert done.status == "completed" and done.has_replay
+        r = httpx.post(f"{server.url}/api/v1/trials/{trial.id}/viewer?source=robot", headers=headers)
+    assert r.status_code == 200, r.text
+    assert httpx.get(r.json()["url"], timeout=10).status_code == 200

@@ -13,6 +13,7 @@ from dogbo.client import ApiError, DogboClient
 from dogbo.robot.logs import write_robot_log
 
 log = logging.getLogger(__name__)
+REPLAY_HZ = 50.0  # the run's replay frames for the 3-D view, as the previews keep them
 
 
 def run_one(api: DogboClient, study_id: int) -> int | None:
@@ -29,9 +30,11 @@ def run_one(api: DogboClient, study_id: int) -> int | None:
                 continue
             raise
         spec = JobSpec(space=study.space, params=running.params, profile=study.profile, seconds=study.seconds,
-                       variant=variant, keep_log=True)
+                       variant=variant, keep_log=True, trajectory_hz=REPLAY_HZ)
         result = evaluate(spec)
-        api.post_log(running.id, running.version, write_robot_log(result.log), fell=result.record.fell)
+        replay = result.trajectory.model_dump_json() if result.trajectory else None
+        api.post_log(running.id, running.version, write_robot_log(result.log), fell=result.record.fell,
+                     replay_json=replay)
         log.info("trial %s: %s", running.number, "fell" if result.record.fell else "walked")
         return running.id
     return None

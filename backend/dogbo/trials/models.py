@@ -33,6 +33,8 @@ class Trial(Base):
     phi_hw: Mapped[float | None] = mapped_column(Float, nullable=True)
     result_source: Mapped[str | None] = mapped_column(String(16), nullable=True)  # summary | log
     log_path: Mapped[str | None] = mapped_column(String(500), nullable=True)
+    # Replay frames of the robot run (base pose and joint angles), when the runner uploaded them.
+    replay_path: Mapped[str | None] = mapped_column(String(500), nullable=True)
     reason: Mapped[str | None] = mapped_column(Text, nullable=True)  # reject / abort / failure reason
     abort_outcome: Mapped[str | None] = mapped_column(String(16), nullable=True)  # fall | abandoned
     notes: Mapped[str] = mapped_column(Text, default="")

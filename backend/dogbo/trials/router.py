@@ -4,7 +4,7 @@ import json
 from pathlib import Path
 from typing import Annotated
 
-from dogbo_sim.contract import JobResult
+from dogbo_sim.contract import JobResult, Trajectory
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from pydantic import BaseModel, Field
 
@@ -26,6 +26,8 @@ from dogbo.trials.schemas import (
 )
 
 router = APIRouter(tags=["trials"])
+REPLAY_DOC = ("optional: replay frames of the run for the 3-D view, JSON {hz, columns, frames} with columns "
+              "t, x, z, pitch, hip_0, knee_0, hip_1, knee_1 (base pose and joint angles)")
 
 
 def _ctx(request: Request, settings: SettingsDep) -> service.TrialContext:
@@ -61,16 +63,26 @@ class ViewerOut(BaseModel):
 
 
 @router.post("/trials/{trial_id}/viewer")
-def open_viewer(trial_id: int, session: SessionDep, _: Viewer, request: Request, settings: SettingsDep) -> ViewerOut:
-    """Load the trial's simulated preview into the 3-D view and return where to open it."""
+def open_viewer(trial_id: int, session: SessionDep, _: Viewer, request: Request, settings: SettingsDep,
+                source: str = Query("preview", pattern="^(preview|robot)$",
+                                    description="preview (the simulation) or robot (the run's replay frames)")
+                ) -> ViewerOut:
+    """Load the trial's simulated preview, or its robot run, into the 3-D view; return where to open it."""
     trial = service.get_trial(session, trial_id)
-    if trial.preview_status != "done" or not trial.preview_path:
-        raise ServiceError(409, f"trial {trial_id} has no finished preview yet (preview {trial.preview_status})")
-    trajectory = JobResult.model_validate_json(Path(trial.preview_path).read_text()).trajectory
-    if trajectory is None:
-        raise ServiceError(409, f"the preview of trial {trial_id} kept no trajectory")
+    if source == "robot":
+        if not trial.replay_path:
+            raise ServiceError(409, f"trial {trial_id} has no replay frames of its robot run (a runner uploads "
+                                    "them with the log)")
+        trajectory = Trajectory.model_validate_json(Path(trial.replay_path).read_text())
+    else:
+        if trial.preview_status != "done" or not trial.preview_path:
+            raise ServiceError(409, f"trial {trial_id} has no finished preview yet (preview {trial.preview_status})")
+        trajectory = JobResult.model_validate_json(Path(trial.preview_path).read_text()).trajectory
+        if trajectory is None:
+            raise ServiceError(409, f"the preview of trial {trial_id} kept no trajectory")
     viewer = request.app.state.viewer.get()
-    viewer.load(f"Trial {trial.number} of study {trial.study_id}: simulated preview", trajectory)
+    what = "simulated preview" if source == "preview" else "robot run"
+    viewer.load(f"Trial {trial.number} of study {trial.study_id}: {what}", trajectory)
     return ViewerOut(url=f"http://{settings.viewer_host}:{viewer.port}")
 
 
@@ -155,10 +167,12 @@ def post_result(trial_id: int, body: ResultSummary, session: SessionDep, who: Ru
 def post_log(trial_id: int, session: SessionDep, who: Runner, request: Request, settings: SettingsDep,
                    file: Annotated[UploadFile, File(description="the robot log CSV")],
                    version: Annotated[int, Form(ge=1)],
-                   fell: Annotated[bool | None, Form(description="override the fall detection")] = None) -> TrialOut:
+                   fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
+                   replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> TrialOut:
     data = file.file.read()
+    frames = replay.file.read() if replay is not None else None
     trial = service.post_log(session, _ctx(request, settings), service.get_trial(session, trial_id), data, version,
-                             who.name, fell=fell)
+                             who.name, fell=fell, replay=frames)
     return service.trial_out(session, trial)
 
 

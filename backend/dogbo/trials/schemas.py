@@ -94,6 +94,7 @@ class TrialOut(BaseModel):
     phi_hw: float | None
     phi_hw_comparable: float | None = None
     result_source: str | None
+    has_replay: bool = False
     reason: str | None
     abort_outcome: str | None
     notes: str

@@ -8,10 +8,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from dogbo_sim.contract import JobSpec, score_log
+from dogbo_sim.contract import JobSpec, Trajectory, score_log
 from dogbo_sim.costs import FALL_BASE
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.spaces import ParameterError, get_space
+from pydantic import ValidationError
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
@@ -29,7 +30,8 @@ from dogbo.trials import lifecycle, previews
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import AbortAction, ManualTrialCreate, ResultSummary, TrialOut
 
-RESULT_FIELDS = ("fell", "x_fall", "step_speeds", "cost", "phi_hw", "result_source", "log_path", "notes")
+RESULT_FIELDS = ("fell", "x_fall", "step_speeds", "cost", "phi_hw", "result_source", "log_path", "replay_path",
+                 "notes")
 
 
 @dataclass
@@ -50,6 +52,7 @@ def get_trial(session: Session, trial_id: int) -> Trial:
 
 def trial_out(session: Session, trial: Trial) -> TrialOut:
     out = TrialOut.model_validate(trial)
+    out.has_replay = trial.replay_path is not None
     if trial.phi_hw is not None:
         study = session.get(Study, trial.study_id)
         grid = session.get(Grid, study.grid_id) if study.grid_id else None
@@ -243,7 +246,8 @@ def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: Result
         cost = math.sqrt(sum((v - profile.target(i)) ** 2 for i, v in enumerate(body.step_speeds)))
     values: dict[str, Any] = {"fell": body.fell, "x_fall": body.x_fall if body.fell else None,
                               "step_speeds": body.step_speeds, "cost": cost, "phi_hw": None,
-                              "result_source": "summary", "log_path": None, "completed_at": utcnow()}
+                              "result_source": "summary", "log_path": None, "replay_path": None,
+                              "completed_at": utcnow()}
     if body.notes is not None:
         values["notes"] = body.notes
     trial = transition(session, trial, "complete", body.version, actor, **values)
@@ -252,19 +256,32 @@ def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: Result
 
 
 def post_log(session: Session, ctx: TrialContext, trial: Trial, data: bytes, version: int, actor: str,
-             fell: bool | None = None) -> Trial:
-    """Score a robot log with the simulator's own code: per-step records, phi_hw and the cost."""
+             fell: bool | None = None, replay: bytes | None = None) -> Trial:
+    """Score a robot log with the simulator's own code: per-step records, phi_hw and the cost. ``replay``:
+    optional replay frames of the run (the JSON of ``dogbo_sim.contract.Trajectory``) for the 3-D view."""
     lifecycle.check_move("complete", trial.status)
     study = session.get(Study, trial.study_id)
     log = parse_robot_log(data)
+    frames = None
+    if replay is not None:
+        try:
+            frames = Trajectory.model_validate_json(replay)
+        except ValidationError as exc:
+            raise invalid(f"the replay file is not replay frames (JSON with hz, columns, frames): "
+                          f"{exc.errors()[0]['msg']}") from None
     rec, dog, costs = score_log(log, _study_spec(study, trial), fell=fell)
     folder = ctx.data_dir / "robot_logs"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"trial_{trial.id}_v{version}.csv"
     path.write_bytes(data)
+    replay_path = None
+    if frames is not None:
+        replay_path = folder / f"trial_{trial.id}_v{version}_replay.json"
+        replay_path.write_text(frames.model_dump_json())
     cost = costs.simulation if study.cost_kind == "simulation" else costs.hardware
     values = {"fell": rec.fell, "x_fall": rec.x_fall, "step_speeds": [s.speed for s in rec.steps], "cost": cost,
-              "phi_hw": dog.phi, "result_source": "log", "log_path": str(path), "completed_at": utcnow()}
+              "phi_hw": dog.phi, "result_source": "log", "log_path": str(path),
+              "replay_path": str(replay_path) if replay_path else None, "completed_at": utcnow()}
     trial = transition(session, trial, "complete", version, actor, **values)
     _maybe_auto_propose(session, ctx, trial, actor)
     return trial

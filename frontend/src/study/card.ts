@@ -11,7 +11,7 @@ export interface CardContext {
   spaceUpper: number[];
   allFell: number; // completed trials so far, if all of them fell (0 otherwise)
   onChanged: () => void;
-  openViewer: (trial: Trial) => void;
+  openViewer: (trial: Trial, source: "preview" | "robot") => void;
 }
 
 export function trialCard(trial: Trial | null, ctx: CardContext): HTMLElement {
@@ -138,8 +138,13 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
   }
   if (t.status === "failed") button("Retry", "retry", () => fetchRetry(t));
   if (t.preview_status === "done") {
-    const b = h("button", { type: "button", id: "open-3d", class: "secondary" }, "3-D view");
-    b.addEventListener("click", () => ctx.openViewer(t));
+    const b = h("button", { type: "button", id: "open-3d", class: "secondary" }, "3-D: preview");
+    b.addEventListener("click", () => ctx.openViewer(t, "preview"));
+    row.append(b);
+  }
+  if (t.has_replay) {
+    const b = h("button", { type: "button", id: "open-3d-robot", class: "secondary" }, "3-D: robot run");
+    b.addEventListener("click", () => ctx.openViewer(t, "robot"));
     row.append(b);
   }
   return row;

@@ -54,7 +54,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
         const done = trials.filter((t) => t.status === "completed");
         const card = trialCard(current, {
           study, spaceLower: space.lower, spaceUpper: space.upper, allFell: done.length && done.every((t) => t.fell) ? done.length : 0,
-          onChanged: () => { forceCard = true; void tick(true); }, openViewer: (t: Trial) => openViewer(t, study),
+          onChanged: () => { forceCard = true; void tick(true); }, openViewer: (t: Trial, source) => openViewer(t, source),
         });
         card.addEventListener("input", () => (card.dataset.dirty = "1"));
         cardSlot.replaceChildren(card);
