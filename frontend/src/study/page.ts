@@ -69,7 +69,11 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
 
   function renderHeader(study: Study, grid: Grid | null): void {
     const propose = h("button", { type: "button", id: "propose" }, "Propose");
-    propose.addEventListener("click", async () => { if (await act(propose, () => api.propose(id), "Proposed")) void tick(true); });
+    const count = h("select", { id: "propose-count", "aria-label": "how many to propose together" },
+      ...[1, 2, 3, 4, 5].map((n) => h("option", { value: String(n) }, n === 1 ? "1 trial" : `batch of ${n}`)));
+    propose.addEventListener("click", async () => {
+      if (await act(propose, () => api.propose(id, Number(count.value)), "Proposed")) void tick(true);
+    });
     const statusButtons = ["active", "paused", "done"].filter((s) => s !== study.status).map((s) => {
       const b = h("button", { type: "button", class: "secondary", id: `status-${s}` }, { active: "Resume", paused: "Pause", done: "Mark done" }[s]!);
       b.addEventListener("click", async () => { if (await act(b, () => api.setStudyStatus(id, s, study.version))) void tick(true); });
@@ -86,7 +90,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     header.replaceChildren(
       h("div", { class: "row spread" },
         h("h1", {}, study.name, " ", h("span", { class: `badge ${study.status}`, id: "study-status" }, study.status)),
-        h("div", { class: "row" }, propose, ...statusButtons, invite)),
+        h("div", { class: "row" }, count, propose, ...statusButtons, invite)),
       h("p", { class: "muted" }, `${study.space} · kernel ${study.kernel} (${study.acquisition}, hyperparameters ${study.hyper_policy}) · profile ${study.profile}, ${study.seconds} s · ${study.cost_kind} cost · robot ${study.robot.kind}`),
       h("p", {}, h("strong", { id: "best-cost" }, `best cost ${fmt(study.best_cost)}`), ` · ${counts} · budget ${study.trial_budget} · `,
         h("a", { href: `/api/v1/studies/${id}/export?format=csv`, download: "" }, "CSV"), " · ",
