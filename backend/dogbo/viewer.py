@@ -30,7 +30,8 @@ class ReplayViewer:
         self.robot = ViserUrdf(self.server, urdf_path(RobotParams()), root_node_name="/robot")
         self.joint_names = list(self.robot.get_actuated_joint_names())
         self.server.scene.add_grid("/ground", width=60.0, height=4.0, position=(25.0, 0.0, 0.0), cell_size=0.5)
-        self._lock = threading.Lock()
+        # Reentrant: setting a viser handle's value runs its on_update callback (show_frame) in this thread.
+        self._lock = threading.RLock()
         self.trajectory: Trajectory | None = None
         self.label = ""
         gui = self.server.gui
@@ -53,13 +54,12 @@ class ReplayViewer:
             self.trajectory, self.label = trajectory, label
             n = len(trajectory.frames)
             self.frame.max = max(1, n - 1)
-            self.frame.value = 0
+            self.frame.value = 0  # runs show_frame(0)
             self.title.content = f"**{label}**: {n} frames at {trajectory.hz:g} Hz"
             xs = [f[trajectory.columns.index("x")] for f in trajectory.frames]
             x0, x1 = (min(xs) - 1.0, max(xs) + 1.0) if xs else (-1.0, 1.0)
             self.server.scene.add_line_segments("/boom_path", points=np.array([[[x0, 0.0, 0.002], [x1, 0.0, 0.002]]]),
                                                 colors=(200, 120, 40), line_width=3.0)
-        self.show_frame(0)
 
     def config(self, index: int) -> np.ndarray:
         """The joint configuration of frame ``index``, in the URDF's actuated-joint order."""
@@ -80,16 +80,14 @@ class ReplayViewer:
 
     def _play_loop(self) -> None:
         while not self._stop.is_set():
-            traj = self.trajectory
-            if traj is None or not self.playing.value:
-                time.sleep(0.05)
-                continue
-            dt = 1.0 / (traj.hz * float(self.speed.value))
-            nxt = int(self.frame.value) + 1
-            if nxt >= len(traj.frames):
-                nxt = 0
-            self.frame.value = nxt  # its on_update shows the frame
-            time.sleep(dt)
+            with self._lock:
+                traj = self.trajectory
+                playing = traj is not None and bool(self.playing.value)
+                if playing:
+                    dt = 1.0 / (traj.hz * float(self.speed.value))
+                    nxt = int(self.frame.value) + 1
+                    self.frame.value = nxt if nxt < len(traj.frames) else 0  # its on_update shows the frame
+            time.sleep(dt if playing else 0.05)
 
     def joint_transforms(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """What the scene shows now: each joint's child-link frame as (position, wxyz) relative to its

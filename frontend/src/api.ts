@@ -132,7 +132,8 @@ export async function request<T>(method: string, path: string, body?: unknown): 
     throw new ApiError(0, "the server cannot be reached; is `dogbo serve` running?");
   }
   const text = await res.text();
-  const data = text ? safeJson(text) : null;
+  const isJson = (res.headers.get("content-type") ?? "").includes("json");
+  const data = !text ? null : isJson || !res.ok ? safeJson(text) : text;
   if (!res.ok) {
     const detail = (data && typeof data === "object" ? data : {}) as Record<string, unknown>;
     const message = typeof detail.error === "string" ? detail.error : `${res.status} ${res.statusText}`;

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from dogbo.client import ApiError
 from dogbo.core.errors import ServiceError
 from dogbo.robot.logs import parse_robot_log, write_robot_log
 from dogbo_sim.contract import JobSpec, evaluate, score_log
@@ -43,3 +44,21 @@ def test_nan_is_refused():
     data = b"t,com_x,com_z,pitch,foot_z_left,foot_z_right\n0,0,1,0,0,0\n0.001,nan,1,0,0,0\n"
     with pytest.raises(ServiceError, match="line 3, column com_x: 'nan' is not finite"):
         parse_robot_log(data)
+
+
+def test_a_stale_upload_overwrites_nothing(server, ready_study, run):
+    """A runner's retried upload with an old version is refused before any file is written."""
+    from pathlib import Path
+
+    with server.client() as api:
+        (trial,) = api.propose(ready_study["study_id"])
+        t = api.start(trial.id, api.approve(trial.id, trial.version).version)
+        first = api.post_log(t.id, t.version, write_robot_log(run.log))
+        stored = Path(server.data_dir) / "robot_logs" / f"trial_{t.id}_v{t.version}.csv"
+        before = stored.read_bytes()
+        other = write_robot_log(run.log).replace(b"\n", b"\r\n")  # same run, different bytes
+        with pytest.raises(ApiError) as exc:
+            api.post_log(t.id, t.version, other)  # the version it had before the first upload
+        assert exc.value.status == 409 and f"version {first.version}" in str(exc.value)
+        assert stored.read_bytes() == before
+        assert api.trial(t.id).version == first.version

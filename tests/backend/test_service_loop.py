@@ -135,3 +135,25 @@ def test_export_and_revision(server, ready_study):
     assert len(data) == total and {t["number"] for t in data} >= {trial.number}
     bad = httpx.get(f"{server.url}/api/v1/studies/{study_id}/export?format=xls", headers=headers)
     assert bad.status_code == 422 and "format" in bad.json()["error"]
+
+
+def test_a_result_stands_when_no_next_proposal_can_be_made(server):
+    """Every grid point taken: scoring the last trial cannot propose another, and must not lose the result."""
+    with server.client() as api:
+        study = api.create_study({"name": "grid used up", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
+                                  "grid": {"space": "raibert5d", "size": 4, "seconds": 0.5}})
+        api.wait_for_grid(study.grid_id, timeout=300)
+        trials = api.propose(study.id, count=4)
+        for t in trials[2:]:
+            api.reject(t.id, t.version, "not today")
+        t = api.start(trials[1].id, api.approve(trials[1].id, trials[1].version).version)
+        aborted = api.abort(t.id, t.version, reason="caught it", outcome="fall", x_fall=0.5)
+        assert aborted.status == "aborted" and aborted.cost == 99.5
+        t = api.start(trials[0].id, api.approve(trials[0].id, trials[0].version).version)
+        done = api.post_result(t.id, t.version, fell=True, x_fall=1.5)
+        assert done.status == "completed" and done.cost == 100 - 1.5
+        assert api.trial(trials[0].id).status == "completed"
+        study = api.study(study.id)
+        assert study.best_cost == 98.5 and study.trial_counts == {"completed": 1, "aborted": 1, "rejected": 2}
+        failed = [a for a in api.audit("study", study.id) if a["action"] == "auto-propose failed"]
+    assert len(failed) == 1 and "grid points remain" in failed[0]["after"]["error"]

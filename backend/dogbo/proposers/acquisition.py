@@ -15,6 +15,7 @@ from scipy.special import erfcx, log_ndtr
 
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
 _SWITCH = -1.0
+_TAIL = -1.0 / math.sqrt(np.finfo(float).eps)  # about -6.7e7
 
 
 def log_h(z: np.ndarray) -> np.ndarray:
@@ -25,8 +26,12 @@ def log_h(z: np.ndarray) -> np.ndarray:
     # log(z Phi(z) + phi(z)) computed as log(phi(z)) + log(1 + z Phi(z) / phi(z)) is unstable for z > 0;
     # take it directly there.
     out[hi] = np.log(zh * np.exp(log_ndtr(zh)) + np.exp(-0.5 * zh * zh - _LOG_SQRT_2PI))
-    zl = z[~hi]
-    out[~hi] = -0.5 * zl * zl - _LOG_SQRT_2PI + np.log1p(zl * math.sqrt(math.pi / 2) * erfcx(-zl / math.sqrt(2)))
+    mid = ~hi & (z > _TAIL)
+    zm = z[mid]
+    out[mid] = -0.5 * zm * zm - _LOG_SQRT_2PI + np.log1p(zm * math.sqrt(math.pi / 2) * erfcx(-zm / math.sqrt(2)))
+    # Far tail: h(z) ~ phi(z) / z^2, where log1p above loses every digit.
+    zt = z[z <= _TAIL]
+    out[z <= _TAIL] = -0.5 * zt * zt - _LOG_SQRT_2PI - 2.0 * np.log(-zt)
     return out
 
 

@@ -66,7 +66,10 @@ def standardize(costs: np.ndarray) -> tuple[np.ndarray, float, float]:
 
 def pick(values: np.ndarray, rng: np.random.Generator) -> int:
     """The index of the largest value; exact (to 1e-9) ties broken at random."""
+    values = np.where(np.isnan(values), -np.inf, values)
     best = float(values.max())
+    if not np.isfinite(best):  # nothing to prefer: any candidate
+        return int(rng.integers(len(values)))
     ties = np.flatnonzero(values >= best - TIE_TOLERANCE * max(1.0, abs(best)))
     return int(ties[0] if len(ties) == 1 else rng.choice(ties))
 

@@ -14,6 +14,7 @@ from dogbo.grids import service as grids
 from dogbo.grids.models import Grid, GridChunk
 from dogbo.studies.models import Study
 from dogbo.studies.schemas import StudyCreate, StudyOut
+from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
 
 
@@ -55,7 +56,8 @@ def get_study(session: Session, study_id: int) -> Study:
 def study_out(session: Session, study: Study) -> StudyOut:
     counts = dict(session.execute(
         select(Trial.status, func.count()).where(Trial.study_id == study.id).group_by(Trial.status)).all())
-    best = session.scalar(select(func.min(Trial.cost)).where(Trial.study_id == study.id, Trial.status == "completed"))
+    best = session.scalar(select(func.min(Trial.cost)).where(Trial.study_id == study.id,
+                                                            Trial.status.in_(lifecycle.SCORED)))
     data = {c: getattr(study, c) for c in StudyOut.model_fields if hasattr(study, c)}
     return StudyOut.model_validate({**data, "parameter_names": get_space(study.space).names,
                                     "trial_counts": counts, "best_cost": best})

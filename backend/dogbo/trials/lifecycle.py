@@ -27,6 +27,8 @@ ACTIONS: dict[str, tuple[frozenset[str], str]] = {
 # Trials that hold a grid point: it is never proposed again while they stand.
 OCCUPYING = frozenset({"proposed", "approved", "running", "completed", "rejected", "aborted", "failed"})
 PENDING = frozenset({"proposed", "approved", "running"})
+# Trials with a cost the optimizer learns from: results, and aborts scored as falls.
+SCORED = frozenset({"completed", "aborted"})
 
 
 def check_move(action: str, current: str) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,7 @@ from dogbo.trials import lifecycle, previews
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import AbortAction, ManualTrialCreate, ResultSummary, TrialOut
 
+log = logging.getLogger(__name__)
 RESULT_FIELDS = ("fell", "x_fall", "step_speeds", "cost", "phi_hw", "result_source", "log_path", "replay_path",
                  "notes")
 
@@ -118,8 +120,9 @@ def candidates(session: Session, study: Study, table: GridTable) -> np.ndarray:
 
 def observations(session: Session, study: Study, grid: Grid) -> list[Observation]:
     """Scored trials, with the robot's phi put on the grid's window (the authors scale a 30 s score by 5/30)."""
-    done = session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status == "completed")
-                           .order_by(Trial.number)).all()
+    # Completed trials, and aborts scored as falls (they carry a cost).
+    done = session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.SCORED),
+                                               Trial.cost.is_not(None)).order_by(Trial.number)).all()
     scale = grid.seconds / study.seconds
     return [Observation(t.grid_index, t.params, t.cost, t.phi_hw * scale if t.phi_hw is not None else None)
             for t in done if t.cost is not None]
@@ -260,8 +263,11 @@ def post_log(session: Session, ctx: TrialContext, trial: Trial, data: bytes, ver
     """Score a robot log with the simulator's own code: per-step records, phi_hw and the cost. ``replay``:
     optional replay frames of the run (the JSON of ``dogbo_sim.contract.Trajectory``) for the 3-D view."""
     lifecycle.check_move("complete", trial.status)
+    if trial.version != version:  # checked before any file is written: a stale upload overwrites nothing
+        raise conflict(f"trial {trial.id} is at version {trial.version}, not {version}: someone changed it "
+                       f"(it is {trial.status}); reload and retry", status=trial.status, version=trial.version)
     study = session.get(Study, trial.study_id)
-    log = parse_robot_log(data)
+    robot_log = parse_robot_log(data)
     frames = None
     if replay is not None:
         try:
@@ -269,7 +275,7 @@ def post_log(session: Session, ctx: TrialContext, trial: Trial, data: bytes, ver
         except ValidationError as exc:
             raise invalid(f"the replay file is not replay frames (JSON with hz, columns, frames): "
                           f"{exc.errors()[0]['msg']}") from None
-    rec, dog, costs = score_log(log, _study_spec(study, trial), fell=fell)
+    rec, dog, costs = score_log(robot_log, _study_spec(study, trial), fell=fell)
     folder = ctx.data_dir / "robot_logs"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"trial_{trial.id}_v{version}.csv"
@@ -315,4 +321,15 @@ def _maybe_auto_propose(session: Session, ctx: TrialContext, trial: Trial, actor
                                                      Trial.status.in_(lifecycle.PENDING))) or 0
     grid = session.get(Grid, study.grid_id)
     if total < study.trial_budget and busy == 0 and grid.status == "complete":
-        propose(session, ctx, study, 1, f"auto (after {actor})")
+        # The result must stand even if no next proposal can be made (the safe box used up, a failed
+        # fit): propose inside a savepoint, and record why it failed instead.
+        hooks = session.info.setdefault("after_commit", [])
+        kept = len(hooks)
+        try:
+            with session.begin_nested():
+                propose(session, ctx, study, 1, f"auto (after {actor})")
+        except Exception as exc:
+            del hooks[kept:]  # the rolled-back trials' preview dispatches
+            log.warning("study %s: no automatic proposal after trial %s: %s", study.id, trial.id, exc)
+            record(session, f"auto (after {actor})", "study", study.id, "auto-propose failed",
+                   after={"error": getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"})

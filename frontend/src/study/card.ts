@@ -94,6 +94,7 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
 function speedChart(speeds: number[], targets: number[], robot: number[]): HTMLElement {
   const el = h("div", { class: "chart small", id: "speed-chart", "aria-label": "per-step speed of the preview against the target" });
   requestAnimationFrame(() => {
+    if (!el.isConnected) return; // the card was replaced before it was drawn
     const chart = echarts.init(el);
     chart.setOption({
       animation: false, grid: { left: 40, right: 10, top: 24, bottom: 28 }, legend: { top: 0, textStyle: { fontSize: 10 } },

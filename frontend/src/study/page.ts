@@ -1,8 +1,9 @@
 // The study page: header and controls, grid build progress, the trial card, the trials table, the plots,
 // workers and jobs; kept live by polling the study's revision (a change shows within about a second).
 
-import { type Grid, type GridPoints, type Study, type Trial, api } from "../api";
-import { act, fmt, h, toast } from "../ui";
+import * as echarts from "echarts/core";
+import { type Grid, type GridPoints, type Study, type Trial, api, request } from "../api";
+import { act, errorText, fmt, h, toast } from "../ui";
 import { trialCard } from "./card";
 import { Plots } from "./plots";
 import { newTableState, trialsTable } from "./table";
@@ -28,6 +29,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
   let gridPoints: GridPoints | null = null;
   let cardKey = "";
   let stopped = false;
+  let batch = 1; // the batch size chosen, kept across header re-renders
   let forceCard = false; // after this browser's own action the card re-renders even if it has edits
 
   async function refresh(): Promise<void> {
@@ -43,14 +45,17 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     const key = current ? `${current.id}.${current.version}.${current.notes_version}.${current.preview_status}` : "none";
     const oldCard = cardSlot.firstElementChild as HTMLElement | null;
     if (key !== cardKey) {
-      if (!forceCard && oldCard?.dataset.dirty && oldCard.dataset.trial === String(current?.id)) {
+      if (!forceCard && oldCard?.dataset.dirty) {
+        // Never throw away what the operator is typing: say what changed and let them choose.
         stale.hidden = false;
-        stale.replaceChildren("This trial changed in another browser. ",
-          h("button", { type: "button", class: "link", onclick: () => { cardKey = ""; stale.hidden = true; void refresh(); } }, "Show the new state"),
+        stale.replaceChildren(oldCard.dataset.trial === String(current?.id) ? "This trial changed in another browser. "
+          : "Another trial is now current. ",
+          h("button", { type: "button", class: "link", onclick: () => { forceCard = true; stale.hidden = true; void tick(true); } }, "Show the new state"),
           " (your unsaved text will be lost).");
       } else {
         cardKey = key;
         stale.hidden = true;
+        disposeCharts(oldCard);
         const done = trials.filter((t) => t.status === "completed");
         const card = trialCard(current, {
           study, spaceLower: space.lower, spaceUpper: space.upper, allFell: done.length && done.every((t) => t.fell) ? done.length : 0,
@@ -61,8 +66,8 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
       }
     }
     forceCard = false;
-    tableSlot.replaceChildren(await trialsTable(id, tableState, current?.id ?? null, (t) => { selected = t.id; cardKey = ""; void refresh(); },
-      () => void refresh()));
+    tableSlot.replaceChildren(await trialsTable(id, tableState, current?.id ?? null, (t) => { selected = t.id; forceCard = true; void tick(true); },
+      () => void tick(true)));
     plots.update(study, trials, gridPoints);
     void renderJobs();
   }
@@ -70,7 +75,8 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
   function renderHeader(study: Study, grid: Grid | null): void {
     const propose = h("button", { type: "button", id: "propose" }, "Propose");
     const count = h("select", { id: "propose-count", "aria-label": "how many to propose together" },
-      ...[1, 2, 3, 4, 5].map((n) => h("option", { value: String(n) }, n === 1 ? "1 trial" : `batch of ${n}`)));
+      ...[1, 2, 3, 4, 5].map((n) => h("option", { value: String(n), selected: n === batch }, n === 1 ? "1 trial" : `batch of ${n}`)));
+    count.addEventListener("change", () => (batch = Number(count.value)));
     propose.addEventListener("click", async () => {
       if (await act(propose, () => api.propose(id, Number(count.value)), "Proposed")) void tick(true);
     });
@@ -93,8 +99,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
         h("div", { class: "row" }, count, propose, ...statusButtons, invite)),
       h("p", { class: "muted" }, `${study.space} · kernel ${study.kernel} (${study.acquisition}, hyperparameters ${study.hyper_policy}) · profile ${study.profile}, ${study.seconds} s · ${study.cost_kind} cost · robot ${study.robot.kind}`),
       h("p", {}, h("strong", { id: "best-cost" }, `best cost ${fmt(study.best_cost)}`), ` · ${counts} · budget ${study.trial_budget} · `,
-        h("a", { href: `/api/v1/studies/${id}/export?format=csv`, download: "" }, "CSV"), " · ",
-        h("a", { href: `/api/v1/studies/${id}/export?format=json`, download: "" }, "JSON"), grid ? ` · grid ${grid.id}: ${grid.size} points, ${grid.seconds} s each` : ""),
+        exportLink(id, "csv"), " · ", exportLink(id, "json"), grid ? ` · grid ${grid.id}: ${grid.size} points, ${grid.seconds} s each` : ""),
     );
   }
 
@@ -117,17 +122,37 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
         line("grid chunks", jobs.grid_chunks), line("previews", jobs.previews)));
   }
 
+  // One refresh at a time; a request made meanwhile (forced or not) runs once more after it, so renders
+  // never interleave and the last one shows the newest state.
+  let running: Promise<void> | null = null;
+  let again = false;
+  let againForced = false;
   async function tick(force = false): Promise<void> {
     if (stopped) return;
-    try {
-      const r = await api.revision(id);
-      if (force || r.revision !== revision) {
-        revision = r.revision;
-        await refresh();
-      }
-    } catch (err) {
-      if (force) toast(String(err instanceof Error ? err.message : err), "error");
+    if (running) {
+      again = true;
+      againForced ||= force;
+      return running;
     }
+    running = (async () => {
+      try {
+        const r = await api.revision(id);
+        if (!stopped && (force || r.revision !== revision)) {
+          await refresh();
+          revision = r.revision; // only once the page shows it: a failed refresh is retried next tick
+        }
+      } catch (err) {
+        if (force) toast(errorText(err), "error");
+      } finally {
+        running = null;
+      }
+      if (again && !stopped) {
+        const f = againForced;
+        again = againForced = false;
+        await tick(f);
+      }
+    })();
+    return running;
   }
 
   await tick(true);
@@ -136,5 +161,31 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     stopped = true;
     window.clearInterval(timer);
     plots.dispose();
+    disposeCharts(cardSlot);
   };
+}
+
+/** Dispose the ECharts instances inside an element about to leave the page (the card's speed chart). */
+function disposeCharts(root: Element | null): void {
+  root?.querySelectorAll<HTMLElement>(".chart").forEach((el) => echarts.getInstanceByDom(el)?.dispose());
+}
+
+/** A download link; with a bearer token (signed in by pasting it) the file is fetched with it. */
+function exportLink(id: number, format: "csv" | "json"): HTMLAnchorElement {
+  const a = h("a", { href: `/api/v1/studies/${id}/export?format=${format}`, download: `study_${id}_trials.${format}` }, format.toUpperCase());
+  a.addEventListener("click", async (e) => {
+    if (!sessionStorage.getItem("dogbo.token")) return; // the session cookie goes with a plain link
+    e.preventDefault();
+    try {
+      const text = await request<unknown>("GET", `/studies/${id}/export?format=${format}`);
+      const body = typeof text === "string" ? text : JSON.stringify(text);
+      const url = URL.createObjectURL(new Blob([body], { type: format === "csv" ? "text/csv" : "application/json" }));
+      const link = h("a", { href: url, download: a.download });
+      link.click();
+      URL.revokeObjectURL(url);
+    } catch (err) {
+      toast(errorText(err), "error");
+    }
+  });
+  return a;
 }
