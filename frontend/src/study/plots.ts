@@ -75,7 +75,7 @@ export class Plots {
     }, true);
     const scored = done.filter((t) => t.phi_hw_comparable !== null && t.proposal.phi_sim !== undefined);
     const all = scored.flatMap((t) => [t.proposal.phi_sim as number, t.phi_hw_comparable!]);
-    const lo = all.length ? Math.min(...all, 0) : 0, hi = all.length ? Math.max(...all, 1) : 1;
+    const lo = Math.floor(Math.min(...all, 0)), hi = Math.ceil(Math.max(...all, 1));
     this.chart("plot-mismatch").setOption({
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "phi sim", min: lo, max: hi }, yAxis: { type: "value", name: "phi robot", min: lo, max: hi },
