@@ -24,8 +24,11 @@ from dogbo.proposers.base import PHI_FLOOR, GridTable, Observation
 FEATURE_KERNELS = ("se", "dog", "dog_adjusted", "dog_ard")
 # The mismatch GP g: fixed hyperparameters (a handful of robot scores cannot fit them). Its length scale
 # is per unit of normalized parameter, scaled by sqrt(d) so that "nearby" means the same share of the box
-# in 5-D and 9-D; its prior variance is that of a mismatch of a fifth of the grid's phi range.
-MISMATCH_LENGTHSCALE_PER_SQRT_DIM = 0.3
+# in 5-D and 9-D; its prior variance is that of a mismatch of a fifth of the grid's phi range. The length
+# scale is short on purpose: at 0.3 sqrt(d) a few falls of high-phi controllers raised g* over much of the
+# 9-D box, walkers included, and walking was found later (38% of runs by trial 5 against 60% at 0.1 and
+# 68% at 0.05, benchmarks/bo_experiments.py (a), 50 runs; plain DoG 80%).
+MISMATCH_LENGTHSCALE_PER_SQRT_DIM = 0.1
 MISMATCH_OUTPUTSCALE = 0.2**2
 MISMATCH_NOISE = 1e-3
 
