@@ -124,6 +124,9 @@ def test_export_and_revision(server, ready_study):
         (trial,) = api.propose(study_id)
         after = httpx.get(f"{server.url}/api/v1/studies/{study_id}/revision", headers=headers).json()["revision"]
         assert after != before  # browsers polling the revision reload
+        api.create_study({"name": "unrelated", "space": "raibert5d"})  # another study's change
+        still = httpx.get(f"{server.url}/api/v1/studies/{study_id}/revision", headers=headers).json()["revision"]
+        assert still == after
         total = api.trials(study_id, limit=1000).total
     csv_text = httpx.get(f"{server.url}/api/v1/studies/{study_id}/export?format=csv", headers=headers).text
     lines = csv_text.strip().splitlines()

@@ -3,7 +3,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dogbo_sim.spaces import get_space
-from sqlalchemy import func, select
+from sqlalchemy import func, or_, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -78,7 +78,11 @@ def set_status(session: Session, study: Study, status: str, version: int, actor:
 
 
 def revision(session: Session, study: Study) -> str:
-    last_change = session.scalar(select(func.max(AuditEntry.id))) or 0
+    # The last audited change to this study or one of its trials (other studies' changes do not count).
+    trial_ids = select(Trial.id).where(Trial.study_id == study.id)
+    last_change = session.scalar(select(func.max(AuditEntry.id)).where(or_(
+        (AuditEntry.entity == "study") & (AuditEntry.entity_id == study.id),
+        (AuditEntry.entity == "trial") & AuditEntry.entity_id.in_(trial_ids)))) or 0
     previews = session.scalar(select(func.count()).where(Trial.study_id == study.id,
                                                          Trial.preview_status.in_(("done", "failed")))) or 0
     chunks, grid_status = 0, ""
