@@ -28,10 +28,10 @@ def issue(settings: Settings, name: str, role: str, kind: str = "api") -> str:
         db.dispose()
 
 
-def demo_study_spec() -> dict:
+def demo_study_spec(grid_size: int = 1024) -> dict:
     return {
         "name": DEMO_STUDY, "space": "raibert5d", "profile": "paper5d", "seconds": 30, "kernel": "dog",
-        "grid": {"space": "raibert5d", "size": 1024, "seconds": 3.5, "profile": "0.5"},
+        "grid": {"space": "raibert5d", "size": grid_size, "seconds": 3.5, "profile": "0.5"},
         "robot": {"kind": "stand-in", "perturbed_seed": 1}, "trial_budget": 20,
     }
 
@@ -53,7 +53,14 @@ def start_demo(app: FastAPI, settings: Settings, base_url: str) -> None:
         study_id = existing
         if operator is not None:
             with DogboClient(base_url, operator) as api:
-                study_id = api.create_study(demo_study_spec()).id
+                study = api.create_study(demo_study_spec(settings.demo_grid_size))
+                study_id = study.id
+                # The first proposal is waiting for the operator once the grid is built.
+                try:
+                    if api.wait_for_grid(study.grid_id, timeout=3600).status == "complete":
+                        api.propose(study_id)
+                except Exception:  # the operator can still press Propose
+                    log.exception("demo: no first proposal")
         with DogboClient(base_url, runner) as api:
             while True:
                 try:

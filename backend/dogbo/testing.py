@@ -57,7 +57,7 @@ class RunningServer:
 
 
 def start_server(data_dir: Path, workers: int = 2, chunk_size: int = 50, timeout: float = 90.0,
-                 extra_env: dict[str, str] | None = None) -> RunningServer:
+                 extra_env: dict[str, str] | None = None, demo: bool = False) -> RunningServer:
     port = free_port()
     env = {**os.environ, "DOGBO_CHUNK_SIZE": str(chunk_size), "DOGBO_VIEWER_PORT": str(free_port()),
            "PYTHONUNBUFFERED": "1", **(extra_env or {})}
@@ -65,7 +65,7 @@ def start_server(data_dir: Path, workers: int = 2, chunk_size: int = 50, timeout
     log_file = open(log_path, "w")  # noqa: SIM115 - lives as long as the server
     proc = subprocess.Popen(
         [sys.executable, "-m", "dogbo.cli", "serve", "--port", str(port), "--data-dir", str(data_dir),
-         "--workers", str(workers), "--no-demo"],
+         "--workers", str(workers), "--demo" if demo else "--no-demo"],
         stdout=log_file, stderr=subprocess.STDOUT, env=env, start_new_session=True,
     )
     deadline = time.monotonic() + timeout

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import httpx
 import numpy as np
 import pytest
@@ -160,3 +162,32 @@ def test_a_result_stands_when_no_next_proposal_can_be_made(server):
         assert study.best_cost == 98.5 and study.trial_counts == {"completed": 1, "aborted": 1, "rejected": 2}
         failed = [a for a in api.audit("study", study.id) if a["action"] == "auto-propose failed"]
     assert len(failed) == 1 and "grid points remain" in failed[0]["after"]["error"]
+
+
+def test_the_demo_of_dogbo_serve(tmp_path):
+    """What `make serve` shows: the demo study on the stand-in robot, its first proposal waiting once the
+    grid is built; approving it is all the operator does, the stand-in runs it and the next is proposed."""
+    from dogbo.server import DEMO_STUDY
+    from dogbo.testing import start_server
+
+    srv = start_server(tmp_path / "data", workers=2, chunk_size=16, demo=True,
+                       extra_env={"DOGBO_DEMO_GRID_SIZE": "32"})
+    try:
+        with srv.client() as api:
+            for _ in range(600):
+                studies = [s for s in api.studies() if s.name == DEMO_STUDY]
+                if studies and api.trials(studies[0].id, status="proposed").total:
+                    break
+                time.sleep(0.2)
+            study = studies[0]
+            assert study.kernel == "dog" and study.robot["kind"] == "stand-in"
+            (first,) = api.trials(study.id, status="proposed").items
+            api.approve(first.id, first.version)
+            for _ in range(600):
+                if api.trial(first.id).status == "completed" and api.trials(study.id, status="proposed").total:
+                    break
+                time.sleep(0.2)
+            assert api.trial(first.id).status == "completed"
+            assert api.trials(study.id, status="proposed").total == 1
+    finally:
+        srv.stop()

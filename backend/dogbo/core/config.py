@@ -25,6 +25,7 @@ class Settings(BaseSettings):
     viewer_host: str = Field("127.0.0.1", description="where the viser 3-D view listens")
     viewer_port: int = Field(8080, ge=0, le=65535, description="the 3-D view's port (0: a free one)")
     auto_propose: bool = True
+    demo_grid_size: int = Field(1024, ge=1, description="grid points of the demo study ('dogbo serve')")
 
     @property
     def database_path(self) -> Path:
