@@ -5,7 +5,7 @@ import { act, errorText, fmt, h } from "../ui";
 
 export async function renderStudies(root: HTMLElement): Promise<void> {
   const [studies, meta, grids] = await Promise.all([api.studies(), api.meta(), api.grids()]);
-  root.append(h("h1", {}, "Studies"), studiesTable(studies), createForm(meta, grids));
+  root.append(h("h1", {}, "Studies"), h("section", { class: "card" }, studiesTable(studies)), createForm(meta, grids));
 }
 
 function studiesTable(studies: Study[]): HTMLElement {
