@@ -7,26 +7,34 @@ import { renderStudies } from "./pages/studies";
 import { renderStudy } from "./study/page";
 
 let teardown: (() => void) | null = null;
+let generation = 0;
 
+// Each route renders into its own container; a navigation made while one is still loading replaces it, and
+// the stale one finishes into a detached element (its live updates stopped at once).
 async function route(): Promise<void> {
+  const mine = ++generation;
   teardown?.();
   teardown = null;
-  const app = document.getElementById("app")!;
-  app.replaceChildren();
+  const view = document.createElement("div");
+  document.getElementById("app")!.replaceChildren(view);
   try {
     const me = await api.me();
     document.getElementById("whoami")!.textContent = `${me.name} (${me.role})`;
   } catch (err) {
     if (err instanceof ApiError && err.status === 401) {
-      renderSignIn(app, () => void route());
+      if (mine === generation) renderSignIn(view, () => void route());
       return;
     }
-    app.append(String(err instanceof Error ? err.message : err));
+    view.append(String(err instanceof Error ? err.message : err));
     return;
   }
+  if (mine !== generation) return;
   const m = location.hash.match(/^#\/studies\/(\d+)/);
-  if (m) teardown = await renderStudy(app, Number(m[1]));
-  else await renderStudies(app);
+  if (m) {
+    const stop = await renderStudy(view, Number(m[1]));
+    if (mine === generation) teardown = stop;
+    else stop();
+  } else await renderStudies(view);
 }
 
 window.addEventListener("hashchange", () => void route());
