@@ -236,7 +236,7 @@ def walking_curve(runs: list[list[dict]], trials: int) -> np.ndarray:
     return np.array([[f < t for f in first] for t in range(1, trials + 1)]).mean(axis=1)
 
 
-def summarize(exp: str, results: dict[str, list[list[dict]]], trials: int) -> list[str]:
+def summarize(results: dict[str, list[list[dict]]], trials: int) -> list[str]:
     rows = []
     for m, runs in results.items():
         n = len(runs)
@@ -328,7 +328,7 @@ def main() -> None:
                    "Paper (hardware): DoG walking within 3 trials in 5/5 runs; SE 4/5 by 20",
               "c": "(c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box"}
     for exp in wanted:
-        body += [f"**{titles[exp]}**", "", header, *summarize(exp, all_results[exp], args.trials), ""]
+        body += [f"**{titles[exp]}**", "", header, *summarize(all_results[exp], args.trials), ""]
     body.append("![runs with a walking point against trials](benchmarks/figures/bo_walking_fraction.png)")
     write_section("bo-experiments", "## DoG-BO against SE, random and peers (paper Fig. 6)\n\n" + "\n".join(body))
     print("\n".join(body))

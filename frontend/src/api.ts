@@ -175,6 +175,7 @@ export const api = {
   start: (t: Trial) => request<Trial>("POST", `/trials/${t.id}/start`, { version: t.version }),
   abort: (t: Trial, reason: string, outcome: string, x_fall: number | null) =>
     request<Trial>("POST", `/trials/${t.id}/abort`, { version: t.version, reason, outcome, x_fall }),
+  retry: (t: Trial) => request<Trial>("POST", `/trials/${t.id}/retry`, { version: t.version }),
   postResult: (t: Trial, body: Record<string, unknown>) =>
     request<Trial>("POST", `/trials/${t.id}/result`, { version: t.version, ...body }),
   postLog: (t: Trial, file: File) => {

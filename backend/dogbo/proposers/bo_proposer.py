@@ -77,7 +77,6 @@ def pick(values: np.ndarray, rng: np.random.Generator) -> int:
 class BOProposer:
     def __init__(self, settings: BOSettings) -> None:
         self.settings = settings
-        self.kernel = settings.kernel
 
     def propose(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
                 pending: list[int], count: int, rng: np.random.Generator) -> list[Proposal]:

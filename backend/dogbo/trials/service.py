@@ -52,6 +52,11 @@ def get_trial(session: Session, trial_id: int) -> Trial:
     return trial
 
 
+def on_grid_window(phi_hw: float | None, study: Study, grid: Grid) -> float | None:
+    """The robot's DoG score put on the grid's window (the authors scale a 30 s score by 5/30)."""
+    return phi_hw * grid.seconds / study.seconds if phi_hw is not None else None
+
+
 def trial_out(session: Session, trial: Trial) -> TrialOut:
     out = TrialOut.model_validate(trial)
     out.has_replay = trial.replay_path is not None
@@ -59,8 +64,7 @@ def trial_out(session: Session, trial: Trial) -> TrialOut:
         study = session.get(Study, trial.study_id)
         grid = session.get(Grid, study.grid_id) if study.grid_id else None
         if grid is not None:
-            # Put the hardware score on the grid's window (the authors scale a 30 s score by 5/30).
-            out.phi_hw_comparable = trial.phi_hw * grid.seconds / study.seconds
+            out.phi_hw_comparable = on_grid_window(trial.phi_hw, study, grid)
     return out
 
 
@@ -119,13 +123,10 @@ def candidates(session: Session, study: Study, table: GridTable) -> np.ndarray:
 
 
 def observations(session: Session, study: Study, grid: Grid) -> list[Observation]:
-    """Scored trials, with the robot's phi put on the grid's window (the authors scale a 30 s score by 5/30)."""
-    # Completed trials, and aborts scored as falls (they carry a cost).
+    """Scored trials (completed, and aborts scored as falls), the robot's phi on the grid's window."""
     done = session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.SCORED),
                                                Trial.cost.is_not(None)).order_by(Trial.number)).all()
-    scale = grid.seconds / study.seconds
-    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw * scale if t.phi_hw is not None else None)
-            for t in done if t.cost is not None]
+    return [Observation(t.grid_index, t.params, t.cost, on_grid_window(t.phi_hw, study, grid)) for t in done]
 
 
 def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor: str) -> list[Trial]:

@@ -2,7 +2,7 @@
 // lifecycle's actions for its state, the score form, and the notes editor.
 
 import * as echarts from "echarts/core";
-import { type Study, type Trial, api, request } from "../api";
+import { type Study, type Trial, api } from "../api";
 import { act, ask, fmt, h, toast } from "../ui";
 
 export interface CardContext {
@@ -137,7 +137,7 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
       if (v) await api.abort(t, v.reason, v.outcome, v.outcome === "fall" ? Number(v.x_fall) : null);
     }, "danger");
   }
-  if (t.status === "failed") button("Retry", "retry", () => fetchRetry(t));
+  if (t.status === "failed") button("Retry", "retry", () => api.retry(t));
   if (t.preview_status === "done") {
     const b = h("button", { type: "button", id: "open-3d", class: "secondary" }, "3-D: preview");
     b.addEventListener("click", () => ctx.openViewer(t, "preview"));
@@ -149,10 +149,6 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
     row.append(b);
   }
   return row;
-}
-
-function fetchRetry(t: Trial): Promise<unknown> {
-  return request("POST", `/trials/${t.id}/retry`, { version: t.version });
 }
 
 function scoreForm(t: Trial, ctx: CardContext): HTMLElement {
