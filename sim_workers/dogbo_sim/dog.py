@@ -1,6 +1,6 @@
 """The Determinants-of-Gait score phi (paper section III-A; thresholds in ``reference/method.md``).
 
-Per step (touch-down to touch-down; steps shorter than ``min_step`` are ignored):
+Per step (touch-down to touch-down; what a step is, and so that chatter is none, ``gait.StepCounter`` says):
 M1 swing-leg retraction, 1 if the swing foot rose more than ``swing_rise`` above the stance foot;
 M2 CoM height, 1 if |mean height over the step's first 20 ms - over its last 20 ms| < ``com_height``;
 M3 trunk lean, 1 if the same first-versus-last difference of pitch is < ``trunk_lean``;
@@ -22,7 +22,6 @@ class DogThresholds(BaseModel):
     swing_rise: float = Field(0.1, gt=0, description="M1, m")
     com_height: float = Field(0.025, gt=0, description="M2, m")
     trunk_lean: float = Field(0.01, gt=0, description="M3, rad")
-    min_step: float = Field(0.05, ge=0, description="shorter steps are ignored, s")
 
 
 class DogScore(BaseModel):
@@ -42,8 +41,6 @@ def dog_score(record: GaitRecord, thresholds: DogThresholds | None = None) -> Do
     m1 = m2 = m3 = m4 = 0.0
     counted = 0
     for s in record.steps:
-        if s.duration < th.min_step:
-            continue
         counted += 1
         m1 += 1.0 if s.swing_rise > th.swing_rise else 0.0
         m2 += 1.0 if abs(s.com_z_start - s.com_z_end) < th.com_height else 0.0

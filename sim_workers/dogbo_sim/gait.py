@@ -3,6 +3,14 @@
 A run is described by the same columns whatever produced it (``GaitLog``): time, CoM x and z, trunk
 pitch, both foot heights, and which foot is in contact. The simulator fills them at 1 kHz; a robot log
 (CSV) is read into the same structure, so one function scores both.
+
+The step rule (``StepCounter``, one home for the simulator, which advances the speed profile on it while
+it runs, and for the log scorer): a touch-down closes a step and opens the next only if the stance it
+ends lasted at least ``MIN_STEP_DURATION`` (0.1 s: the paper's "chattering steps under 100 ms") and,
+when the step's target speed is forward, the CoM moved forward by at least ``MIN_STEP_ADVANCE`` since
+the step began. Any other touch-down (feet chattering, a scuff, a shuffle in place) is part of the step
+under way. A run is a walk only if it did not fall, never went ``STALL_TIME`` without a step, and took
+at least ``MIN_WALK_STEPS`` steps (or all its profile's): a chattering run is neither a step nor a walk.
 """
 
 from __future__ import annotations
@@ -15,6 +23,10 @@ from dogbo_sim.profiles import SpeedProfile
 WINDOW = 0.020  # s, the start/end windows of a step
 FALL_COM_HEIGHT = 0.6  # m: a log whose CoM drops below this is taken as a fall when no flag is given
 CONTACT_HEIGHT = 0.03  # m above the lowest foot height: contact, when a log has foot heights only
+MIN_STEP_DURATION = 0.1  # s
+MIN_STEP_ADVANCE = 0.02  # m of forward CoM travel over a step whose target speed is forward
+STALL_TIME = 2.0  # s without a step: the run has stopped walking (a fall)
+MIN_WALK_STEPS = 3
 
 
 class GaitLogError(ValueError):
@@ -67,6 +79,35 @@ class GaitLog(BaseModel):
     contact: tuple[list[int], list[int]] | None = None
 
 
+class StepCounter:
+    """The step rule, applied touch-down by touch-down (online in the simulator, offline on a log)."""
+
+    def __init__(self, profile: SpeedProfile, t0: float, x0: float) -> None:
+        self.profile = profile
+        self.steps = 0
+        self.last_t = t0  # when the step under way began
+        self.last_x = x0
+        self._last_touchdown = t0  # the latest touch-down of any kind
+
+    @property
+    def target(self) -> float:
+        """Target speed of the step under way."""
+        return self.profile.target(self.steps)
+
+    def touchdown(self, t: float, com_x: float) -> bool:
+        """Whether a touch-down at time ``t`` with the CoM at ``com_x`` closes a real step (and opens the next)."""
+        lasted = t - self._last_touchdown >= MIN_STEP_DURATION
+        self._last_touchdown = t
+        if not lasted or (self.target > 0 and com_x - self.last_x < MIN_STEP_ADVANCE):
+            return False
+        self.steps += 1
+        self.last_t, self.last_x = t, com_x
+        return True
+
+    def stalled(self, t: float) -> bool:
+        return t - self.last_t > STALL_TIME
+
+
 def contacts_from_heights(foot_z: np.ndarray) -> np.ndarray:
     """Stance foot per sample from two foot-height columns: a foot touches down when it comes within
     ``CONTACT_HEIGHT`` of the ground (the lowest height seen); the stance foot is the latest to touch
@@ -94,7 +135,11 @@ def segment(
     torque_abs_integral: float = 0.0,
     end_reason: str | None = None,
 ) -> GaitRecord:
-    """Cut a run into steps (touch-down to touch-down) and summarize it."""
+    """Cut a run into steps (real touch-down to real touch-down, ``StepCounter``) and summarize it.
+
+    ``fell`` is the simulator's own verdict; for a log without one, a CoM below ``FALL_COM_HEIGHT`` is a
+    fall. Either way, a stall (no step for ``STALL_TIME``) or fewer than ``MIN_WALK_STEPS`` steps make
+    the run a fall, at the stall or at the run's end."""
     t = np.asarray(log.t, dtype=float)
     n = len(t)
     cols = {"com_x": log.com_x, "com_z": log.com_z, "pitch": log.pitch, "foot_z[0]": log.foot_z[0],
@@ -126,13 +171,24 @@ def segment(
         edges = np.flatnonzero((contact[leg, 1:] == 1) & (contact[leg, :-1] == 0)) + 1
         rises += [(int(i), leg) for i in edges]
     rises.sort()
+    opened: list[tuple[int, int]] = []  # (sample, leg) of the touch-downs that open a step
+    counter: StepCounter | None = None
+    for i, leg in rises:
+        if counter is None:
+            counter = StepCounter(profile, t[i], x[i])
+            opened.append((i, leg))
+        elif counter.stalled(t[i]):
+            break
+        elif counter.touchdown(t[i], x[i]):
+            opened.append((i, leg))
+    # The first sample past STALL_TIME without a step (from the start when nothing touched down).
+    late = np.flatnonzero(t - (counter.last_t if counter else t[0]) > STALL_TIME)
+    stall_at = int(late[0]) if len(late) else None
 
     steps: list[StepRecord] = []
-    for k in range(len(rises) - 1):
-        i0, leg = rises[k]
-        i1 = rises[k + 1][0]
-        if i1 <= i0:
-            continue
+    for k in range(len(opened) - 1):
+        i0, leg = opened[k]
+        i1 = opened[k + 1][0]
         t0, t1 = t[i0], t[i1]
         start = (t >= t0) & (t < t0 + WINDOW)
         end = (t > t1 - WINDOW) & (t <= t1)
@@ -148,14 +204,19 @@ def segment(
             )
         )
 
+    reason = end_reason
+    low = np.flatnonzero(z < FALL_COM_HEIGHT)
     if fell is None:
-        fell = bool(np.any(z < FALL_COM_HEIGHT))
+        fell = len(low) > 0
+    i_fall = int(low[0]) if len(low) else n - 1
+    if stall_at is not None and (not fell or stall_at < i_fall):
+        fell, i_fall, reason = True, stall_at, "no step for 2 s"
+    if not fell and len(steps) < MIN_WALK_STEPS and profile.total_steps != len(steps):
+        fell, i_fall, reason = True, n - 1, f"fewer than {MIN_WALK_STEPS} steps"
     fall_time = None
     x_fall = None
     duration = float(t[-1] - t[0])
     if fell:
-        low = np.flatnonzero(z < FALL_COM_HEIGHT)
-        i_fall = int(low[0]) if len(low) else n - 1
         fall_time = float(t[i_fall] - t[0])
         x_fall = float(x[i_fall] - x[0])
         duration = fall_time
@@ -163,5 +224,5 @@ def segment(
         steps=steps, fell=fell, fall_time=fall_time, x_fall=x_fall, distance=float(x[-1] - x[0]),
         duration=duration, t_max=t_max, torque_sq_integral=torque_sq_integral,
         torque_abs_integral=torque_abs_integral,
-        end_reason=end_reason or ("fall" if fell else "log end"),
+        end_reason=reason or ("fall" if fell else "log end"),
     )

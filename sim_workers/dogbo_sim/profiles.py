@@ -16,9 +16,11 @@ from pydantic import BaseModel, ConfigDict
 NAMED_PROFILES = {
     "paper5d": "0.4x15,1.0x15,0.2x15,0x5",
     "paper9d-hw": "0.4x30",
-    # The 9-D simulation profile (30 s runs): 30 steps a segment outlasts 30 s at the default 0.26 s
-    # steps, so the time limit ends the run.
-    "speed-up-down": "0.4x30,0.6x30,1.0x30,0.6x30,0.2x30",
+    # The 9-D simulation profile of 30 s runs, all five segments within the 30 s: walkers of the 9-D grid
+    # (512 Sobol points, 5 s at 0.5 m/s) step every 0.24 s (median; 90% within 0.36 s, 95% within
+    # 0.42 s), so 15 steps a segment ends the profile by 27 s for 90% of them and reaches its last segment
+    # by 25 s for 95%. The 9-D defaults (0.28 s steps) finish it in about 21 s.
+    "speed-up-down": "0.4x15,0.6x15,1.0x15,0.6x15,0.2x15",
 }
 
 _SEGMENT = re.compile(r"^\s*(?P<speed>[-+]?(\d+(\.\d*)?|\.\d+))\s*(x\s*(?P<steps>\d+))?\s*$")

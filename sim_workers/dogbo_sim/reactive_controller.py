@@ -93,7 +93,6 @@ class ReactiveController:
         self.swing_start_vel = (0.0, 0.0)
         self.swing_lifted = False
         self.first_step = True
-        self.steps_done = 0
         self.target_speed = 0.0
         self._x_hist = [0.0] * VELOCITY_WINDOW_TICKS
         self._hist_i = 0
@@ -159,7 +158,6 @@ class ReactiveController:
         ):
             touchdown = True
             self.stance, sw = sw, self.stance
-            self.steps_done += 1
             self.first_step = False
             self._start_swing(t, angles[sw], v)
             elapsed = 0.0

@@ -3,8 +3,9 @@
 Actuation: ``actuators.py`` (series-elastic actuators: a torque loop in stance, rotor-driven swing).
 
 The run ends at a fall (trunk or hip too low, trunk pitched past 1 rad, trunk touching the ground, or
-no touch-down for 2 s), when the speed profile's steps are done (the controller stops), or at the
-time limit.
+no step for 2 s), when the speed profile's steps are done (the controller stops), or at the time limit.
+Steps are counted, and the profile advanced, by the gait module's step rule (``gait.StepCounter``): the
+controller switches legs at every touch-down, but chatter is no step.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import pybullet as pb
 
 from dogbo_sim import leg_kinematics as kin
 from dogbo_sim.actuators import Actuators
+from dogbo_sim.gait import STALL_TIME, StepCounter
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.reactive_controller import RaibertGains, ReactiveController
 from dogbo_sim.robot_model import FOOT_RADIUS, GRAVITY, RobotParams, urdf_path
@@ -27,7 +29,6 @@ TRUNK_LINK = 2
 FOOT_LINKS = (4, 6)
 FALL_HIP_HEIGHT = 0.45
 FALL_PITCH = 1.0
-STALL_TIME = 2.0
 # Compliant ground (authors: vertical stiffness m g / 5 mm); damping about half critical.
 GROUND_STIFFNESS = 66.3 * GRAVITY / 0.005
 GROUND_DAMPING = 3000.0
@@ -142,7 +143,7 @@ class Simulator:
         robot = self._build(params)
         self._reset_state(robot, params, gains, variant)
         ctrl = ReactiveController(gains, DT, initial_stance=1)
-        ctrl.target_speed = profile.target(0)
+        counter: StepCounter | None = None
         total_steps = profile.total_steps
         joints = list(range(7))
         act = Actuators(params, DT)
@@ -157,7 +158,6 @@ class Simulator:
         frame_every = round(1.0 / (record_frames_hz * DT)) if record_frames_hz else 0
         log = RunLog(frames_hz=1.0 / (frame_every * DT) if frame_every else None)
         n_ticks = round(seconds / DT)
-        last_touchdown = 0.0
         get_states = pb.getJointStates
         get_contacts = pb.getContactPoints
         set_motors = pb.setJointMotorControlArray
@@ -195,6 +195,9 @@ class Simulator:
                 a = q[3 + 2 * leg] - th
                 log.foot_z[leg].append(q[1] - 0.5 * (math.cos(a) + math.cos(a + q[4 + 2 * leg])))
                 log.contact[leg].append(1 if ctrl.stance == leg else 0)
+            if counter is None:
+                counter = StepCounter(profile, t, xc)
+                ctrl.target_speed = counter.target
             if frame_every and tick % frame_every == 0:
                 log.frames.append([t, q[0], q[1], th, q[3], q[4], q[5], q[6]])
 
@@ -205,8 +208,8 @@ class Simulator:
                 fall = "hip dropped below 0.45 m"
             elif abs(th) > FALL_PITCH:
                 fall = "trunk pitched past 1 rad"
-            elif t - last_touchdown > STALL_TIME:
-                fall = "no touch-down for 2 s"
+            elif counter.stalled(t):
+                fall = "no step for 2 s"
             if fall:
                 log.fell, log.fall_reason, log.end_reason = True, fall, "fall"
                 break
@@ -219,14 +222,14 @@ class Simulator:
                 q = [qi + float(ni) for qi, ni in zip(q, noise, strict=True)]
             cmd, touchdown = ctrl.control(t, q, qd, (loads[0], loads[1]), ground_z)
             if touchdown:
-                last_touchdown = t
                 # Mark the switch in this tick's log row so segmentation sees the touch-down now.
                 log.contact[0][-1] = 1 if ctrl.stance == 0 else 0
                 log.contact[1][-1] = 1 if ctrl.stance == 1 else 0
-                if total_steps is not None and ctrl.steps_done >= total_steps:
-                    log.end_reason = "profile complete"
-                    break
-                ctrl.target_speed = profile.target(ctrl.steps_done)
+                if counter.touchdown(t, xc):
+                    if total_steps is not None and counter.steps >= total_steps:
+                        log.end_reason = "profile complete"
+                        break
+                    ctrl.target_speed = counter.target
             if delay:
                 pending.append(cmd)
                 cmd = pending.pop(0)

@@ -12,7 +12,16 @@ import numpy as np
 import pytest
 from dogbo_sim.costs import costs, speed_error
 from dogbo_sim.dog import DogThresholds, dog_score
-from dogbo_sim.gait import GaitLog, GaitLogError, GaitRecord, StepRecord, contacts_from_heights, segment
+from dogbo_sim.gait import (
+    STALL_TIME,
+    GaitLog,
+    GaitLogError,
+    GaitRecord,
+    StepCounter,
+    StepRecord,
+    contacts_from_heights,
+    segment,
+)
 from dogbo_sim.profiles import SpeedProfile
 
 
@@ -139,30 +148,6 @@ def test_chattering_controller_is_scaled_by_its_short_life():
     # The same steps without a fall would have scored the full 65.
     assert dog_score(record(steps, t_max=5.0)).phi == pytest.approx(65.0)
     assert costs(rec).hardware == pytest.approx(99.6)
-
-
-def test_short_steps_are_ignored():
-    # Two good 0.3 s steps (3 + 0.5 each) around a 30 ms step that would score 3 + 2.0.
-    steps = [
-        step(0, 0.0, 0.3, speed=0.5),
-        step(1, 0.3, 0.33, speed=2.0),
-        step(2, 0.33, 0.63, speed=0.5),
-    ]
-    score = dog_score(record(steps, t_max=0.63))
-    assert score.steps_counted == 2
-    assert score.m4 == pytest.approx(1.0)
-    assert score.phi == pytest.approx(7.0)
-    # With min_step = 20 ms the 30 ms step counts: 7 + 3 + 2 = 12.
-    score = dog_score(record(steps, t_max=0.63), DogThresholds(min_step=0.02))
-    assert score.steps_counted == 3
-    assert score.phi == pytest.approx(12.0)
-
-
-def test_step_of_exactly_min_step_counts():
-    # duration 0.05 - 0.0 == 0.05 is not < min_step: counted (3 + 0.5).
-    score = dog_score(record([step(0, 0.0, 0.05)], t_max=0.05))
-    assert score.steps_counted == 1
-    assert score.phi == pytest.approx(3.5)
 
 
 @pytest.mark.parametrize(
@@ -409,3 +394,67 @@ def test_contacts_from_heights_starts_on_the_lower_foot_when_both_are_down():
     # Both feet within the contact band at the first sample: the lower one (leg 0) is the stance foot.
     heights = np.array([[0.0, 0.0, 0.0], [0.01, 0.01, 0.01]])
     assert contacts_from_heights(heights).tolist() == [[1, 1, 1], [0, 0, 0]]
+
+
+# ------------------------------------------------------------------------------------------- step rule
+
+def chatter_log(seconds: float, period: float, speed: float) -> GaitLog:
+    """The stance foot switches every ``period`` s (no lift worth the name), the CoM glides at ``speed``."""
+    n = round(seconds * 1000) + 1
+    t = np.arange(n) / 1000.0
+    stance = (np.floor(t / period + 1e-9).astype(int)) % 2
+    return GaitLog(t=t.tolist(), com_x=(speed * t).tolist(), com_z=[0.9] * n, pitch=[0.0] * n,
+                   foot_z=([0.0] * n, [0.0] * n), contact=((stance == 0).astype(int).tolist(),
+                                                          (stance == 1).astype(int).tolist()))
+
+
+def test_chattering_log_is_no_walk():
+    # 45 contact changes in 0.9 s while the CoM glides at 0.5 m/s: the old rule counted a 40-step profile
+    # done in 0.8 s (cost about 0). No stance lasts 0.1 s, so there is no step, and no walk.
+    log = chatter_log(0.9, 0.02, 0.5)
+    rec = segment(log, SpeedProfile.parse("0.4x40"), t_max=30.0)
+    assert rec.steps == []
+    assert rec.fell is True
+    assert rec.end_reason == "fewer than 3 steps"
+    assert rec.fall_time == pytest.approx(0.9)
+    assert costs(rec).hardware == pytest.approx(100 - 0.45)
+    # Chattering for longer than STALL_TIME is a fall at the stall, whatever else the log says.
+    rec = segment(chatter_log(3.0, 0.02, 0.5), SpeedProfile.parse("0.4x40"), t_max=30.0, fell=False)
+    assert rec.fell is True
+    assert rec.end_reason == "no step for 2 s"
+    assert rec.fall_time == pytest.approx(STALL_TIME + 0.001)
+
+
+def test_slow_alternation_is_a_walk():
+    # The same log with 0.3 s stances: every touch-down (0.3, 0.6, ..., 3.0 s) counts; 0.15 m a step.
+    rec = segment(chatter_log(3.0, 0.3, 0.5), SpeedProfile.parse("0.4x40"), t_max=3.0)
+    assert len(rec.steps) == 10
+    assert [s.duration for s in rec.steps] == pytest.approx([0.3] * 10)
+    assert rec.fell is False
+
+
+def test_step_counter_rule():
+    c = StepCounter(SpeedProfile.parse("0.4x2,0x2"), 0.0, 0.0)
+    assert c.touchdown(0.05, 0.10) is False  # the stance lasted 50 ms: chatter
+    assert c.touchdown(0.12, 0.10) is False  # 70 ms since the last touch-down: still chatter
+    assert c.touchdown(0.25, 0.11) is True  # 0.13 s stance, 0.11 m forward since the step began at 0
+    assert (c.steps, c.last_t, c.last_x) == (1, 0.25, 0.11)
+    assert c.touchdown(0.55, 0.12) is False  # lasted, but 1 cm forward on a 0.4 m/s target
+    assert c.touchdown(0.70, 0.20) is True  # merged: this step ran 0.25 -> 0.70
+    # Target 0 from step 2 on: stepping in place counts.
+    assert c.target == 0.0
+    assert c.touchdown(1.0, 0.20) is True
+    assert c.stalled(3.0) is False
+    assert c.stalled(3.01) is True
+
+
+def test_scuff_inside_a_step_is_merged():
+    # Stances of 0.3 s, but a 40 ms scuff of the swing foot at 0.15 s of the second step.
+    log = chatter_log(1.5, 0.3, 0.5)
+    c0, c1 = list(log.contact[0]), list(log.contact[1])
+    for i in range(450, 490):  # leg 0 is the swing foot during 0.3-0.6 s
+        c0[i], c1[i] = 1, 0
+    rec = segment(log.model_copy(update={"contact": (c0, c1)}), SpeedProfile.parse("0.5"), t_max=1.5)
+    # Touch-downs at 0.3; 0.45 (the scuff: the stance before it lasted 0.15 s, a step); 0.49 (leg 1 back
+    # after 40 ms: part of the step under way); 0.6 (0.11 s after 0.49 and 0.075 m on: a step); 0.9, 1.2, 1.5.
+    assert [round(s.start, 3) for s in rec.steps] == [0.0, 0.3, 0.45, 0.6, 0.9, 1.2]

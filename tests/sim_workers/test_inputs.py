@@ -106,8 +106,8 @@ def test_profile_parse_and_targets():
 
 
 def test_named_profiles():
-    assert SpeedProfile.parse("speed-up-down").segments == ((0.4, 30), (0.6, 30), (1.0, 30), (0.6, 30), (0.2, 30))
-    assert SpeedProfile.parse("speed-up-down").total_steps == 150
+    assert SpeedProfile.parse("speed-up-down").segments == ((0.4, 15), (0.6, 15), (1.0, 15), (0.6, 15), (0.2, 15))
+    assert SpeedProfile.parse("speed-up-down").total_steps == 75
     for name, text in NAMED_PROFILES.items():
         assert SpeedProfile.parse(name).segments == SpeedProfile.parse(text).segments
 

@@ -57,15 +57,43 @@ def test_5d_default_tracks_each_segment(paper5d):
 
 
 @pytest.mark.slow
-def test_9d_default_walks_the_speed_up_down_profile_for_30_s():
+def test_9d_default_walks_all_five_speed_up_down_segments_within_30_s():
     result = evaluate(JobSpec(space="raibert9d", params="default", profile="speed-up-down", seconds=30))
     rec = result.record
     assert rec.fell is False
-    assert rec.end_reason == "time limit"
-    assert rec.duration == pytest.approx(30.0, abs=0.01)
-    assert len(rec.steps) > 60  # ~0.27 s steps
-    assert rec.distance > 5.0
+    assert rec.end_reason == "profile complete"
+    assert len(rec.steps) == 75  # 5 segments of 15 steps
+    slow = [s for s in rec.steps if s.target_speed == 0.2]
+    assert len(slow) == 15
+    assert slow[0].start < 30.0 and rec.duration < 30.0  # the 0.2 m/s segment is reached, and walked
+    assert [s.target_speed for s in rec.steps[::15]] == [0.4, 0.6, 1.0, 0.6, 0.2]
+    # It slows down in the last segment: the mean speed of its last 10 steps is near 0.2 m/s.
+    assert np.mean([s.speed for s in slow[5:]]) == pytest.approx(0.2, abs=0.12)
     assert result.dog.time_fraction == 1.0
+
+
+def test_chattering_controller_is_no_walk(monkeypatch):
+    """A controller that calls a touch-down every 20 ms: the stance switches 16 times in 0.3 s. None is a
+    step (no stance lasts 0.1 s), so the profile does not advance and the run is no walk."""
+    import dogbo_sim.simulation as simulation
+    from dogbo_sim.reactive_controller import ReactiveController
+
+    class Chattering(ReactiveController):
+        def control(self, t, q, qd, foot_loads, ground_z):
+            loads = list(foot_loads)
+            loads[1 - self.stance] = 0.0 if round(t * 1000) % 20 < 10 else 2 * self.weight
+            return super().control(t, q, qd, (loads[0], loads[1]), ground_z)
+
+    monkeypatch.setattr(simulation, "ReactiveController", Chattering)
+    result = evaluate(JobSpec(space="raibert9d", params="default", profile="0.4x40", seconds=5, keep_log=True))
+    contact = np.array(result.log.contact)
+    touchdowns = int((np.diff(contact, axis=1) == 1).sum())
+    assert touchdowns >= 10
+    assert result.record.duration < 1.0
+    assert result.record.steps == []
+    assert result.walked is False
+    assert result.record.end_reason != "profile complete"
+    assert result.costs.simulation > 99
 
 
 def test_bad_controller_falls_and_reports_its_distance():
