@@ -18,7 +18,7 @@ import pybullet as pb
 
 from dogbo_sim import leg_kinematics as kin
 from dogbo_sim.actuators import Actuators
-from dogbo_sim.gait import STALL_TIME, StepCounter
+from dogbo_sim.gait import StepCounter
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.reactive_controller import RaibertGains, ReactiveController
 from dogbo_sim.robot_model import FOOT_RADIUS, GRAVITY, RobotParams, urdf_path
