@@ -1,16 +1,20 @@
 """The paper's simulation experiments rerun on our simulator: DoG-BO against SE, random sampling and the
-optimizers a lab would pick instead (paper Fig. 6 and section V).
+optimizers a lab would pick instead (paper Fig. 6 and section V), each started cold (no known controller)
+and warm (the space's hand-tuned defaults as trial 1).
 
-    python benchmarks/bo_experiments.py [--runs 50] [--trials 20] [--grid-9d 16384] [--grid-5d 20000]
-                                        [--only a,b,c] [--workers N]
+    python benchmarks/bo_experiments.py [--runs 50] [--trials 20] [--grid-9d 100000] [--grid-5d 20000]
+                                        [--only a,b,c] [--starts cold,warm] [--methods ...] [--workers N]
 
 (a) 9-D: a DoG table on the nominal model (5 s at 0.5 m/s); each run a new stand-in robot (masses and
-    torso inertia perturbed by up to 15%), the speed-up-down profile for 30 s, cost eq. 2. For each of
-    DoG, adjusted DoG, DoG-ARD, SE and random: the fraction of runs with a walking point after each trial.
-(b) 5-D: a table of 3.5 s at 0.5 m/s; the paper's 5-D profile on perturbed stand-ins; trials until the
-    first walking point.
-(c) peers on (a)'s objective and budget: Optuna's TPE and GP samplers, and BoTorch's SE GP with log-EI
-    optimized continuously over the box.
+    torso inertia perturbed by up to 15%), the speed-up-down profile for 30 s, cost eq. 2.
+(b) 5-D: a table of 3.5 s at 0.5 m/s; the paper's 5-D profile on perturbed stand-ins.
+(c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box: Optuna's TPE and GP
+    samplers, BoTorch's SE GP with log-EI optimized continuously, and Ax's default generation strategy.
+    Warm: the defaults enqueued (Optuna), attached (Ax) or given as the first point (BoTorch).
+
+For every method: walking by 1, 3, 5, 10, 20 trials (Wilson 95% CIs), the median best cost over all runs
+at 5, 10 and 20 trials (a run that never walked counts with its best fall; bootstrap 95% CIs), and the
+mean best walking cost. phi_hw is the robot's phi on the grid's window (``contract.window_phi``).
 
 Resumable: grid chunks and every evaluation are cached under benchmarks/results/ (a rerun replays the
 cache: the proposers are deterministic given the seed and the history).
@@ -25,6 +29,7 @@ import math
 import os
 import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from functools import cache
 from pathlib import Path
 
 import matplotlib
@@ -35,8 +40,8 @@ import numpy as np
 from _report import write_section
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.registry import get_proposer
-from dogbo_sim.contract import JobSpec, evaluate
-from dogbo_sim.grid_chunk import run_grid_chunk
+from dogbo_sim.contract import JobSpec, evaluate, window_phi
+from dogbo_sim.grid_chunk import grid_row, run_grid_chunk
 from dogbo_sim.landscape import sobol_points
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
@@ -45,11 +50,11 @@ from tqdm import tqdm
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 FIGURE = HERE / "figures" / "bo_walking_fraction.png"
-GRID_METHODS = ("dog", "dog_adjusted", "dog_ard", "se", "random")
-PEERS = ("optuna_tpe", "optuna_gp", "botorch_se_continuous")
-LABELS = {"dog": "DoG", "dog_adjusted": "adjusted DoG", "dog_ard": "DoG-ARD", "se": "SE (grid)",
-          "random": "random (grid)", "optuna_tpe": "Optuna TPE", "optuna_gp": "Optuna GP",
-          "botorch_se_continuous": "BoTorch SE, continuous"}
+GRID_METHODS = ("dog_cost", "dog", "dog_adjusted", "dog_ard", "se", "random")
+PEERS = ("optuna_tpe", "optuna_gp", "botorch_se_continuous", "ax_default")
+LABELS = {"dog_cost": "**DoG-cost (default)**", "dog": "DoG", "dog_adjusted": "adjusted DoG", "dog_ard": "DoG-ARD",
+          "se": "SE (grid)", "random": "random (grid)", "optuna_tpe": "Optuna TPE", "optuna_gp": "Optuna GP",
+          "botorch_se_continuous": "BoTorch SE, continuous", "ax_default": "Ax default strategy"}
 EXPERIMENTS = {
     # name: space, grid seconds, trial profile, trial seconds, methods, variant seed offset
     "a": ("raibert9d", 5.0, "speed-up-down", 30.0, GRID_METHODS, 1000),
@@ -57,6 +62,8 @@ EXPERIMENTS = {
     "c": ("raibert9d", 5.0, "speed-up-down", 30.0, PEERS, 1000),
 }
 CHUNK = 128
+WALK_MARKS = (1, 3, 5, 10, 20)
+COST_MARKS = (5, 10, 20)
 
 
 # ------------------------------------------------------------------------------------------------ grids
@@ -105,38 +112,52 @@ class Objective:
     def __call__(self, params: list[float]) -> dict:
         key = ",".join(f"{v:.10g}" for v in params)
         if key not in self.cache:
-            r = evaluate(JobSpec(space=self.space, params=params, profile=self.profile, seconds=self.seconds,
-                                 variant=self.variant))
+            spec = JobSpec(space=self.space, params=params, profile=self.profile, seconds=self.seconds,
+                           variant=self.variant, keep_log=True)
+            r = evaluate(spec)
             row = {"key": key, "cost": r.costs.simulation, "fell": r.record.fell,
-                   "phi_hw": r.dog.phi * self.grid_seconds / self.seconds}
+                   "phi_hw": window_phi(r.log, spec, self.grid_seconds, r.record)}
             with self.path.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             self.cache[key] = row
         return self.cache[key]
 
 
+@cache
+def defaults_grid_row(space: str, grid_seconds: float) -> dict[str, float]:
+    """The defaults simulated on the grid's own spec (nominal model, 0.5 m/s): what the service computes
+    for an off-grid baseline trial (its preview job)."""
+    r = evaluate(JobSpec(space=space, params="default", profile="0.5", seconds=grid_seconds))
+    return grid_row(r)
+
+
 # ------------------------------------------------------------------------------------------- optimizers
 
 def grid_loop(kernel: str, table: dict[str, np.ndarray], grid_seconds: float, objective: Objective, trials: int,
-              seed: int, stop_at_walk: bool = False) -> list[dict]:
+              seed: int, warm: bool, stop_at_walk: bool = False) -> list[dict]:
     space = get_space(objective.space)
     grid = GridTable.from_arrays(table, np.asarray(space.lower), np.asarray(space.upper), grid_seconds)
     proposer = get_proposer(kernel)
     candidates = np.arange(len(grid.phi))
     obs: list[Observation] = []
     out = []
-    for t in range(trials):
+    if warm:
+        r = objective(space.defaults)
+        obs.append(Observation(None, space.defaults, r["cost"], r["phi_hw"],
+                               defaults_grid_row(objective.space, grid_seconds)))
+        out.append({"cost": r["cost"], "fell": r["fell"]})
+    for t in range(len(out), trials):
+        if stop_at_walk and out and not out[-1]["fell"]:
+            break
         (p,) = proposer.propose(grid, candidates, obs, [], 1, np.random.default_rng([seed, t]))
         candidates = candidates[candidates != p.grid_index]
         r = objective(p.params)
         obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"]))
         out.append({"cost": r["cost"], "fell": r["fell"]})
-        if stop_at_walk and not r["fell"]:
-            break
     return out
 
 
-def optuna_loop(sampler_name: str, objective: Objective, trials: int, seed: int) -> list[dict]:
+def optuna_loop(sampler_name: str, objective: Objective, trials: int, seed: int, warm: bool) -> list[dict]:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -144,6 +165,8 @@ def optuna_loop(sampler_name: str, objective: Objective, trials: int, seed: int)
     sampler = (optuna.samplers.TPESampler(seed=seed) if sampler_name == "tpe"
                else optuna.samplers.GPSampler(seed=seed))
     study = optuna.create_study(sampler=sampler, direction="minimize")
+    if warm:
+        study.enqueue_trial(dict(zip(space.names, space.defaults, strict=True)))
     out = []
     for _ in range(trials):
         trial = study.ask()
@@ -154,9 +177,36 @@ def optuna_loop(sampler_name: str, objective: Objective, trials: int, seed: int)
     return out
 
 
-def botorch_continuous_loop(objective: Objective, trials: int, seed: int, initial: int = 2) -> list[dict]:
+def ax_loop(objective: Objective, trials: int, seed: int, warm: bool) -> list[dict]:
+    """Ax's default generation strategy (Sobol, then its BoTorch model), as a lab would call it."""
+    from ax.api.client import Client
+    from ax.api.configs import RangeParameterConfig
+
+    space = get_space(objective.space)
+    client = Client(random_seed=seed)
+    client.configure_experiment(parameters=[RangeParameterConfig(name=p.name, parameter_type="float",
+                                                                 bounds=(p.low, p.high)) for p in space.parameters])
+    client.configure_optimization(objective="-cost")
+    out = []
+    if warm:
+        r = objective(space.defaults)
+        index = client.attach_trial(parameters=dict(zip(space.names, space.defaults, strict=True)))
+        client.complete_trial(trial_index=index, raw_data={"cost": r["cost"]})
+        out.append({"cost": r["cost"], "fell": r["fell"]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        while len(out) < trials:
+            for index, values in client.get_next_trials(max_trials=1).items():
+                params = [float(np.clip(values[p.name], p.low, p.high)) for p in space.parameters]
+                r = objective(params)
+                client.complete_trial(trial_index=index, raw_data={"cost": r["cost"]})
+                out.append({"cost": r["cost"], "fell": r["fell"]})
+    return out
+
+
+def botorch_continuous_loop(objective: Objective, trials: int, seed: int, warm: bool, initial: int = 2) -> list[dict]:
     """What a BoTorch user would write: SingleTaskGP (its default SE-family kernel, ARD), log-EI,
-    optimize_acqf over the unit box."""
+    optimize_acqf over the unit box; warm: the defaults are the first point."""
     import torch
     from botorch.acquisition import LogExpectedImprovement
     from botorch.fit import fit_gpytorch_mll
@@ -175,7 +225,9 @@ def botorch_continuous_loop(objective: Objective, trials: int, seed: int, initia
     out = []
     bounds = torch.stack([torch.zeros(space.dim), torch.ones(space.dim)]).double()
     for t in range(trials):
-        if t < initial:
+        if warm and t == 0:
+            u = space.to_unit(np.asarray(space.defaults))
+        elif t < initial:
             u = rng.random(space.dim)
         else:
             x = torch.tensor(np.array(xs)).double()
@@ -198,24 +250,28 @@ def botorch_continuous_loop(objective: Objective, trials: int, seed: int, initia
     return out
 
 
-def run_task(exp: str, run: int, grid_path: str | None, trials: int) -> dict[str, list[dict]]:
+def run_task(exp: str, run: int, grid_path: str | None, trials: int, methods: tuple[str, ...],
+             starts: tuple[str, ...]) -> dict[str, list[dict]]:
     import torch
 
     torch.set_num_threads(1)
-    space, grid_seconds, profile, seconds, methods, offset = EXPERIMENTS[exp]
+    space, grid_seconds, profile, seconds, exp_methods, offset = EXPERIMENTS[exp]
     objective = Objective(exp if exp != "c" else "a", run, space, profile, seconds, grid_seconds, offset + run)
     table = dict(np.load(grid_path)) if grid_path else None
     seed = 10_000 + run
     results = {}
-    for m in methods:
-        if m in GRID_METHODS:
-            results[m] = grid_loop(m, table, grid_seconds, objective, trials, seed, stop_at_walk=exp == "b")
-        elif m == "optuna_tpe":
-            results[m] = optuna_loop("tpe", objective, trials, seed)
-        elif m == "optuna_gp":
-            results[m] = optuna_loop("gp", objective, trials, seed)
-        else:
-            results[m] = botorch_continuous_loop(objective, trials, seed)
+    for start in starts:
+        warm = start == "warm"
+        for m in (m for m in exp_methods if m in methods):
+            if m in GRID_METHODS:
+                trace = grid_loop(m, table, grid_seconds, objective, trials, seed, warm)
+            elif m in ("optuna_tpe", "optuna_gp"):
+                trace = optuna_loop(m.removeprefix("optuna_"), objective, trials, seed, warm)
+            elif m == "ax_default":
+                trace = ax_loop(objective, trials, seed, warm)
+            else:
+                trace = botorch_continuous_loop(objective, trials, seed, warm)
+            results[f"{m}|{start}"] = trace
     return results
 
 
@@ -236,45 +292,67 @@ def walking_curve(runs: list[list[dict]], trials: int) -> np.ndarray:
     return np.array([[f < t for f in first] for t in range(1, trials + 1)]).mean(axis=1)
 
 
-def summarize(results: dict[str, list[list[dict]]], trials: int) -> list[str]:
+def best_costs(runs: list[list[dict]], t: int) -> np.ndarray:
+    """Each run's best cost over its first t trials, falls included."""
+    return np.array([min(r["cost"] for r in run[:t]) for run in runs])
+
+
+def bootstrap_median(values: np.ndarray, n: int = 4000, seed: int = 0) -> tuple[float, float, float]:
+    rng = np.random.default_rng(seed)
+    boots = np.median(rng.choice(values, size=(n, len(values)), replace=True), axis=1)
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    return float(np.median(values)), float(lo), float(hi)
+
+
+def summarize(results: dict[str, list[list[dict]]], trials: int, defaults_cost: np.ndarray | None) -> list[str]:
     rows = []
-    for m, runs in results.items():
+    for key, runs in results.items():
+        m, start = key.split("|")
         n = len(runs)
         curve = walking_curve(runs, trials)
-        k_end = round(curve[-1] * n)
-        lo, hi = wilson(k_end, n)
-        best_walking = [min(r["cost"] for r in run if not r["fell"]) for run in runs
-                        if any(not r["fell"] for r in run)]
-        first = [next((i + 1 for i, r in enumerate(run) if not r["fell"]), None) for run in runs]
-        found = [f for f in first if f is not None]
-        marks = [t for t in (3, 5, 10) if t <= trials]
-        rows.append(
-            f"| {LABELS[m]} | {n} | " + " | ".join(f"{100 * curve[t - 1]:.0f}%" for t in marks)
-            + f" | **{100 * curve[-1]:.0f}%** ({100 * lo:.0f}-{100 * hi:.0f}%) "
-            f"| {np.median(found) if found else float('nan'):.0f} "
-            f"| {np.mean(best_walking) if best_walking else float('nan'):.2f} |"
-        )
+        cells = []
+        for t in (t for t in WALK_MARKS if t <= trials):
+            lo, hi = wilson(round(curve[t - 1] * n), n)
+            cells.append(f"{100 * curve[t - 1]:.0f}% ({100 * lo:.0f}-{100 * hi:.0f})")
+        for t in (t for t in COST_MARKS if t <= trials):
+            med, lo, hi = bootstrap_median(best_costs(runs, t))
+            cells.append(f"{med:.2f} ({lo:.2f}-{hi:.2f})")
+        walking = [min(r["cost"] for r in run if not r["fell"]) for run in runs if any(not r["fell"] for r in run)]
+        cells.append(f"{np.mean(walking):.2f}" if walking else "-")
+        if defaults_cost is not None and start == "warm":
+            ratio = best_costs(runs, trials) / defaults_cost[:n]
+            cells.append(f"{np.median(ratio):.2f}")
+        elif defaults_cost is not None:
+            cells.append("")
+        rows.append(f"| {LABELS[m]} | {start} | {n} | " + " | ".join(cells) + " |")
     return rows
 
 
 def plot(all_results: dict[str, dict[str, list[list[dict]]]], trials: int) -> None:
-    panels = [e for e in ("a", "b") if e in all_results]
-    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), squeeze=False)
-    for ax, exp in zip(axes[0], panels, strict=True):
-        merged = {**all_results[exp], **(all_results.get("c", {}) if exp == "a" else {})}
-        t = np.arange(1, trials + 1)
-        for m, runs in merged.items():
+    merged = {**all_results.get("a", {}), **all_results.get("c", {})}
+    starts = sorted({k.split("|")[1] for k in merged})
+    if not merged:
+        return
+    fig, axes = plt.subplots(2, len(starts), figsize=(6 * len(starts), 8), squeeze=False)
+    t = np.arange(1, trials + 1)
+    for col, start in enumerate(starts):
+        for key, runs in merged.items():
+            m, s_ = key.split("|")
+            if s_ != start:
+                continue
+            style = "--" if m in PEERS else "-"
             curve = walking_curve(runs, trials)
-            n = len(runs)
-            ci = np.array([wilson(round(c * n), n) for c in curve])
-            ax.plot(t, 100 * curve, label=LABELS[m], linestyle="--" if m in PEERS else "-")
-            ax.fill_between(t, 100 * ci[:, 0], 100 * ci[:, 1], alpha=0.12)
-        space, _, profile, _, _, _ = EXPERIMENTS[exp]
-        ax.set_title(f"({exp}) {space}, {profile}, perturbed stand-ins")
-        ax.set_xlabel("trial")
-        ax.set_ylabel("runs with a walking point (%)")
-        ax.set_ylim(0, 102)
-        ax.legend(fontsize=8, loc="lower right")
+            axes[0, col].plot(t, 100 * curve, label=LABELS[m].strip("*"), linestyle=style)
+            med = [np.median(best_costs(runs, k)) for k in t]
+            axes[1, col].plot(t, med, label=LABELS[m].strip("*"), linestyle=style)
+        axes[0, col].set_title(f"(a) 9-D, speed-up-down, {start} start")
+        axes[0, col].set_ylabel("runs with a walking point (%)")
+        axes[0, col].set_ylim(0, 102)
+        axes[1, col].set_ylabel("median best cost (falls included)")
+        axes[1, col].set_yscale("log")
+        for ax in axes[:, col]:
+            ax.set_xlabel("trial")
+            ax.legend(fontsize=7)
     fig.tight_layout()
     FIGURE.parent.mkdir(exist_ok=True)
     fig.savefig(FIGURE, dpi=110)
@@ -286,12 +364,17 @@ def main() -> None:
     parser.add_argument("--runs-b", type=int, default=None, help="runs of (b); default: --runs")
     parser.add_argument("--runs-c", type=int, default=None, help="runs of (c); default: --runs")
     parser.add_argument("--trials", type=int, default=20)
-    parser.add_argument("--grid-9d", type=int, default=16384)
+    parser.add_argument("--grid-9d", type=int, default=100000)
     parser.add_argument("--grid-5d", type=int, default=20000)
     parser.add_argument("--only", default="a,b,c")
+    parser.add_argument("--starts", default="cold,warm")
+    parser.add_argument("--methods", default=",".join(GRID_METHODS + PEERS))
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--no-report", action="store_true", help="print the tables, leave BENCHMARKS.md alone")
     args = parser.parse_args()
     wanted = [e.strip() for e in args.only.split(",") if e.strip()]
+    starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     runs = {"a": args.runs, "b": args.runs_b or args.runs, "c": args.runs_c or args.runs}
     sizes = {"raibert9d": args.grid_9d, "raibert5d": args.grid_5d}
     grid_paths: dict[str, str] = {}
@@ -304,7 +387,7 @@ def main() -> None:
     tasks = [(exp, r) for exp in wanted for r in range(runs[exp])]
     with tqdm(total=len(tasks), desc="runs", unit="run") as bar, ProcessPoolExecutor(args.workers) as pool:
         futures = {pool.submit(run_task, exp, r, grid_paths.get(EXPERIMENTS[exp][0]) if exp != "c" else None,
-                               args.trials): (exp, r) for exp, r in tasks}
+                               args.trials, methods, starts): (exp, r) for exp, r in tasks}
         done: dict[tuple[str, int], dict[str, list[dict]]] = {}
         for fut in as_completed(futures):
             done[futures[fut]] = fut.result()
@@ -312,26 +395,44 @@ def main() -> None:
     for exp, r in tasks:
         for m, trace in done[(exp, r)].items():
             all_results.setdefault(exp, {}).setdefault(m, []).append(trace)
+    # The defaults' own cost on each robot (trial 1 of every warm run), for the warm ratio column.
+    defaults_cost = {}
+    for exp in wanted:
+        space, grid_seconds, profile, seconds, _, offset = EXPERIMENTS[exp]
+        if "warm" in starts:
+            defaults_cost[exp] = np.array([Objective(exp if exp != "c" else "a", r, space, profile, seconds,
+                                                     grid_seconds, offset + r)(get_space(space).defaults)["cost"]
+                                           for r in range(runs[exp])])
     plot(all_results, args.trials)
-    marks = [t for t in (3, 5, 10) if t <= args.trials]
-    header = ("| method | runs | " + " | ".join(f"walking by {t}" for t in marks)
-              + f" | walking by {args.trials} (95% CI) | median trials to walk | mean best walking cost |\n"
-              + "|---" * (len(marks) + 5) + "|")
+    walk_cols = [t for t in WALK_MARKS if t <= args.trials]
+    cost_cols = [t for t in COST_MARKS if t <= args.trials]
+    ratio = "warm" in starts
+    header = ("| method | start | runs | " + " | ".join(f"walking by {t} (95% CI)" for t in walk_cols) + " | "
+              + " | ".join(f"median best cost at {t} (95% CI)" for t in cost_cols) + " | mean best walking cost"
+              + (" | median best at 20 / defaults' cost |" if ratio else " |") + "\n"
+              + "|---" * (3 + len(walk_cols) + len(cost_cols) + 1 + int(ratio)) + "|")
     body = [f"Command: `python benchmarks/bo_experiments.py --runs {args.runs} --trials {args.trials} "
-            f"--grid-9d {args.grid_9d} --grid-5d {args.grid_5d} --only {args.only}"
-            + (f" --runs-b {args.runs_b}" if args.runs_b else "") + (f" --runs-c {args.runs_c}" if args.runs_c else "")
-            + "` (2 worker processes; each run a stand-in robot `ModelVariant.perturbed(seed)`, a new seed per "
-            "run, the same robot for every method of that run)", ""]
+            f"--grid-9d {args.grid_9d} --only {args.only} --starts {args.starts}"
+            + (f" --runs-c {args.runs_c}" if args.runs_c else "") + f" --methods {args.methods}"
+            + f"` ({args.workers} worker processes; each run a stand-in robot `ModelVariant.perturbed(seed)`, a new "
+            "seed per run, the same robot for every method of that run; warm: the 9-D defaults are trial 1)", ""]
     titles = {"a": f"(a) 9-D: DoG table of {args.grid_9d} points on the nominal model (5 s at 0.5 m/s); "
-                   "speed-up-down profile, 30 s, cost eq. 2. Paper: DoG 96%, SE 56% after 20 trials",
-              "b": f"(b) 5-D: table of {args.grid_5d} points (3.5 s at 0.5 m/s); the paper's 5-D profile. "
-                   "Paper (hardware): DoG walking within 3 trials in 5/5 runs; SE 4/5 by 20",
+                   "speed-up-down profile (0.4, 0.6, 1.0, 0.6, 0.2 m/s, 15 steps each), 30 s, cost eq. 2. "
+                   "Paper: DoG 96%, SE 56% walking after 20 trials",
+              "b": f"(b) 5-D: table of {args.grid_5d} points (3.5 s at 0.5 m/s); the paper's 5-D profile",
               "c": "(c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box"}
     for exp in wanted:
-        body += [f"**{titles[exp]}**", "", header, *summarize(all_results[exp], args.trials), ""]
-    body.append("![runs with a walking point against trials](benchmarks/figures/bo_walking_fraction.png)")
-    write_section("bo-experiments", "## DoG-BO against SE, random and peers (paper Fig. 6)\n\n" + "\n".join(body))
-    print("\n".join(body))
+        body += [f"**{titles[exp]}**", "", header,
+                 *summarize(all_results[exp], args.trials, defaults_cost.get(exp)), ""]
+        if exp in defaults_cost:
+            med, lo, hi = bootstrap_median(defaults_cost[exp])
+            body += [f"The defaults' own cost on these robots: median {med:.2f} ({lo:.2f}-{hi:.2f}).", ""]
+    body.append("![runs with a walking point, and the median best cost, against trials]"
+                "(benchmarks/figures/bo_walking_fraction.png)")
+    text = "## DoG-BO against SE, random and peers (paper Fig. 6)\n\n" + "\n".join(body)
+    if not args.no_report:
+        write_section("bo-experiments", text)
+    print(text)
 
 
 if __name__ == "__main__":

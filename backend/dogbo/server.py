@@ -30,7 +30,7 @@ def issue(settings: Settings, name: str, role: str, kind: str = "api") -> str:
 
 def demo_study_spec(grid_size: int = 1024) -> dict:
     return {
-        "name": DEMO_STUDY, "space": "raibert5d", "profile": "paper5d", "seconds": 30, "kernel": "dog",
+        "name": DEMO_STUDY, "space": "raibert5d", "profile": "paper5d", "seconds": 30, "kernel": "dog_cost",
         "grid": {"space": "raibert5d", "size": grid_size, "seconds": 3.5, "profile": "0.5"},
         "robot": {"kind": "stand-in", "perturbed_seed": 1}, "trial_budget": 20,
     }

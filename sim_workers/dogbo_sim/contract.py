@@ -100,6 +100,20 @@ def score_log(log: GaitLog, spec: JobSpec, *, fell: bool | None = None, torque_s
     return record, dog_score(record, spec.thresholds), costs(record)
 
 
+def window_phi(log: GaitLog, spec: JobSpec, window: float, record: GaitRecord) -> float:
+    """phi of a run's first ``window`` s, scored as a run of that length: how a trial (a robot's log, or a
+    simulation) is put on the footing of a grid that simulates ``window`` s. ``record`` is the whole run's
+    record: a fall it found inside the window stays a fall; later ones are no business of the window's."""
+    t0 = log.t[0]
+    n = sum(1 for v in log.t if v <= t0 + window + 1e-9)
+    cut = GaitLog(t=log.t[:n], com_x=log.com_x[:n], com_z=log.com_z[:n], pitch=log.pitch[:n],
+                  foot_z=(log.foot_z[0][:n], log.foot_z[1][:n]),
+                  contact=(log.contact[0][:n], log.contact[1][:n]) if log.contact is not None else None)
+    fell = True if record.fell and record.fall_time is not None and record.fall_time <= window else None
+    rec = segment(cut, SpeedProfile.parse(spec.profile), window, fell=fell)
+    return dog_score(rec, spec.thresholds).phi
+
+
 def _result(spec: JobSpec, run: RunLog) -> JobResult:
     log = GaitLog(t=run.t, com_x=run.com_x, com_z=run.com_z, pitch=run.pitch, foot_z=run.foot_z, contact=run.contact)
     record, dog, cost = score_log(
@@ -122,18 +136,18 @@ def evaluate(spec: JobSpec) -> JobResult:
         return _run(sim, spec)
 
 
-def iter_batch(specs: Iterable[JobSpec]) -> Iterator[JobResult]:
-    """Evaluate specs one after another on one pybullet client, yielding as each finishes."""
-    with Simulator() as sim:
+def iter_batch(specs: Iterable[JobSpec], sim: Simulator | None = None) -> Iterator[JobResult]:
+    """Evaluate specs one after another on one pybullet client (``sim``, or a new one), yielding as each
+    finishes."""
+    if sim is not None:
         for spec in specs:
             yield _run(sim, spec)
+        return
+    with Simulator() as own:
+        yield from iter_batch(specs, own)
 
 
 def evaluate_batch(specs: Sequence[JobSpec]) -> list[JobResult]:
     return list(iter_batch(specs))
 
 
-def evaluate_json(spec_json: str) -> str:
-    """``evaluate`` over JSON text: what remote workers run, so that no pickled pydantic model has to
-    match across machines."""
-    return evaluate(JobSpec.model_validate_json(spec_json)).model_dump_json()

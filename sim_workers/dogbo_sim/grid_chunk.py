@@ -1,4 +1,5 @@
-"""A chunk of a DoG grid: many controllers of one space, one short simulation each, compact results.
+"""A chunk of a DoG grid: many controllers of one space, one short simulation each, compact results;
+and a trial's preview job, which adds its grid row when the trial is off the grid.
 
 This is what simulation workers run for grid builds; the arrays come back to the server, which stores
 them. Pure function of its arguments: rerunning a chunk gives the same arrays.
@@ -9,9 +10,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict
 
-from dogbo_sim.contract import JobSpec, iter_batch
+from dogbo_sim.contract import JobResult, JobSpec, iter_batch
 from dogbo_sim.dog import DogThresholds
+from dogbo_sim.simulation import Simulator
 from dogbo_sim.variants import ModelVariant
 
 COLUMNS = ("phi", "m1", "m2", "m3", "m4", "cost_sim", "cost_hw", "fell", "x_fall", "distance", "duration", "steps",
@@ -35,10 +38,41 @@ def run_grid_chunk(
                      thresholds=th) for p in points]
     out = {c: np.empty(len(specs)) for c in COLUMNS}
     for i, r in enumerate(iter_batch(specs)):
-        d, rec, c = r.dog, r.record, r.costs
-        row = (d.phi, d.m1, d.m2, d.m3, d.m4, c.simulation, c.hardware, float(rec.fell),
-               rec.x_fall if rec.x_fall is not None else np.nan, rec.distance, rec.duration, len(rec.steps),
-               c.speed_error, c.transport)
-        for col, value in zip(COLUMNS, row, strict=True):
+        for col, value in grid_row(r).items():
             out[col][i] = value
     return out
+
+
+def grid_row(result: JobResult) -> dict[str, float]:
+    """One grid row (every column of ``COLUMNS``) from a simulation of the grid's spec."""
+    d, rec, c = result.dog, result.record, result.costs
+    row = (d.phi, d.m1, d.m2, d.m3, d.m4, c.simulation, c.hardware, float(rec.fell),
+           rec.x_fall if rec.x_fall is not None else np.nan, rec.distance, rec.duration, len(rec.steps),
+           c.speed_error, c.transport)
+    return {col: float(v) for col, v in zip(COLUMNS, row, strict=True)}
+
+
+class PreviewJob(BaseModel):
+    """A trial's preview (the full-length run, trajectory kept) and, for a trial off the grid, the grid's
+    own spec for its parameters, so the optimizer sees that controller's grid row."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    preview: JobSpec
+    grid_window: JobSpec | None = None
+
+
+class PreviewOutcome(BaseModel):
+    preview: JobResult
+    grid_row: dict[str, float | None] | None = None
+
+
+def run_preview_json(job_json: str) -> str:
+    """``PreviewJob`` JSON in, ``PreviewOutcome`` JSON out (what workers run for previews)."""
+    job = PreviewJob.model_validate_json(job_json)
+    with Simulator() as sim:
+        results = list(iter_batch([job.preview] + ([job.grid_window] if job.grid_window else []), sim))
+    row = None
+    if job.grid_window is not None:
+        row = {k: (None if np.isnan(v) else v) for k, v in grid_row(results[1]).items()}
+    return PreviewOutcome(preview=results[0], grid_row=row).model_dump_json()

@@ -236,3 +236,90 @@ def test_dog_finds_the_optimum_in_fewer_trials_than_se():
             trials[kernel].append(rows.index(best) + 1 if best in rows else budget + 1)
     assert all(t <= 10 for t in trials["dog"]), trials
     assert np.mean(trials["dog"]) < np.mean(trials["se"]) - 5, trials
+
+
+# ------------------------------------------------------------------------------- dog_cost and the grid start
+
+def quality_grid() -> GridTable:
+    """Four 1-D controllers. Rows 0-2 walked: speed errors over 4 steps of 0.4, 0.8, 1.2 (RMS per step
+    0.2, 0.4, 0.6), transport 1, 2, 3 over 5 s (0.2, 0.4, 0.6 per s); row 3 fell. Rows 1 and 2 have the
+    same phi (40), so the DoG kernel cannot tell them apart."""
+    table = {"points": np.array([[0.0], [1.0], [2.0], [3.0]]), "phi": np.array([60.0, 40.0, 40.0, 0.0]),
+             "m1": np.zeros(4), "m2": np.zeros(4), "m3": np.zeros(4), "m4": np.zeros(4),
+             "duration": np.array([5.0, 5.0, 5.0, 1.0]), "steps": np.array([4.0, 4.0, 4.0, 1.0]),
+             "speed_error": np.array([0.4, 0.8, 1.2, 0.1]), "transport": np.array([1.0, 2.0, 3.0, 0.1]),
+             "fell": np.array([0.0, 0.0, 0.0, 1.0])}
+    return GridTable.from_arrays(table, np.array([0.0]), np.array([4.0]), 5.0)
+
+
+def test_dog_cost_quality_terms_by_hand():
+    q = feats.quality_terms(quality_grid())
+    # Walkers' RMS 0.2, 0.4, 0.6: 5th/95th percentiles 0.22 and 0.58, so (v - 0.22) / 0.36 clipped to [0, 1]:
+    # 0, 0.5, 1. Transport per second 0.2, 0.4, 0.6: the same. The faller is at 1 (the worst walker's).
+    assert q[:, 0] == pytest.approx([0.0, 0.5, 1.0, 1.0])
+    assert q[:, 1] == pytest.approx([0.0, 0.5, 1.0, 1.0])
+    f = feats.build("dog_cost", quality_grid(), [])
+    # [phi scaled by the grid's range 0..60, tracking, transport, the parameter over the box 0..4]
+    assert f.grid[1] == pytest.approx([40 / 60, 0.5, 0.5, 0.25])
+    assert f.dim == 4
+
+
+def test_dog_cost_kernel_matches_the_formula():
+    f = feats.build("dog_cost", quality_grid(), []).grid
+    ls = (0.2, 0.3, 0.3, 0.5)
+    expected = 1.5 * math.exp(-sum((a - b) ** 2 / (2 * w * w) for a, b, w in zip(f[1], f[2], ls, strict=True)))
+    # By hand: phi equal, tracking and transport 0.5 apart (0.5^2 / 0.18 each), parameter 0.25 apart.
+    assert expected == pytest.approx(1.5 * math.exp(-(0.25 / 0.18 + 0.25 / 0.18 + 0.0625 / 0.5)))
+    assert kernel_value(4, f[1], f[2], ls, 1.5) == pytest.approx(expected, rel=1e-9)
+    assert BOSettings(kernel="dog_cost").default_hypers(4).lengthscale == ls
+
+
+def test_dog_cost_ranks_walkers_that_dog_cannot_tell_apart():
+    grid = quality_grid()
+    # Observed: the best walker (row 0, cost 2) and the faller (row 3, cost 99.5). Rows 1 and 2 remain.
+    obs = [Observation(0, [0.0], 2.0, None), Observation(3, [3.0], 99.5, None)]
+    for kernel, apart in (("dog", False), ("dog_cost", True)):
+        f = feats.build(kernel, grid, obs)
+        y = np.array([o.cost for o in obs])
+        settings = BOSettings(kernel=kernel)
+        gp = gps.build_gp(f.train, (y - y.mean()) / y.std(), settings.default_hypers(f.dim))
+        mean, _ = gps.posterior(gp, f.grid[[1, 2]])
+        if apart:  # row 1 tracks and spends like the good walker, row 2 less so: row 1 is predicted cheaper
+            assert mean[0] < mean[1] - 0.01
+        else:
+            assert mean[0] == pytest.approx(mean[1])
+    (p,) = get_proposer("dog_cost").propose(grid, np.array([1, 2]), obs, [], 1, np.random.default_rng(0))
+    assert p.grid_index == 1
+    assert p.seen["model"] == "log(1 + cost)" and p.seen["mean"] > 0
+
+
+def test_first_trial_without_a_known_controller_is_the_best_phi_candidate():
+    grid, _ = synthetic(0, n=256)
+    cands = np.flatnonzero(grid.points[:, 0] < 0.5)  # a safe box that may exclude the global best
+    for kernel in ("dog_cost", "dog", "dog_adjusted", "dog_ard"):
+        (p,) = get_proposer(kernel).propose(grid, cands, [], [], 1, np.random.default_rng(0))
+        assert p.origin == "grid" and p.grid_index == int(cands[np.argmax(grid.phi[cands])])
+        assert p.seen["phi_sim"] == pytest.approx(float(grid.phi[cands].max()))
+    (p,) = get_proposer("se").propose(grid, cands, [], [], 1, np.random.default_rng(0))
+    assert p.origin == "random"  # SE knows no simulation
+    # Random first trials stay available.
+    first = get_proposer("dog_cost", initial_random=2).propose(grid, cands, [], [], 2, np.random.default_rng(0))
+    assert [q.origin for q in first] == ["random", "random"]
+
+
+def test_an_off_grid_baseline_is_seen_with_its_own_grid_row():
+    grid = quality_grid()
+    row = {"phi": 60.0, "m1": 0.0, "m2": 0.0, "m3": 0.0, "m4": 0.0, "duration": 5.0, "steps": 4.0,
+           "speed_error": 0.4, "transport": 1.0, "fell": 0.0, "x_fall": None}
+    baseline = Observation(None, [3.5], 2.0, None, row)
+    extended, obs = grid.with_observed_rows([baseline])
+    assert len(extended) == 5 and obs[0].grid_index == 4
+    assert extended.phi[4] == 60.0 and extended.points[4].tolist() == [3.5]
+    # Its features are its own (phi 60, the best tracking), not its nearest grid row's (row 3, a faller).
+    f = feats.build("dog_cost", extended, obs)
+    assert f.train[0][:3] == pytest.approx([1.0, 0.0, 0.0])
+    assert feats.build("dog_cost", grid, [Observation(None, [3.5], 2.0, None)]).train[0][0] == 0.0
+    # The proposer chooses among the grid's own rows only.
+    (p,) = get_proposer("dog_cost").propose(grid, np.array([0, 1, 2, 3]), [baseline], [], 1,
+                                            np.random.default_rng(0))
+    assert p.grid_index in {0, 1, 2, 3} and p.seen["observations"] == 1

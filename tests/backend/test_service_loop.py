@@ -7,6 +7,7 @@ import time
 import httpx
 import numpy as np
 import pytest
+from dogbo.client import ApiError
 from dogbo.robot.stand_in import run_one
 from dogbo_sim.grid_chunk import run_grid_chunk
 from dogbo_sim.landscape import sobol_points
@@ -38,7 +39,7 @@ def test_propose_preview_approve_run_score(server):
         assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
         study_id = study.id
         (trial,) = api.propose(study_id)
-        assert trial.status == "proposed" and trial.origin == "random" and trial.grid_index is not None
+        assert trial.status == "proposed" and trial.origin == "grid" and trial.grid_index is not None
         assert "phi_sim" in trial.proposal
         study = api.study(study_id)
         assert all(lo <= v <= hi for v, lo, hi in zip(trial.params, study.safe_lower, study.safe_upper, strict=True))
@@ -64,6 +65,58 @@ def test_propose_preview_approve_run_score(server):
         proposed = api.trials(study_id, status="proposed")
         assert proposed.total == 1
         assert api.study(study_id).trial_counts == {"completed": 1, "proposed": 1}
+
+
+def test_a_study_that_starts_from_the_defaults(server):
+    """The defaults are trial #1: previewed (with their own grid row), run and scored before any proposal,
+    and the optimizer's first observation. The robot's phi on the grid's window is the simulator's phi of
+    its log cut to that window."""
+    from dogbo.robot.logs import parse_robot_log
+    from dogbo_sim.contract import JobSpec, evaluate, window_phi
+    from dogbo_sim.gait import segment
+    from dogbo_sim.profiles import SpeedProfile
+
+    defaults = [0.16, 0.3, 0.1, -1000.0, -150.0]
+    with server.client() as api:
+        study = api.create_study({"name": "from the defaults", "space": "raibert5d", "profile": "0.4x10",
+                                  "seconds": 6, "grid": {"space": "raibert5d", "size": 48, "seconds": 2.0},
+                                  "baselines": ["default"], "robot": {"kind": "stand-in", "perturbed_seed": 2}})
+        (base,) = api.trials(study.id).items
+        assert (base.number, base.origin, base.status, base.params) == (1, "baseline", "proposed", defaults)
+        assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
+        with pytest.raises(ApiError) as err:
+            api.propose(study.id)
+        assert err.value.status == 409 and "baseline trial #1 is proposed" in str(err.value)
+        base = api.wait_for_preview(base.id)
+        own = evaluate(JobSpec(space="raibert5d", params="default", profile="0.5", seconds=2.0))
+        assert base.grid_row["phi"] == pytest.approx(own.dog.phi) and base.grid_row["steps"] == len(own.record.steps)
+        api.approve(base.id, base.version)
+        assert run_one(api, study.id) == base.id
+        done = api.trial(base.id)
+        assert done.status == "completed" and done.cost is not None
+        # phi_hw on the grid window: the stored log, cut to the grid's 2 s and scored as a 2 s run.
+        stored = server.data_dir / "robot_logs" / f"trial_{done.id}_v{done.version - 1}.csv"
+        log = parse_robot_log(stored.read_bytes())
+        spec = JobSpec(space="raibert5d", params=defaults, profile="0.4x10", seconds=6)
+        record = segment(log, SpeedProfile.parse("0.4x10"), 6.0)
+        assert done.phi_hw_comparable == pytest.approx(window_phi(log, spec, 2.0, record))
+        assert done.phi_hw_comparable != pytest.approx(done.phi_hw)
+        (nxt,) = api.trials(study.id, status="proposed").items
+        assert nxt.number == 2 and nxt.origin == "bo"
+        assert nxt.proposal["observations"] == 1 and nxt.proposal["best_cost"] == pytest.approx(done.cost)
+
+
+def test_bad_baselines_are_refused_with_what_to_fix(server):
+    with server.client() as api:
+        for baselines, message in (([[0.1, 0.3]], "takes 5 parameters"),
+                                   ([[0.16, 0.3, 0.1, -1000.0, float("nan")]], "must be finite"),
+                                   (["default"], "outside the safe box")):
+            body = {"name": f"bad baselines {message}", "space": "raibert5d", "baselines": baselines,
+                    "safe_upper": [0.1, 0.7, 0.1, -200, -50]}
+            with pytest.raises(ApiError) as err:
+                api.create_study(body)
+            assert err.value.status == 422 and message in str(err.value)
+        assert not [s for s in api.studies() if s.name.startswith("bad baselines")]
 
 
 def test_batch_proposals_never_repeat_a_point(server, ready_study):
@@ -180,7 +233,7 @@ def test_the_demo_of_dogbo_serve(tmp_path):
                     break
                 time.sleep(0.2)
             study = studies[0]
-            assert study.kernel == "dog" and study.robot["kind"] == "stand-in"
+            assert study.kernel == "dog_cost" and study.robot["kind"] == "stand-in"
             (first,) = api.trials(study.id, status="proposed").items
             api.approve(first.id, first.version)
             for _ in range(600):

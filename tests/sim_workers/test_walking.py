@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from dogbo_sim.contract import JobSpec, evaluate, evaluate_batch, score_log
+from dogbo_sim.contract import JobSpec, evaluate, evaluate_batch, score_log, window_phi
 from dogbo_sim.costs import FALL_BASE
 from dogbo_sim.gait import GaitLog
 from dogbo_sim.profiles import SpeedProfile
@@ -207,3 +207,20 @@ def test_trajectory_reports_its_actual_rate():
     assert result.trajectory.hz == pytest.approx(1000 / 33)
     t = [frame[0] for frame in result.trajectory.frames]
     assert t[1] - t[0] == pytest.approx(0.033)
+
+
+@pytest.mark.parametrize("params", ["default", [0.9, 0.7, 0.1, -200, -50, 0.0, 0.95, 3000, 300]])
+def test_phi_on_the_grid_window_equals_a_simulation_of_that_window(params):
+    """The robot's 30 s trial scored on a 5 s grid's window is the phi of a 5 s simulation of the same
+    controller: the first 5 s of a deterministic run are that run. Once for a walker, once for a faller."""
+    spec = JobSpec(space="raibert9d", params=params, profile="speed-up-down", seconds=30, keep_log=True)
+    full = evaluate(spec)
+    window = evaluate(spec.model_copy(update={"seconds": 5.0, "keep_log": False}))
+    phi = window_phi(full.log, spec, 5.0, full.record)
+    assert phi == pytest.approx(window.dog.phi, abs=1e-9)
+    if params == "default":
+        assert window.record.fell is False and phi > 10
+        assert phi < full.dog.phi  # the 30 s run has more steps
+    else:
+        assert window.record.fell is True and full.record.fall_time < 5.0
+        assert phi == pytest.approx(full.dog.phi * 30 / 5)  # the fall's time fraction, counted once

@@ -15,8 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 from distributed import Client, LocalCluster
-from dogbo_sim.contract import evaluate_json
-from dogbo_sim.grid_chunk import run_grid_chunk
+from dogbo_sim.grid_chunk import run_grid_chunk, run_preview_json
 from sqlalchemy import select
 
 from dogbo.core.config import Settings
@@ -79,7 +78,8 @@ class Dispatcher:
                 return
             job.attempts += 1
             key = f"preview-job{job_id}-try{job.attempts}"
-        future = self.client.submit(evaluate_json, spec_json, key=key, retries=self.settings.task_retries, pure=False)
+        future = self.client.submit(run_preview_json, spec_json, key=key, retries=self.settings.task_retries,
+                                    pure=False)
         self._track("preview", job_id, future)
 
     def resume(self, preview_specs: Callable[[int], str]) -> int:

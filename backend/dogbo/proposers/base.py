@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -19,6 +19,8 @@ class GridTable:
     metrics: np.ndarray  # (N, 4) M1..M4 sums, scaled by t_sim / t_max like phi
     lower: np.ndarray  # (d,) the box the parameters are normalized by (the study's safe box)
     upper: np.ndarray
+    columns: dict[str, np.ndarray] = field(default_factory=dict)  # every other column of the grid file
+    seconds: float = 0.0  # the grid's run length
 
     @classmethod
     def from_arrays(cls, table: dict[str, np.ndarray], lower: np.ndarray, upper: np.ndarray,
@@ -26,8 +28,29 @@ class GridTable:
         """From the grid file's columns; ``seconds`` is the grid's run length (t_max)."""
         fraction = np.clip(table["duration"] / seconds, 0.0, 1.0)
         metrics = np.stack([table[m] * fraction for m in ("m1", "m2", "m3", "m4")], axis=1)
+        columns = {k: np.asarray(v, dtype=float) for k, v in table.items() if k != "points"}
         return cls(points=np.asarray(table["points"], dtype=float), phi=np.asarray(table["phi"], dtype=float),
-                   metrics=metrics, lower=np.asarray(lower, dtype=float), upper=np.asarray(upper, dtype=float))
+                   metrics=metrics, lower=np.asarray(lower, dtype=float), upper=np.asarray(upper, dtype=float),
+                   columns=columns, seconds=seconds)
+
+    def __len__(self) -> int:
+        return len(self.phi)
+
+    def with_observed_rows(self, observations: list[Observation]) -> tuple[GridTable, list[Observation]]:
+        """Off-grid observations that carry their own grid-window simulation become rows of their own,
+        appended after the grid's (so candidates, which index the grid, are unchanged)."""
+        extra = [o for o in observations if o.grid_index is None and o.grid_row is not None]
+        if not extra:
+            return self, observations
+        n = len(self)
+        table = {"points": np.vstack([self.points, np.array([o.params for o in extra], dtype=float)])}
+        for name, col in self.columns.items():
+            added = [o.grid_row.get(name) for o in extra]  # type: ignore[union-attr]
+            table[name] = np.concatenate([col, np.array([np.nan if v is None else v for v in added])])
+        grid = GridTable.from_arrays(table, self.lower, self.upper, self.seconds)
+        index = {id(o): n + k for k, o in enumerate(extra)}
+        obs = [replace(o, grid_index=index[id(o)]) if id(o) in index else o for o in observations]
+        return grid, obs
 
     def normalized(self, points: np.ndarray) -> np.ndarray:
         return (np.asarray(points, dtype=float) - self.lower) / (self.upper - self.lower)
@@ -44,6 +67,7 @@ class Observation:
     params: list[float]
     cost: float
     phi_hw: float | None  # the robot's DoG score on the grid's window, when its log was scored
+    grid_row: dict[str, float | None] | None = None  # an off-grid trial's own grid-window simulation
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,9 @@
 
 The cost is minimized. A GP (constant mean, learned noise, SE with ARD on the kernel's features) is fitted
 to the standardized costs; the acquisition (log-EI, or a confidence bound) is evaluated on every candidate
-row and the best one taken, ties broken at random. The first ``initial_random`` trials are random.
+row and the best one taken, ties broken at random. The first ``initial_random`` trials are random; with
+none (the default) and no trial yet, the first is the grid's best-phi candidate (the SE kernel, which
+knows no simulation, starts at random). Known controllers (baseline trials) are observations like any.
 Hyperparameters: ``fixed`` keeps the defaults; ``learned`` refits them by marginal likelihood every
 proposal; ``gated`` refits only once the observed costs span more than ``hyper_threshold`` (the authors:
 50, that is, once something walked), since a GP fitted to a handful of falls learns nothing useful.
@@ -28,7 +30,13 @@ HYPER_POLICIES = ("fixed", "learned", "gated")
 # Defaults before (or instead of) a fit, on standardized costs. Length scales are per feature in [0, 1]:
 # phi-like features are 1-4 dimensions where a fifth of the range is "near"; the parameters' box is 5-9
 # dimensions, where the same share of each axis would make every grid point far from every other.
-DEFAULT_LENGTHSCALE = {"se": 0.5, "dog": 0.2, "dog_adjusted": 0.2, "dog_ard": 0.3}
+DEFAULT_LENGTHSCALE = {"se": 0.5, "dog": 0.2, "dog_adjusted": 0.2, "dog_ard": 0.3, "dog_cost": 0.5}
+# dog_cost: phi and its two quality terms first (a fifth to a third of their range is near), then the
+# parameters at the SE kernel's 0.5.
+DOG_COST_LEADING_LENGTHSCALES = (0.2, 0.3, 0.3)
+# Kernels whose GP models log(1 + cost): a fall (about 100) and a walker (about 2-10) differ by 2-4 units
+# instead of 90, so the differences between walkers are not lost in the standardized scale.
+LOG_COST_KERNELS = ("dog_cost",)
 DEFAULT_OUTPUTSCALE = 1.0
 DEFAULT_NOISE = 0.01
 TIE_TOLERANCE = 1e-9
@@ -40,7 +48,7 @@ class BOSettings:
     acquisition: str = "log_ei"
     hyper_policy: str = "gated"
     hyper_threshold: float = 50.0
-    initial_random: int = 2
+    initial_random: int = 0  # random first trials; 0: the first trial is the grid's best-phi point
     ucb_beta: float = 1.0
 
     def __post_init__(self) -> None:
@@ -52,9 +60,11 @@ class BOSettings:
             raise ValueError(f"unknown hyperparameter policy {self.hyper_policy!r}; known: "
                              f"{', '.join(HYPER_POLICIES)}")
 
-    def default_hypers(self) -> gps.Hypers:
-        return gps.Hypers(lengthscale=(DEFAULT_LENGTHSCALE[self.kernel],), outputscale=DEFAULT_OUTPUTSCALE,
-                          noise=DEFAULT_NOISE)
+    def default_hypers(self, dim: int) -> gps.Hypers:
+        ls: tuple[float, ...] = (DEFAULT_LENGTHSCALE[self.kernel],) * dim
+        if self.kernel == "dog_cost":
+            ls = DOG_COST_LEADING_LENGTHSCALES + ls[len(DOG_COST_LEADING_LENGTHSCALES):]
+        return gps.Hypers(lengthscale=ls, outputscale=DEFAULT_OUTPUTSCALE, noise=DEFAULT_NOISE)
 
 
 def standardize(costs: np.ndarray) -> tuple[np.ndarray, float, float]:
@@ -81,18 +91,33 @@ class BOProposer:
     def propose(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
                 pending: list[int], count: int, rng: np.random.Generator) -> list[Proposal]:
         s = self.settings
+        grid, observations = grid.with_observed_rows(observations)
         made: list[Proposal] = []
-        n_random = count if not observations else min(count, max(0, s.initial_random - len(observations)
-                                                                  - len(pending)))
+        started = len(observations) + len(pending)
+        n_random = min(count, max(0, s.initial_random - started))
+        grid_start = not observations and not pending and s.initial_random == 0
+        if grid_start and s.kernel == "se":  # the kernel that knows no simulation starts at random
+            n_random = 1
         if n_random:
             for p in RandomProposer().propose(grid, candidates, observations, pending, n_random, rng):
                 made.append(Proposal(p.grid_index, p.params, "random",
                                      {**p.seen, "kernel": s.kernel, "why": "initial random point"}))
+        elif grid_start:
+            made.append(self._grid_start(grid, candidates, rng))
         if len(made) < count:
             taken = {p.grid_index for p in made}
             remaining = candidates[~np.isin(candidates, list(taken))]
             made.extend(self._bo(grid, remaining, observations, [*pending, *taken], count - len(made), rng))
         return made
+
+    def _grid_start(self, grid: GridTable, candidates: np.ndarray, rng: np.random.Generator) -> Proposal:
+        """The first trial of a study with no known controller: the candidate with the highest phi, the
+        controller that walked best in simulation (exact ties at random)."""
+        i = pick(grid.phi[candidates], rng)
+        row = int(candidates[i])
+        seen = {"kernel": self.settings.kernel, "why": "highest phi in the safe box (no trial yet)",
+                "phi_sim": float(grid.phi[row]), "observations": 0, "candidates": len(candidates)}
+        return Proposal(row, [float(v) for v in grid.points[row]], "grid", seen)
 
     def _bo(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation], pending: list[int],
             count: int, rng: np.random.Generator) -> list[Proposal]:
@@ -100,8 +125,9 @@ class BOProposer:
         t0 = time.perf_counter()
         f = feats.build(s.kernel, grid, observations)
         costs = np.array([o.cost for o in observations], dtype=float)
-        y, y_mean, y_std = standardize(costs)
-        gp = gps.build_gp(f.train, y, s.default_hypers())
+        log_cost = s.kernel in LOG_COST_KERNELS
+        y, y_mean, y_std = standardize(np.log1p(np.maximum(costs, 0.0)) if log_cost else costs)
+        gp = gps.build_gp(f.train, y, s.default_hypers(f.dim))
         span = float(np.ptp(costs))
         fit_error = None
         fitted = s.hyper_policy == "learned" or (s.hyper_policy == "gated" and span > s.hyper_threshold)
@@ -122,9 +148,12 @@ class BOProposer:
             i = pick(values, rng)
             row = int(rows[i])
             mean, std = gps.posterior(gp, f.grid[[row]])
+            mu, sd = float(mean[0] * y_std + y_mean), float(std[0] * y_std)
+            if log_cost:  # the median cost the GP predicts, and its spread to first order
+                mu, sd = float(np.expm1(mu)), float((1.0 + np.expm1(mu)) * sd)
             seen = {
                 "kernel": s.kernel, "acquisition": s.acquisition, "value": float(values[i]),
-                "mean": float(mean[0] * y_std + y_mean), "std": float(std[0] * y_std),
+                "mean": mu, "std": sd, **({"model": "log(1 + cost)"} if log_cost else {}),
                 "best_cost": float(costs.min()), "phi_sim": float(grid.phi[row]),
                 "feature": [float(v) for v in f.grid[row]], "observations": len(observations),
                 "pending": len(pending) + len(made), "candidates": len(rows),

@@ -8,6 +8,12 @@
   moves away from the good ones. With no robot scores g* = 0 everywhere: the DoG kernel exactly.
 - ``dog_ard``: the four per-metric sums M1..M4 (scaled like phi), each scaled to [0, 1] by its grid range,
   with one length scale each: the paper's proposed extension, learning how much each determinant counts.
+- ``dog_cost``: phi, plus what phi does not see but the paper's cost does, both from the grid's own
+  simulations: how well the controller tracked its target speed (RMS per-step speed error) and its cost of
+  transport (c_tr per second), plus the normalized parameters. phi tells walkers from fallers; the two cost
+  terms rank the walkers; the parameters let the GP tell apart two controllers that simulate alike but
+  behave differently on the robot. Each quality term is scaled by the 5th-95th percentiles of the grid's
+  walkers; a faller's are set to the worst walker's (1).
 
 Features are computed for grid rows; a trial off the grid (manual) takes the phi of its nearest row.
 """
@@ -21,7 +27,7 @@ import numpy as np
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import PHI_FLOOR, GridTable, Observation
 
-FEATURE_KERNELS = ("se", "dog", "dog_adjusted", "dog_ard")
+FEATURE_KERNELS = ("se", "dog", "dog_adjusted", "dog_ard", "dog_cost")
 # The mismatch GP g: fixed hyperparameters (a handful of robot scores cannot fit them). Its length scale
 # is per unit of normalized parameter, scaled by sqrt(d) so that "nearby" means the same share of the box
 # in 5-D and 9-D; its prior variance is that of a mismatch of a fifth of the grid's phi range. The length
@@ -79,6 +85,25 @@ def mismatch_map(grid: GridTable, observations: list[Observation], phi_unit: np.
     return g_star, {"mismatch_points": len(scored), "mismatch": [float(v) for v in d]}
 
 
+def quality_terms(grid: GridTable) -> np.ndarray:
+    """(N, 2): each grid row's tracking error and transport rate in [0, 1] (0 best), fallers at 1. Zeros
+    for a grid built before these columns were kept."""
+    c = grid.columns
+    if not all(k in c for k in ("steps", "speed_error", "transport", "fell", "duration")):
+        return np.zeros((len(grid.phi), 2))
+    walked = (c["fell"] == 0) & (c["steps"] > 0)
+    rms = c["speed_error"] / np.sqrt(np.maximum(c["steps"], 1.0))
+    rate = c["transport"] / np.maximum(c["duration"], 1e-3)
+    out = np.ones((len(grid.phi), 2))
+    for k, v in enumerate((rms, rate)):
+        if walked.sum() >= 2:
+            lo, hi = np.nanpercentile(v[walked], [5, 95])
+            out[walked, k] = np.clip(_unit(v[walked], float(lo), float(hi)), 0.0, 1.0)
+        else:
+            out[walked, k] = 0.5
+    return np.nan_to_num(out, nan=1.0)
+
+
 def build(kind: str, grid: GridTable, observations: list[Observation]) -> Features:
     rows = observation_rows(grid, observations)
     if kind == "se":
@@ -92,6 +117,9 @@ def build(kind: str, grid: GridTable, observations: list[Observation]) -> Featur
         g_star, info = mismatch_map(grid, observations, phi_unit, lo, hi)
         f = np.stack([phi_unit, g_star], axis=1)
         return Features(kind, f, f[rows], {"phi_range": [lo, hi], **info})
+    if kind == "dog_cost":
+        f = np.hstack([phi_unit[:, None], quality_terms(grid), grid.normalized(grid.points)])
+        return Features(kind, f, f[rows], {"phi_range": [lo, hi]})
     if kind == "dog_ard":
         m = grid.metrics
         f = np.stack([_unit(m[:, k], float(m[:, k].min()), float(m[:, k].max())) for k in range(4)], axis=1)

@@ -19,11 +19,11 @@ class Study(Base):
     profile: Mapped[str] = mapped_column(String(200))
     seconds: Mapped[float] = mapped_column(Float)
     cost_kind: Mapped[str] = mapped_column(String(16))  # hardware | simulation
-    kernel: Mapped[str] = mapped_column(String(16))  # random | se | dog | dog_adjusted | dog_ard
+    kernel: Mapped[str] = mapped_column(String(16))  # dog_cost | dog | dog_adjusted | dog_ard | se | random
     acquisition: Mapped[str] = mapped_column(String(16), default="log_ei", server_default="log_ei")  # log_ei | ucb
     hyper_policy: Mapped[str] = mapped_column(String(16))  # fixed | learned | gated
     hyper_threshold: Mapped[float] = mapped_column(Float, default=50.0)
-    initial_random: Mapped[int] = mapped_column(Integer, default=2)
+    initial_random: Mapped[int] = mapped_column(Integer, default=0)
     seed: Mapped[int] = mapped_column(Integer, default=0)
     grid_id: Mapped[int | None] = mapped_column(ForeignKey("grids.id"), nullable=True)
     robot: Mapped[dict] = mapped_column(JSON)  # {"kind": "hardware"} | {"kind": "stand-in", "variant": {...}}

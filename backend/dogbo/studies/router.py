@@ -6,6 +6,7 @@ from pydantic import BaseModel
 from dogbo.deps import Operator, SessionDep, SettingsDep, Viewer
 from dogbo.studies import service
 from dogbo.studies.schemas import StudyCreate, StudyOut, StudyStatusChange
+from dogbo.trials import service as trials
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 
@@ -14,6 +15,9 @@ router = APIRouter(prefix="/studies", tags=["studies"])
 def create_study(body: StudyCreate, session: SessionDep, settings: SettingsDep, who: Operator,
                  request: Request) -> StudyOut:
     study = service.create_study(session, settings.data_dir, body, who.name, settings.chunk_size)
+    if body.baselines:
+        ctx = trials.TrialContext(settings.data_dir, request.app.state.jobs.submit_preview, settings.auto_propose)
+        trials.create_baselines(session, ctx, study, body.baselines, who.name)
     if body.grid is not None:
         request.app.state.jobs.dispatch_grid_after_commit(session, study.grid_id)
     return service.study_out(session, study)

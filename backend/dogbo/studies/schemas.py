@@ -44,11 +44,17 @@ class StudyCreate(BaseModel):
     profile: str = Field("paper5d", description="speed profile of the hardware trials")
     seconds: float = Field(30.0, gt=0, le=120, description="time limit of a trial")
     cost_kind: Literal["hardware", "simulation"] = "hardware"
-    kernel: str = Field("dog", description="random | se | dog | dog_adjusted | dog_ard")
+    kernel: str = Field("dog_cost", description="dog_cost (the default: phi plus the grid's tracking and "
+                        "transport, and the parameters) | dog | dog_adjusted | dog_ard | se | random")
     acquisition: Literal["log_ei", "ucb"] = "log_ei"
     hyper_policy: Literal["fixed", "learned", "gated"] = "gated"
     hyper_threshold: float = Field(50.0, gt=0)
-    initial_random: int = Field(2, ge=0, le=100)
+    initial_random: int = Field(0, ge=0, le=100, description="random first trials; 0: with no known controller "
+                                "the first trial is the grid's best-phi point in the safe box")
+    baselines: list[Literal["default"] | list[float]] = Field(
+        [], max_length=10, description="known controllers to run first, as trials #1, #2, ...: 'default' (the "
+        "space's hand-tuned defaults) or a parameter vector; each is approved, run and scored like any trial, "
+        "and the optimizer's first observations. No proposal is made while one is unscored.")
     seed: int = Field(0, ge=0)
     grid_id: int | None = Field(None, description="an existing grid of the same space")
     grid: GridCreate | None = Field(None, description="or build a new grid for this study")
@@ -91,6 +97,17 @@ class StudyCreate(BaseModel):
             if lo >= hi:
                 raise ValueError(f"safe box for {p.name!r} is empty: lower {lo} >= upper {hi}")
         self.safe_lower, self.safe_upper = [float(v) for v in lower], [float(v) for v in upper]
+        for i, b in enumerate(self.baselines):
+            values = space.defaults if b == "default" else b
+            where = "the space's defaults" if b == "default" else f"baselines[{i}]"
+            try:
+                values = space.validate(values)
+            except ValueError as exc:
+                raise ValueError(f"baselines[{i}]: {exc}") from None
+            for p, v, lo, hi in zip(space.parameters, values, lower, upper, strict=True):
+                if v < lo or v > hi:
+                    raise ValueError(f"{where}: {p.name!r} = {v} is outside the safe box [{lo}, {hi}]; widen the "
+                                     "box or change the baseline")
         if self.grid_id is not None and self.grid is not None:
             raise ValueError("give either grid_id (an existing grid) or grid (a new one), not both")
         if self.grid is not None and self.grid.space != self.space:

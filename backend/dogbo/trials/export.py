@@ -15,7 +15,8 @@ from dogbo.trials.models import Trial
 from dogbo.trials.schemas import TrialOut
 
 CSV_FIELDS = ("number", "status", "origin", "grid_index", "cost", "fell", "x_fall", "phi_sim", "phi_hw",
-              "predicted_cost", "predicted_std", "result_source", "approved_by", "operator", "reason",
+              "phi_hw_comparable", "predicted_cost", "predicted_std", "result_source", "approved_by", "operator",
+              "reason",
               "created_at", "completed_at", "notes")
 
 
@@ -35,7 +36,7 @@ def as_csv(session: Session, study: Study) -> str:
     for t in _trials(session, study):
         row = TrialOut.model_validate(t)
         values = {"phi_sim": t.proposal.get("phi_sim"), "predicted_cost": t.proposal.get("mean"),
-                  "predicted_std": t.proposal.get("std")}
+                  "predicted_std": t.proposal.get("std"), "phi_hw_comparable": t.phi_hw_window}
         cells = [values[f] if f in values else getattr(row, f) for f in CSV_FIELDS]
         writer.writerow([*cells[:4], *t.params, *cells[4:]])
     return out.getvalue()

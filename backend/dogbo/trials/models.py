@@ -17,7 +17,7 @@ class Trial(Base):
     number: Mapped[int] = mapped_column(Integer)
     params: Mapped[list[float]] = mapped_column(JSON)
     grid_index: Mapped[int | None] = mapped_column(Integer, nullable=True)
-    origin: Mapped[str] = mapped_column(String(16))  # random | bo | manual
+    origin: Mapped[str] = mapped_column(String(16))  # baseline | grid | random | bo | manual
     status: Mapped[str] = mapped_column(String(16), index=True)
     # What the proposer saw.
     proposal: Mapped[dict] = mapped_column(JSON, default=dict)
@@ -30,7 +30,13 @@ class Trial(Base):
     x_fall: Mapped[float | None] = mapped_column(Float, nullable=True)
     step_speeds: Mapped[list[float] | None] = mapped_column(JSON, nullable=True)
     cost: Mapped[float | None] = mapped_column(Float, nullable=True)
-    phi_hw: Mapped[float | None] = mapped_column(Float, nullable=True)
+    phi_hw: Mapped[float | None] = mapped_column(Float, nullable=True)  # the robot's phi over the whole trial
+    # ... and over the grid's window (its first grid.seconds, scored as a run of that length): what the
+    # adjusted-DoG kernel compares with phi_sim.
+    phi_hw_window: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # An off-grid trial's (manual, baseline) own grid-window simulation: the grid's columns for its
+    # parameters, so the optimizer sees its phi rather than its nearest grid row's.
+    grid_row: Mapped[dict | None] = mapped_column(JSON, nullable=True)
     result_source: Mapped[str | None] = mapped_column(String(16), nullable=True)  # summary | log
     log_path: Mapped[str | None] = mapped_column(String(500), nullable=True)
     # Replay frames of the robot run (base pose and joint angles), when the runner uploaded them.

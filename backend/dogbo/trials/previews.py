@@ -1,13 +1,17 @@
-"""Previews: a full-length simulation of each proposal on the nominal model, trajectory kept."""
+"""Previews: a full-length simulation of each proposal on the nominal model, trajectory kept; for a trial
+off the grid (manual, baseline), also its grid row: the grid's own simulation of its parameters."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from dogbo_sim.contract import JobResult, JobSpec
+from dogbo_sim.grid_chunk import PreviewJob, PreviewOutcome
+from dogbo_sim.variants import ModelVariant
 from sqlalchemy.orm import Session
 
 from dogbo.core.db import utcnow
+from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
@@ -20,11 +24,20 @@ def preview_spec(study: Study, params: list[float]) -> JobSpec:
                    trajectory_hz=PREVIEW_HZ)
 
 
+def preview_job(session: Session, study: Study, trial: Trial) -> PreviewJob:
+    window = None
+    if trial.grid_index is None and study.grid_id is not None:
+        grid = session.get(Grid, study.grid_id)
+        window = JobSpec(space=study.space, params=trial.params, profile=grid.profile, seconds=grid.seconds,
+                         variant=ModelVariant.model_validate(grid.variant or {}))
+    return PreviewJob(preview=preview_spec(study, trial.params), grid_window=window)
+
+
 def spec_json_for_job(session: Session, job_id: int) -> str:
     job = session.get(SimJob, job_id)
     trial = session.get(Trial, job.trial_id)
     study = session.get(Study, trial.study_id)
-    return preview_spec(study, trial.params).model_dump_json()
+    return preview_job(session, study, trial).model_dump_json()
 
 
 def summary(result: JobResult, cost_kind: str) -> dict:
@@ -48,13 +61,16 @@ def summary(result: JobResult, cost_kind: str) -> dict:
 def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> None:
     trial = session.get(Trial, job.trial_id)
     study = session.get(Study, trial.study_id)
-    result = JobResult.model_validate_json(result_json)
+    outcome = PreviewOutcome.model_validate_json(result_json)
+    result = outcome.preview
     folder = data_dir / "previews"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"trial_{trial.id}.json"
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(result_json)
+    tmp.write_text(result.model_dump_json())
     tmp.replace(path)
+    if outcome.grid_row is not None:
+        trial.grid_row = outcome.grid_row
     trial.preview, trial.preview_path, trial.preview_status = summary(result, study.cost_kind), str(path), "done"
     job.status, job.finished_at = "done", utcnow()
 

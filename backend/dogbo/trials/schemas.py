@@ -91,8 +91,12 @@ class TrialOut(BaseModel):
     x_fall: float | None
     step_speeds: list[float] | None
     cost: float | None
-    phi_hw: float | None
-    phi_hw_comparable: float | None = None
+    phi_hw: float | None = Field(description="the robot's DoG score over the whole trial (from its log)")
+    phi_hw_comparable: float | None = Field(
+        None, description="the robot's DoG score on the grid's window (its first grid-seconds, scored as a run "
+                          "of that length): comparable with phi_sim")
+    grid_row: dict | None = Field(None, description="an off-grid trial's (baseline, manual) own simulation on the "
+                                  "grid's spec: what the optimizer sees of it")
     result_source: str | None
     has_replay: bool = False
     reason: str | None

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from dogbo_sim.contract import JobSpec, Trajectory, score_log
+from dogbo_sim.contract import JobSpec, Trajectory, score_log, window_phi
 from dogbo_sim.costs import FALL_BASE
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.spaces import ParameterError, get_space
@@ -32,8 +32,8 @@ from dogbo.trials.models import Trial
 from dogbo.trials.schemas import AbortAction, ManualTrialCreate, ResultSummary, TrialOut
 
 log = logging.getLogger(__name__)
-RESULT_FIELDS = ("fell", "x_fall", "step_speeds", "cost", "phi_hw", "result_source", "log_path", "replay_path",
-                 "notes")
+RESULT_FIELDS = ("fell", "x_fall", "step_speeds", "cost", "phi_hw", "phi_hw_window", "result_source", "log_path",
+                 "replay_path", "notes")
 
 
 @dataclass
@@ -52,19 +52,10 @@ def get_trial(session: Session, trial_id: int) -> Trial:
     return trial
 
 
-def on_grid_window(phi_hw: float | None, study: Study, grid: Grid) -> float | None:
-    """The robot's DoG score put on the grid's window (the authors scale a 30 s score by 5/30)."""
-    return phi_hw * grid.seconds / study.seconds if phi_hw is not None else None
-
-
 def trial_out(session: Session, trial: Trial) -> TrialOut:
     out = TrialOut.model_validate(trial)
     out.has_replay = trial.replay_path is not None
-    if trial.phi_hw is not None:
-        study = session.get(Study, trial.study_id)
-        grid = session.get(Grid, study.grid_id) if study.grid_id else None
-        if grid is not None:
-            out.phi_hw_comparable = on_grid_window(trial.phi_hw, study, grid)
+    out.phi_hw_comparable = trial.phi_hw_window
     return out
 
 
@@ -94,7 +85,7 @@ def _enqueue_preview(session: Session, ctx: TrialContext, study: Study, trial: T
     session.add(job)
     session.flush()
     trial.preview_status = "pending"
-    spec_json = previews.preview_spec(study, trial.params).model_dump_json()
+    spec_json = previews.preview_job(session, study, trial).model_dump_json()
     after_commit(session, lambda: ctx.submit_preview(job.id, spec_json))
 
 
@@ -126,7 +117,7 @@ def observations(session: Session, study: Study, grid: Grid) -> list[Observation
     """Scored trials (completed, and aborts scored as falls), the robot's phi on the grid's window."""
     done = session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.SCORED),
                                                Trial.cost.is_not(None)).order_by(Trial.number)).all()
-    return [Observation(t.grid_index, t.params, t.cost, on_grid_window(t.phi_hw, study, grid)) for t in done]
+    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw_window, t.grid_row) for t in done]
 
 
 def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor: str) -> list[Trial]:
@@ -135,6 +126,10 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
     if existing + count > study.trial_budget:
         raise conflict(f"study {study.id} has used {existing} of its {study.trial_budget} trials; "
                        f"{count} more would exceed the budget")
+    waiting = _unscored_baseline(session, study)
+    if waiting is not None:
+        raise conflict(f"baseline trial #{waiting.number} is {waiting.status}: score it (or reject it) first, so "
+                       "that the optimizer starts from it", status=waiting.status)
     grid, table = grid_table(session, study)
     cands = candidates(session, study, table)
     if len(cands) < count:
@@ -157,6 +152,29 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
         record(session, actor, "trial", trial.id, "propose", after={"params": p.params, "grid_index": p.grid_index})
         made.append(trial)
     return made
+
+
+def create_baselines(session: Session, ctx: TrialContext, study: Study, baselines: list, actor: str) -> list[Trial]:
+    """The study's known controllers (validated against its safe box by ``StudyCreate``) as its first trials:
+    proposed, previewed, approved, run and scored like any other, and the optimizer's first observations."""
+    space = get_space(study.space)
+    made = []
+    for b in baselines:
+        params = space.defaults if b == "default" else space.validate(b)
+        why = "the space's hand-tuned defaults" if b == "default" else "a controller the operator knows"
+        trial = Trial(study_id=study.id, number=_next_number(session, study.id), params=params, origin="baseline",
+                      status="proposed", proposal={"kernel": "baseline", "why": why})
+        session.add(trial)
+        session.flush()
+        _enqueue_preview(session, ctx, study, trial)
+        record(session, actor, "trial", trial.id, "create baseline", after={"params": params})
+        made.append(trial)
+    return made
+
+
+def _unscored_baseline(session: Session, study: Study) -> Trial | None:
+    return session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.origin == "baseline",
+                                               Trial.status.in_(lifecycle.PENDING)).order_by(Trial.number)).first()
 
 
 def create_manual(session: Session, ctx: TrialContext, study: Study, spec: ManualTrialCreate, actor: str) -> Trial:
@@ -250,6 +268,7 @@ def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: Result
         cost = math.sqrt(sum((v - profile.target(i)) ** 2 for i, v in enumerate(body.step_speeds)))
     values: dict[str, Any] = {"fell": body.fell, "x_fall": body.x_fall if body.fell else None,
                               "step_speeds": body.step_speeds, "cost": cost, "phi_hw": None,
+                              "phi_hw_window": None,
                               "result_source": "summary", "log_path": None, "replay_path": None,
                               "completed_at": utcnow()}
     if body.notes is not None:
@@ -276,7 +295,10 @@ def post_log(session: Session, ctx: TrialContext, trial: Trial, data: bytes, ver
         except ValidationError as exc:
             raise invalid(f"the replay file is not replay frames (JSON with hz, columns, frames): "
                           f"{exc.errors()[0]['msg']}") from None
-    rec, dog, costs = score_log(robot_log, _study_spec(study, trial), fell=fell)
+    spec = _study_spec(study, trial)
+    rec, dog, costs = score_log(robot_log, spec, fell=fell)
+    grid = session.get(Grid, study.grid_id) if study.grid_id is not None else None
+    phi_window = window_phi(robot_log, spec, grid.seconds, rec) if grid is not None else None
     folder = ctx.data_dir / "robot_logs"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"trial_{trial.id}_v{version}.csv"
@@ -287,7 +309,7 @@ def post_log(session: Session, ctx: TrialContext, trial: Trial, data: bytes, ver
         replay_path.write_text(frames.model_dump_json())
     cost = costs.simulation if study.cost_kind == "simulation" else costs.hardware
     values = {"fell": rec.fell, "x_fall": rec.x_fall, "step_speeds": [s.speed for s in rec.steps], "cost": cost,
-              "phi_hw": dog.phi, "result_source": "log", "log_path": str(path),
+              "phi_hw": dog.phi, "phi_hw_window": phi_window, "result_source": "log", "log_path": str(path),
               "replay_path": str(replay_path) if replay_path else None, "completed_at": utcnow()}
     trial = transition(session, trial, "complete", version, actor, **values)
     _maybe_auto_propose(session, ctx, trial, actor)

@@ -44,10 +44,12 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
   const profiles = h("datalist", { id: "profiles" }, ...Object.entries(meta.profiles).map(([k, v]) => h("option", { value: k }, v)));
   const seconds = h("input", { name: "seconds", type: "number", value: "30", min: "1", max: "120", step: "any" });
   const cost = h("select", { name: "cost_kind" }, h("option", { value: "hardware" }, "hardware (eq. 1)"), h("option", { value: "simulation" }, "simulation (eq. 2)"));
-  const kernel = h("select", { name: "kernel" }, ...meta.kernels.map((k) => h("option", { value: k, selected: k === "dog" }, k)));
+  const kernel = h("select", { name: "kernel" }, ...meta.kernels.map((k) => h("option", { value: k, selected: k === "dog_cost" }, k)));
   const acquisition = h("select", { name: "acquisition" }, h("option", { value: "log_ei" }, "log-EI"), h("option", { value: "ucb" }, "UCB"));
   const hyper = h("select", { name: "hyper_policy" }, ...["gated", "learned", "fixed"].map((p) => h("option", { value: p }, p)));
-  const initial = h("input", { name: "initial_random", type: "number", value: "2", min: "0" });
+  const initial = h("input", { name: "initial_random", type: "number", value: "0", min: "0" });
+  const startDefaults = h("input", { name: "baseline_default", type: "checkbox", checked: true });
+  const baselines = h("input", { name: "baselines", placeholder: "e.g. 0.16,0.3,0.1,-1000,-150; one vector per ';'" });
   const budget = h("input", { name: "trial_budget", type: "number", value: "20", min: "1" });
   const seed = h("input", { name: "seed", type: "number", value: "0", min: "0" });
   const gridChoice = h("select", { name: "grid_choice" });
@@ -84,7 +86,9 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
     h("div", { class: "form-grid" },
       field("Name", name), field("Controller space", space), field("Speed profile", profile, "named, or e.g. 0.4x15,1.0x15"),
       field("Trial length (s)", seconds), field("Cost", cost), field("Kernel", kernel), field("Acquisition", acquisition),
-      field("Hyperparameters", hyper, "gated: fit once something walked"), field("Random initial trials", initial),
+      field("Hyperparameters", hyper, "gated: fit once something walked"), field("Random initial trials", initial, "0: start from the grid's best-phi point"),
+      field("Start from the space's defaults", startDefaults, "trial #1: the hand-tuned controller"),
+      field("Known controllers", baselines, "run first, as baseline trials"),
       field("Trial budget", budget), field("Seed", seed), field("Grid", gridChoice), field("New grid: points", gridSize),
       field("New grid: seconds per run", gridSeconds), field("Robot", robot), field("Stand-in: perturbation seed", perturbed)),
     h("fieldset", {}, h("legend", {}, "Safe box (no proposal leaves it)"), box),
@@ -105,6 +109,11 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
       safe_upper: sp.names.map((_, i) => Number(values.get(`hi_${i}`))),
       robot: robot.value === "hardware" ? { kind: "hardware" } : { kind: "stand-in", perturbed_seed: Number(perturbed.value) },
     };
+    const known: ("default" | number[])[] = (startDefaults as HTMLInputElement).checked ? ["default"] : [];
+    for (const text of (baselines as HTMLInputElement).value.split(";").map((v) => v.trim()).filter(Boolean)) {
+      known.push(text.split(",").map((v) => Number(v.trim())));
+    }
+    spec.baselines = known;
     if (gridChoice.value === "new") spec.grid = { space: space.value, size: Number(gridSize.value), seconds: Number(gridSeconds.value) };
     else spec.grid_id = Number(gridChoice.value);
     await act(submit, async () => {
