@@ -1,4 +1,4 @@
-"""Time to propose: one BO proposal with 20 observations on 100,000- and 250,000-point grids.
+"""Time to propose: one BO proposal with 20 and 50 observations on 100,000- and 250,000-point grids.
 
     python benchmarks/proposal_latency.py [--repeats 15]
 
@@ -6,7 +6,7 @@ What a proposal costs in the service once the grid file is loaded: the grid's ta
 the kernel's features (for adjusted DoG, the mismatch GP over every row), the GP fit (the observed costs
 span more than 50, so the gated policy refits every time: the worst case), and log-EI on every
 candidate. The grid's values are synthetic (latency does not depend on them); one process, one thread
-per torch op pool as the server runs it.
+per torch op pool as the server runs it. The clock is the process's CPU time (this machine is shared).
 """
 
 from __future__ import annotations
@@ -25,28 +25,31 @@ from dogbo_sim.spaces import get_space
 from tqdm import tqdm
 
 SIZES = (100_000, 250_000)
-KERNELS = ("dog", "dog_adjusted", "dog_ard", "se")
-OBSERVATIONS = 20
-GOALS = {100_000: 0.5, 250_000: 1.5}
+KERNELS = ("dog_cost", "dog", "dog_adjusted", "dog_ard", "se")
+OBSERVATIONS = (20, 50)
+GOALS = {(100_000, 50): 0.3, (100_000, 20): 0.5, (250_000, 20): 1.5, (250_000, 50): 1.5}
 
 
 def synthetic_table(n: int) -> dict[str, np.ndarray]:
     points = sobol_points("raibert9d", n, 0)
     rng = np.random.default_rng(0)
-    phi = np.where(rng.random(n) < 0.15, rng.uniform(20, 60, n), rng.uniform(-5, 5, n))
-    return {"points": points, "phi": phi, "duration": np.full(n, 5.0),
+    walked = rng.random(n) < 0.15
+    phi = np.where(walked, rng.uniform(20, 60, n), rng.uniform(-5, 5, n))
+    return {"points": points, "phi": phi, "duration": np.where(walked, 5.0, rng.uniform(0.2, 5.0, n)),
+            "fell": (~walked).astype(float), "steps": rng.integers(1, 25, n).astype(float),
+            "speed_error": rng.uniform(0.2, 3.0, n), "transport": rng.uniform(0.2, 2.0, n),
             **{m: phi / 4 + rng.normal(0, 1, n) for m in ("m1", "m2", "m3", "m4")}}
 
 
 def one_proposal(kernel: str, table: dict[str, np.ndarray], taken: np.ndarray, obs: list[Observation],
                  seed: int) -> float:
     space = get_space("raibert9d")
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     grid = GridTable.from_arrays(table, np.asarray(space.lower), np.asarray(space.upper), 5.0)
     free = np.ones(len(grid.phi), dtype=bool)
     free[taken] = False
     get_proposer(kernel).propose(grid, np.flatnonzero(free), obs, [], 1, np.random.default_rng(seed))
-    return time.perf_counter() - t0
+    return time.process_time() - t0
 
 
 def main() -> None:
@@ -56,30 +59,30 @@ def main() -> None:
     rows = []
     for n in SIZES:
         table = synthetic_table(n)
-        rng = np.random.default_rng(1)
-        taken = rng.choice(n, OBSERVATIONS, replace=False)
-        # Half fell (cost near 100), half walked (cost 0.5-3): the costs span more than 50.
-        costs = np.where(np.arange(OBSERVATIONS) % 2 == 0, 100 - rng.random(OBSERVATIONS),
-                         0.5 + 2.5 * rng.random(OBSERVATIONS))
-        obs = [Observation(int(r), table["points"][r].tolist(), float(c), float(table["phi"][r]) * 0.8)
-               for r, c in zip(taken, costs, strict=True)]
-        for kernel in KERNELS:
-            one_proposal(kernel, table, taken, obs, 0)  # warm-up: imports, first allocations
-            times = [one_proposal(kernel, table, taken, obs, s) for s in tqdm(range(args.repeats),
-                                                                            desc=f"{kernel} {n}", unit="call")]
-            p50, p95 = np.percentile(times, 50), np.percentile(times, 95)
-            goal = GOALS[n]
-            rows.append(f"| {n:,} | {kernel} | {1000 * p50:.0f} ms | {1000 * p95:.0f} ms | p50 < {goal:g} s "
-                        f"{'met' if p50 < goal else 'missed'} |")
+        for n_obs in OBSERVATIONS:
+            rng = np.random.default_rng(1)
+            taken = rng.choice(n, n_obs, replace=False)
+            # Half fell (cost near 100), half walked (cost 0.5-3): the costs span more than 50.
+            costs = np.where(np.arange(n_obs) % 2 == 0, 100 - rng.random(n_obs), 0.5 + 2.5 * rng.random(n_obs))
+            obs = [Observation(int(r), table["points"][r].tolist(), float(c), float(table["phi"][r]) * 0.8)
+                   for r, c in zip(taken, costs, strict=True)]
+            for kernel in KERNELS:
+                one_proposal(kernel, table, taken, obs, 0)  # warm-up: imports, first allocations
+                times = [one_proposal(kernel, table, taken, obs, s)
+                         for s in tqdm(range(args.repeats), desc=f"{kernel} {n} {n_obs}", unit="call")]
+                p50, p95 = np.percentile(times, 50), np.percentile(times, 95)
+                goal = GOALS[(n, n_obs)]
+                rows.append(f"| {n:,} | {n_obs} | {kernel} | {1000 * p50:.0f} ms | {1000 * p95:.0f} ms "
+                            f"| p50 <= {goal:g} s {'met' if p50 <= goal else 'missed'} |")
     body = [
         "## Proposal latency",
         "",
         f"Command: `python benchmarks/proposal_latency.py --repeats {args.repeats}` ({platform.machine()}, "
         f"one process, torch {torch.__version__} with {torch.get_num_threads()} threads; 9-D grid, "
-        f"{OBSERVATIONS} observations, hyperparameters refit every call)",
+        "hyperparameters refit every call; CPU time of the process)",
         "",
-        "| grid points | kernel | p50 | p95 | goal |",
-        "|---|---|---|---|---|",
+        "| grid points | observations | kernel | p50 | p95 | goal |",
+        "|---|---|---|---|---|---|",
         *rows,
     ]
     write_section("proposal-latency", "\n".join(body))

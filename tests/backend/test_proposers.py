@@ -242,12 +242,12 @@ def test_dog_finds_the_optimum_in_fewer_trials_than_se():
 
 def quality_grid() -> GridTable:
     """Four 1-D controllers. Rows 0-2 walked: speed errors over 4 steps of 0.4, 0.8, 1.2 (RMS per step
-    0.2, 0.4, 0.6), transport 1, 2, 3 over 5 s (0.2, 0.4, 0.6 per s); row 3 fell. Rows 1 and 2 have the
+    0.2, 0.4, 0.6), transport 0.8, 1.6, 2.4 over those steps (0.2, 0.4, 0.6 per step); row 3 fell. Rows 1 and 2 have the
     same phi (40), so the DoG kernel cannot tell them apart."""
     table = {"points": np.array([[0.0], [1.0], [2.0], [3.0]]), "phi": np.array([60.0, 40.0, 40.0, 0.0]),
              "m1": np.zeros(4), "m2": np.zeros(4), "m3": np.zeros(4), "m4": np.zeros(4),
              "duration": np.array([5.0, 5.0, 5.0, 1.0]), "steps": np.array([4.0, 4.0, 4.0, 1.0]),
-             "speed_error": np.array([0.4, 0.8, 1.2, 0.1]), "transport": np.array([1.0, 2.0, 3.0, 0.1]),
+             "speed_error": np.array([0.4, 0.8, 1.2, 0.1]), "transport": np.array([0.8, 1.6, 2.4, 0.1]),
              "fell": np.array([0.0, 0.0, 0.0, 1.0])}
     return GridTable.from_arrays(table, np.array([0.0]), np.array([4.0]), 5.0)
 
@@ -255,7 +255,7 @@ def quality_grid() -> GridTable:
 def test_dog_cost_quality_terms_by_hand():
     q = feats.quality_terms(quality_grid())
     # Walkers' RMS 0.2, 0.4, 0.6: 5th/95th percentiles 0.22 and 0.58, so (v - 0.22) / 0.36 clipped to [0, 1]:
-    # 0, 0.5, 1. Transport per second 0.2, 0.4, 0.6: the same. The faller is at 1 (the worst walker's).
+    # 0, 0.5, 1. Transport per step 0.2, 0.4, 0.6: the same. The faller is at 1 (the worst walker's).
     assert q[:, 0] == pytest.approx([0.0, 0.5, 1.0, 1.0])
     assert q[:, 1] == pytest.approx([0.0, 0.5, 1.0, 1.0])
     f = feats.build("dog_cost", quality_grid(), [])
@@ -310,7 +310,7 @@ def test_first_trial_without_a_known_controller_is_the_best_phi_candidate():
 def test_an_off_grid_baseline_is_seen_with_its_own_grid_row():
     grid = quality_grid()
     row = {"phi": 60.0, "m1": 0.0, "m2": 0.0, "m3": 0.0, "m4": 0.0, "duration": 5.0, "steps": 4.0,
-           "speed_error": 0.4, "transport": 1.0, "fell": 0.0, "x_fall": None}
+           "speed_error": 0.4, "transport": 0.8, "fell": 0.0, "x_fall": None}
     baseline = Observation(None, [3.5], 2.0, None, row)
     extended, obs = grid.with_observed_rows([baseline])
     assert len(extended) == 5 and obs[0].grid_index == 4
@@ -323,3 +323,15 @@ def test_an_off_grid_baseline_is_seen_with_its_own_grid_row():
     (p,) = get_proposer("dog_cost").propose(grid, np.array([0, 1, 2, 3]), [baseline], [], 1,
                                             np.random.default_rng(0))
     assert p.grid_index in {0, 1, 2, 3} and p.seen["observations"] == 1
+
+
+def test_a_batch_before_any_score_is_the_best_phi_point_then_random_ones():
+    grid, _ = synthetic(0, n=256)
+    cands = np.arange(256)
+    batch = get_proposer("dog_cost").propose(grid, cands, [], [], 3, np.random.default_rng(0))
+    assert [p.origin for p in batch] == ["grid", "random", "random"]
+    assert batch[0].grid_index == int(np.argmax(grid.phi)) and len({p.grid_index for p in batch}) == 3
+    # With the grid's pick still pending, the next proposal (no score yet) is random, not a repeat.
+    (p,) = get_proposer("dog_cost").propose(grid, cands[cands != batch[0].grid_index], [], [batch[0].grid_index],
+                                            1, np.random.default_rng(1))
+    assert p.origin == "random" and p.grid_index != batch[0].grid_index

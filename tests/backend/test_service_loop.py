@@ -109,7 +109,7 @@ def test_a_study_that_starts_from_the_defaults(server):
 def test_bad_baselines_are_refused_with_what_to_fix(server):
     with server.client() as api:
         for baselines, message in (([[0.1, 0.3]], "takes 5 parameters"),
-                                   ([[0.16, 0.3, 0.1, -1000.0, float("nan")]], "must be finite"),
+                                   ([[0.16, 0.3, 0.1, -1000.0, 10.0]], "outside its bounds [-200.0, -50.0]"),
                                    (["default"], "outside the safe box")):
             body = {"name": f"bad baselines {message}", "space": "raibert5d", "baselines": baselines,
                     "safe_upper": [0.1, 0.7, 0.1, -200, -50]}

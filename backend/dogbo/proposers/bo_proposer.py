@@ -94,16 +94,17 @@ class BOProposer:
         grid, observations = grid.with_observed_rows(observations)
         made: list[Proposal] = []
         started = len(observations) + len(pending)
-        n_random = min(count, max(0, s.initial_random - started))
-        grid_start = not observations and not pending and s.initial_random == 0
-        if grid_start and s.kernel == "se":  # the kernel that knows no simulation starts at random
-            n_random = 1
+        grid_start = not observations and not pending and s.initial_random == 0 and s.kernel != "se"
+        if grid_start:  # (the SE kernel knows no simulation: it starts at random)
+            made.append(self._grid_start(grid, candidates, rng))
+        # Random points: the initial ones asked for, and, with no score to model yet, the rest of a batch.
+        n_random = count - len(made) if not observations else min(count, max(0, s.initial_random - started))
         if n_random:
-            for p in RandomProposer().propose(grid, candidates, observations, pending, n_random, rng):
+            taken = [p.grid_index for p in made]
+            free = candidates[~np.isin(candidates, taken)]
+            for p in RandomProposer().propose(grid, free, observations, pending, n_random, rng):
                 made.append(Proposal(p.grid_index, p.params, "random",
                                      {**p.seen, "kernel": s.kernel, "why": "initial random point"}))
-        elif grid_start:
-            made.append(self._grid_start(grid, candidates, rng))
         if len(made) < count:
             taken = {p.grid_index for p in made}
             remaining = candidates[~np.isin(candidates, list(taken))]

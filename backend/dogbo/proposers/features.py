@@ -10,7 +10,8 @@
   with one length scale each: the paper's proposed extension, learning how much each determinant counts.
 - ``dog_cost``: phi, plus what phi does not see but the paper's cost does, both from the grid's own
   simulations: how well the controller tracked its target speed (RMS per-step speed error) and its cost of
-  transport (c_tr per second), plus the normalized parameters. phi tells walkers from fallers; the two cost
+  transport per step (c_tr / steps: a trial's profile is counted in steps, so a controller's c_tr over a
+  trial grows with its steps, not its seconds), plus the normalized parameters. phi tells walkers from fallers; the two cost
   terms rank the walkers; the parameters let the GP tell apart two controllers that simulate alike but
   behave differently on the robot. Each quality term is scaled by the 5th-95th percentiles of the grid's
   walkers; a faller's are set to the worst walker's (1).
@@ -86,16 +87,16 @@ def mismatch_map(grid: GridTable, observations: list[Observation], phi_unit: np.
 
 
 def quality_terms(grid: GridTable) -> np.ndarray:
-    """(N, 2): each grid row's tracking error and transport rate in [0, 1] (0 best), fallers at 1. Zeros
-    for a grid built before these columns were kept."""
+    """(N, 2): each grid row's tracking error and transport per step in [0, 1] (0 best), fallers at 1.
+    Zeros for a grid built before these columns were kept."""
     c = grid.columns
     if not all(k in c for k in ("steps", "speed_error", "transport", "fell", "duration")):
         return np.zeros((len(grid.phi), 2))
     walked = (c["fell"] == 0) & (c["steps"] > 0)
     rms = c["speed_error"] / np.sqrt(np.maximum(c["steps"], 1.0))
-    rate = c["transport"] / np.maximum(c["duration"], 1e-3)
+    per_step = c["transport"] / np.maximum(c["steps"], 1.0)
     out = np.ones((len(grid.phi), 2))
-    for k, v in enumerate((rms, rate)):
+    for k, v in enumerate((rms, per_step)):
         if walked.sum() >= 2:
             lo, hi = np.nanpercentile(v[walked], [5, 95])
             out[walked, k] = np.clip(_unit(v[walked], float(lo), float(hi)), 0.0, 1.0)

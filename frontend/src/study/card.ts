@@ -88,6 +88,8 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
   if (typeof t.proposal.std === "number" && t.proposal.std > 30) out.push(`The model is unsure here (± ${fmt(t.proposal.std)}).`);
   if (ctx.allFell >= 2 && t.status === "proposed") out.push(`All ${ctx.allFell} trials so far fell: hyperparameters stay at their defaults until something walks.`);
   if (t.origin === "manual") out.push("Manual trial: not proposed by the optimizer.");
+  if (t.origin === "baseline") out.push("Baseline: a known controller, run before the optimizer proposes anything; its score is the optimizer's first observation.");
+  if (t.origin === "grid") out.push("First trial: the controller with the highest phi in the safe box (no trial scored yet).");
   return out;
 }
 
