@@ -37,6 +37,13 @@ DOG_COST_LEADING_LENGTHSCALES = (0.2, 0.3, 0.3)
 # Kernels whose GP models log(1 + cost): a fall (about 100) and a walker (about 2-10) differ by 2-4 units
 # instead of 90, so the differences between walkers are not lost in the standardized scale.
 LOG_COST_KERNELS = ("dog_cost",)
+# dog_cost's prior mean, in standardized log-cost units: PRIOR_WEIGHT times the mean of the two quality
+# terms (0 for the grid's best-tracking, cheapest walkers, 1 for its worst and for fallers). The GP models
+# the rest. Without it the GP has seen only a few walkers, all high-phi ones, and keeps proposing more of
+# them: phi finds walkers, but among walkers the cost rises with phi. Measured on experiment (a) (16,384-point
+# grid, 12 runs, cold): median best cost at trial 20 of 7.2 without the prior (the DoG kernel: 7.1), 4.46
+# with weight 1, 4.38 with 3, 4.63 with 6.
+PRIOR_WEIGHT = 3.0
 DEFAULT_OUTPUTSCALE = 1.0
 DEFAULT_NOISE = 0.01
 TIE_TOLERANCE = 1e-9
@@ -128,14 +135,19 @@ class BOProposer:
         costs = np.array([o.cost for o in observations], dtype=float)
         log_cost = s.kernel in LOG_COST_KERNELS
         y, y_mean, y_std = standardize(np.log1p(np.maximum(costs, 0.0)) if log_cost else costs)
-        gp = gps.build_gp(f.train, y, s.default_hypers(f.dim))
+        prior = (PRIOR_WEIGHT * f.grid[:, 1:3].mean(axis=1) if s.kernel == "dog_cost"
+                 else np.zeros(len(f.grid)))
+        prior_train = (PRIOR_WEIGHT * f.train[:, 1:3].mean(axis=1) if s.kernel == "dog_cost"
+                       else np.zeros(len(f.train)))
+        y_fit = y - prior_train
+        gp = gps.build_gp(f.train, y_fit, s.default_hypers(f.dim))
         span = float(np.ptp(costs))
         fit_error = None
         fitted = s.hyper_policy == "learned" or (s.hyper_policy == "gated" and span > s.hyper_threshold)
         if fitted:
             fit_error = gps.fit(gp)
         hypers = gps.hypers_of(gp)
-        x_train, y_train = f.train, y
+        x_train, y_train = f.train, y_fit
         if pending:
             believed, _ = gps.posterior(gp, f.grid[pending])
             x_train, y_train = np.vstack([x_train, f.grid[pending]]), np.concatenate([y_train, believed])
@@ -145,11 +157,11 @@ class BOProposer:
         made = []
         for _ in range(count):
             rows = candidates[free]
-            values = self._acquisition(gp, f.grid[rows], best_f)
+            values = self._acquisition(gp, f.grid[rows], best_f, prior[rows])
             i = pick(values, rng)
             row = int(rows[i])
             mean, std = gps.posterior(gp, f.grid[[row]])
-            mu, sd = float(mean[0] * y_std + y_mean), float(std[0] * y_std)
+            mu, sd = float((mean[0] + prior[row]) * y_std + y_mean), float(std[0] * y_std)
             if log_cost:  # the median cost the GP predicts, and its spread to first order
                 mu, sd = float(np.expm1(mu)), float((1.0 + np.expm1(mu)) * sd)
             seen = {
@@ -172,8 +184,9 @@ class BOProposer:
                 gp = gps.build_gp(x_train, y_train, hypers)
         return made
 
-    def _acquisition(self, gp: object, x: np.ndarray, best_f: float) -> np.ndarray:
+    def _acquisition(self, gp: object, x: np.ndarray, best_f: float, prior: np.ndarray) -> np.ndarray:
         mean, std = gps.posterior(gp, x)
+        mean = mean + prior
         if self.settings.acquisition == "log_ei":
             return acquisition.log_ei(mean, std, best_f)
         return acquisition.ucb(mean, std, self.settings.ucb_beta)
