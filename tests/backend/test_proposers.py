@@ -335,3 +335,16 @@ def test_a_batch_before_any_score_is_the_best_phi_point_then_random_ones():
     (p,) = get_proposer("dog_cost").propose(grid, cands[cands != batch[0].grid_index], [], [batch[0].grid_index],
                                             1, np.random.default_rng(1))
     assert p.origin == "random" and p.grid_index != batch[0].grid_index
+
+
+def test_dog_cost_prior_mean_by_hand():
+    """One walker observed (row 0, cost 2, quality terms 0): its standardized log cost is 0 and so is its
+    residual, so the GP's posterior is its prior: PRIOR_WEIGHT times the mean quality term, on log(1 + cost)
+    with mean log(3) and unit scale. Row 1 (terms 0.5): 3 e^(0.5 w) - 1; row 2 (terms 1): 3 e^w - 1."""
+    from dogbo.proposers.bo_proposer import PRIOR_WEIGHT
+
+    grid, obs = quality_grid(), [Observation(0, [0.0], 2.0, None)]
+    for row, q in ((1, 0.5), (2, 1.0)):
+        (p,) = get_proposer("dog_cost", hyper_policy="fixed").propose(grid, np.array([row]), obs, [], 1,
+                                                                     np.random.default_rng(0))
+        assert p.seen["mean"] == pytest.approx(3 * math.exp(PRIOR_WEIGHT * q) - 1, rel=1e-6)
