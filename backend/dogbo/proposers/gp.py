@@ -3,11 +3,13 @@ features the kernel choice maps a controller to, a constant (or zero) mean and G
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import asdict, dataclass
 
 import numpy as np
 import torch
+from scipy.linalg import solve_triangular
 from botorch.fit import fit_gpytorch_mll
 from botorch.models import SingleTaskGP
 from gpytorch.constraints import Interval
@@ -116,11 +118,11 @@ def posterior(gp: SingleTaskGP, x: np.ndarray, chunk: int = 131072) -> tuple[np.
     ls = np.asarray(h.lengthscale)
     k_train = _se(x_train / ls, x_train / ls, h.outputscale) + h.noise * np.eye(len(x_train))
     chol = np.linalg.cholesky(k_train)
-    alpha = np.linalg.solve(chol.T, np.linalg.solve(chol, y_train - h.mean))
+    alpha = solve_triangular(chol.T, solve_triangular(chol, y_train - h.mean, lower=True), lower=False)
     means, stds = [], []
     for start in range(0, len(x), chunk):
         k_star = _se(np.asarray(x[start:start + chunk], dtype=float) / ls, x_train / ls, h.outputscale)
-        v = np.linalg.solve(chol, k_star.T)
+        v = solve_triangular(chol, k_star.T, lower=True, check_finite=False)
         means.append(h.mean + k_star @ alpha)
         stds.append(np.sqrt(np.maximum(h.outputscale - np.einsum("ij,ij->j", v, v), 1e-12)))
     if not means:
@@ -129,6 +131,11 @@ def posterior(gp: SingleTaskGP, x: np.ndarray, chunk: int = 131072) -> tuple[np.
 
 
 def _se(a: np.ndarray, b: np.ndarray, outputscale: float) -> np.ndarray:
-    """s^2 exp(-|a - b|^2 / 2) between rows of already length-scaled inputs."""
-    d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
-    return outputscale * np.exp(-0.5 * np.maximum(d2, 0.0))
+    """s^2 exp(-|a - b|^2 / 2) between rows of already length-scaled inputs (in place on one (m, n) array:
+    on a 100,000-row grid the temporaries cost more than the arithmetic)."""
+    out = a @ b.T  # becomes -|a - b|^2 / 2 + log(s^2), then its exp
+    out -= 0.5 * np.einsum("ij,ij->i", a, a)[:, None]
+    out -= 0.5 * np.einsum("ij,ij->i", b, b)[None, :]
+    np.minimum(out, 0.0, out=out)
+    out += math.log(outputscale)
+    return np.exp(out, out=out)
