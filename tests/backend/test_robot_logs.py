@@ -62,3 +62,21 @@ def test_a_stale_upload_overwrites_nothing(server, ready_study, run):
         assert exc.value.status == 409 and f"version {first.version}" in str(exc.value)
         assert stored.read_bytes() == before
         assert api.trial(t.id).version == first.version
+
+
+def test_a_chattering_robot_log_is_no_walk():
+    """A runner's CSV of 0.9 s in which the stance foot switches every 20 ms while the CoM glides forward:
+    under the old rule a 40-step profile was done in 0.8 s with a cost near 0. Now: no step, a fall."""
+    import numpy as np
+    from dogbo_sim.gait import GaitLog
+
+    t = np.arange(901) / 1000.0
+    stance = (np.floor(t / 0.02 + 1e-9).astype(int)) % 2
+    log = GaitLog(t=t.tolist(), com_x=(0.5 * t).tolist(), com_z=[0.9] * 901, pitch=[0.0] * 901,
+                  foot_z=([0.0] * 901, [0.0] * 901),
+                  contact=((stance == 0).astype(int).tolist(), (stance == 1).astype(int).tolist()))
+    parsed = parse_robot_log(write_robot_log(log))
+    record, dog, costs = score_log(parsed, JobSpec(space="raibert9d", profile="0.4x40", seconds=30))
+    assert record.steps == [] and record.fell is True and record.end_reason == "fewer than 3 steps"
+    assert costs.hardware == pytest.approx(100 - 0.45, abs=1e-3)
+    assert dog.phi == 0.0
