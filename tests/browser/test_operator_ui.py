@@ -11,10 +11,11 @@ from playwright.sync_api import expect
 LIVE = 2500  # ms: a change in one browser shows in the other within 2 s (+ rendering)
 
 
-def create_study(page, name: str) -> None:
+def create_study(page, name: str, *, from_defaults: bool) -> None:
     page.goto("/#/")
     form = page.locator("#create-study")
     form.get_by_label("Name", exact=True).fill(name)
+    form.get_by_label("Start from the space's defaults").set_checked(from_defaults)
     form.get_by_label("Speed profile").fill("0.4x10")
     form.get_by_label("Trial length (s)").fill("6")
     form.get_by_label("New grid: points").fill("48")
@@ -29,16 +30,17 @@ def create_study(page, name: str) -> None:
 
 def test_review_approve_run_score_and_a_second_browser_follows(browser, ui_server):
     ctx_a, a = signed_in(browser, ui_server, "operator at the robot")
-    create_study(a, "ui: full loop")
+    create_study(a, "ui: full loop", from_defaults=True)
     study_url = a.url
     ctx_b, b = signed_in(browser, ui_server, "tablet", width=820, height=1180)
     b.goto(study_url)
     expect(b.locator("#study-header h1")).to_contain_text("ui: full loop")
 
-    a.get_by_role("button", name="Propose").click()
+    # Trial 1 is the space's defaults, waiting for the operator: no proposal before it is scored.
     card = a.locator("#trial-card")
     expect(card.locator("h2")).to_have_text("Trial 1")
     expect(a.locator("#trial-status")).to_have_text("proposed")
+    expect(card).to_contain_text("Baseline")
     expect(card.locator(".param")).to_have_count(5)
     expect(a.locator("#preview-outcome")).to_have_text(re.compile(r"^(walked|fell)"), timeout=60_000)
     expect(b.locator("#trial-status")).to_have_text("proposed", timeout=LIVE)
@@ -74,9 +76,10 @@ def test_review_approve_run_score_and_a_second_browser_follows(browser, ui_serve
 
 def test_refused_actions_say_why(browser, ui_server):
     ctx_a, a = signed_in(browser, ui_server, "operator A")
-    create_study(a, "ui: refusals")
+    create_study(a, "ui: refusals", from_defaults=False)
     a.get_by_role("button", name="Propose").click()
     expect(a.locator("#trial-status")).to_have_text("proposed")
+    expect(a.locator("#trial-card")).to_contain_text("highest phi")
     ctx_b, b = signed_in(browser, ui_server, "operator B")
     b.goto(a.url)
     expect(b.locator("#trial-status")).to_have_text("proposed")
