@@ -90,6 +90,7 @@ def test_a_study_that_starts_from_the_defaults(server):
         base = api.wait_for_preview(base.id)
         own = evaluate(JobSpec(space="raibert5d", params="default", profile="0.5", seconds=2.0))
         assert base.grid_row["phi"] == pytest.approx(own.dog.phi) and base.grid_row["steps"] == len(own.record.steps)
+        assert base.proposal["phi_sim"] == base.grid_row["phi"]
         api.approve(base.id, base.version)
         assert run_one(api, study.id) == base.id
         done = api.trial(base.id)

@@ -69,8 +69,9 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
     tmp = path.with_suffix(".tmp")
     tmp.write_text(result.model_dump_json())
     tmp.replace(path)
-    if outcome.grid_row is not None:
+    if outcome.grid_row is not None:  # off the grid: its own grid-window phi is its phi_sim
         trial.grid_row = outcome.grid_row
+        trial.proposal = {**trial.proposal, "phi_sim": outcome.grid_row["phi"]}
     trial.preview, trial.preview_path, trial.preview_status = summary(result, study.cost_kind), str(path), "done"
     job.status, job.finished_at = "done", utcnow()
 
