@@ -11,11 +11,12 @@
 - ``dog_cost``: phi, plus what phi does not see but the paper's cost does, both from the grid's own
   simulations: how well the controller tracked its target speed (RMS per-step speed error) and its cost of
   transport per step (c_tr / steps: a trial's profile is counted in steps, so a controller's c_tr over a
-  trial grows with its steps, not its seconds), plus the normalized parameters. phi tells walkers from fallers; the two cost
-  terms rank the walkers; the parameters let the GP tell apart two controllers that simulate alike but
-  behave differently on the robot. Each quality term is scaled by the 5th-95th percentiles of the grid's
-  walkers; a faller's are set to the worst walker's (1). The proposer also makes the mean of the two terms
-  its GP's prior mean (``bo_proposer.PRIOR_WEIGHT``): with a few trials the GP alone cannot learn it.
+  trial grows with its steps, not its seconds), plus the normalized parameters. phi tells walkers from
+  fallers; the two cost terms rank the walkers; the parameters let the GP tell apart two controllers that
+  simulate alike but behave differently on the robot. Each quality term is scaled by the 5th-95th
+  percentiles of the grid's walkers; a faller's are set to the worst walker's (1). The proposer also makes
+  the mean of the two terms its GP's prior mean (``bo_proposer.PRIOR_WEIGHT``): with a few trials the GP
+  alone cannot learn it.
 
 Features are computed for grid rows; a trial off the grid (manual) takes the phi of its nearest row.
 """
