@@ -180,6 +180,8 @@ def test_export_and_revision(server, ready_study):
         (trial,) = api.propose(study_id)
         after = httpx.get(f"{server.url}/api/v1/studies/{study_id}/revision", headers=headers).json()["revision"]
         assert after != before  # browsers polling the revision reload
+        api.wait_for_preview(trial.id)  # the preview finishing is a change of this study too
+        after = httpx.get(f"{server.url}/api/v1/studies/{study_id}/revision", headers=headers).json()["revision"]
         api.create_study({"name": "unrelated", "space": "raibert5d"})  # another study's change
         still = httpx.get(f"{server.url}/api/v1/studies/{study_id}/revision", headers=headers).json()["revision"]
         assert still == after
