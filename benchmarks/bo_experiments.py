@@ -264,7 +264,7 @@ def run_task(exp: str, run: int, grid_path: str | None, trials: int, methods: tu
         warm = start == "warm"
         for m in (m for m in exp_methods if m in methods):
             if m in GRID_METHODS:
-                trace = grid_loop(m, table, grid_seconds, objective, trials, seed, warm)
+                trace = grid_loop(m, table, grid_seconds, objective, trials, seed, warm, stop_at_walk=exp == "b")
             elif m in ("optuna_tpe", "optuna_gp"):
                 trace = optuna_loop(m.removeprefix("optuna_"), objective, trials, seed, warm)
             elif m == "ax_default":
