@@ -135,11 +135,8 @@ class BOProposer:
         costs = np.array([o.cost for o in observations], dtype=float)
         log_cost = s.kernel in LOG_COST_KERNELS
         y, y_mean, y_std = standardize(np.log1p(np.maximum(costs, 0.0)) if log_cost else costs)
-        prior = (PRIOR_WEIGHT * f.grid[:, 1:3].mean(axis=1) if s.kernel == "dog_cost"
-                 else np.zeros(len(f.grid)))
-        prior_train = (PRIOR_WEIGHT * f.train[:, 1:3].mean(axis=1) if s.kernel == "dog_cost"
-                       else np.zeros(len(f.train)))
-        y_fit = y - prior_train
+        prior = self._prior_mean(f.grid)
+        y_fit = y - self._prior_mean(f.train)
         gp = gps.build_gp(f.train, y_fit, s.default_hypers(f.dim))
         span = float(np.ptp(costs))
         fit_error = None
@@ -183,6 +180,13 @@ class BOProposer:
                 x_train, y_train = np.vstack([x_train, f.grid[[row]]]), np.concatenate([y_train, mean])
                 gp = gps.build_gp(x_train, y_train, hypers)
         return made
+
+    def _prior_mean(self, x: np.ndarray) -> np.ndarray:
+        """The GP's prior mean at feature rows ``x``: for dog_cost, PRIOR_WEIGHT times the mean of its two
+        quality terms (the columns after phi, ``features.build``); zero for the other kernels."""
+        if self.settings.kernel != "dog_cost":
+            return np.zeros(len(x))
+        return PRIOR_WEIGHT * x[:, 1:3].mean(axis=1)
 
     def _acquisition(self, gp: object, x: np.ndarray, best_f: float, prior: np.ndarray) -> np.ndarray:
         mean, std = gps.posterior(gp, x)
