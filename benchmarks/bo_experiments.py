@@ -16,8 +16,10 @@ For every method: walking by 1, 3, 5, 10, 20 trials (Wilson 95% CIs), the median
 at 5, 10 and 20 trials (a run that never walked counts with its best fall; bootstrap 95% CIs), and the
 mean best walking cost. phi_hw is the robot's phi on the grid's window (``contract.window_phi``).
 
-Resumable: grid chunks and every evaluation are cached under benchmarks/results/ (a rerun replays the
-cache: the proposers are deterministic given the seed and the history).
+Resumable: grid chunks, every evaluation and every finished run's trace are cached under
+benchmarks/results/ (a rerun replays the cache: the proposers are deterministic given the seed and the
+history), so an experiment can be run in passes (``--starts cold``, then ``--starts warm``) and reported
+whole by a last call with ``--starts cold,warm``. A change to a proposer needs its traces deleted.
 """
 
 from __future__ import annotations
@@ -39,10 +41,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 from _report import write_section
 from dogbo.proposers.base import GridTable, Observation
+from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
 from dogbo_sim.contract import JobSpec, evaluate, window_phi
 from dogbo_sim.grid_chunk import grid_row, run_grid_chunk
 from dogbo_sim.landscape import sobol_points
+from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS, NeighbourhoodJob, search
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
 from tqdm import tqdm
@@ -50,11 +54,12 @@ from tqdm import tqdm
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 FIGURE = HERE / "figures" / "bo_walking_fraction.png"
-GRID_METHODS = ("dog_cost", "dog", "dog_adjusted", "dog_ard", "se", "random")
+GRID_METHODS = ("dog_cost", "dog_cost_grid", "dog", "dog_adjusted", "dog_ard", "se", "random")
 PEERS = ("optuna_tpe", "optuna_gp", "botorch_se_continuous", "ax_default")
-LABELS = {"dog_cost": "**DoG-cost (default)**", "dog": "DoG", "dog_adjusted": "adjusted DoG", "dog_ard": "DoG-ARD",
-          "se": "SE (grid)", "random": "random (grid)", "optuna_tpe": "Optuna TPE", "optuna_gp": "Optuna GP",
-          "botorch_se_continuous": "BoTorch SE, continuous", "ax_default": "Ax default strategy"}
+LABELS = {"dog_cost": "**DoG-cost (default)**", "dog_cost_grid": "DoG-cost, grid only", "dog": "DoG",
+          "dog_adjusted": "adjusted DoG", "dog_ard": "DoG-ARD", "se": "SE (grid)", "random": "random (grid)",
+          "optuna_tpe": "Optuna TPE", "optuna_gp": "Optuna GP", "botorch_se_continuous": "BoTorch SE, continuous",
+          "ax_default": "Ax default strategy"}
 EXPERIMENTS = {
     # name: space, grid seconds, trial profile, trial seconds, methods, variant seed offset
     "a": ("raibert9d", 5.0, "speed-up-down", 30.0, GRID_METHODS, 1000),
@@ -97,9 +102,10 @@ class Objective:
     """One stand-in robot: evaluations cached in a JSON-lines file (shared by every method of a run)."""
 
     def __init__(self, exp: str, run: int, space: str, profile: str, seconds: float, grid_seconds: float,
-                 variant_seed: int) -> None:
+                 variant_seed: int | None) -> None:
+        """``variant_seed`` None: the nominal model instead of a perturbed robot."""
         self.space, self.profile, self.seconds, self.grid_seconds = space, profile, seconds, grid_seconds
-        self.variant = ModelVariant.perturbed(variant_seed)
+        self.variant = ModelVariant() if variant_seed is None else ModelVariant.perturbed(variant_seed)
         self.path = RESULTS / f"exp_{exp}" / f"run_{run:03d}.jsonl"
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.cache: dict[str, dict] = {}
@@ -133,27 +139,52 @@ def defaults_grid_row(space: str, grid_seconds: float) -> dict[str, float]:
 
 # ------------------------------------------------------------------------------------------- optimizers
 
+@cache
+def defaults_neighbourhood(space: str, profile: str, seconds: float, grid_seconds: float) -> list[dict]:
+    """The simulator's search around the defaults (what the service runs for a baseline trial): the same
+    for every robot (it runs on the nominal model), so computed once and cached."""
+    path = RESULTS / f"neighbourhood_{space}_{profile}_{seconds:g}s_{DEFAULT_EVALUATIONS}.json"
+    if not path.exists():
+        s = get_space(space)
+        job = NeighbourhoodJob(centre=s.defaults, trial=JobSpec(space=space, profile=profile, seconds=seconds),
+                               grid_window=JobSpec(space=space, profile="0.5", seconds=grid_seconds),
+                               lower=list(s.lower), upper=list(s.upper))
+        path.write_text(json.dumps([r.model_dump() for r in search(job)]))
+    return json.loads(path.read_text())
+
+
 def grid_loop(kernel: str, table: dict[str, np.ndarray], grid_seconds: float, objective: Objective, trials: int,
               seed: int, warm: bool, stop_at_walk: bool = False) -> list[dict]:
+    """One study on the grid. ``dog_cost`` is the service's default study: with a known controller, also the
+    simulator's search around it (``proposers.neighbourhood``); ``dog_cost_grid`` the same kernel without."""
     space = get_space(objective.space)
     grid = GridTable.from_arrays(table, np.asarray(space.lower), np.asarray(space.upper), grid_seconds)
-    proposer = get_proposer(kernel)
+    proposer = get_proposer(kernel.removesuffix("_grid"))
     candidates = np.arange(len(grid.phi))
     obs: list[Observation] = []
     out = []
+    nb = None
     if warm:
         r = objective(space.defaults)
         obs.append(Observation(None, space.defaults, r["cost"], r["phi_hw"],
                                defaults_grid_row(objective.space, grid_seconds)))
-        out.append({"cost": r["cost"], "fell": r["fell"]})
+        out.append({"cost": r["cost"], "fell": r["fell"], "origin": "baseline"})
+        if kernel == "dog_cost":
+            rows = defaults_neighbourhood(objective.space, objective.profile, objective.seconds, grid_seconds)
+            nb = Neighbourhood.from_rows(rows, [space.defaults])
     for t in range(len(out), trials):
         if stop_at_walk and out and not out[-1]["fell"]:
             break
-        (p,) = proposer.propose(grid, candidates, obs, [], 1, np.random.default_rng([seed, t]))
-        candidates = candidates[candidates != p.grid_index]
+        (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t]), nb)
         r = objective(p.params)
-        obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"]))
-        out.append({"cost": r["cost"], "fell": r["fell"]})
+        if p.grid_index is None:  # a neighbour: off the grid, with its own grid-window row
+            nb = nb.with_tried([p.params])
+            row = nb.grid_rows[nb.index_of(p.params)]
+            obs.append(Observation(None, p.params, r["cost"], r["phi_hw"], row))
+        else:
+            candidates = candidates[candidates != p.grid_index]
+            obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"]))
+        out.append({"cost": r["cost"], "fell": r["fell"], "origin": p.origin})
     return out
 
 
@@ -259,10 +290,18 @@ def run_task(exp: str, run: int, grid_path: str | None, trials: int, methods: tu
     objective = Objective(exp if exp != "c" else "a", run, space, profile, seconds, grid_seconds, offset + run)
     table = dict(np.load(grid_path)) if grid_path else None
     seed = 10_000 + run
+    # Finished traces are kept too, so that a report over runs made in several passes (cold, then warm)
+    # replays them without recomputing every proposal. They depend on the grid: one folder per table.
+    traces = RESULTS / f"exp_{exp}" / f"traces_{Path(grid_path).stem if grid_path else 'continuous'}"
+    traces.mkdir(parents=True, exist_ok=True)
     results = {}
     for start in starts:
         warm = start == "warm"
         for m in (m for m in exp_methods if m in methods):
+            kept = traces / f"{m}_{start}_{trials}_{run:03d}.json"
+            if kept.exists():
+                results[f"{m}|{start}"] = json.loads(kept.read_text())
+                continue
             if m in GRID_METHODS:
                 trace = grid_loop(m, table, grid_seconds, objective, trials, seed, warm, stop_at_walk=exp == "b")
             elif m in ("optuna_tpe", "optuna_gp"):
@@ -271,6 +310,7 @@ def run_task(exp: str, run: int, grid_path: str | None, trials: int, methods: tu
                 trace = ax_loop(objective, trials, seed, warm)
             else:
                 trace = botorch_continuous_loop(objective, trials, seed, warm)
+            kept.write_text(json.dumps(trace))
             results[f"{m}|{start}"] = trace
     return results
 
@@ -371,6 +411,9 @@ def main() -> None:
     parser.add_argument("--methods", default=",".join(GRID_METHODS + PEERS))
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--no-report", action="store_true", help="print the tables, leave BENCHMARKS.md alone")
+    parser.add_argument("--common", type=int, default=0,
+                        help="also report the median best costs over the first N runs (to compare with a smaller "
+                             "experiment on the same robots)")
     args = parser.parse_args()
     wanted = [e.strip() for e in args.only.split(",") if e.strip()]
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
@@ -411,28 +454,34 @@ def main() -> None:
               + " | ".join(f"median best cost at {t} (95% CI)" for t in cost_cols) + " | mean best walking cost"
               + (" | median best at 20 / defaults' cost |" if ratio else " |") + "\n"
               + "|---" * (3 + len(walk_cols) + len(cost_cols) + 1 + int(ratio)) + "|")
-    body = [f"Command: `python benchmarks/bo_experiments.py --runs {args.runs} --trials {args.trials} "
-            f"--grid-9d {args.grid_9d} --only {args.only} --starts {args.starts}"
-            + (f" --runs-c {args.runs_c}" if args.runs_c else "") + f" --methods {args.methods}"
-            + f"` ({args.workers} worker processes; each run a stand-in robot `ModelVariant.perturbed(seed)`, a new "
-            "seed per run, the same robot for every method of that run; warm: the 9-D defaults are trial 1)", ""]
-    titles = {"a": f"(a) 9-D: DoG table of {args.grid_9d} points on the nominal model (5 s at 0.5 m/s); "
+    sizes_flag = {"a": f" --grid-9d {args.grid_9d}", "b": f" --grid-5d {args.grid_5d}", "c": ""}
+    titles = {"a": f"(a) 9-D: DoG table of {args.grid_9d:,} points on the nominal model (5 s at 0.5 m/s); "
                    "speed-up-down profile (0.4, 0.6, 1.0, 0.6, 0.2 m/s, 15 steps each), 30 s, cost eq. 2. "
                    "Paper: DoG 96%, SE 56% walking after 20 trials",
-              "b": f"(b) 5-D: table of {args.grid_5d} points (3.5 s at 0.5 m/s); the paper's 5-D profile",
+              "b": f"(b) 5-D: table of {args.grid_5d:,} points (3.5 s at 0.5 m/s); the paper's 5-D profile; "
+                   "a run stops at its first walking trial (the paper's figure)",
               "c": "(c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box"}
     for exp in wanted:
-        body += [f"**{titles[exp]}**", "", header,
-                 *summarize(all_results[exp], args.trials, defaults_cost.get(exp)), ""]
+        body = [f"**{titles[exp]}**", "",
+                f"Command: `python benchmarks/bo_experiments.py --only {exp} --runs {runs[exp]} --trials {args.trials}"
+                f"{sizes_flag[exp]} --starts {args.starts} --methods {args.methods}` ({args.workers} worker processes)",
+                "", header, *summarize(all_results[exp], args.trials, defaults_cost.get(exp)), ""]
         if exp in defaults_cost:
             med, lo, hi = bootstrap_median(defaults_cost[exp])
             body += [f"The defaults' own cost on these robots: median {med:.2f} ({lo:.2f}-{hi:.2f}).", ""]
-    body.append("![runs with a walking point, and the median best cost, against trials]"
-                "(benchmarks/figures/bo_walking_fraction.png)")
-    text = "## DoG-BO against SE, random and peers (paper Fig. 6)\n\n" + "\n".join(body)
-    if not args.no_report:
-        write_section("bo-experiments", text)
-    print(text)
+        if args.common and runs[exp] > args.common:
+            body += [f"On the first {args.common} robots only (those of a smaller experiment), median best cost at "
+                     "10 / 20 trials:", ""]
+            for key, traces in all_results[exp].items():
+                m, start = key.split("|")
+                at = [bootstrap_median(best_costs(traces[:args.common], t)) for t in (10, 20)]
+                cells = " / ".join(f"{v:.2f} ({lo:.2f}-{hi:.2f})" for v, lo, hi in at)
+                body.append(f"- {LABELS[m]}, {start}: {cells}")
+            body.append("")
+        text = "\n".join(body)
+        if not args.no_report:
+            write_section(f"bo-experiments-{exp}", text)
+        print(text)
 
 
 if __name__ == "__main__":

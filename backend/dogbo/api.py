@@ -21,6 +21,7 @@ from dogbo.jobs.service import Jobs
 from dogbo.proposers.registry import KERNELS
 from dogbo.studies.router import router as studies_router
 from dogbo.trials.router import router as trials_router
+from dogbo.trials.service import TrialContext, after_job
 from dogbo.viewer import ViewerHolder
 from dogbo.web import mount_frontend
 
@@ -35,6 +36,9 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         app.state.db = Database(settings.database_url)
         dispatcher = await anyio.to_thread.run_sync(Dispatcher, settings, app.state.db)
         app.state.jobs = Jobs(dispatcher)
+        # A finished neighbourhood search may be what an idle study waits for: propose then.
+        ctx = TrialContext(settings.data_dir, app.state.jobs.submit_job, settings.auto_propose)
+        dispatcher.listeners.append(lambda kind, ident: kind == "job" and after_job(app.state.db, ctx, ident))
         app.state.resumed = await anyio.to_thread.run_sync(app.state.jobs.resume)
         app.state.viewer = ViewerHolder(settings.viewer_host, settings.viewer_port)
         if on_ready:

@@ -15,6 +15,7 @@ export interface Study {
   hyper_policy: string;
   hyper_threshold: number;
   initial_random: number;
+  neighbourhood: number;
   seed: number;
   grid_id: number | null;
   robot: { kind: string; variant?: Record<string, unknown> };

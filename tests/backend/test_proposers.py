@@ -4,17 +4,22 @@ landscape where phi predicts the cost."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 import torch
 from botorch.acquisition import LogExpectedImprovement
+from botorch.fit import fit_gpytorch_mll
 from dogbo.proposers import acquisition
 from dogbo.proposers import features as feats
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.bo_proposer import BOProposer, BOSettings
+from dogbo.proposers.neighbourhood import Neighbourhood, local_proposal
+from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
+from gpytorch.mlls import ExactMarginalLogLikelihood
 from scipy.stats import qmc
 
 
@@ -132,6 +137,53 @@ def test_posterior_and_log_ei_match_botorch():
             ref = LogExpectedImprovement(gp, best_f=best, maximize=False)(torch.tensor(x).unsqueeze(1)).numpy()
             assert np.allclose(acquisition.log_ei(mean, std, best), ref, rtol=1e-9, atol=1e-8)
     assert np.allclose(acquisition.ucb(mean, std, 4.0), -(mean - 2 * std))
+
+
+def gpytorch_mll(gp) -> float:
+    gp.train()
+    mll = ExactMarginalLogLikelihood(gp.likelihood, gp)
+    with torch.no_grad():
+        value = float(mll(gp(*gp.train_inputs), gp.train_targets))
+    gp.eval()
+    return value
+
+
+def fit_data(seed: int, n: int = 40, d: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    x = rng.random((n, d))
+    y = np.sin(3 * x[:, 0]) + x[:, 1] ** 2 + 0.05 * rng.normal(size=n)
+    return x, (y - y.mean()) / y.std()
+
+
+def test_likelihood_and_its_gradient_match_gpytorch_and_finite_differences():
+    x, y = fit_data(0)
+    hypers = gps.Hypers((0.3, 0.6, 1.1, 0.4, 2.0), 1.7, 0.03, 0.2)
+    theta = np.array([*np.log(hypers.lengthscale), math.log(1.7), math.log(0.03), 0.2])
+    sq = ((x[:, None, :] - x[None, :, :]) ** 2).reshape(-1, x.shape[1])
+    nll, grad = gps.neg_log_likelihood(theta, sq, y, constant=True)
+    assert nll == pytest.approx(-gpytorch_mll(gps.build_gp(x, y, hypers)), rel=1e-6)
+    for k in range(len(theta)):
+        step = np.zeros_like(theta)
+        step[k] = 1e-6
+        numeric = (gps.neg_log_likelihood(theta + step, sq, y, True)[0]
+                   - gps.neg_log_likelihood(theta - step, sq, y, True)[0]) / 2e-6
+        assert grad[k] == pytest.approx(numeric, rel=1e-4, abs=1e-7)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fit_reaches_botorchs_marginal_likelihood(seed):
+    x, y = fit_data(seed)
+    start = gps.Hypers((0.5,) * x.shape[1], 1.0, 0.01)
+    ours = gps.build_gp(x, y, start)
+    assert gps.fit(ours) is None
+    ref = gps.build_gp(x, y, start)
+    ref.train()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit_gpytorch_mll(ExactMarginalLogLikelihood(ref.likelihood, ref), max_attempts=1)
+    ref.eval()
+    assert gpytorch_mll(ours) >= gpytorch_mll(ref) - 2e-3
+    assert gpytorch_mll(ours) > gpytorch_mll(gps.build_gp(x, y, start)) + 0.1  # it moved, and uphill
 
 
 # ------------------------------------------------------------------------------------------ the proposer
@@ -348,3 +400,47 @@ def test_dog_cost_prior_mean_by_hand():
         (p,) = get_proposer("dog_cost", hyper_policy="fixed").propose(grid, np.array([row]), obs, [], 1,
                                                                      np.random.default_rng(0))
         assert p.seen["mean"] == pytest.approx(3 * math.exp(PRIOR_WEIGHT * q) - 1, rel=1e-6)
+
+
+# ------------------------------------------------------------------------------ the neighbourhood search
+
+def neighbourhood_fixture() -> tuple[GridTable, Neighbourhood]:
+    # A 2-D box [0, 1]^2; the centre (the known controller), two neighbours that walk in simulation, one
+    # far cheaper that fell there.
+    grid = GridTable(points=np.array([[0.9, 0.9], [0.1, 0.9]]), phi=np.array([10.0, 5.0]),
+                     metrics=np.zeros((2, 4)), lower=np.zeros(2), upper=np.ones(2))
+    rows = [{"params": [0.5, 0.5], "sim_cost": 4.4, "fell": False, "grid_row": {"phi": 50.0}},
+            {"params": [0.52, 0.5], "sim_cost": 4.0, "fell": False, "grid_row": {"phi": 48.0}},
+            {"params": [0.5, 0.53], "sim_cost": 4.3, "fell": False, "grid_row": {"phi": 49.0}},
+            {"params": [0.55, 0.55], "sim_cost": 1.0, "fell": True, "grid_row": {"phi": 3.0}}]
+    return grid, Neighbourhood.from_rows(rows, [[0.5, 0.5]])
+
+
+def test_a_neighbour_is_predicted_by_its_simulation_plus_the_robots_offset():
+    grid, nb = neighbourhood_fixture()
+    assert nb.tried.tolist() == [True, False, False, False]
+    assert local_proposal(grid, nb, []) is None  # nothing scored yet: no offset to apply
+    centre = Observation(None, [0.5, 0.5], 4.5, None)
+    p = local_proposal(grid, nb, [centre])
+    assert p.params == [0.52, 0.5] and p.grid_index is None and p.origin == "neighbourhood"
+    # One robot score: the residual GP is flat, so the prediction is the simulation times the offset.
+    offset = math.log1p(4.5) - math.log1p(4.4)
+    assert p.seen["residual_offset"] == pytest.approx(offset, rel=1e-12)
+    assert p.seen["mean"] == pytest.approx(math.expm1(math.log1p(4.0) + offset), rel=1e-9)
+    gain = math.log1p(4.5) - (math.log1p(4.0) + offset)
+    assert p.seen["expected_gain"] == pytest.approx(gain, rel=0.05)  # EI of a near-certain gain: the gain
+
+
+def test_a_disappointing_neighbour_moves_the_rest_and_then_the_grid_takes_over():
+    grid, nb = neighbourhood_fixture()
+    centre = Observation(None, [0.5, 0.5], 4.5, None)
+    # The robot found the simulator's favourite as bad as the centre: the nearby neighbour's prediction
+    # rises with it, and no neighbour promises 1% any more; the fallen one is never proposed.
+    worse = Observation(None, [0.52, 0.5], 4.6, None)
+    nb = nb.with_tried([[0.52, 0.5]])
+    assert local_proposal(grid, nb, [centre, worse]) is None
+    made = neighbourhood_propose(get_proposer("dog", hyper_policy="fixed"), grid, np.arange(2), [centre, worse],
+                                 [], 1, np.random.default_rng(0), nb)
+    assert len(made) == 1 and made[0].grid_index in (0, 1) and made[0].origin == "bo"
+    # Without the robot's disappointment the same neighbour would have been proposed.
+    assert local_proposal(grid, nb, [centre]).params == [0.5, 0.53]

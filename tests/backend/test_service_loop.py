@@ -80,7 +80,8 @@ def test_a_study_that_starts_from_the_defaults(server):
     with server.client() as api:
         study = api.create_study({"name": "from the defaults", "space": "raibert5d", "profile": "0.4x10",
                                   "seconds": 6, "grid": {"space": "raibert5d", "size": 48, "seconds": 2.0},
-                                  "baselines": ["default"], "robot": {"kind": "stand-in", "perturbed_seed": 2}})
+                                  "baselines": ["default"], "neighbourhood": 0,
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 2}})
         (base,) = api.trials(study.id).items
         assert (base.number, base.origin, base.status, base.params) == (1, "baseline", "proposed", defaults)
         assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
@@ -105,6 +106,53 @@ def test_a_study_that_starts_from_the_defaults(server):
         (nxt,) = api.trials(study.id, status="proposed").items
         assert nxt.number == 2 and nxt.origin == "bo"
         assert nxt.proposal["observations"] == 1 and nxt.proposal["best_cost"] == pytest.approx(done.cost)
+
+
+def test_the_simulators_search_around_a_known_controller(server):
+    """A baseline starts a neighbourhood search on the worker pool; no proposal is made until it is done;
+    then the next trial is the neighbour the model expects to gain most on the robot (its simulation plus
+    the robot's offset at the baseline), off the grid with its own grid row."""
+    from dogbo.proposers.base import GridTable, Observation
+    from dogbo.proposers.neighbourhood import Neighbourhood, local_proposal
+
+    # A mediocre known controller (foot placement gain k too high), so that its neighbours can do better.
+    known = [0.3, 0.3, 0.1, -1000.0, -150.0]
+    with server.client() as api:
+        study = api.create_study({"name": "search around k 0.3", "space": "raibert5d", "profile": "0.4x10",
+                                  "seconds": 6, "grid": {"space": "raibert5d", "size": 48, "seconds": 2.0},
+                                  "baselines": [known], "neighbourhood": 10, "cost_kind": "simulation",
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 3}})
+        (base,) = api.trials(study.id).items
+        assert base.proposal["neighbourhood"] == {"status": "pending", "simulations": 10}
+        assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
+        api.approve(base.id, api.wait_for_preview(base.id).version)
+        assert run_one(api, study.id) == base.id
+        deadline = time.monotonic() + 300
+        while api.trial(base.id).proposal["neighbourhood"]["status"] == "pending":
+            assert time.monotonic() < deadline, "the neighbourhood search did not finish"
+            time.sleep(0.5)
+        summary = api.trial(base.id).proposal["neighbourhood"]
+        assert summary["status"] == "done" and summary["simulations"] == 10
+        rows = __import__("json").loads((server.data_dir / "neighbourhoods" / f"trial_{base.id}.json").read_text())
+        assert len(rows) == 10 and rows[0]["params"] == known
+        assert summary["centre_sim_cost"] == rows[0]["sim_cost"]
+        # The next trial, proposed automatically once both the score and the search were in.
+        deadline = time.monotonic() + 60
+        while not api.trials(study.id, status="proposed").items:
+            assert time.monotonic() < deadline, "no automatic proposal after the search"
+            time.sleep(0.3)
+        (nxt,) = api.trials(study.id, status="proposed").items
+        done = api.trial(base.id)
+        s = api.study(study.id)
+        box = GridTable(points=np.zeros((1, 5)), phi=np.zeros(1), metrics=np.zeros((1, 4)),
+                        lower=np.array(s.safe_lower), upper=np.array(s.safe_upper))
+        expected = local_proposal(box, Neighbourhood.from_rows(rows, [known]),
+                                  [Observation(None, known, done.cost, done.phi_hw_comparable)])
+        assert expected is not None, "the search found no neighbour worth a trial (the test needs one)"
+        assert nxt.origin == "neighbourhood" and nxt.grid_index is None and nxt.params == expected.params
+        row = next(r for r in rows if r["params"] == nxt.params)
+        assert nxt.grid_row == row["grid_row"] and nxt.proposal["sim_cost"] == row["sim_cost"]
+        assert row["sim_cost"] < rows[0]["sim_cost"]
 
 
 def test_bad_baselines_are_refused_with_what_to_fix(server):

@@ -16,6 +16,7 @@ from typing import Any
 
 from distributed import Client, LocalCluster
 from dogbo_sim.grid_chunk import run_grid_chunk, run_preview_json
+from dogbo_sim.neighbourhood import run_neighbourhood_json
 from sqlalchemy import select
 
 from dogbo.core.config import Settings
@@ -26,6 +27,9 @@ from dogbo.grids.models import GridChunk
 from dogbo.jobs.models import SimJob
 
 log = logging.getLogger(__name__)
+# What a worker runs for each kind of SimJob: spec JSON in, result JSON out.
+JOB_FUNCTIONS: dict[str, Callable[[str], str]] = {"preview": run_preview_json,
+                                                  "neighbourhood": run_neighbourhood_json}
 
 
 class Dispatcher:
@@ -71,30 +75,34 @@ class Dispatcher:
                 )
                 self._track("chunk", chunk.id, future)
 
-    def submit_preview(self, job_id: int, spec_json: str) -> None:
+    def submit_job(self, job_id: int, spec_json: str) -> None:
+        """Submit a SimJob row (a preview or a neighbourhood search) with its spec JSON."""
         with self.db.session() as s:
             job = s.get(SimJob, job_id)
             if job is None or job.status == "done":
                 return
             job.attempts += 1
-            key = f"preview-job{job_id}-try{job.attempts}"
-        future = self.client.submit(run_preview_json, spec_json, key=key, retries=self.settings.task_retries,
+            kind, key = job.kind, f"{job.kind}-job{job_id}-try{job.attempts}"
+        future = self.client.submit(JOB_FUNCTIONS[kind], spec_json, key=key, retries=self.settings.task_retries,
                                     pure=False)
-        self._track("preview", job_id, future)
+        self._track("job", job_id, future)
 
-    def resume(self, preview_specs: Callable[[int], str]) -> int:
+    def resume(self, job_specs: Callable[[int], str]) -> int:
         """Resubmit every job the database says is not done; returns how many."""
         with self.db.session() as s:
             chunk_ids = [c.id for c in grids.chunks_to_run(s)]
             job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == "pending")))
         self.submit_chunks(chunk_ids)
         for job_id in job_ids:
-            self.submit_preview(job_id, preview_specs(job_id))
+            self.submit_job(job_id, job_specs(job_id))
         return len(chunk_ids) + len(job_ids)
 
     # -- results ------------------------------------------------------------------------------------
     def _drain(self) -> None:
-        from dogbo.trials import previews
+        from dogbo.trials import neighbourhoods, previews
+
+        stores = {"preview": previews.store, neighbourhoods.KIND: neighbourhoods.store}
+        failed = {"preview": previews.mark_failed, neighbourhoods.KIND: neighbourhoods.mark_failed}
 
         while True:
             item = self._results.get()
@@ -119,10 +127,10 @@ class Dispatcher:
                         job = s.get(SimJob, ident)
                         if job is not None and job.status != "done":
                             if error is None:
-                                previews.store(s, self.settings.data_dir, job, value)
+                                stores[job.kind](s, self.settings.data_dir, job, value)
                             else:
                                 job.status, job.error, job.finished_at = "failed", error, utcnow()
-                                previews.mark_failed(s, job, error)
+                                failed[job.kind](s, job, error)
                 for listener in list(self.listeners):
                     listener(kind, ident)
             except Exception:  # a bad result must not stop the writer

@@ -9,12 +9,13 @@ from dogbo.core.db import Base, utcnow
 
 
 class SimJob(Base):
-    """A simulation job other than a grid chunk: today the preview of a proposed trial."""
+    """A simulation job other than a grid chunk: the preview of a trial, or the neighbourhood search around a
+    baseline trial."""
 
     __tablename__ = "sim_jobs"
 
     id: Mapped[int] = mapped_column(primary_key=True)
-    kind: Mapped[str] = mapped_column(String(16))  # preview
+    kind: Mapped[str] = mapped_column(String(16))  # preview | neighbourhood
     trial_id: Mapped[int] = mapped_column(ForeignKey("trials.id", ondelete="CASCADE"), index=True)
     status: Mapped[str] = mapped_column(String(16), default="pending")  # pending | done | failed
     attempts: Mapped[int] = mapped_column(Integer, default=0)

@@ -21,8 +21,8 @@ class Jobs:
         ids = [c.id for c in grids.chunks_to_run(session, grid_id)]
         after_commit(session, lambda: self.dispatcher.submit_chunks(ids))
 
-    def submit_preview(self, job_id: int, spec_json: str) -> None:
-        self.dispatcher.submit_preview(job_id, spec_json)
+    def submit_job(self, job_id: int, spec_json: str) -> None:
+        self.dispatcher.submit_job(job_id, spec_json)
 
     def resume(self) -> int:
         def spec(job_id: int) -> str:
@@ -33,6 +33,10 @@ class Jobs:
 
     def summary(self, session: Session) -> dict:
         chunks = dict(session.execute(select(GridChunk.status, func.count()).group_by(GridChunk.status)).all())
-        previews = dict(session.execute(select(SimJob.status, func.count()).group_by(SimJob.status)).all())
-        return {"in_flight": self.dispatcher.pending(), "grid_chunks": chunks, "previews": previews,
+        def by_status(kind: str) -> dict:
+            return dict(session.execute(select(SimJob.status, func.count()).where(SimJob.kind == kind)
+                                        .group_by(SimJob.status)).all())
+
+        return {"in_flight": self.dispatcher.pending(), "grid_chunks": chunks, "previews": by_status("preview"),
+                "neighbourhood_searches": by_status("neighbourhood"),
                 "workers": self.dispatcher.workers()}

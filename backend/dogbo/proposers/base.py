@@ -72,9 +72,9 @@ class Observation:
 
 @dataclass(frozen=True)
 class Proposal:
-    grid_index: int
+    grid_index: int | None  # None: off the grid (a neighbour of a known controller)
     params: list[float]
-    origin: str  # random | bo
+    origin: str  # random | bo | grid | neighbourhood
     seen: dict = field(default_factory=dict)  # what the proposer saw: acquisition, mean, std, phi_sim, kernel
 
 

@@ -92,7 +92,7 @@ def quality_terms(grid: GridTable) -> np.ndarray:
     """(N, 2): each grid row's tracking error and transport per step in [0, 1] (0 best), fallers at 1.
     Zeros for a grid built before these columns were kept."""
     c = grid.columns
-    if not all(k in c for k in ("steps", "speed_error", "transport", "fell", "duration")):
+    if not all(k in c for k in ("steps", "speed_error", "transport", "fell")):
         return np.zeros((len(grid.phi), 2))
     walked = (c["fell"] == 0) & (c["steps"] > 0)
     rms = c["speed_error"] / np.sqrt(np.maximum(c["steps"], 1.0))

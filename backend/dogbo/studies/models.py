@@ -24,6 +24,7 @@ class Study(Base):
     hyper_policy: Mapped[str] = mapped_column(String(16))  # fixed | learned | gated
     hyper_threshold: Mapped[float] = mapped_column(Float, default=50.0)
     initial_random: Mapped[int] = mapped_column(Integer, default=0)
+    neighbourhood: Mapped[int] = mapped_column(Integer, default=0, server_default="0")  # simulations per baseline
     seed: Mapped[int] = mapped_column(Integer, default=0)
     grid_id: Mapped[int | None] = mapped_column(ForeignKey("grids.id"), nullable=True)
     robot: Mapped[dict] = mapped_column(JSON)  # {"kind": "hardware"} | {"kind": "stand-in", "variant": {...}}

@@ -16,7 +16,7 @@ def create_study(body: StudyCreate, session: SessionDep, settings: SettingsDep, 
                  request: Request) -> StudyOut:
     study = service.create_study(session, settings.data_dir, body, who.name, settings.chunk_size)
     if body.baselines:
-        ctx = trials.TrialContext(settings.data_dir, request.app.state.jobs.submit_preview, settings.auto_propose)
+        ctx = trials.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
         trials.create_baselines(session, ctx, study, body.baselines, who.name)
     if body.grid is not None:
         request.app.state.jobs.dispatch_grid_after_commit(session, study.grid_id)

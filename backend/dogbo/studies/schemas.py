@@ -4,6 +4,7 @@ import math
 from datetime import datetime
 from typing import Literal
 
+from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
@@ -55,6 +56,10 @@ class StudyCreate(BaseModel):
         [], max_length=10, description="known controllers to run first, as trials #1, #2, ...: 'default' (the "
         "space's hand-tuned defaults) or a parameter vector; each is approved, run and scored like any trial, "
         "and the optimizer's first observations. No proposal is made while one is unscored.")
+    neighbourhood: int = Field(DEFAULT_EVALUATIONS, ge=0, le=1000, description=(
+        "simulations of the search around each baseline (CMA-ES from it on the trial's own run, nominal model): "
+        "the simulator's improvements on a known controller, proposed before the grid while the robot's "
+        "scores say they pay; 0: none"))
     seed: int = Field(0, ge=0)
     grid_id: int | None = Field(None, description="an existing grid of the same space")
     grid: GridCreate | None = Field(None, description="or build a new grid for this study")
@@ -132,6 +137,7 @@ class StudyOut(BaseModel):
     hyper_policy: str
     hyper_threshold: float
     initial_random: int
+    neighbourhood: int
     seed: int
     grid_id: int | None
     robot: dict

@@ -35,6 +35,7 @@ def create_study(session: Session, data_dir: Path, spec: StudyCreate, actor: str
         profile=spec.profile, seconds=spec.seconds, cost_kind=spec.cost_kind, kernel=spec.kernel,
         acquisition=spec.acquisition,
         hyper_policy=spec.hyper_policy, hyper_threshold=spec.hyper_threshold, initial_random=spec.initial_random,
+        neighbourhood=spec.neighbourhood,
         seed=spec.seed, grid_id=grid_id, robot=spec.robot.model_dump(mode="json"), trial_budget=spec.trial_budget,
     )
     session.add(study)

@@ -14,6 +14,7 @@ from dogbo.core.db import utcnow
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.studies.models import Study
+from dogbo.trials import neighbourhoods
 from dogbo.trials.models import Trial
 
 PREVIEW_HZ = 50.0
@@ -26,7 +27,7 @@ def preview_spec(study: Study, params: list[float]) -> JobSpec:
 
 def preview_job(session: Session, study: Study, trial: Trial) -> PreviewJob:
     window = None
-    if trial.grid_index is None and study.grid_id is not None:
+    if trial.grid_index is None and trial.grid_row is None and study.grid_id is not None:
         grid = session.get(Grid, study.grid_id)
         window = JobSpec(space=study.space, params=trial.params, profile=grid.profile, seconds=grid.seconds,
                          variant=ModelVariant.model_validate(grid.variant or {}))
@@ -34,9 +35,12 @@ def preview_job(session: Session, study: Study, trial: Trial) -> PreviewJob:
 
 
 def spec_json_for_job(session: Session, job_id: int) -> str:
+    """The spec JSON of a SimJob of either kind (a preview, or a baseline's neighbourhood search)."""
     job = session.get(SimJob, job_id)
     trial = session.get(Trial, job.trial_id)
     study = session.get(Study, trial.study_id)
+    if job.kind == neighbourhoods.KIND:
+        return neighbourhoods.job_spec(session, study, trial).model_dump_json()
     return preview_job(session, study, trial).model_dump_json()
 
 

@@ -31,7 +31,7 @@ REPLAY_DOC = ("optional: replay frames of the run for the 3-D view, JSON {hz, co
 
 
 def _ctx(request: Request, settings: SettingsDep) -> service.TrialContext:
-    return service.TrialContext(settings.data_dir, request.app.state.jobs.submit_preview, settings.auto_propose)
+    return service.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
 
 
 @router.get("/studies/{study_id}/trials")

@@ -18,16 +18,17 @@ from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
-from dogbo.core.db import after_commit, utcnow
+from dogbo.core.db import Database, after_commit, utcnow
 from dogbo.core.errors import conflict, invalid, not_found
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.proposers.base import GridTable, Observation
+from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.robot.logs import parse_robot_log
 from dogbo.studies.models import Study
-from dogbo.trials import lifecycle, previews
+from dogbo.trials import lifecycle, neighbourhoods, previews
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import AbortAction, ManualTrialCreate, ResultSummary, TrialOut
 
@@ -41,7 +42,7 @@ class TrialContext:
     """What trial services need beyond the session: where files go and how jobs are dispatched."""
 
     data_dir: Path
-    submit_preview: Any  # Callable[[int, str], None]
+    submit_job: Any  # Callable[[int, str], None]: a SimJob's id and its spec JSON
     auto_propose: bool = True
 
 
@@ -80,13 +81,16 @@ def _next_number(session: Session, study_id: int) -> int:
     return (session.scalar(select(func.max(Trial.number)).where(Trial.study_id == study_id)) or 0) + 1
 
 
-def _enqueue_preview(session: Session, ctx: TrialContext, study: Study, trial: Trial) -> None:
-    job = SimJob(kind="preview", trial_id=trial.id)
+def _enqueue(session: Session, ctx: TrialContext, trial: Trial, kind: str, spec_json: str) -> None:
+    job = SimJob(kind=kind, trial_id=trial.id)
     session.add(job)
     session.flush()
+    after_commit(session, lambda: ctx.submit_job(job.id, spec_json))
+
+
+def _enqueue_preview(session: Session, ctx: TrialContext, study: Study, trial: Trial) -> None:
     trial.preview_status = "pending"
-    spec_json = previews.preview_job(session, study, trial).model_dump_json()
-    after_commit(session, lambda: ctx.submit_preview(job.id, spec_json))
+    _enqueue(session, ctx, trial, "preview", previews.preview_job(session, study, trial).model_dump_json())
 
 
 def _require_active(study: Study) -> None:
@@ -130,6 +134,11 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
     if waiting is not None:
         raise conflict(f"baseline trial #{waiting.number} is {waiting.status}: score it (or reject it) first, so "
                        "that the optimizer starts from it", status=waiting.status)
+    searching = neighbourhoods.waiting_for(session, study)
+    if searching is not None:
+        raise conflict(f"the simulator is still searching around baseline trial #{searching.number} "
+                       f"({study.neighbourhood} simulations); propose again when it is done",
+                       status="searching")
     grid, table = grid_table(session, study)
     cands = candidates(session, study, table)
     if len(cands) < count:
@@ -140,12 +149,18 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
     rng = np.random.default_rng([study.seed, existing])
     proposer = get_proposer(study.kernel, study.acquisition, study.hyper_policy, study.hyper_threshold,
                             study.initial_random)
-    proposals = proposer.propose(table, cands, observations(session, study, grid), pending, count, rng)
+    tried = [t.params for t in session.scalars(select(Trial).where(Trial.study_id == study.id,
+                                                                 Trial.status.in_(lifecycle.OCCUPYING)))]
+    nearby = neighbourhoods.load(session, ctx.data_dir, study, tried)
+    proposals = neighbourhood_propose(proposer, table, cands, observations(session, study, grid), pending, count,
+                                      rng, nearby)
     number = _next_number(session, study.id)
     made = []
     for offset, p in enumerate(proposals):
+        # A neighbour is off the grid and brings its own grid-window row (the preview need not redo it).
+        row = nearby.grid_rows[nearby.index_of(p.params)] if p.grid_index is None and nearby else None
         trial = Trial(study_id=study.id, number=number + offset, params=p.params, grid_index=p.grid_index,
-                      origin=p.origin, status="proposed", proposal=p.seen)
+                      origin=p.origin, status="proposed", proposal=p.seen, grid_row=row)
         session.add(trial)
         session.flush()
         _enqueue_preview(session, ctx, study, trial)
@@ -156,7 +171,8 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
 
 def create_baselines(session: Session, ctx: TrialContext, study: Study, baselines: list, actor: str) -> list[Trial]:
     """The study's known controllers (validated against its safe box by ``StudyCreate``) as its first trials:
-    proposed, previewed, approved, run and scored like any other, and the optimizer's first observations."""
+    proposed, previewed, approved, run and scored like any other, and the optimizer's first observations.
+    With ``study.neighbourhood`` > 0 the simulator also searches around each (``trials.neighbourhoods``)."""
     space = get_space(study.space)
     made = []
     for b in baselines:
@@ -167,6 +183,10 @@ def create_baselines(session: Session, ctx: TrialContext, study: Study, baseline
         session.add(trial)
         session.flush()
         _enqueue_preview(session, ctx, study, trial)
+        if study.neighbourhood > 0:
+            spec = neighbourhoods.job_spec(session, study, trial)
+            neighbourhoods.mark_pending(trial, spec.evaluations)
+            _enqueue(session, ctx, trial, neighbourhoods.KIND, spec.model_dump_json())
         record(session, actor, "trial", trial.id, "create baseline", after={"params": params})
         made.append(trial)
     return made
@@ -332,12 +352,27 @@ def update_notes(session: Session, trial: Trial, notes: str, notes_version: int,
     return trial
 
 
-def _maybe_auto_propose(session: Session, ctx: TrialContext, trial: Trial, actor: str) -> None:
-    """After a result, propose the next trial if the study is active, within budget, and idle."""
+def after_job(db: Database, ctx: TrialContext, job_id: int) -> None:
+    """After a SimJob's result is stored: a finished neighbourhood search may be what its study waited for
+    before its next proposal (the baseline scored meanwhile)."""
+    with db.session() as session:
+        job = session.get(SimJob, job_id)
+        if job is None or job.kind != neighbourhoods.KIND or job.status != "done":
+            return
+        trial = session.get(Trial, job.trial_id)
+        study = session.get(Study, trial.study_id)
+        if _unscored_baseline(session, study) is None:
+            _maybe_auto_propose(session, ctx, study, "the neighbourhood search")
+
+
+def _maybe_auto_propose(session: Session, ctx: TrialContext, study: Study | Trial, actor: str) -> None:
+    """After a result (``study``: the scored trial, or its study), propose the next trial if the study is
+    active, within budget, idle, and not waiting for a neighbourhood search."""
     if not ctx.auto_propose:
         return
-    study = session.get(Study, trial.study_id)
-    if study.status != "active" or study.grid_id is None:
+    if isinstance(study, Trial):
+        study = session.get(Study, study.study_id)
+    if study.status != "active" or study.grid_id is None or neighbourhoods.waiting_for(session, study):
         return
     total = session.scalar(select(func.count()).where(Trial.study_id == study.id)) or 0
     busy = session.scalar(select(func.count()).where(Trial.study_id == study.id,
@@ -353,6 +388,6 @@ def _maybe_auto_propose(session: Session, ctx: TrialContext, trial: Trial, actor
                 propose(session, ctx, study, 1, f"auto (after {actor})")
         except Exception as exc:
             del hooks[kept:]  # the rolled-back trials' preview dispatches
-            log.warning("study %s: no automatic proposal after trial %s: %s", study.id, trial.id, exc)
+            log.warning("study %s: no automatic proposal after %s: %s", study.id, actor, exc)
             record(session, f"auto (after {actor})", "study", study.id, "auto-propose failed",
                    after={"error": getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"})

@@ -50,6 +50,7 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
   const initial = h("input", { name: "initial_random", type: "number", value: "0", min: "0" });
   const startDefaults = h("input", { name: "baseline_default", type: "checkbox", checked: true });
   const baselines = h("input", { name: "baselines", placeholder: "e.g. 0.16,0.3,0.1,-1000,-150; one vector per ';'" });
+  const neighbourhood = h("input", { name: "neighbourhood", type: "number", value: "120", min: "0", max: "1000" });
   const budget = h("input", { name: "trial_budget", type: "number", value: "20", min: "1" });
   const seed = h("input", { name: "seed", type: "number", value: "0", min: "0" });
   const gridChoice = h("select", { name: "grid_choice" });
@@ -89,6 +90,7 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
       field("Hyperparameters", hyper, "gated: fit once something walked"), field("Random initial trials", initial, "0: start from the grid's best-phi point"),
       field("Start from the space's defaults", startDefaults, "trial #1: the hand-tuned controller"),
       field("Known controllers", baselines, "run first, as baseline trials"),
+      field("Simulations around each known controller", neighbourhood, "the simulator's search for improvements on it; 0: none"),
       field("Trial budget", budget), field("Seed", seed), field("Grid", gridChoice), field("New grid: points", gridSize),
       field("New grid: seconds per run", gridSeconds), field("Robot", robot), field("Stand-in: perturbation seed", perturbed)),
     h("fieldset", {}, h("legend", {}, "Safe box (no proposal leaves it)"), box),
@@ -104,7 +106,7 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
     const spec: Record<string, unknown> = {
       name: name.value, space: space.value, profile: profile.value, seconds: Number(seconds.value), cost_kind: cost.value,
       kernel: kernel.value, acquisition: acquisition.value, hyper_policy: hyper.value, initial_random: Number(initial.value),
-      trial_budget: Number(budget.value), seed: Number(seed.value),
+      trial_budget: Number(budget.value), seed: Number(seed.value), neighbourhood: Number(neighbourhood.value),
       safe_lower: sp.names.map((_, i) => Number(values.get(`lo_${i}`))),
       safe_upper: sp.names.map((_, i) => Number(values.get(`hi_${i}`))),
       robot: robot.value === "hardware" ? { kind: "hardware" } : { kind: "stand-in", perturbed_seed: Number(perturbed.value) },

@@ -89,7 +89,18 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
   if (ctx.allFell >= 2 && t.status === "proposed") out.push(`All ${ctx.allFell} trials so far fell: hyperparameters stay at their defaults until something walks.`);
   if (t.origin === "manual") out.push("Manual trial: not proposed by the optimizer.");
   if (t.origin === "baseline") out.push("Baseline: a known controller, run before the optimizer proposes anything; its score is the optimizer's first observation.");
+  const nb = t.proposal.neighbourhood as { status: string; simulations: number; centre_sim_cost?: number; best_sim_cost?: number | null } | undefined;
+  if (nb?.status === "pending") out.push(`The simulator is searching around it in simulation (${nb.simulations} runs); the next proposal waits for it.`);
+  if (nb?.status === "done") {
+    const gain = typeof nb.best_sim_cost === "number" ? ` best neighbour ${fmt(nb.best_sim_cost)} against its own ${fmt(nb.centre_sim_cost)} in simulation` : " no neighbour walked in simulation";
+    out.push(`The simulator's search around it: ${nb.simulations} simulations,${gain}.`);
+  }
+  if (nb?.status === "failed") out.push("The simulator's search around it failed; the optimizer goes on from the grid.");
   if (t.origin === "grid") out.push("First trial: the controller with the highest phi in the safe box (no trial scored yet).");
+  if (t.origin === "neighbourhood") {
+    const sim = typeof t.proposal.sim_cost === "number" ? ` It cost ${fmt(t.proposal.sim_cost)} in simulation; with the robot's offset so far the model expects ${fmt(t.proposal.mean)}.` : "";
+    out.push(`Neighbour of a known controller: the simulator's search around a baseline found this change to it.${sim}`);
+  }
   return out;
 }
 

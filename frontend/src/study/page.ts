@@ -119,7 +119,8 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     const line = (label: string, v: unknown) => h("li", {}, `${label}: ${Object.entries((v ?? {}) as Record<string, number>).map(([k, n]) => `${n} ${k}`).join(", ") || "none"}`);
     jobsSlot.replaceChildren(h("h2", {}, "Workers and jobs"),
       h("ul", {}, h("li", {}, `${workers.length} worker${workers.length === 1 ? "" : "s"}`), h("li", {}, `in flight: ${jobs.in_flight}`),
-        line("grid chunks", jobs.grid_chunks), line("previews", jobs.previews)));
+        line("grid chunks", jobs.grid_chunks), line("previews", jobs.previews),
+        line("neighbourhood searches", jobs.neighbourhood_searches)));
   }
 
   // One refresh at a time; a request made meanwhile (forced or not) runs once more after it, so renders

@@ -1,0 +1,114 @@
+"""Proposals from the neighbourhood of a known controller: the simulator's search around a baseline trial
+(``dogbo_sim.neighbourhood``), checked against what the robot said.
+
+Each neighbour comes with the nominal model's cost of the trial's own run. Near the known controller that
+cost ranks controllers as the robot does, up to an offset: the model predicts the robot's log(1 + cost) as
+log(1 + sim_cost) plus a residual, a GP on the parameters (normalized by the safe box) fitted to the
+neighbours the robot has run (the baseline first), around their mean residual. A neighbour is proposed
+when its expected improvement over the study's best cost is at least ``MIN_EXPECTED_GAIN`` (1% of the
+cost); otherwise the study's own proposer (any kernel) chooses from the grid. Neighbours that fell in
+simulation are never proposed.
+
+Why a separate model instead of more rows for the kernel's GP: the simulation's cost of the trial's run is
+a far better prior for a neighbour (Spearman 0.97 with the robot's cost) than the grid features are for a
+grid point, and one stationary GP cannot hold both certainties: with the grid's uncertainty the GP always
+preferred a far grid point to a near-certain 8% gain (benchmarks/bo_experiments.py (a), warm).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dogbo.proposers import acquisition
+from dogbo.proposers import gp as gps
+from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
+
+# The residual GP's fixed hyperparameters (a handful of robot trials cannot fit them), in log(1 + cost):
+# correlated over twice the search's step (dogbo_sim.neighbourhood.DEFAULT_SIGMA, a share of each axis),
+# spread about 5% of the cost beyond the mean offset, trial-to-trial noise about 1%.
+RESIDUAL_LENGTHSCALE = 0.16
+RESIDUAL_OUTPUTSCALE = 0.05**2
+RESIDUAL_NOISE = 0.01**2
+MIN_EXPECTED_GAIN = 0.01  # log(1 + cost) units: about 1% of the cost
+
+
+@dataclass(frozen=True)
+class Neighbourhood:
+    """Controllers simulated around known ones; ``tried`` marks those a trial of the study already holds."""
+
+    points: np.ndarray  # (L, d)
+    sim_cost: np.ndarray  # (L,) the trial's cost on the nominal model
+    fell: np.ndarray  # (L,) bool: fell in simulation
+    grid_rows: list[dict | None]  # each point's grid-window row
+    tried: np.ndarray  # (L,) bool
+
+    @classmethod
+    def from_rows(cls, rows: list[dict], tried_params: list[list[float]]) -> Neighbourhood:
+        points = np.array([r["params"] for r in rows], dtype=float).reshape(len(rows), -1)
+        n = cls(points, np.array([r["sim_cost"] for r in rows], dtype=float),
+                np.array([bool(r["fell"]) for r in rows]), [r.get("grid_row") for r in rows],
+                np.zeros(len(rows), dtype=bool))
+        return n.with_tried(tried_params)
+
+    def index_of(self, params: list[float]) -> int | None:
+        if not len(self.points):
+            return None
+        hit = np.flatnonzero(np.all(np.isclose(self.points, np.asarray(params, dtype=float)[None, :],
+                                               rtol=1e-9, atol=1e-12), axis=1))
+        return int(hit[0]) if len(hit) else None
+
+    def with_tried(self, params_list: list[list[float]]) -> Neighbourhood:
+        tried = self.tried.copy()
+        for params in params_list:
+            i = self.index_of(params)
+            if i is not None:
+                tried[i] = True
+        return Neighbourhood(self.points, self.sim_cost, self.fell, self.grid_rows, tried)
+
+
+def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: list[Observation]) -> Proposal | None:
+    """The neighbour with the largest expected improvement, if that is at least ``MIN_EXPECTED_GAIN``."""
+    nb = neighbourhood
+    matched = [(o, i) for o in observations if (i := nb.index_of(o.params)) is not None]
+    free = np.flatnonzero(~nb.tried & ~nb.fell)
+    if not matched or not len(free) or not observations:
+        return None
+    x_obs = grid.normalized(np.array([nb.points[i] for _, i in matched]))
+    residual = np.array([np.log1p(max(o.cost, 0.0)) - np.log1p(nb.sim_cost[i]) for o, i in matched])
+    offset = float(residual.mean())
+    hypers = gps.Hypers(lengthscale=(RESIDUAL_LENGTHSCALE,), outputscale=RESIDUAL_OUTPUTSCALE, noise=RESIDUAL_NOISE)
+    model = gps.build_gp(x_obs, residual - offset, hypers, zero_mean=True)
+    r_mean, r_std = gps.posterior(model, grid.normalized(nb.points[free]))
+    mean = np.log1p(nb.sim_cost[free]) + offset + r_mean
+    best = float(np.log1p(max(min(o.cost for o in observations), 0.0)))
+    log_values = acquisition.log_ei(mean, r_std, best)
+    k = int(np.argmax(log_values))
+    if float(np.exp(log_values[k])) < MIN_EXPECTED_GAIN:
+        return None
+    row = int(free[k])
+    seen = {"kernel": "neighbourhood", "why": "the simulator's search around a known controller",
+            "sim_cost": float(nb.sim_cost[row]), "mean": float(np.expm1(mean[k])),
+            "std": float(np.exp(mean[k]) * r_std[k]), "model": "log(1 + sim_cost) + residual",
+            "expected_gain": float(np.exp(log_values[k])), "residual_offset": offset,
+            "best_cost": float(np.expm1(best)), "robot_neighbours": len(matched),
+            "neighbours_left": len(free) - 1}
+    if nb.grid_rows[row] is not None:
+        seen["phi_sim"] = nb.grid_rows[row].get("phi")
+    return Proposal(None, [float(v) for v in nb.points[row]], "neighbourhood", seen)
+
+
+def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
+            pending: list[int], count: int, rng: np.random.Generator,
+            neighbourhood: Neighbourhood | None = None) -> list[Proposal]:
+    """A study's next ``count`` proposals: at most one from the neighbourhood (when it promises a gain),
+    the rest from ``proposer`` over the grid."""
+    made: list[Proposal] = []
+    if neighbourhood is not None:
+        local = local_proposal(grid, neighbourhood, observations)
+        if local is not None:
+            made.append(local)
+    if len(made) < count:
+        made.extend(proposer.propose(grid, candidates, observations, pending, count - len(made), rng))
+    return made

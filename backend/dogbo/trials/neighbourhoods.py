@@ -1,0 +1,89 @@
+"""The simulator's search around each baseline trial (``dogbo_sim.neighbourhood``): one job per baseline,
+run by the worker pool while the operator runs the baseline on the robot; its rows are a file in the data
+directory, and they join the study's proposals (``proposers.neighbourhood``) once the job is done."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from dogbo_sim.contract import JobSpec
+from dogbo_sim.neighbourhood import NeighbourhoodJob, NeighbourRow
+from dogbo_sim.variants import ModelVariant
+from pydantic import TypeAdapter
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from dogbo.core.db import utcnow
+from dogbo.grids.models import Grid
+from dogbo.jobs.models import SimJob
+from dogbo.proposers.neighbourhood import Neighbourhood
+from dogbo.studies.models import Study
+from dogbo.trials.models import Trial
+
+KIND = "neighbourhood"
+ROWS = TypeAdapter(list[NeighbourRow])
+
+
+def path(data_dir: Path, trial_id: int) -> Path:
+    return data_dir / "neighbourhoods" / f"trial_{trial_id}.json"
+
+
+def job_spec(session: Session, study: Study, trial: Trial) -> NeighbourhoodJob:
+    window = None
+    if study.grid_id is not None:
+        grid = session.get(Grid, study.grid_id)
+        window = JobSpec(space=study.space, profile=grid.profile, seconds=grid.seconds,
+                         variant=ModelVariant.model_validate(grid.variant or {}))
+    return NeighbourhoodJob(centre=trial.params, trial=JobSpec(space=study.space, profile=study.profile,
+                                                               seconds=study.seconds),
+                            grid_window=window, lower=study.safe_lower, upper=study.safe_upper,
+                            evaluations=study.neighbourhood, seed=study.seed + trial.number,
+                            cost_kind=study.cost_kind)  # type: ignore[arg-type]
+
+
+def _note(trial: Trial, **values: object) -> None:
+    """What the baseline's card shows of its search (in its proposal record)."""
+    trial.proposal = {**trial.proposal, "neighbourhood": {**trial.proposal.get("neighbourhood", {}), **values}}
+
+
+def mark_pending(trial: Trial, simulations: int) -> None:
+    _note(trial, status="pending", simulations=simulations)
+
+
+def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> None:
+    rows = ROWS.validate_json(result_json)
+    target = path(data_dir, job.trial_id)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_suffix(".tmp")
+    tmp.write_text(json.dumps([r.model_dump() for r in rows]))
+    tmp.replace(target)
+    job.status, job.finished_at = "done", utcnow()
+    walkers = [r.sim_cost for r in rows[1:] if not r.fell]
+    _note(session.get(Trial, job.trial_id), status="done", simulations=len(rows), centre_sim_cost=rows[0].sim_cost,
+          best_sim_cost=min(walkers) if walkers else None, walkers=len(walkers))
+
+
+def mark_failed(session: Session, job: SimJob, error: str) -> None:
+    trial = session.get(Trial, job.trial_id)
+    if trial is not None:
+        _note(trial, status="failed", error=error)
+
+
+def waiting_for(session: Session, study: Study) -> Trial | None:
+    """The first baseline whose search has not finished (pending), if any."""
+    return session.scalars(
+        select(Trial).join(SimJob, SimJob.trial_id == Trial.id)
+        .where(Trial.study_id == study.id, SimJob.kind == KIND, SimJob.status == "pending")
+        .order_by(Trial.number)
+    ).first()
+
+
+def load(session: Session, data_dir: Path, study: Study, tried: list[list[float]]) -> Neighbourhood | None:
+    """Every finished search of the study's baselines as one set of neighbours; None without any."""
+    done = session.scalars(select(SimJob.trial_id).join(Trial, Trial.id == SimJob.trial_id).where(
+        Trial.study_id == study.id, SimJob.kind == KIND, SimJob.status == "done").order_by(Trial.number)).all()
+    rows: list[dict] = []
+    for trial_id in done:
+        rows.extend(json.loads(path(data_dir, trial_id).read_text()))
+    return Neighbourhood.from_rows(rows, tried) if rows else None
