@@ -282,7 +282,7 @@ def botorch_continuous_loop(objective: Objective, trials: int, seed: int, warm: 
 
 
 def run_task(exp: str, run: int, grid_path: str | None, trials: int, methods: tuple[str, ...],
-             starts: tuple[str, ...]) -> dict[str, list[dict]]:
+             starts: tuple[str, ...], warm_methods: tuple[str, ...]) -> dict[str, list[dict]]:
     import torch
 
     torch.set_num_threads(1)
@@ -297,7 +297,9 @@ def run_task(exp: str, run: int, grid_path: str | None, trials: int, methods: tu
     results = {}
     for start in starts:
         warm = start == "warm"
-        for m in (m for m in exp_methods if m in methods):
+        for m in (m for m in exp_methods if m in (warm_methods if warm else methods)):
+            if m == "dog_cost_grid" and not warm:  # without a known controller it is dog_cost exactly
+                continue
             kept = traces / f"{m}_{start}_{trials}_{run:03d}.json"
             if kept.exists():
                 results[f"{m}|{start}"] = json.loads(kept.read_text())
@@ -409,6 +411,7 @@ def main() -> None:
     parser.add_argument("--only", default="a,b,c")
     parser.add_argument("--starts", default="cold,warm")
     parser.add_argument("--methods", default=",".join(GRID_METHODS + PEERS))
+    parser.add_argument("--warm-methods", default=None, help="methods of the warm starts; default: --methods")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--no-report", action="store_true", help="print the tables, leave BENCHMARKS.md alone")
     parser.add_argument("--common", type=int, default=0,
@@ -418,6 +421,7 @@ def main() -> None:
     wanted = [e.strip() for e in args.only.split(",") if e.strip()]
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    warm_methods = tuple(m.strip() for m in (args.warm_methods or args.methods).split(",") if m.strip())
     runs = {"a": args.runs, "b": args.runs_b or args.runs, "c": args.runs_c or args.runs}
     sizes = {"raibert9d": args.grid_9d, "raibert5d": args.grid_5d}
     grid_paths: dict[str, str] = {}
@@ -430,7 +434,7 @@ def main() -> None:
     tasks = [(exp, r) for exp in wanted for r in range(runs[exp])]
     with tqdm(total=len(tasks), desc="runs", unit="run") as bar, ProcessPoolExecutor(args.workers) as pool:
         futures = {pool.submit(run_task, exp, r, grid_paths.get(EXPERIMENTS[exp][0]) if exp != "c" else None,
-                               args.trials, methods, starts): (exp, r) for exp, r in tasks}
+                               args.trials, methods, starts, warm_methods): (exp, r) for exp, r in tasks}
         done: dict[tuple[str, int], dict[str, list[dict]]] = {}
         for fut in as_completed(futures):
             done[futures[fut]] = fut.result()
@@ -464,7 +468,9 @@ def main() -> None:
     for exp in wanted:
         body = [f"**{titles[exp]}**", "",
                 f"Command: `python benchmarks/bo_experiments.py --only {exp} --runs {runs[exp]} --trials {args.trials}"
-                f"{sizes_flag[exp]} --starts {args.starts} --methods {args.methods}` ({args.workers} worker processes)",
+                f"{sizes_flag[exp]} --starts {args.starts} --methods {args.methods}"
+                + (f" --warm-methods {args.warm_methods}" if args.warm_methods else "")
+                + f"` ({args.workers} worker processes)",
                 "", header, *summarize(all_results[exp], args.trials, defaults_cost.get(exp)), ""]
         if exp in defaults_cost:
             med, lo, hi = bootstrap_median(defaults_cost[exp])
