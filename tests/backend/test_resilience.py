@@ -94,6 +94,45 @@ def test_server_crash_mid_build_resumes_without_duplicates(tmp_path):
         srv2.stop()
 
 
+def test_server_crash_mid_neighbourhood_search_resumes_it(tmp_path):
+    """A baseline's search in flight when the server dies is run again after the restart, and its rows
+    are the search's own (a pure function of its job)."""
+    import json
+
+    from dogbo_sim.contract import JobSpec
+    from dogbo_sim.neighbourhood import NeighbourhoodJob, search
+
+    data = tmp_path / "data"
+    srv = start_server(data, workers=2, chunk_size=10)
+    with srv.client() as api:
+        study = api.create_study({"name": "search across a crash", "space": "raibert5d", "profile": "0.4x10",
+                                  "seconds": 4, "grid": {"space": "raibert5d", "size": 20, "seconds": 1.0},
+                                  "baselines": ["default"], "neighbourhood": 12,
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 1}})
+        (base,) = api.trials(study.id).items
+    srv.kill()
+    with sqlite3.connect(f"file:{data / 'dogbo.sqlite'}?mode=ro", uri=True) as db:
+        assert db.execute("SELECT status FROM sim_jobs WHERE kind = 'neighbourhood'").fetchall() == [("pending",)]
+    srv2 = start_server(data, workers=2, chunk_size=10)
+    try:
+        with srv2.client() as api:
+            deadline = time.monotonic() + 120
+            while api.trial(base.id).proposal["neighbourhood"]["status"] == "pending":
+                assert time.monotonic() < deadline, "the search was not resumed"
+                time.sleep(0.3)
+            assert api.trial(base.id).proposal["neighbourhood"]["status"] == "done"
+            s = api.study(study.id)
+        rows = json.loads((data / "neighbourhoods" / f"trial_{base.id}.json").read_text())
+        fresh = search(NeighbourhoodJob(
+            centre=base.params, trial=JobSpec(space="raibert5d", profile="0.4x10", seconds=4),
+            grid_window=JobSpec(space="raibert5d", profile="0.5", seconds=1.0), lower=s.safe_lower,
+            upper=s.safe_upper, evaluations=12, seed=s.seed + base.number, cost_kind=s.cost_kind))
+        assert [r["params"] for r in rows] == [r.params for r in fresh]
+        assert [r["sim_cost"] for r in rows] == [r.sim_cost for r in fresh]
+    finally:
+        srv2.stop()
+
+
 def test_server_on_an_external_scheduler_with_dogbo_workers(tmp_path):
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
