@@ -108,6 +108,18 @@ class DogboClient:
     def preview(self, trial_id: int) -> dict:
         return self._call("GET", f"/trials/{trial_id}/preview")
 
+    def wait_for_searches(self, study_id: int, timeout: float = 1800.0, poll: float = 1.0) -> list[TrialOut]:
+        """Wait until the simulator's search around each baseline of the study has finished (done or failed;
+        proposals wait for it); returns the baselines."""
+        deadline = time.monotonic() + timeout
+        while True:
+            bases = [t for t in self.trials(study_id, limit=100).items if t.origin == "baseline"]
+            if all(t.proposal.get("neighbourhood", {}).get("status") != "pending" for t in bases):
+                return bases
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the neighbourhood searches of study {study_id} are not done after {timeout} s")
+            time.sleep(poll)
+
     def wait_for_preview(self, trial_id: int, timeout: float = 300.0, poll: float = 0.3) -> TrialOut:
         deadline = time.monotonic() + timeout
         while True:

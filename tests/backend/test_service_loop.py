@@ -127,11 +127,8 @@ def test_the_simulators_search_around_a_known_controller(server):
         assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
         api.approve(base.id, api.wait_for_preview(base.id).version)
         assert run_one(api, study.id) == base.id
-        deadline = time.monotonic() + 300
-        while api.trial(base.id).proposal["neighbourhood"]["status"] == "pending":
-            assert time.monotonic() < deadline, "the neighbourhood search did not finish"
-            time.sleep(0.5)
-        summary = api.trial(base.id).proposal["neighbourhood"]
+        (searched,) = api.wait_for_searches(study.id, timeout=300)
+        summary = searched.proposal["neighbourhood"]
         assert summary["status"] == "done" and summary["simulations"] == 10
         rows = __import__("json").loads((server.data_dir / "neighbourhoods" / f"trial_{base.id}.json").read_text())
         assert len(rows) == 10 and rows[0]["params"] == known
@@ -153,6 +150,20 @@ def test_the_simulators_search_around_a_known_controller(server):
         row = next(r for r in rows if r["params"] == nxt.params)
         assert nxt.grid_row == row["grid_row"] and nxt.proposal["sim_cost"] == row["sim_cost"]
         assert row["sim_cost"] < rows[0]["sim_cost"]
+
+
+def test_a_rejected_baseline_neither_blocks_nor_lends_its_neighbours(server):
+    with server.client() as api:
+        study = api.create_study({"name": "rejected baseline", "space": "raibert5d", "profile": "0.4x10",
+                                  "seconds": 6, "grid": {"space": "raibert5d", "size": 24, "seconds": 1.0},
+                                  "baselines": ["default"], "neighbourhood": 40,
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 4}})
+        (base,) = api.trials(study.id).items
+        assert base.proposal["neighbourhood"]["status"] == "pending"
+        api.reject(base.id, base.version, "not on this robot")
+        assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
+        (trial,) = api.propose(study.id)  # no 409: the search of a rejected baseline is not waited for
+        assert trial.origin == "grid" and trial.grid_index is not None
 
 
 def test_bad_baselines_are_refused_with_what_to_fix(server):

@@ -42,7 +42,8 @@ def test_review_approve_run_score_and_a_second_browser_follows(browser, ui_serve
     expect(card.locator("h2")).to_have_text("Trial 1")
     expect(a.locator("#trial-status")).to_have_text("proposed")
     expect(card).to_contain_text("Baseline")
-    expect(card).to_contain_text(re.compile(r"searching around it in simulation|search around it: 4 simulations"))
+    # The simulator's search around it ends on the card without a reload (4 simulations here).
+    expect(card).to_contain_text("search around it: 4 simulations", timeout=60_000)
     expect(card.locator(".param")).to_have_count(5)
     expect(a.locator("#preview-outcome")).to_have_text(re.compile(r"^(walked|fell)"), timeout=60_000)
     expect(b.locator("#trial-status")).to_have_text("proposed", timeout=LIVE)

@@ -5,9 +5,10 @@ Each neighbour comes with the nominal model's cost of the trial's own run. Near 
 cost ranks controllers as the robot does, up to an offset: the model predicts the robot's log(1 + cost) as
 log(1 + sim_cost) plus a residual, a GP on the parameters (normalized by the safe box) fitted to the
 neighbours the robot has run (the baseline first), around their mean residual. A neighbour is proposed
-when its expected improvement over the study's best cost is at least ``MIN_EXPECTED_GAIN`` (1% of the
-cost); otherwise the study's own proposer (any kernel) chooses from the grid. Neighbours that fell in
-simulation are never proposed.
+when its expected improvement over the study's best cost is at least ``MIN_EXPECTED_GAIN`` (about 1% of
+the cost); otherwise the study's own proposer (any kernel) chooses from the grid. Neighbours that fell in
+simulation are never proposed. Neighbours come before the kernel's own start (its best-phi point or its
+random initial trials): a study with a scored baseline has an observation already.
 
 Why a separate model instead of more rows for the kernel's GP: the simulation's cost of the trial's run is
 a far better prior for a neighbour (Spearman 0.97 with the robot's cost) than the grid features are for a
@@ -31,7 +32,9 @@ from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
 RESIDUAL_LENGTHSCALE = 0.16
 RESIDUAL_OUTPUTSCALE = 0.05**2
 RESIDUAL_NOISE = 0.01**2
-MIN_EXPECTED_GAIN = 0.01  # log(1 + cost) units: about 1% of the cost
+# In log(1 + cost) units: 1% of 1 + cost (at the 9-D costs of about 4.3, 1.2% of the cost; at hardware costs of
+# about 1.3, 1.8%).
+MIN_EXPECTED_GAIN = 0.01
 
 
 @dataclass(frozen=True)

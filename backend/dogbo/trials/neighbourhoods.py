@@ -5,15 +5,17 @@ directory, and they join the study's proposals (``proposers.neighbourhood``) onc
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 from dogbo_sim.contract import JobSpec
 from dogbo_sim.neighbourhood import NeighbourhoodJob, NeighbourRow
 from dogbo_sim.variants import ModelVariant
 from pydantic import TypeAdapter
-from sqlalchemy import select
+from sqlalchemy import Select, select
 from sqlalchemy.orm import Session
 
+from dogbo.audit.service import record
 from dogbo.core.db import utcnow
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
@@ -21,6 +23,7 @@ from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
 
+log = logging.getLogger(__name__)
 KIND = "neighbourhood"
 ROWS = TypeAdapter(list[NeighbourRow])
 
@@ -38,7 +41,7 @@ def job_spec(session: Session, study: Study, trial: Trial) -> NeighbourhoodJob:
     return NeighbourhoodJob(centre=trial.params, trial=JobSpec(space=study.space, profile=study.profile,
                                                                seconds=study.seconds),
                             grid_window=window, lower=study.safe_lower, upper=study.safe_upper,
-                            evaluations=study.neighbourhood, seed=study.seed + trial.number,
+                            evaluations=study.neighbourhood, seed=(study.seed + trial.number) % 2**31,
                             cost_kind=study.cost_kind)  # type: ignore[arg-type]
 
 
@@ -60,30 +63,39 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
     tmp.replace(target)
     job.status, job.finished_at = "done", utcnow()
     walkers = [r.sim_cost for r in rows[1:] if not r.fell]
-    _note(session.get(Trial, job.trial_id), status="done", simulations=len(rows), centre_sim_cost=rows[0].sim_cost,
+    trial = session.get(Trial, job.trial_id)
+    _note(trial, status="done", simulations=len(rows), centre_sim_cost=rows[0].sim_cost,
           best_sim_cost=min(walkers) if walkers else None, walkers=len(walkers))
+    # Audited: the study page's revision moves, so browsers show the search's end.
+    record(session, "simulator", "trial", trial.id, "neighbourhood search done", after=trial.proposal["neighbourhood"])
 
 
 def mark_failed(session: Session, job: SimJob, error: str) -> None:
     trial = session.get(Trial, job.trial_id)
     if trial is not None:
         _note(trial, status="failed", error=error)
+        record(session, "simulator", "trial", trial.id, "neighbourhood search failed", after={"error": error})
+
+
+def _searches(study: Study, status: str) -> Select[tuple[Trial]]:
+    # A rejected baseline is a controller the operator will not run: neither its search nor its neighbours count.
+    return (select(Trial).join(SimJob, SimJob.trial_id == Trial.id)
+            .where(Trial.study_id == study.id, Trial.status != "rejected", SimJob.kind == KIND,
+                   SimJob.status == status).order_by(Trial.number))
 
 
 def waiting_for(session: Session, study: Study) -> Trial | None:
     """The first baseline whose search has not finished (pending), if any."""
-    return session.scalars(
-        select(Trial).join(SimJob, SimJob.trial_id == Trial.id)
-        .where(Trial.study_id == study.id, SimJob.kind == KIND, SimJob.status == "pending")
-        .order_by(Trial.number)
-    ).first()
+    return session.scalars(_searches(study, "pending")).first()
 
 
 def load(session: Session, data_dir: Path, study: Study, tried: list[list[float]]) -> Neighbourhood | None:
     """Every finished search of the study's baselines as one set of neighbours; None without any."""
-    done = session.scalars(select(SimJob.trial_id).join(Trial, Trial.id == SimJob.trial_id).where(
-        Trial.study_id == study.id, SimJob.kind == KIND, SimJob.status == "done").order_by(Trial.number)).all()
     rows: list[dict] = []
-    for trial_id in done:
-        rows.extend(json.loads(path(data_dir, trial_id).read_text()))
+    for trial in session.scalars(_searches(study, "done")):
+        file = path(data_dir, trial.id)
+        if not file.exists():  # e.g. a database restored without its data directory: no neighbours, no error
+            log.warning("the neighbourhood search of trial %s has no results file %s", trial.id, file)
+            continue
+        rows.extend(json.loads(file.read_text()))
     return Neighbourhood.from_rows(rows, tried) if rows else None

@@ -149,9 +149,10 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
     rng = np.random.default_rng([study.seed, existing])
     proposer = get_proposer(study.kernel, study.acquisition, study.hyper_policy, study.hyper_threshold,
                             study.initial_random)
-    tried = [t.params for t in session.scalars(select(Trial).where(Trial.study_id == study.id,
-                                                                 Trial.status.in_(lifecycle.OCCUPYING)))]
-    nearby = neighbourhoods.load(session, ctx.data_dir, study, tried)
+    held = list(session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.OCCUPYING))))
+    # One neighbour at a time: the next is chosen with the robot's score of the last.
+    neighbour_pending = any(t.origin == "neighbourhood" and t.status in lifecycle.PENDING for t in held)
+    nearby = None if neighbour_pending else neighbourhoods.load(session, ctx.data_dir, study, [t.params for t in held])
     proposals = neighbourhood_propose(proposer, table, cands, observations(session, study, grid), pending, count,
                                       rng, nearby)
     number = _next_number(session, study.id)
@@ -357,7 +358,7 @@ def after_job(db: Database, ctx: TrialContext, job_id: int) -> None:
     before its next proposal (the baseline scored meanwhile)."""
     with db.session() as session:
         job = session.get(SimJob, job_id)
-        if job is None or job.kind != neighbourhoods.KIND or job.status != "done":
+        if job is None or job.kind != neighbourhoods.KIND or job.status not in ("done", "failed"):
             return
         trial = session.get(Trial, job.trial_id)
         study = session.get(Study, trial.study_id)

@@ -42,7 +42,8 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     const space = meta.spaces[study.space];
     const current = (selected !== null ? trials.find((t) => t.id === selected) : undefined)
       ?? ACTIVE.map((s) => trials.filter((t) => t.status === s).sort((a, b) => a.number - b.number)[0]).find(Boolean) ?? null;
-    const key = current ? `${current.id}.${current.version}.${current.notes_version}.${current.preview_status}` : "none";
+    const search = (current?.proposal.neighbourhood as { status?: string } | undefined)?.status ?? "";
+    const key = current ? `${current.id}.${current.version}.${current.notes_version}.${current.preview_status}.${search}` : "none";
     const oldCard = cardSlot.firstElementChild as HTMLElement | null;
     if (key !== cardKey) {
       if (!forceCard && oldCard?.dataset.dirty) {
