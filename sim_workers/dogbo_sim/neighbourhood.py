@@ -1,7 +1,8 @@
 """A search in simulation around a known controller: what the simulator says would improve on it.
 
-A lab's hand-tuned controller sits where the grid is sparse (at 100,000 points in 9-D the nearest grid
-point is a quarter of the box away), so no grid point is a small change of it. Near it, though, the
+A lab's hand-tuned controller sits where the grid is sparse: of the 100,000-point 9-D grid, the point
+nearest the 9-D defaults is 0.27 away in the box scaled to [0, 1]^9 (16% of its farthest axis), and none
+lies within 8% of every axis. No grid point is a small change of the controller. Near it, though, the
 nominal model's cost of the trial's own run ranks controllers almost as the robot does (Spearman 0.97 over
 40 points within 5% of each axis, benchmarks/warm_headroom.py), and CMA-ES on the nominal model finds
 controllers that also cost the robots 8-12% less. So the search runs CMA-ES from the known controller on
