@@ -361,6 +361,7 @@ def summarize(results: dict[str, list[list[dict]]], trials: int, defaults_cost: 
             cells.append(f"{med:.2f} ({lo:.2f}-{hi:.2f})")
         walking = [min(r["cost"] for r in run if not r["fell"]) for run in runs if any(not r["fell"] for r in run)]
         cells.append(f"{np.mean(walking):.2f}" if walking else "-")
+        cells.append(f"{np.mean([sum(r['fell'] for r in run[:trials]) for run in runs]):.1f}")
         if defaults_cost is not None and start == "warm":
             ratio = best_costs(runs, trials) / defaults_cost[:n]
             cells.append(f"{np.median(ratio):.2f}")
@@ -456,8 +457,8 @@ def main() -> None:
     ratio = "warm" in starts
     header = ("| method | start | runs | " + " | ".join(f"walking by {t} (95% CI)" for t in walk_cols) + " | "
               + " | ".join(f"median best cost at {t} (95% CI)" for t in cost_cols) + " | mean best walking cost"
-              + (" | median best at 20 / defaults' cost |" if ratio else " |") + "\n"
-              + "|---" * (3 + len(walk_cols) + len(cost_cols) + 1 + int(ratio)) + "|")
+              + " | falls a run (mean)" + (" | median best at 20 / defaults' cost |" if ratio else " |") + "\n"
+              + "|---" * (3 + len(walk_cols) + len(cost_cols) + 2 + int(ratio)) + "|")
     sizes_flag = {"a": f" --grid-9d {args.grid_9d}", "b": f" --grid-5d {args.grid_5d}", "c": ""}
     titles = {"a": f"(a) 9-D: DoG table of {args.grid_9d:,} points on the nominal model (5 s at 0.5 m/s); "
                    "speed-up-down profile (0.4, 0.6, 1.0, 0.6, 0.2 m/s, 15 steps each), 30 s, cost eq. 2. "
