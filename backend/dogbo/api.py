@@ -20,6 +20,7 @@ from dogbo.jobs.router import router as jobs_router
 from dogbo.jobs.service import Jobs
 from dogbo.proposers.registry import KERNELS
 from dogbo.studies.router import router as studies_router
+from dogbo.trials import neighbourhoods
 from dogbo.trials.router import router as trials_router
 from dogbo.trials.service import TrialContext, after_job
 from dogbo.viewer import ViewerHolder
@@ -38,7 +39,8 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         app.state.jobs = Jobs(dispatcher)
         # A finished neighbourhood search may be what an idle study waits for: propose then.
         ctx = TrialContext(settings.data_dir, app.state.jobs.submit_job, settings.auto_propose)
-        dispatcher.listeners.append(lambda kind, ident: kind == "job" and after_job(app.state.db, ctx, ident))
+        dispatcher.listeners.append(
+            lambda kind, ident: kind == neighbourhoods.KIND and after_job(app.state.db, ctx, ident))
         app.state.resumed = await anyio.to_thread.run_sync(app.state.jobs.resume)
         app.state.viewer = ViewerHolder(settings.viewer_host, settings.viewer_port)
         if on_ready:

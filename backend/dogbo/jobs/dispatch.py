@@ -49,7 +49,8 @@ class Dispatcher:
         self._futures: dict[str, Any] = {}
         self._lock = threading.Lock()
         self._results: queue.Queue[tuple[str, int, Any] | None] = queue.Queue()
-        self.listeners: list[Callable[[str, int], None]] = []  # (event, id) after each stored result
+        # (kind, id) after each stored result: "chunk", or the SimJob's kind ("preview", "neighbourhood")
+        self.listeners: list[Callable[[str, int], None]] = []
         self._writer = threading.Thread(target=self._drain, name="dogbo-results", daemon=True)
         self._writer.start()
 
@@ -85,7 +86,7 @@ class Dispatcher:
             kind, key = job.kind, f"{job.kind}-job{job_id}-try{job.attempts}"
         future = self.client.submit(JOB_FUNCTIONS[kind], spec_json, key=key, retries=self.settings.task_retries,
                                     pure=False)
-        self._track("job", job_id, future)
+        self._track(kind, job_id, future)
 
     def resume(self, job_specs: Callable[[int], str]) -> int:
         """Resubmit every job the database says is not done; returns how many."""

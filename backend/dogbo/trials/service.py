@@ -272,7 +272,7 @@ def abort(session: Session, ctx: TrialContext, trial: Trial, body: AbortAction, 
     if body.outcome == "fall":
         values.update(fell=True, x_fall=body.x_fall, cost=FALL_BASE - body.x_fall, result_source="abort")
     trial = transition(session, trial, "abort", body.version, actor, **values)
-    _maybe_auto_propose(session, ctx, trial, actor)
+    _maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
 
 
@@ -295,7 +295,7 @@ def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: Result
     if body.notes is not None:
         values["notes"] = body.notes
     trial = transition(session, trial, "complete", body.version, actor, **values)
-    _maybe_auto_propose(session, ctx, trial, actor)
+    _maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
 
 
@@ -333,7 +333,7 @@ def post_log(session: Session, ctx: TrialContext, trial: Trial, data: bytes, ver
               "phi_hw": dog.phi, "phi_hw_window": phi_window, "result_source": "log", "log_path": str(path),
               "replay_path": str(replay_path) if replay_path else None, "completed_at": utcnow()}
     trial = transition(session, trial, "complete", version, actor, **values)
-    _maybe_auto_propose(session, ctx, trial, actor)
+    _maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
 
 
@@ -354,25 +354,23 @@ def update_notes(session: Session, trial: Trial, notes: str, notes_version: int,
 
 
 def after_job(db: Database, ctx: TrialContext, job_id: int) -> None:
-    """After a SimJob's result is stored: a finished neighbourhood search may be what its study waited for
+    """After a neighbourhood search's result is stored (done or failed): it may be what its study waited for
     before its next proposal (the baseline scored meanwhile)."""
     with db.session() as session:
         job = session.get(SimJob, job_id)
-        if job is None or job.kind != neighbourhoods.KIND or job.status not in ("done", "failed"):
+        if job is None or job.status not in ("done", "failed"):
             return
-        trial = session.get(Trial, job.trial_id)
-        study = session.get(Study, trial.study_id)
+        study = session.get(Study, session.get(Trial, job.trial_id).study_id)
         if _unscored_baseline(session, study) is None:
-            _maybe_auto_propose(session, ctx, study, "the neighbourhood search")
+            _maybe_auto_propose(session, ctx, study.id, "the neighbourhood search")
 
 
-def _maybe_auto_propose(session: Session, ctx: TrialContext, study: Study | Trial, actor: str) -> None:
-    """After a result (``study``: the scored trial, or its study), propose the next trial if the study is
-    active, within budget, idle, and not waiting for a neighbourhood search."""
+def _maybe_auto_propose(session: Session, ctx: TrialContext, study_id: int, actor: str) -> None:
+    """After a result, propose the next trial if the study is active, within budget, idle, and not waiting
+    for a neighbourhood search."""
     if not ctx.auto_propose:
         return
-    if isinstance(study, Trial):
-        study = session.get(Study, study.study_id)
+    study = session.get(Study, study_id)
     if study.status != "active" or study.grid_id is None or neighbourhoods.waiting_for(session, study):
         return
     total = session.scalar(select(func.count()).where(Trial.study_id == study.id)) or 0
