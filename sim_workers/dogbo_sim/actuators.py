@@ -47,6 +47,8 @@ class Actuators:
         self.torque = [0.0, 0.0, 0.0, 0.0]  # motor output torques this tick
         self.rotor = [0.0, 0.0, 0.0, 0.0]  # swing-leg rotor angles (motor space)
         self.rotor_rate = [0.0, 0.0, 0.0, 0.0]
+        # Torque control on both legs (the VNMC): every motor runs the SEA torque loop, swing or stance.
+        self.all_torque = False
 
     def _saturate(self, u: float, w: float) -> float:
         limit, wmax = self.limit, self.speed_limit
@@ -69,7 +71,7 @@ class Actuators:
     def step(self, cmd: list[float], stance: int, motor_angles: list[float], motor_rates: list[float]) -> None:
         """Advance one tick: stance motors through the torque loop, swing rotors by their dynamics."""
         for i in range(4):
-            if i // 2 == stance:
+            if self.all_torque or i // 2 == stance:
                 w = self.rotor_rate[i]
                 defl_rate = w - motor_rates[i]
                 tau_s = self.k * (self.rotor[i] - motor_angles[i]) + self.b * defl_rate

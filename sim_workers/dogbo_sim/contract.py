@@ -16,9 +16,10 @@ from dogbo_sim.dog import DogScore, DogThresholds, dog_score
 from dogbo_sim.gait import GaitLog, GaitRecord, segment
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.reactive_controller import RaibertGains
-from dogbo_sim.simulation import RunLog, Simulator
+from dogbo_sim.simulation import DT, RunLog, Simulator
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
+from dogbo_sim.vnmc_controller import VnmcGains
 
 MAX_SECONDS = 120.0
 
@@ -68,7 +69,13 @@ class JobSpec(BaseModel):
         return space.defaults if self.params == "default" else space.validate(self.params)
 
     def gains(self) -> RaibertGains:
+        """The reactive controller's gains: the whole run's, or a VNMC run's start-up."""
         return RaibertGains(**get_space(self.space).full_raibert(self.parameter_values()))
+
+    def vnmc_gains(self) -> VnmcGains | None:
+        if get_space(self.space).controller != "vnmc":
+            return None
+        return VnmcGains.from_multipliers(self.parameter_values())
 
 
 class JobResult(BaseModel):
@@ -114,8 +121,19 @@ def window_phi(log: GaitLog, spec: JobSpec, window: float, record: GaitRecord) -
     return dog_score(rec, spec.thresholds).phi
 
 
-def _result(spec: JobSpec, run: RunLog) -> JobResult:
-    log = GaitLog(t=run.t, com_x=run.com_x, com_z=run.com_z, pitch=run.pitch, foot_z=run.foot_z, contact=run.contact)
+def _scored_part(spec: JobSpec, run: RunLog) -> GaitLog:
+    """What a run is scored on: all of it, or for the VNMC the part after the switch (a run that fell in
+    its start-up: its last two samples, a fall with no step)."""
+    i = 0
+    if get_space(spec.space).controller == "vnmc":
+        i = round(run.switch_time / DT) if run.switch_time is not None else len(run.t) - 2
+    return GaitLog(t=run.t[i:], com_x=run.com_x[i:], com_z=run.com_z[i:], pitch=run.pitch[i:],
+                   foot_z=(run.foot_z[0][i:], run.foot_z[1][i:]), contact=(run.contact[0][i:], run.contact[1][i:]))
+
+
+def result_of(spec: JobSpec, run: RunLog) -> JobResult:
+    """Score a simulated run of ``spec``."""
+    log = _scored_part(spec, run)
     record, dog, cost = score_log(
         log, spec, fell=run.fell, torque_sq_integral=run.torque_sq_integral,
         torque_abs_integral=run.torque_abs_integral, end_reason=run.fall_reason or run.end_reason,
@@ -126,8 +144,9 @@ def _result(spec: JobSpec, run: RunLog) -> JobResult:
 
 
 def _run(sim: Simulator, spec: JobSpec) -> JobResult:
-    run = sim.run(spec.gains(), SpeedProfile.parse(spec.profile), spec.seconds, spec.variant, spec.trajectory_hz)
-    return _result(spec, run)
+    run = sim.run(spec.gains(), SpeedProfile.parse(spec.profile), spec.seconds, spec.variant, spec.trajectory_hz,
+                  vnmc=spec.vnmc_gains())
+    return result_of(spec, run)
 
 
 def evaluate(spec: JobSpec) -> JobResult:

@@ -6,6 +6,12 @@ The run ends at a fall (trunk or hip too low, trunk pitched past 1 rad, trunk to
 no step for 2 s), when the speed profile's steps are done (the controller stops), or at the time limit.
 Steps are counted, and the profile advanced, by the gait module's step rule (``gait.StepCounter``): the
 controller switches legs at every touch-down, but chatter is no step.
+
+The virtual neuromuscular controller does not start from rest (paper, section V-D): a run with VNMC gains
+walks ``switch_steps`` steps (10) with the reactive controller's hand-tuned gains, then hands over at a
+touch-down. From there on both legs are torque-controlled through the SEA loop, the step count and the
+speed profile start afresh, and the run lasts ``seconds`` more; ``RunLog.switch_time`` marks the handover
+(a run that falls before it has none).
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.reactive_controller import RaibertGains, ReactiveController
 from dogbo_sim.robot_model import FOOT_RADIUS, GRAVITY, RobotParams, urdf_path
 from dogbo_sim.variants import ModelVariant
+from dogbo_sim.vnmc_controller import VnmcController, VnmcGains
 
 DT = 0.001
 TRUNK_LINK = 2
@@ -36,6 +43,8 @@ SOLVER_ITERATIONS = 20
 # pybullet position-motor gains that make a swing leg follow its rotors.
 FOLLOW_KP = 0.6
 FOLLOW_KD = 1.0
+SWITCH_STEPS = 10  # start-up steps before the VNMC takes over
+MAX_STARTUP_SECONDS = 10.0  # a start-up that has not reached the switch by then has failed
 
 
 @dataclass
@@ -56,6 +65,7 @@ class RunLog:
     fall_reason: str | None = None
     end_reason: str = "time limit"
     duration: float = 0.0
+    switch_time: float | None = None  # when the VNMC took over from the start-up controller
 
 
 class Simulator:
@@ -137,12 +147,16 @@ class Simulator:
         seconds: float,
         variant: ModelVariant,
         record_frames_hz: float | None = None,
+        vnmc: VnmcGains | None = None,
+        switch_steps: int = SWITCH_STEPS,
     ) -> RunLog:
+        """``gains`` drive the whole run, or with ``vnmc`` the start-up's first ``switch_steps`` steps."""
         c = self.client
         params = RobotParams.from_variant(variant)
         robot = self._build(params)
         self._reset_state(robot, params, gains, variant)
-        ctrl = ReactiveController(gains, DT, initial_stance=1)
+        ctrl: ReactiveController | VnmcController = ReactiveController(gains, DT, initial_stance=1)
+        starting = vnmc is not None  # still in the start-up
         counter: StepCounter | None = None
         total_steps = profile.total_steps
         joints = list(range(7))
@@ -158,6 +172,8 @@ class Simulator:
         frame_every = round(1.0 / (record_frames_hz * DT)) if record_frames_hz else 0
         log = RunLog(frames_hz=1.0 / (frame_every * DT) if frame_every else None)
         n_ticks = round(seconds / DT)
+        if starting:  # the start-up's time comes on top, up to the switch
+            n_ticks += round(MAX_STARTUP_SECONDS / DT)
         get_states = pb.getJointStates
         get_contacts = pb.getContactPoints
         set_motors = pb.setJointMotorControlArray
@@ -213,7 +229,9 @@ class Simulator:
             if fall:
                 log.fell, log.fall_reason, log.end_reason = True, fall, "fall"
                 break
-            if tick == n_ticks:
+            if tick == n_ticks or (starting and t >= MAX_STARTUP_SECONDS):
+                if starting:
+                    log.fell, log.fall_reason, log.end_reason = True, "no switch to the VNMC", "fall"
                 break
 
             q_true = q
@@ -226,7 +244,22 @@ class Simulator:
                 log.contact[0][-1] = 1 if ctrl.stance == 0 else 0
                 log.contact[1][-1] = 1 if ctrl.stance == 1 else 0
                 if counter.touchdown(t, xc):
-                    if total_steps is not None and counter.steps >= total_steps:
+                    if starting and counter.steps >= switch_steps:
+                        handover = VnmcController(vnmc, DT)  # type: ignore[arg-type]
+                        handover.start(t, q_true, qd, stance=ctrl.stance)
+                        ctrl = handover
+                        starting = False
+                        log.switch_time = t
+                        log.torque_sq_integral = log.torque_abs_integral = 0.0  # the VNMC's effort only
+                        n_ticks = tick + round(seconds / DT)
+                        counter = StepCounter(profile, t, xc)
+                        act.all_torque = True
+                        for sj in stance_joints:
+                            set_motors(robot, sj, velocity_mode, forces=[0.0, 0.0], physicsClientId=c)
+                        angles = [q_true[3], q_true[3] + q_true[4], q_true[5], q_true[5] + q_true[6]]
+                        rates = [qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]]
+                        act.start_stance(1 - ctrl.stance, angles, rates)  # the swing leg joins the torque loop
+                    elif not starting and total_steps is not None and counter.steps >= total_steps:
                         log.end_reason = "profile complete"
                         break
                     ctrl.target_speed = counter.target
@@ -237,7 +270,7 @@ class Simulator:
             m_rate = [qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]]
             stance = ctrl.stance
             m_angle = [q_true[3], q_true[3] + q_true[4], q_true[5], q_true[5] + q_true[6]]
-            if stance != last_stance:
+            if stance != last_stance and not act.all_torque:
                 act.start_swing(1 - stance, m_angle, m_rate)
                 act.start_stance(stance, m_angle, m_rate)
                 # The new stance leg leaves position control for torque control.
@@ -249,18 +282,21 @@ class Simulator:
             sq = tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2] + tau[3] * tau[3]
             log.torque_sq_integral += sq * DT
             log.torque_abs_integral += (abs(tau[0]) + abs(tau[1]) + abs(tau[2]) + abs(tau[3])) * DT
-            i = 2 * stance
             # Joint torques from motor torques: tau_hip = tau_a + tau_b, tau_knee = tau_b.
-            set_motors(robot, stance_joints[stance], torque_mode, forces=[tau[i] + tau[i + 1], tau[i + 1]],
-                       physicsClientId=c)
-            j = 2 * (1 - stance)
-            r, rd = act.rotor, act.rotor_rate
-            set_motors(
-                robot, stance_joints[1 - stance], position_mode,
-                targetPositions=[r[j], r[j + 1] - r[j]], targetVelocities=[rd[j], rd[j + 1] - rd[j]],
-                forces=[follow_force, follow_force], positionGains=[FOLLOW_KP, FOLLOW_KP],
-                velocityGains=[FOLLOW_KD, FOLLOW_KD], physicsClientId=c,
-            )
+            torque_legs = (0, 1) if act.all_torque else (stance,)
+            for leg in torque_legs:
+                i = 2 * leg
+                set_motors(robot, stance_joints[leg], torque_mode, forces=[tau[i] + tau[i + 1], tau[i + 1]],
+                           physicsClientId=c)
+            if not act.all_torque:
+                j = 2 * (1 - stance)
+                r, rd = act.rotor, act.rotor_rate
+                set_motors(
+                    robot, stance_joints[1 - stance], position_mode,
+                    targetPositions=[r[j], r[j + 1] - r[j]], targetVelocities=[rd[j], rd[j + 1] - rd[j]],
+                    forces=[follow_force, follow_force], positionGains=[FOLLOW_KP, FOLLOW_KP],
+                    velocityGains=[FOLLOW_KD, FOLLOW_KD], physicsClientId=c,
+                )
             step(physicsClientId=c)
         log.duration = t
         return log

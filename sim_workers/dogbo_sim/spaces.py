@@ -2,6 +2,8 @@
 
 ``raibert5d`` optimizes the first five parameters of the reactive stepping controller, ``raibert9d``
 all nine (the authors' order). Parameters a space does not optimize stay at their hand-tuned values.
+``vnmc50`` holds the virtual neuromuscular controller's 50 multipliers of its tuned centre, in the box
+[0.75, 1.25] (paper, section V-D); its runs start with the reactive controller at its hand-tuned values.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from dogbo_sim.vnmc_controller import PARAMETERS as VNMC_TABLE
 
 
 class ParameterError(ValueError):
@@ -46,6 +50,12 @@ RAIBERT_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("z_des", 0.7, 1.2, 1.05, "desired CoM height (m)"),
     Parameter("K_pz", 1000.0, 3500.0, 3000.0, "height P gain (N/m)"),
     Parameter("K_dz", 100.0, 350.0, 300.0, "height D gain (N s/m)"),
+)
+
+
+VNMC_PARAMETERS: tuple[Parameter, ...] = tuple(
+    Parameter(name, 0.75, 1.25, 1.0, f"{what} (x the centre; authors' scale {scale:g}{' ' + unit if unit else ''})")
+    for name, scale, unit, what in VNMC_TABLE
 )
 
 
@@ -106,6 +116,9 @@ class ParameterSpace:
         """All nine reactive-controller parameters: the optimized ones from ``values``, the rest at
         their hand-tuned defaults."""
         full = {p.name: p.default for p in RAIBERT_PARAMETERS}
+        if self.controller == "vnmc":  # the start-up: the reactive controller, hand-tuned and fixed
+            self.validate(values)
+            return full
         full.update(zip(self.names, self.validate(values), strict=True))
         return full
 
@@ -113,6 +126,7 @@ class ParameterSpace:
 SPACES: dict[str, ParameterSpace] = {
     "raibert5d": ParameterSpace("raibert5d", RAIBERT_PARAMETERS[:5], "reactive"),
     "raibert9d": ParameterSpace("raibert9d", RAIBERT_PARAMETERS, "reactive"),
+    "vnmc50": ParameterSpace("vnmc50", VNMC_PARAMETERS, "vnmc"),
 }
 
 

@@ -1,0 +1,181 @@
+"""Hill-type virtual muscles (Geyer, Seyfarth and Blickhan 2003; Geyer and Herr 2010), the six of one
+leg of the virtual neuromuscular controller (``vnmc_controller``): HFL (hip flexor), GLU (hip extensor),
+HAM (hip extensor and knee flexor), RF (hip flexor and knee extensor), VAS (knee extensor) and BFSH (knee
+flexor).
+
+Each muscle-tendon unit is a contractile element (CE) in series with an elastic tendon (SE), with a
+parallel elastic element (PE) that resists stretch beyond the optimal length and a buffer (BE) that keeps
+the fibre from collapsing:
+
+- activation: da/dt = (S - a) / tau, S the (delayed) stimulation clipped to [0.01, 1];
+- CE force: a Fmax f_l(l_ce) f_v(v_ce), with f_l = exp(c |(l_ce - lopt) / (lopt w)|^3), c = ln 0.05, and
+  the Hill curve f_v = (vmax - v) / (vmax + K v) when shortening (v < 0, vmax = -12 lopt/s), and
+  N + (N - 1) (vmax + v) / (7.56 K v - vmax) when lengthening;
+- tendon force: Fmax ((l_se - l_slack) / (l_slack eps_ref))^2 when stretched, 0 when slack;
+- contraction dynamics: the tendon's force sets the fibre's velocity (the force-velocity curve inverted),
+  which is integrated for l_ce.
+
+Units: lengths in metres, velocities of the CE in lopt per second (negative: shortening), forces in N.
+Constants: ``../shared/reference/atrias.md``. Plain ``math`` on floats: this runs 12 times a millisecond.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+TAU = 0.01  # excitation-contraction time constant, s
+PRE_ACTIVATION = 0.01  # the lowest stimulation and activation
+WIDTH = 0.56  # force-length width w
+C_FL = math.log(0.05)  # f_l is 5% at lopt (1 +- w)
+VMAX = -12.0  # lopt/s, negative: the fastest shortening
+N_ECC = 1.5  # eccentric force enhancement
+K_CURV = 5.0  # curvature of the concentric branch
+EPS_REF = 0.04  # tendon strain at Fmax
+# The concentric and eccentric branches meet at v = 0 with f_v = 1; the eccentric branch tends to
+# N + (N - 1) / (7.56 K) as v grows, so forces beyond just below that bound are clamped when inverting.
+NEWTON_ITERATIONS = 12  # at most, per tick, from the last tick's fibre velocity (Muscle says why)
+FV_ECC_LIMIT = N_ECC + (N_ECC - 1.0) / (7.56 * K_CURV) - 1e-3
+
+
+@dataclass(frozen=True)
+class MuscleConstants:
+    name: str
+    f_max: float  # N
+    l_opt: float  # optimal fibre length, m
+    l_slack: float  # tendon slack length, m
+
+
+# Geyer and Herr's human values as used for ATRIAS' virtual leg (atrias.md).
+MUSCLES: tuple[MuscleConstants, ...] = (
+    MuscleConstants("HFL", 2000.0, 0.11, 0.10),
+    MuscleConstants("GLU", 1500.0, 0.11, 0.13),
+    MuscleConstants("HAM", 3000.0, 0.10, 0.31),
+    MuscleConstants("RF", 1200.0, 0.08, 0.35),
+    MuscleConstants("VAS", 6000.0, 0.08, 0.23),
+    MuscleConstants("BFSH", 350.0, 0.12, 0.10),
+)
+NAMES = tuple(m.name for m in MUSCLES)
+HFL, GLU, HAM, RF, VAS, BFSH = range(6)
+
+
+def force_length(l_ce: float, l_opt: float) -> float:
+    """f_l: 1 at the optimal length, 5% at lopt (1 +- w)."""
+    x = abs((l_ce - l_opt) / (l_opt * WIDTH))
+    return math.exp(C_FL * x * x * x)
+
+
+def force_velocity(v: float) -> float:
+    """f_v of the CE velocity v (lopt/s, negative shortening): 0 at vmax, 1 isometric, up to about N
+    lengthening."""
+    if v < 0.0:
+        if v <= VMAX:
+            return 0.0
+        return (VMAX - v) / (VMAX + K_CURV * v)
+    return N_ECC + (N_ECC - 1.0) * (VMAX + v) / (7.56 * K_CURV * v - VMAX)
+
+
+def velocity_from_force(f_v: float) -> float:
+    """The CE velocity (lopt/s) at which the Hill curve gives ``f_v`` (clamped to the curve's range)."""
+    if f_v < 1.0:
+        f_v = max(f_v, 0.0)
+        return VMAX * (1.0 - f_v) / (1.0 + K_CURV * f_v)
+    f_v = min(f_v, FV_ECC_LIMIT)
+    return VMAX * (f_v - 1.0) / (7.56 * K_CURV * (f_v - N_ECC) - (N_ECC - 1.0))
+
+
+def tendon_force(l_se: float, l_slack: float, f_max: float) -> float:
+    strain = (l_se - l_slack) / (l_slack * EPS_REF)
+    return f_max * strain * strain if strain > 0.0 else 0.0
+
+
+def activation_closed_form(a0: float, stimulation: float, t: float) -> float:
+    """a(t) under a constant stimulation: the activation ODE's exact solution."""
+    return stimulation + (a0 - stimulation) * math.exp(-t / TAU)
+
+
+def force_velocity_slope(v: float) -> float:
+    """d f_v / d v (per lopt/s)."""
+    if v < 0.0:
+        if v <= VMAX:
+            return 0.0
+        d = VMAX + K_CURV * v
+        return -(1.0 + K_CURV) * VMAX / (d * d)
+    d = 7.56 * K_CURV * v - VMAX
+    return (N_ECC - 1.0) * (d - (VMAX + v) * 7.56 * K_CURV) / (d * d)
+
+
+class Muscle:
+    """One muscle-tendon unit's state and its step.
+
+    The fibre's velocity follows the tendon's force, a stiff system: at low activation its time constant
+    (the force-velocity slope over the tendon's stiffness) falls below a millisecond, and explicit steps
+    of 1 ms (or 0.25 ms) give forces several times Fmax. So each tick solves the force balance
+    ``a Fmax f_l f_v(v) + F_pe(l_ce + v dt) = F_se(l_mtu - l_ce - v dt)`` for the fibre's velocity v at the
+    end of the tick (implicit Euler, f_l held from the tick's start) by Newton's method from the last
+    tick's v, kept inside a bracket (bisecting when a step leaves it: the curve's kink at v = 0 and its
+    flat end at vmax would otherwise make Newton cycle). Both sides are monotone in v (the left rises,
+    the right falls), so the root is unique; at the velocity that slackens the tendon the residual is
+    positive, which bounds the bracket from above.
+    """
+
+    __slots__ = ("_decay", "a", "f_max", "force", "l_ce", "l_opt", "l_slack", "v")
+
+    def __init__(self, c: MuscleConstants, l_mtu: float, dt: float) -> None:
+        self.f_max, self.l_opt, self.l_slack = c.f_max, c.l_opt, c.l_slack
+        # Start at rest: the tendon at slack length (no force) unless the unit is shorter than that.
+        self.l_ce = max(l_mtu - c.l_slack, 0.5 * c.l_opt)
+        self.v = 0.0
+        self.a = PRE_ACTIVATION
+        self.force = 0.0
+        self._decay = 1.0 - math.exp(-dt / TAU)  # exact discretization of the activation ODE
+
+    def step(self, stimulation: float, l_mtu: float, dt: float) -> float:
+        """Advance one tick under ``stimulation`` at the unit's length ``l_mtu``; return the tendon force."""
+        s = PRE_ACTIVATION if stimulation < PRE_ACTIVATION else (1.0 if stimulation > 1.0 else stimulation)
+        self.a += (s - self.a) * self._decay
+        f_max, l_opt, l_slack = self.f_max, self.l_opt, self.l_slack
+        l_ce = self.l_ce
+        ax = abs((l_ce - l_opt) / (l_opt * WIDTH))
+        active = self.a * f_max * max(math.exp(C_FL * ax * ax * ax), 1e-3)
+        span = l_opt * dt  # metres of fibre per (lopt/s) of velocity over the tick
+        pe_k = f_max / (l_opt * WIDTH) ** 2
+        se_k = f_max / (l_slack * EPS_REF) ** 2
+        # The root lies at or below the velocity that would slacken the tendon (there the residual is >= 0):
+        # Newton's steps are kept inside [VMAX, v_slack].
+        v_slack = max((l_mtu - l_slack - l_ce) / span, VMAX)
+        lo, hi = VMAX, v_slack  # r(lo) <= 0 <= r(hi) once checked; the root is kept between them
+        v = min(max(self.v, lo), hi)
+        tol = 1e-4 * f_max
+        for _ in range(NEWTON_ITERATIONS):
+            l_new = l_ce + v * span
+            dx = l_new - l_opt
+            be = l_new - l_opt * (1.0 - WIDTH)
+            stretch = l_mtu - l_new - l_slack
+            # residual r(v) = CE + PE - BE - SE and its slope (every term rises with v)
+            r = active * force_velocity(v)
+            slope = active * force_velocity_slope(v)
+            if stretch > 0.0:
+                r -= se_k * stretch * stretch
+                slope += 2.0 * se_k * stretch * span
+            if dx > 0.0:
+                r += pe_k * dx * dx
+                slope += 2.0 * pe_k * dx * span
+            if be < 0.0:  # buffer: below lopt (1 - w) the fibre resists further shortening
+                r -= 4.0 * pe_k * be * be
+                slope -= 8.0 * pe_k * be * span
+            if abs(r) < tol:
+                break
+            if r > 0.0:
+                hi = v
+            else:
+                lo = v
+            step = v - r / slope if slope > 0.0 else lo - 1.0
+            v = step if lo < step < hi else 0.5 * (lo + hi)  # Newton inside the bracket, else bisection
+            if hi - lo < 1e-9:
+                break
+        self.v = v
+        self.l_ce = l_ce + v * span
+        stretch = l_mtu - self.l_ce - l_slack
+        self.force = se_k * stretch * stretch if stretch > 0.0 else 0.0
+        return self.force

@@ -1,0 +1,377 @@
+"""The virtual neuromuscular controller (VNMC, paper section IV-C), after Batts et al. 2015 and Song and
+Geyer 2015, adapted to ATRIAS' legs.
+
+**The virtual leg.** ATRIAS' leg (thigh at absolute angle a, shin at b, both from the downward vertical,
+forward positive; knee bent backward) and a human-like leg with its knee bent forward put the foot in the
+same place when the virtual thigh lies along the shin (b) and the virtual shank along the thigh (a). So:
+
+- virtual hip flexion h = b + pitch (= q_hip + q_knee, motor b's angle), Geyer's hip angle phi_H = pi - h;
+- virtual knee angle phi_K = pi - (b - a) (pi: straight), whose flexion is q_knee = m_b - m_a;
+- leg angle alpha = pi/2 - (a + b) / 2, from the ground in front (Geyer's alpha, 70 deg at touch-down).
+
+By virtual work, a virtual hip torque tau_H (flexing) and knee torque tau_K (flexing) are motor torques
+tau_a = -tau_K and tau_b = tau_H + tau_K: the 2x2 map from the virtual joints to the two motors of a leg.
+
+**Muscles.** Six Hill-type muscles per leg (``muscles``), on constant moment arms with Geyer and Herr's
+reference angles and pennation factors (``GEOMETRY``). Their stimulations come from the reflexes below,
+through one neural delay of 5 ms (``NEURAL_DELAY_TICKS``), which also delays the force feedback.
+
+**Reflexes** (each gain one of the 50 parameters, ``spaces.VNMC_PARAMETERS``):
+
+- stance: pre-stimulations; M1 compliant leg (VAS positive force feedback); M2 no knee hyperextension
+  (VAS inhibited and BFSH excited past phi_K0 while the knee extends); M3 trunk balance (HFL and GLU PD on
+  the trunk's lean from theta0, HAM following GLU), scaled by the leg's share of the body's weight; M4
+  compensation of the swing leg's hip torque on the trunk (HFL from the other leg's GLU and HAM, GLU from
+  its HFL and RF);
+- transition: while the other leg has touched down, the trailing leg's stance reflexes fade with the
+  other's load (Tr_St_sup) and HFL starts the swing (Tr_Sw);
+- swing: the hip drives the leg to its target angle alpha_t = alpha0 + alpha_cd d + alpha_cv (v - v_target)
+  (d: the stance foot's distance behind the CoM; v: the CoM's speed) with HFL and GLU PD terms; knee i:
+  BFSH flexes the knee as the leg swings forward until the swing leg is l_clr times the stance leg's
+  length; knee ii: RF and BFSH damp the knee (RF feeding VAS past a threshold); knee iii (late swing):
+  HAM brakes the leg past its target and drives BFSH past a threshold; stance preparation (late swing):
+  HFL and GLU hold the hip where the leg meets alpha_t and VAS extends the knee to phi_K0. Late swing
+  begins when the leg is within Sw_a_del of its target, or once the forward swing, having been faster,
+  slows past Sw_da_del.
+
+Contact is by load, as on the robot (0.3 body weights to touch down, none to lift off), so there is a
+double stance. ``stance`` is the leg that touched down last (the simulator logs it and counts steps on
+its touch-downs).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from dogbo_sim.muscles import BFSH, GLU, HAM, HFL, MUSCLES, RF, VAS, Muscle
+from dogbo_sim.robot_model import GRAVITY, SEGMENT_LENGTH, RobotParams
+
+NEURAL_DELAY_TICKS = 5  # one 5 ms delay at 1 kHz
+TOUCHDOWN_LOAD = 0.3  # body weights
+LIFTOFF_LOAD = 0.02
+MIN_SWING_TIME = 0.1  # s, before a swing leg may touch down again
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class MuscleGeometry:
+    """Moment arms (m), reference angles (rad) and pennation factors at the virtual hip and knee; 0 where
+    a muscle does not span the joint. Signs: a flexor of the hip (HFL, RF) shortens as phi_H falls."""
+
+    r_hip: float
+    ref_hip: float
+    rho_hip: float
+    r_knee: float
+    ref_knee: float
+    rho_knee: float
+
+
+# Geyer and Herr 2010's values; the knee's moment arms are held constant (theirs vary with the angle).
+GEOMETRY: tuple[MuscleGeometry, ...] = (
+    MuscleGeometry(0.08, 160 * DEG, 0.5, 0.0, 0.0, 0.0),  # HFL: hip flexor
+    MuscleGeometry(0.08, 120 * DEG, 0.5, 0.0, 0.0, 0.0),  # GLU: hip extensor
+    MuscleGeometry(0.08, 150 * DEG, 0.5, 0.05, 180 * DEG, 0.7),  # HAM: hip extensor, knee flexor
+    MuscleGeometry(0.08, 170 * DEG, 0.3, 0.06, 125 * DEG, 0.5),  # RF: hip flexor, knee extensor
+    MuscleGeometry(0.0, 0.0, 0.0, 0.06, 125 * DEG, 0.7),  # VAS: knee extensor
+    MuscleGeometry(0.0, 0.0, 0.0, 0.04, 160 * DEG, 0.7),  # BFSH: knee flexor
+)
+# +1: the muscle flexes the joint (shortens as the joint angle phi falls), -1 extends it.
+HIP_SIGN = (1.0, -1.0, -1.0, 1.0, 0.0, 0.0)
+KNEE_SIGN = (0.0, 0.0, 1.0, -1.0, -1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class VnmcGains:
+    """The 50 reflex parameters as physical values (angles in rad), in ``spaces.VNMC_PARAMETERS`` order."""
+
+    theta0: float
+    alpha0: float
+    alpha_cd: float
+    alpha_cv: float
+    l_clr: float
+    st_pres: tuple[float, ...]  # HFL, GLU, HAM, RF, VAS, BFSH
+    st_fgain_vas: float
+    st_phik0: float
+    st_phikgain_vas: float
+    st_phikgain_bfsh: float
+    st_gainth_hfl: float
+    st_gaindth_hfl: float
+    st_gainth_glu: float
+    st_gaindth_glu: float
+    st_sgain_glu_ham: float
+    st_sgain_cglu_hfl: float
+    st_sgain_cham_hfl: float
+    st_sgain_chfl_glu: float
+    st_sgain_crf_glu: float
+    sw_pres: tuple[float, ...]
+    sw_a_del: float
+    sw_da_del: float
+    sw_alpgain_hfl: float
+    sw_dalpgain_hfl: float
+    sw_alpgain_glu: float
+    sw_dalpgain_glu: float
+    sw_dalpgain_bfsh: float
+    sw_dphikgain_rf: float
+    sw_srf_thr: float
+    sw_sgain_rf_vas: float
+    sw_dphikgain_bfsh: float
+    sw_alpgain_ham: float
+    sw_sgain_ham_bfsh: float
+    sw_sham_thr: float
+    sw_phihgain_hfl: float
+    sw_phihgain_glu: float
+    sw_phik0: float
+    sw_phikgain_vas: float
+    tr_st_sup: float
+    tr_sw: float
+
+    @classmethod
+    def from_multipliers(cls, p: Sequence[float], centre: Sequence[float] | None = None) -> VnmcGains:
+        """From the space's 50 multipliers (1: the centre): each value is p x centre x the authors' scale
+        (``PARAMETERS``); the two knee thresholds are 180 deg - 5 deg x p x centre; angles in radians.
+        ``centre``: another centre than ``CENTRE`` (for tuning it)."""
+        if len(p) != len(PARAMETERS):
+            raise ValueError(f"the VNMC takes {len(PARAMETERS)} multipliers, got {len(p)}")
+        v = []
+        for (_, scale, unit, _), c, x in zip(PARAMETERS, centre or CENTRE, p, strict=True):
+            value = float(x) * c * scale
+            if unit == "knee":
+                value = 180.0 - value
+            v.append(value * DEG if unit in ("deg", "deg/m", "deg s/m", "deg/s", "knee") else value)
+        return cls(*v[0:5], tuple(v[5:11]), *v[11:24], tuple(v[24:30]), *v[30:50])
+
+
+# The 50 parameters (``../shared/reference/vnmc.md``, the authors' order): name, the authors' scale, its
+# unit ("knee": the value is 180 deg - scale x p), what it does.
+_F_VAS = MUSCLES[VAS].f_max
+PARAMETERS: tuple[tuple[str, float, str, str], ...] = (
+    ("theta0", 10.0, "deg", "trunk lean target"),
+    ("alpha0", 70.0, "deg", "target leg angle at touch-down"),
+    ("alpha_cd", -5.0, "deg/m", "leg angle per m of the stance foot behind the CoM"),
+    ("alpha_cv", -5.0, "deg s/m", "leg angle per m/s over the target speed"),
+    ("l_clr", 0.924, "ratio", "swing clearance: knee flexion until the leg is this x the stance leg"),
+    *((f"St_PreS_{m}", v, "", f"stance pre-stimulation of {m}")
+      for m, v in zip(("HFL", "GLU", "HAM", "RF", "VAS", "BFSH"), (0.05, 0.05, 0.05, 0.01, 0.08, 0.02), strict=True)),
+    ("St_FGain_VAS", 1.1 / _F_VAS, "1/N", "VAS positive force feedback (compliant leg)"),
+    ("St_phiK0", 5.0, "knee", "knee angle past which stance stops its extension"),
+    ("St_phiKGain_VAS", 10.0, "1/rad", "VAS inhibition past St_phiK0"),
+    ("St_phiKGain_BFSH", 5.0, "1/rad", "BFSH excitation past St_phiK0"),
+    ("St_GainTh_HFL", 1.0, "1/rad", "trunk balance: HFL on the trunk's lean"),
+    ("St_GainDTh_HFL", 0.3, "s/rad", "trunk balance: HFL on its pitch rate"),
+    ("St_GainTh_GLU", 1.0, "1/rad", "trunk balance: GLU on the trunk's lean"),
+    ("St_GainDTh_GLU", 0.3, "s/rad", "trunk balance: GLU on its pitch rate"),
+    ("St_SGainGLU_HAM", 1.0, "", "trunk balance: HAM following GLU"),
+    ("St_SGainCGLU_HFL", 0.1, "", "stance HFL from the swing leg's GLU"),
+    ("St_SGainCHAM_HFL", 0.1, "", "stance HFL from the swing leg's HAM"),
+    ("St_SGainCHFL_GLU", 0.1, "", "stance GLU from the swing leg's HFL"),
+    ("St_SGainCRF_GLU", 0.1, "", "stance GLU from the swing leg's RF"),
+    *((f"Sw_PreS_{m}", v, "", f"swing pre-stimulation of {m}")
+      for m, v in zip(("HFL", "GLU", "HAM", "RF", "VAS", "BFSH"), (0.01, 0.01, 0.01, 0.01, 0.01, 0.02), strict=True)),
+    ("Sw_a_del", 25.0, "deg", "late swing within this of the target leg angle"),
+    ("Sw_da_del", -180.0, "deg/s", "late swing once the forward swing slows past this"),
+    ("Sw_alpGain_HFL", 3.0, "1/rad", "swing hip: HFL on the leg's angle error"),
+    ("Sw_dalpGain_HFL", 0.5, "s/rad", "swing hip: HFL on the leg's angle rate"),
+    ("Sw_alpGain_GLU", 0.5, "1/rad", "swing hip: GLU on the leg's overshoot"),
+    ("Sw_dalpGain_GLU", 0.5, "s/rad", "swing hip: GLU on the forward swing's rate"),
+    ("Sw_dalpGain_BFSH", 1.0, "s/rad", "knee i: BFSH flexes the knee as the leg swings"),
+    ("Sw_dphiKGain_RF", 0.1, "s/rad", "knee ii: RF on the knee's flexion rate"),
+    ("Sw_SRF_thr", 0.1, "", "knee ii: RF stimulation past which VAS joins"),
+    ("Sw_SGainRF_VAS", 0.1, "", "knee ii: VAS from RF"),
+    ("Sw_dphiKGain_BFSH", 1.0, "s/rad", "knee ii: BFSH on the knee's extension rate"),
+    ("Sw_alpGain_HAM", 3.0, "1/rad", "knee iii: HAM brakes the leg past its target"),
+    ("Sw_SGainHAM_BFSH", 0.5, "", "knee iii: BFSH from HAM"),
+    ("Sw_SHAM_thr", 0.65, "", "knee iii: HAM stimulation past which BFSH joins"),
+    ("Sw_phiHGain_HFL", 0.4, "1/rad", "stance preparation: HFL on the leg's angle error"),
+    ("Sw_phiHGain_GLU", 0.4, "1/rad", "stance preparation: GLU on the leg's overshoot"),
+    ("Sw_phiK0", 5.0, "knee", "stance preparation: the knee angle VAS extends to"),
+    ("Sw_phiKGain_VAS", 0.3, "1/rad", "stance preparation: VAS on the knee's bend"),
+    ("Tr_St_sup", 1.0, "", "transition: stance reflexes fade with the other leg's load"),
+    ("Tr_Sw", 1.0, "", "transition: HFL and BFSH start the swing"),
+)
+# The search box's centre, as multipliers of the authors' scales, tuned on this simulator
+# (benchmarks/vnmc_centre.py): p = 1 is this centre.
+CENTRE: tuple[float, ...] = (1.0,) * len(PARAMETERS)
+
+
+def _leg_geometry(q: Sequence[float], qd: Sequence[float], leg: int) -> tuple[float, ...]:
+    """phi_H, phi_K, their rates, the leg angle alpha, its rate, the leg length."""
+    th, thd = q[2], qd[2]
+    qh, qk = q[3 + 2 * leg], q[4 + 2 * leg]
+    qhd, qkd = qd[3 + 2 * leg], qd[4 + 2 * leg]
+    phi_h = math.pi - (qh + qk)
+    phi_k = math.pi - qk
+    a = qh - th
+    psi = a + 0.5 * qk  # the leg axis from the downward vertical
+    alpha = 0.5 * math.pi - psi
+    alpha_rate = -(qhd - thd + 0.5 * qkd)
+    length = 2.0 * SEGMENT_LENGTH * math.cos(0.5 * qk)
+    return phi_h, phi_k, -(qhd + qkd), -qkd, alpha, alpha_rate, length
+
+
+class VnmcController:
+    """Reflexes and muscles of both legs; ``control`` maps one tick's measurements to four motor torques.
+
+    ``start`` hands over from another controller (the reactive start-up): the leg in stance then, and the
+    state, set the reflex phases and the muscles' lengths."""
+
+    def __init__(self, gains: VnmcGains, dt: float) -> None:
+        nominal = RobotParams()
+        self.g = gains
+        self.dt = dt
+        self.weight = nominal.moving_mass * GRAVITY
+        self.com_offset = nominal.com_above_hip
+        self.stance = 1
+        self.target_speed = 0.0
+        self.muscles: list[list[Muscle]] = []
+        self.in_contact = [False, False]
+        self.swing_start = [0.0, 0.0]
+        self.late_swing = [False, False]
+        self.fast_swing = [False, False]
+        self.stim = [[0.0] * 6, [0.0] * 6]
+        self._delay: list[list[list[float]]] = []
+        self._t = 0.0
+
+    # ---------------------------------------------------------------------------------------- set-up
+
+    def start(self, t: float, q: Sequence[float], qd: Sequence[float], stance: int) -> None:
+        self._t = t
+        self.stance = stance
+        self.in_contact = [leg == stance for leg in (0, 1)]
+        self.swing_start = [t, t]
+        self.muscles = []
+        for leg in (0, 1):
+            phi_h, phi_k, *_ = _leg_geometry(q, qd, leg)
+            self.muscles.append([Muscle(c, self._mtu_length(i, phi_h, phi_k), self.dt)
+                                 for i, c in enumerate(MUSCLES)])
+        rest = [[0.01] * 6, [0.01] * 6]
+        self._delay = [[row[:] for row in rest] for _ in range(NEURAL_DELAY_TICKS)]
+
+    @staticmethod
+    def _mtu_length(i: int, phi_h: float, phi_k: float) -> float:
+        g, c = GEOMETRY[i], MUSCLES[i]
+        length = c.l_opt + c.l_slack
+        if g.r_hip:
+            length += HIP_SIGN[i] * g.rho_hip * g.r_hip * (phi_h - g.ref_hip)
+        if g.r_knee:
+            length += KNEE_SIGN[i] * g.rho_knee * g.r_knee * (phi_k - g.ref_knee)
+        return length
+
+    # ------------------------------------------------------------------------------------------ tick
+
+    def control(self, t: float, q: list[float], qd: list[float], foot_loads: tuple[float, float],
+                ground_z: float) -> tuple[list[float], bool]:
+        """One tick (the reactive controller's signature): motor torques (a0, b0, a1, b1) and whether a leg
+        touched down on this tick."""
+        g = self.g
+        w = self.weight
+        touchdown = False
+        for leg in (0, 1):
+            load = foot_loads[leg]
+            if self.in_contact[leg]:
+                if load <= LIFTOFF_LOAD * w and leg != self.stance:
+                    self.in_contact[leg] = False
+                    self.swing_start[leg] = t
+                    self.late_swing[leg] = False
+                    self.fast_swing[leg] = False
+            elif load > TOUCHDOWN_LOAD * w and t - self.swing_start[leg] > MIN_SWING_TIME:
+                self.in_contact[leg] = True
+                self.stance = leg
+                touchdown = True
+
+        th, thd = q[2], qd[2]
+        xc_rate = qd[0] + self.com_offset * math.cos(th) * thd
+        geo = [_leg_geometry(q, qd, leg) for leg in (0, 1)]
+        # The stance foot's horizontal distance behind the CoM (foot placement's d).
+        st = self.stance
+        _, _, _, _, alpha_st, _, len_st = geo[st]
+        d = len_st * math.cos(alpha_st) * -1.0 + self.com_offset * math.sin(th)
+        alpha_t = g.alpha0 + g.alpha_cd * d + g.alpha_cv * (xc_rate - self.target_speed)
+        shares = [min(max(foot_loads[leg] / w, 0.0), 1.0) for leg in (0, 1)]
+        double = self.in_contact[0] and self.in_contact[1]
+
+        new_stim: list[list[float]] = [[0.0] * 6, [0.0] * 6]
+        for leg in (0, 1):
+            other = 1 - leg
+            phi_h, phi_k, _dphi_h, dphi_k, alpha, dalpha, length = geo[leg]
+            s = new_stim[leg]
+            if self.in_contact[leg]:
+                share = shares[leg]
+                s[:] = g.st_pres
+                # M1: compliant leg, VAS positive force feedback (the delay is the stimulation's)
+                s[VAS] += g.st_fgain_vas * self.muscles[leg][VAS].force
+                # M2: no hyperextension
+                if phi_k > g.st_phik0 and dphi_k > 0.0:
+                    s[VAS] -= g.st_phikgain_vas * (phi_k - g.st_phik0)
+                    s[BFSH] += g.st_phikgain_bfsh * (phi_k - g.st_phik0)
+                # M3: trunk balance (lean forward positive)
+                lean = th - g.theta0
+                s[HFL] += max(-(g.st_gainth_hfl * lean + g.st_gaindth_hfl * thd), 0.0) * share
+                glu = max(g.st_gainth_glu * lean + g.st_gaindth_glu * thd, 0.0) * share
+                s[GLU] += glu
+                s[HAM] += g.st_sgain_glu_ham * glu
+                # M4: the swing leg's hip torque, compensated
+                if not self.in_contact[other]:
+                    so = self.stim[other]
+                    s[HFL] += g.st_sgain_cglu_hfl * so[GLU] + g.st_sgain_cham_hfl * so[HAM]
+                    s[GLU] += g.st_sgain_chfl_glu * so[HFL] + g.st_sgain_crf_glu * so[RF]
+                # Transition: the other leg has touched down after this one
+                if double and self.stance == other:
+                    fade = max(1.0 - g.tr_st_sup * shares[other], 0.0)
+                    s[VAS] *= fade
+                    s[GLU] *= fade
+                    s[HAM] *= fade
+                    s[HFL] += g.tr_sw * 0.5 * shares[other]
+                    s[BFSH] += g.tr_sw * 0.5 * shares[other]
+            else:
+                s[:] = g.sw_pres
+                err = alpha - alpha_t  # > 0: the leg is still behind its target
+                if dalpha < g.sw_da_del:
+                    self.fast_swing[leg] = True
+                if err < g.sw_a_del or (self.fast_swing[leg] and dalpha > g.sw_da_del):
+                    self.late_swing[leg] = True
+                # swing hip
+                s[HFL] += max(g.sw_alpgain_hfl * err + g.sw_dalpgain_hfl * dalpha, 0.0)
+                s[GLU] += max(-g.sw_alpgain_glu * err - g.sw_dalpgain_glu * dalpha, 0.0)
+                if not self.late_swing[leg]:
+                    # knee i: flex while the leg is long and swinging forward
+                    if length > g.l_clr * len_st:
+                        s[BFSH] += g.sw_dalpgain_bfsh * max(-dalpha, 0.0)
+                    # knee ii: damp the knee
+                    s[RF] += g.sw_dphikgain_rf * max(-dphi_k, 0.0)
+                    s[BFSH] += g.sw_dphikgain_bfsh * max(dphi_k, 0.0)
+                    s[VAS] += g.sw_sgain_rf_vas * max(s[RF] - g.sw_srf_thr, 0.0)
+                else:
+                    # knee iii: brake the leg past its target
+                    s[HAM] += g.sw_alpgain_ham * max(-err, 0.0)
+                    s[BFSH] += g.sw_sgain_ham_bfsh * max(s[HAM] - g.sw_sham_thr, 0.0)
+                    # stance preparation: hold the hip where the leg meets alpha_t, extend the knee
+                    # (with the knee's bend and the trunk's pitch held, the hip's error is the leg's, err)
+                    s[HFL] += g.sw_phihgain_hfl * max(err, 0.0)
+                    s[GLU] += g.sw_phihgain_glu * max(-err, 0.0)
+                    s[VAS] += g.sw_phikgain_vas * max(g.sw_phik0 - phi_k, 0.0)
+        self.stim = new_stim
+        self._delay.append(new_stim)
+        delayed = self._delay.pop(0)
+
+        torques = [0.0, 0.0, 0.0, 0.0]
+        dt = self.dt
+        for leg in (0, 1):
+            phi_h, phi_k = geo[leg][0], geo[leg][1]
+            tau_h = tau_k = 0.0
+            muscles = self.muscles[leg]
+            stim = delayed[leg]
+            for i in range(6):
+                f = muscles[i].step(stim[i], self._mtu_length(i, phi_h, phi_k), dt)
+                gm = GEOMETRY[i]
+                tau_h += HIP_SIGN[i] * gm.r_hip * f
+                tau_k += KNEE_SIGN[i] * gm.r_knee * f
+            torques[2 * leg], torques[2 * leg + 1] = motor_torques(tau_h, tau_k)
+        return torques, touchdown
+
+
+def motor_torques(tau_hip: float, tau_knee: float) -> tuple[float, float]:
+    """Motor a's and b's torques for a virtual hip torque (flexing: raising h = m_b) and knee torque
+    (flexing: raising m_b - m_a), by virtual work."""
+    return -tau_knee, tau_hip + tau_knee
