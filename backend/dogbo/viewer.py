@@ -36,6 +36,7 @@ class ReplayViewer:
         self.label = ""
         gui = self.server.gui
         self.title = gui.add_markdown("No trial loaded.")
+        self.phase = gui.add_markdown("")  # VNMC runs: which controller drives the frame shown
         self.playing = gui.add_checkbox("Play", initial_value=False)
         self.frame = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0)
         self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1")
@@ -54,12 +55,25 @@ class ReplayViewer:
             self.trajectory, self.label = trajectory, label
             n = len(trajectory.frames)
             self.frame.max = max(1, n - 1)
-            self.frame.value = 0  # runs show_frame(0)
+            self.frame.value = 0  # runs show_frame(0) when the value changes; when it does not, the call below
+            self.show_frame(0)
             self.title.content = f"**{label}**: {n} frames at {trajectory.hz:g} Hz"
+            if trajectory.switch_time is not None:
+                self.title.content += (f"; the reactive start-up hands over to the VNMC at "
+                                       f"{trajectory.switch_time:.2f} s (frame {self.switch_frame})")
             xs = [f[trajectory.columns.index("x")] for f in trajectory.frames]
             x0, x1 = (min(xs) - 1.0, max(xs) + 1.0) if xs else (-1.0, 1.0)
             self.server.scene.add_line_segments("/boom_path", points=np.array([[[x0, 0.0, 0.002], [x1, 0.0, 0.002]]]),
                                                 colors=(200, 120, 40), line_width=3.0)
+
+    @property
+    def switch_frame(self) -> int | None:
+        """The first frame the VNMC drives, for a VNMC run."""
+        traj = self.trajectory
+        if traj is None or traj.switch_time is None:
+            return None
+        t = traj.columns.index("t")
+        return next((i for i, f in enumerate(traj.frames) if f[t] >= traj.switch_time), len(traj.frames))
 
     def config(self, index: int) -> np.ndarray:
         """The joint configuration of frame ``index``, in the URDF's actuated-joint order."""
@@ -76,6 +90,9 @@ class ReplayViewer:
             cfg = self.config(index)
             self.robot.update_cfg(cfg)
             self.shown = index
+            switch = self.switch_frame
+            self.phase.content = "" if switch is None else (
+                "Controller: **reactive start-up**" if index < switch else "Controller: **VNMC**")
             return cfg
 
     def _play_loop(self) -> None:

@@ -32,6 +32,7 @@ class Trajectory(BaseModel):
     hz: float
     columns: tuple[str, ...] = ("t", "x", "z", "pitch", "hip_0", "knee_0", "hip_1", "knee_1")
     frames: list[list[float]]
+    switch_time: float | None = Field(None, description="VNMC: when it took over from the start-up controller (s)")
 
 
 class JobSpec(BaseModel):
@@ -138,7 +139,8 @@ def result_of(spec: JobSpec, run: RunLog) -> JobResult:
         log, spec, fell=run.fell, torque_sq_integral=run.torque_sq_integral,
         torque_abs_integral=run.torque_abs_integral, end_reason=run.fall_reason or run.end_reason,
     )
-    trajectory = Trajectory(hz=run.frames_hz, frames=run.frames) if run.frames_hz else None
+    trajectory = (Trajectory(hz=run.frames_hz, frames=run.frames, switch_time=run.switch_time)
+                  if run.frames_hz else None)
     return JobResult(spec=spec, record=record, dog=dog, costs=cost, trajectory=trajectory,
                      log=log if spec.keep_log else None)
 

@@ -80,6 +80,12 @@ GEOMETRY: tuple[MuscleGeometry, ...] = (
 # +1: the muscle flexes the joint (shortens as the joint angle phi falls), -1 extends it.
 HIP_SIGN = (1.0, -1.0, -1.0, 1.0, 0.0, 0.0)
 KNEE_SIGN = (0.0, 0.0, 1.0, -1.0, -1.0, 1.0)
+# Per muscle, precomputed for the tick: the unit's length is base + kh (phi_H - ref_h) + kk (phi_K - ref_k)
+# (the rest length lopt + l_slack at the reference angles), and its force's torque arms at hip and knee.
+_LENGTH_TERMS = tuple((c.l_opt + c.l_slack, HIP_SIGN[i] * g.rho_hip * g.r_hip, g.ref_hip,
+                       KNEE_SIGN[i] * g.rho_knee * g.r_knee, g.ref_knee)
+                      for i, (c, g) in enumerate(zip(MUSCLES, GEOMETRY, strict=True)))
+_TORQUE_ARMS = tuple((HIP_SIGN[i] * g.r_hip, KNEE_SIGN[i] * g.r_knee) for i, g in enumerate(GEOMETRY))
 
 
 @dataclass(frozen=True)
@@ -250,12 +256,12 @@ class VnmcController:
 
     @staticmethod
     def _mtu_length(i: int, phi_h: float, phi_k: float) -> float:
-        g, c = GEOMETRY[i], MUSCLES[i]
-        length = c.l_opt + c.l_slack
-        if g.r_hip:
-            length += HIP_SIGN[i] * g.rho_hip * g.r_hip * (phi_h - g.ref_hip)
-        if g.r_knee:
-            length += KNEE_SIGN[i] * g.rho_knee * g.r_knee * (phi_k - g.ref_knee)
+        base, kh, ref_h, kk, ref_k = _LENGTH_TERMS[i]
+        length = base
+        if kh:
+            length += kh * (phi_h - ref_h)
+        if kk:
+            length += kk * (phi_k - ref_k)
         return length
 
     # ------------------------------------------------------------------------------------------ tick
@@ -360,13 +366,17 @@ class VnmcController:
         for leg in (0, 1):
             phi_h, phi_k = geo[leg][0], geo[leg][1]
             tau_h = tau_k = 0.0
-            muscles = self.muscles[leg]
             stim = delayed[leg]
-            for i in range(6):
-                f = muscles[i].step(stim[i], self._mtu_length(i, phi_h, phi_k), dt)
-                gm = GEOMETRY[i]
-                tau_h += HIP_SIGN[i] * gm.r_hip * f
-                tau_k += KNEE_SIGN[i] * gm.r_knee * f
+            for muscle, s_i, (base, kh, ref_h, kk, ref_k), (th_i, tk_i) in zip(
+                    self.muscles[leg], stim, _LENGTH_TERMS, _TORQUE_ARMS, strict=True):
+                length = base
+                if kh:
+                    length += kh * (phi_h - ref_h)
+                if kk:
+                    length += kk * (phi_k - ref_k)
+                f = muscle.step(s_i, length, dt)
+                tau_h += th_i * f
+                tau_k += tk_i * f
             torques[2 * leg], torques[2 * leg + 1] = motor_torques(tau_h, tau_k)
         return torques, touchdown
 

@@ -91,3 +91,20 @@ def test_a_stand_in_run_replays_in_the_view(server, ready_study):
         r = httpx.post(f"{server.url}/api/v1/trials/{trial.id}/viewer?source=robot", headers=headers)
     assert r.status_code == 200, r.text
     assert httpx.get(r.json()["url"], timeout=10).status_code == 200
+
+
+def test_a_vnmc_replay_shows_the_switch(viewer):
+    spec = JobSpec(space="vnmc50", params=[1.0] * 50, profile="0.5", seconds=1.0, trajectory_hz=50)
+    traj = evaluate(spec).trajectory
+    assert traj.switch_time is not None and traj.frames[-1][0] > traj.switch_time
+    viewer.load("vnmc preview", traj)
+    switch = viewer.switch_frame
+    assert 0 < switch < len(traj.frames) and traj.frames[switch][0] >= traj.switch_time > traj.frames[switch - 1][0]
+    assert f"VNMC at {traj.switch_time:.2f} s" in viewer.title.content
+    viewer.show_frame(switch - 1)
+    assert "reactive start-up" in viewer.phase.content
+    viewer.show_frame(switch)
+    assert "VNMC" in viewer.phase.content
+    # a reactive run has no switch
+    viewer.load("5-D", evaluate(JobSpec(space="raibert5d", profile="0.5", seconds=1.0, trajectory_hz=50)).trajectory)
+    assert viewer.switch_frame is None and viewer.phase.content == ""
