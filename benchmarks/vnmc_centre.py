@@ -9,10 +9,10 @@ around it walked. So, in two stages:
 1. **A walker.** CMA-ES over the log of the 50 multipliers (from all 1, step 0.3 in log units: a factor
    of about 1.35) on the nominal model's 7 s run at 0.5 m/s after the start-up, minimizing the cost of
    eq. 2 (a fall costs 100 minus its distance). Cached in ``benchmarks/results/vnmc_walker.json``.
-2. **The centre** on the way from all 1 to that walker: centre(lam) = walker^lam (a geometric path).
-   For each lam the script reports how many steps the centre takes and what share of random points in
-   its box walk 7 s; the smallest lam whose box holds about 4% walkers, and whose centre still falls, is
-   printed as the ``CENTRE`` to paste.
+2. **The centre** on the line through all 1 and that walker: centre(lam) = walker^lam (a geometric
+   path; lam < 0 leads away from the walker). For each lam the script reports how many steps the centre
+   takes and what share of random points in its box walk 7 s; of the centres that fall, the one whose box
+   holds closest to 4% walkers is printed as the ``CENTRE`` to paste.
 """
 
 from __future__ import annotations
@@ -69,13 +69,14 @@ def find_walker(generations: int, workers: int, seed: int) -> list[float]:
     return best[1]
 
 
-def box_share(centre: np.ndarray, points: int, workers: int, seed: int) -> tuple[float, int]:
-    """Share of uniform random points of the box [0.75, 1.25] x centre that walk 7 s; the centre's steps."""
+def box_share(centre: np.ndarray, points: int, workers: int, seed: int) -> tuple[float, int, bool]:
+    """Share of uniform random points of the box [0.75, 1.25] x centre that walk 7 s; the centre's steps
+    and whether it fell."""
     rng = np.random.default_rng(seed)
     ps = [list(centre * rng.uniform(0.75, 1.25, len(centre))) for _ in range(points)]
     with ProcessPoolExecutor(workers) as pool:
         results = list(pool.map(run, [list(centre), *ps]))
-    return float(np.mean([not f for _, f, _ in results[1:]])), results[0][2]
+    return float(np.mean([not f for _, f, _ in results[1:]])), results[0][2], results[0][1]
 
 
 def main() -> None:
@@ -84,19 +85,22 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--box-points", type=int, default=200)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--lams", default="-0.3,-0.2,-0.1,0,0.1,0.2,0.3")
     args = parser.parse_args()
     walker = np.asarray(find_walker(args.generations, args.workers, args.seed))
     cost, fell, steps = run(list(walker))
     print(f"walker: cost {cost:.2f}, fell {fell}, {steps} steps")
-    chosen = None
-    for lam in np.linspace(0.0, 1.0, 11):
+    candidates = []
+    for lam in (float(v) for v in args.lams.split(",")):
         centre = walker**lam
-        share, centre_steps = box_share(centre, args.box_points, args.workers, args.seed)
-        print(f"lam {lam:.1f}: centre takes {centre_steps} steps; {share:.1%} of the box walks")
-        if chosen is None and share >= 0.03:
-            chosen = centre
-    if chosen is not None:
-        print("CENTRE = (" + ", ".join(f"{v:.4g}" for v in chosen) + ")")
+        share, centre_steps, centre_fell = box_share(centre, args.box_points, args.workers, args.seed)
+        print(f"lam {lam:+.1f}: the centre {'falls after' if centre_fell else 'walks'} {centre_steps} steps; "
+              f"{share:.1%} of {args.box_points} random points in its box walk 7 s", flush=True)
+        if centre_fell:
+            candidates.append((abs(share - 0.04), lam, centre))
+    if candidates:
+        _, lam, centre = min(candidates, key=lambda c: c[0])
+        print(f"chosen: lam {lam:+.1f}\nCENTRE = (" + ", ".join(f"{v:.4g}" for v in centre) + ")")
 
 
 if __name__ == "__main__":
