@@ -16,13 +16,21 @@ the fibre from collapsing:
   which is integrated for l_ce.
 
 Units: lengths in metres, velocities of the CE in lopt per second (negative: shortening), forces in N.
-Constants: ``../shared/reference/atrias.md``. Plain ``math`` on floats: this runs 12 times a millisecond.
+Constants: ``../shared/reference/atrias.md``.
+
+Speed: the controller steps 12 muscles every millisecond, which in plain Python cost as much as the physics
+(about 26 us a tick). The curves and the bank's step are compiled with numba (``njit``, IEEE arithmetic, no
+fast-math; compiled once per machine and cached beside this file); called from Python, each function is
+the same function, so the tests check exactly what the simulator runs.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
 
 TAU = 0.01  # excitation-contraction time constant, s
 PRE_ACTIVATION = 0.01  # the lowest stimulation and activation
@@ -34,7 +42,7 @@ K_CURV = 5.0  # curvature of the concentric branch
 EPS_REF = 0.04  # tendon strain at Fmax
 # The concentric and eccentric branches meet at v = 0 with f_v = 1; the eccentric branch tends to
 # N + (N - 1) / (7.56 K) as v grows, so forces beyond just below that bound are clamped when inverting.
-NEWTON_ITERATIONS = 12  # at most, per tick, from the last tick's fibre velocity (Muscle says why)
+NEWTON_ITERATIONS = 12  # at most, per tick, from the last tick's fibre velocity (_step_one says why)
 FV_ECC_LIMIT = N_ECC + (N_ECC - 1.0) / (7.56 * K_CURV) - 1e-3
 
 
@@ -59,12 +67,14 @@ NAMES = tuple(m.name for m in MUSCLES)
 HFL, GLU, HAM, RF, VAS, BFSH = range(6)
 
 
+@njit(cache=True)
 def force_length(l_ce: float, l_opt: float) -> float:
     """f_l: 1 at the optimal length, 5% at lopt (1 +- w)."""
     x = abs((l_ce - l_opt) / (l_opt * WIDTH))
     return math.exp(C_FL * x * x * x)
 
 
+@njit(cache=True)
 def force_velocity(v: float) -> float:
     """f_v of the CE velocity v (lopt/s, negative shortening): 0 at vmax, 1 isometric, up to about N
     lengthening."""
@@ -73,6 +83,18 @@ def force_velocity(v: float) -> float:
             return 0.0
         return (VMAX - v) / (VMAX + K_CURV * v)
     return N_ECC + (N_ECC - 1.0) * (VMAX + v) / (7.56 * K_CURV * v - VMAX)
+
+
+@njit(cache=True)
+def force_velocity_slope(v: float) -> float:
+    """d f_v / d v (per lopt/s)."""
+    if v < 0.0:
+        if v <= VMAX:
+            return 0.0
+        d = VMAX + K_CURV * v
+        return -(1.0 + K_CURV) * VMAX / (d * d)
+    d = 7.56 * K_CURV * v - VMAX
+    return (N_ECC - 1.0) * (d - (VMAX + v) * 7.56 * K_CURV) / (d * d)
 
 
 def velocity_from_force(f_v: float) -> float:
@@ -94,19 +116,9 @@ def activation_closed_form(a0: float, stimulation: float, t: float) -> float:
     return stimulation + (a0 - stimulation) * math.exp(-t / TAU)
 
 
-def force_velocity_slope(v: float) -> float:
-    """d f_v / d v (per lopt/s)."""
-    if v < 0.0:
-        if v <= VMAX:
-            return 0.0
-        d = VMAX + K_CURV * v
-        return -(1.0 + K_CURV) * VMAX / (d * d)
-    d = 7.56 * K_CURV * v - VMAX
-    return (N_ECC - 1.0) * (d - (VMAX + v) * 7.56 * K_CURV) / (d * d)
-
-
-class Muscle:
-    """One muscle-tendon unit's state and its step.
+@njit(cache=True)
+def _step_one(state: np.ndarray, k: int, stimulation: float, l_mtu: float, dt: float, decay: float) -> float:
+    """One muscle (row k of the bank's state) over one tick; returns its tendon force.
 
     The fibre's velocity follows the tendon's force, a stiff system: at low activation its time constant
     (the force-velocity slope over the tendon's stiffness) falls below a millisecond, and explicit steps
@@ -118,64 +130,93 @@ class Muscle:
     the right falls), so the root is unique; at the velocity that slackens the tendon the residual is
     positive, which bounds the bracket from above.
     """
+    f_max, l_opt, l_slack = state[k, F_MAX], state[k, L_OPT], state[k, L_SLACK]
+    s = PRE_ACTIVATION if stimulation < PRE_ACTIVATION else (1.0 if stimulation > 1.0 else stimulation)
+    a = state[k, ACT] + (s - state[k, ACT]) * decay  # exact discretization of the activation ODE
+    state[k, ACT] = a
+    l_ce = state[k, L_CE]
+    ax = abs((l_ce - l_opt) / (l_opt * WIDTH))
+    active = a * f_max * max(math.exp(C_FL * ax * ax * ax), 1e-3)
+    span = l_opt * dt  # metres of fibre per (lopt/s) of velocity over the tick
+    pe_k = f_max / (l_opt * WIDTH) ** 2
+    se_k = f_max / (l_slack * EPS_REF) ** 2
+    v_slack = max((l_mtu - l_slack - l_ce) / span, VMAX)
+    lo, hi = VMAX, v_slack  # the root stays between them
+    v = min(max(state[k, VEL], lo), hi)
+    tol = 1e-4 * f_max
+    for _ in range(NEWTON_ITERATIONS):
+        l_new = l_ce + v * span
+        dx = l_new - l_opt
+        be = l_new - l_opt * (1.0 - WIDTH)
+        stretch = l_mtu - l_new - l_slack
+        # residual r(v) = CE + PE - BE - SE and its slope (every term rises with v)
+        r = active * force_velocity(v)
+        slope = active * force_velocity_slope(v)
+        if stretch > 0.0:
+            r -= se_k * stretch * stretch
+            slope += 2.0 * se_k * stretch * span
+        if dx > 0.0:
+            r += pe_k * dx * dx
+            slope += 2.0 * pe_k * dx * span
+        if be < 0.0:  # buffer: below lopt (1 - w) the fibre resists further shortening
+            r -= 4.0 * pe_k * be * be
+            slope -= 8.0 * pe_k * be * span
+        if abs(r) < tol:
+            break
+        if r > 0.0:
+            hi = v
+        else:
+            lo = v
+        step = v - r / slope if slope > 0.0 else lo - 1.0
+        v = step if lo < step < hi else 0.5 * (lo + hi)  # Newton inside the bracket, else bisection
+        if hi - lo < 1e-9:
+            break
+    state[k, VEL] = v
+    l_ce += v * span
+    state[k, L_CE] = l_ce
+    stretch = l_mtu - l_ce - l_slack
+    force = se_k * stretch * stretch if stretch > 0.0 else 0.0
+    state[k, FORCE] = force
+    return force
 
-    __slots__ = ("_decay", "a", "f_max", "force", "l_ce", "l_opt", "l_slack", "v")
 
-    def __init__(self, c: MuscleConstants, l_mtu: float, dt: float) -> None:
-        self.f_max, self.l_opt, self.l_slack = c.f_max, c.l_opt, c.l_slack
-        # Start at rest: the tendon at slack length (no force) unless the unit is shorter than that.
-        self.l_ce = max(l_mtu - c.l_slack, 0.5 * c.l_opt)
-        self.v = 0.0
-        self.a = PRE_ACTIVATION
-        self.force = 0.0
-        self._decay = 1.0 - math.exp(-dt / TAU)  # exact discretization of the activation ODE
+@njit(cache=True)
+def step_bank(state: np.ndarray, stimulation: np.ndarray, l_mtu: np.ndarray, dt: float, decay: float) -> None:
+    """Every muscle of the bank over one tick (forces into ``state[:, FORCE]``)."""
+    for k in range(state.shape[0]):
+        _step_one(state, k, stimulation[k], l_mtu[k], dt, decay)
 
-    def step(self, stimulation: float, l_mtu: float, dt: float) -> float:
-        """Advance one tick under ``stimulation`` at the unit's length ``l_mtu``; return the tendon force."""
-        s = PRE_ACTIVATION if stimulation < PRE_ACTIVATION else (1.0 if stimulation > 1.0 else stimulation)
-        self.a += (s - self.a) * self._decay
-        f_max, l_opt, l_slack = self.f_max, self.l_opt, self.l_slack
-        l_ce = self.l_ce
-        ax = abs((l_ce - l_opt) / (l_opt * WIDTH))
-        active = self.a * f_max * max(math.exp(C_FL * ax * ax * ax), 1e-3)
-        span = l_opt * dt  # metres of fibre per (lopt/s) of velocity over the tick
-        pe_k = f_max / (l_opt * WIDTH) ** 2
-        se_k = f_max / (l_slack * EPS_REF) ** 2
-        # The root lies at or below the velocity that would slacken the tendon (there the residual is >= 0):
-        # Newton's steps are kept inside [VMAX, v_slack].
-        v_slack = max((l_mtu - l_slack - l_ce) / span, VMAX)
-        lo, hi = VMAX, v_slack  # r(lo) <= 0 <= r(hi) once checked; the root is kept between them
-        v = min(max(self.v, lo), hi)
-        tol = 1e-4 * f_max
-        for _ in range(NEWTON_ITERATIONS):
-            l_new = l_ce + v * span
-            dx = l_new - l_opt
-            be = l_new - l_opt * (1.0 - WIDTH)
-            stretch = l_mtu - l_new - l_slack
-            # residual r(v) = CE + PE - BE - SE and its slope (every term rises with v)
-            r = active * force_velocity(v)
-            slope = active * force_velocity_slope(v)
-            if stretch > 0.0:
-                r -= se_k * stretch * stretch
-                slope += 2.0 * se_k * stretch * span
-            if dx > 0.0:
-                r += pe_k * dx * dx
-                slope += 2.0 * pe_k * dx * span
-            if be < 0.0:  # buffer: below lopt (1 - w) the fibre resists further shortening
-                r -= 4.0 * pe_k * be * be
-                slope -= 8.0 * pe_k * be * span
-            if abs(r) < tol:
-                break
-            if r > 0.0:
-                hi = v
-            else:
-                lo = v
-            step = v - r / slope if slope > 0.0 else lo - 1.0
-            v = step if lo < step < hi else 0.5 * (lo + hi)  # Newton inside the bracket, else bisection
-            if hi - lo < 1e-9:
-                break
-        self.v = v
-        self.l_ce = l_ce + v * span
-        stretch = l_mtu - self.l_ce - l_slack
-        self.force = se_k * stretch * stretch if stretch > 0.0 else 0.0
-        return self.force
+
+# Columns of a bank's state: constants, then activation, fibre length and velocity, and tendon force.
+F_MAX, L_OPT, L_SLACK, ACT, L_CE, VEL, FORCE = range(7)
+
+
+class MuscleBank:
+    """The state of several muscle-tendon units (one row each), stepped together."""
+
+    def __init__(self, constants: tuple[MuscleConstants, ...] | list[MuscleConstants], l_mtu: list[float],
+                 dt: float) -> None:
+        self.dt = dt
+        self.decay = 1.0 - math.exp(-dt / TAU)
+        self.state = np.zeros((len(constants), 7))
+        for k, (c, length) in enumerate(zip(constants, l_mtu, strict=True)):
+            # At rest: the tendon at slack length (no force) unless the unit is shorter than that.
+            self.state[k, :4] = (c.f_max, c.l_opt, c.l_slack, PRE_ACTIVATION)
+            self.state[k, L_CE] = max(length - c.l_slack, 0.5 * c.l_opt)
+
+    def step(self, stimulation: np.ndarray, l_mtu: np.ndarray) -> np.ndarray:
+        """Advance one tick; the tendon forces (a view of the state)."""
+        step_bank(self.state, stimulation, l_mtu, self.dt, self.decay)
+        return self.state[:, FORCE]
+
+    @property
+    def activation(self) -> np.ndarray:
+        return self.state[:, ACT]
+
+    @property
+    def fibre_length(self) -> np.ndarray:
+        return self.state[:, L_CE]
+
+    @property
+    def force(self) -> np.ndarray:
+        return self.state[:, FORCE]

@@ -45,7 +45,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from dogbo_sim.muscles import BFSH, GLU, HAM, HFL, MUSCLES, RF, VAS, Muscle
+import numpy as np
+from numba import njit
+
+from dogbo_sim.muscles import BFSH, FORCE, GLU, HAM, HFL, MUSCLES, RF, VAS, MuscleBank, _step_one
 from dogbo_sim.robot_model import GRAVITY, SEGMENT_LENGTH, RobotParams
 
 NEURAL_DELAY_TICKS = 5  # one 5 ms delay at 1 kHz
@@ -82,10 +85,44 @@ HIP_SIGN = (1.0, -1.0, -1.0, 1.0, 0.0, 0.0)
 KNEE_SIGN = (0.0, 0.0, 1.0, -1.0, -1.0, 1.0)
 # Per muscle, precomputed for the tick: the unit's length is base + kh (phi_H - ref_h) + kk (phi_K - ref_k)
 # (the rest length lopt + l_slack at the reference angles), and its force's torque arms at hip and knee.
-_LENGTH_TERMS = tuple((c.l_opt + c.l_slack, HIP_SIGN[i] * g.rho_hip * g.r_hip, g.ref_hip,
-                       KNEE_SIGN[i] * g.rho_knee * g.r_knee, g.ref_knee)
-                      for i, (c, g) in enumerate(zip(MUSCLES, GEOMETRY, strict=True)))
-_TORQUE_ARMS = tuple((HIP_SIGN[i] * g.r_hip, KNEE_SIGN[i] * g.r_knee) for i, g in enumerate(GEOMETRY))
+_LENGTH_TERMS = np.array([(c.l_opt + c.l_slack, HIP_SIGN[i] * g.rho_hip * g.r_hip, g.ref_hip,
+                            KNEE_SIGN[i] * g.rho_knee * g.r_knee, g.ref_knee)
+                           for i, (c, g) in enumerate(zip(MUSCLES, GEOMETRY, strict=True))])
+_TORQUE_ARMS = np.array([(HIP_SIGN[i] * g.r_hip, KNEE_SIGN[i] * g.r_knee) for i, g in enumerate(GEOMETRY)])
+
+
+@njit(cache=True)
+def mtu_length(terms: np.ndarray, i: int, phi_h: float, phi_k: float) -> float:
+    """Muscle i's unit length at the virtual hip and knee angles."""
+    length = terms[i, 0]
+    if terms[i, 1] != 0.0:
+        length += terms[i, 1] * (phi_h - terms[i, 2])
+    if terms[i, 3] != 0.0:
+        length += terms[i, 3] * (phi_k - terms[i, 4])
+    return length
+
+
+@njit(cache=True)
+def motor_torques(tau_hip: float, tau_knee: float) -> tuple[float, float]:
+    """Motor a's and b's torques for a virtual hip torque (flexing: raising h = m_b) and knee torque
+    (flexing: raising m_b - m_a), by virtual work."""
+    return -tau_knee, tau_hip + tau_knee
+
+
+@njit(cache=True)
+def _muscle_tick(state: np.ndarray, stim: np.ndarray, phis: np.ndarray, terms: np.ndarray, arms: np.ndarray,
+                 dt: float, decay: float, out: np.ndarray) -> None:
+    """Both legs' twelve muscles (rows 6 leg + i) over one tick, and the motor torques they make."""
+    for leg in range(2):
+        phi_h, phi_k = phis[2 * leg], phis[2 * leg + 1]
+        tau_h = 0.0
+        tau_k = 0.0
+        for i in range(6):
+            k = 6 * leg + i
+            f = _step_one(state, k, stim[k], mtu_length(terms, i, phi_h, phi_k), dt, decay)
+            tau_h += arms[i, 0] * f
+            tau_k += arms[i, 1] * f
+        out[2 * leg], out[2 * leg + 1] = motor_torques(tau_h, tau_k)
 
 
 @dataclass(frozen=True)
@@ -230,7 +267,7 @@ class VnmcController:
         self.com_offset = nominal.com_above_hip
         self.stance = 1
         self.target_speed = 0.0
-        self.muscles: list[list[Muscle]] = []
+        self.muscles: MuscleBank | None = None  # rows 6 leg + muscle
         self.in_contact = [False, False]
         self.swing_start = [0.0, 0.0]
         self.late_swing = [False, False]
@@ -246,23 +283,14 @@ class VnmcController:
         self.stance = stance
         self.in_contact = [leg == stance for leg in (0, 1)]
         self.swing_start = [t, t]
-        self.muscles = []
+        lengths = []
         for leg in (0, 1):
             phi_h, phi_k, *_ = _leg_geometry(q, qd, leg)
-            self.muscles.append([Muscle(c, self._mtu_length(i, phi_h, phi_k), self.dt)
-                                 for i, c in enumerate(MUSCLES)])
+            lengths += [mtu_length(_LENGTH_TERMS, i, phi_h, phi_k) for i in range(6)]
+        self.muscles = MuscleBank(MUSCLES * 2, lengths, self.dt)
+        self._torques = np.zeros(4)
         rest = [[0.01] * 6, [0.01] * 6]
         self._delay = [[row[:] for row in rest] for _ in range(NEURAL_DELAY_TICKS)]
-
-    @staticmethod
-    def _mtu_length(i: int, phi_h: float, phi_k: float) -> float:
-        base, kh, ref_h, kk, ref_k = _LENGTH_TERMS[i]
-        length = base
-        if kh:
-            length += kh * (phi_h - ref_h)
-        if kk:
-            length += kk * (phi_k - ref_k)
-        return length
 
     # ------------------------------------------------------------------------------------------ tick
 
@@ -300,13 +328,13 @@ class VnmcController:
         new_stim: list[list[float]] = [[0.0] * 6, [0.0] * 6]
         for leg in (0, 1):
             other = 1 - leg
-            phi_h, phi_k, _dphi_h, dphi_k, alpha, dalpha, length = geo[leg]
+            _, phi_k, _, dphi_k, alpha, dalpha, length = geo[leg]
             s = new_stim[leg]
             if self.in_contact[leg]:
                 share = shares[leg]
                 s[:] = g.st_pres
                 # M1: compliant leg, VAS positive force feedback (the delay is the stimulation's)
-                s[VAS] += g.st_fgain_vas * self.muscles[leg][VAS].force
+                s[VAS] += g.st_fgain_vas * float(self.muscles.state[6 * leg + VAS, FORCE])
                 # M2: no hyperextension
                 if phi_k > g.st_phik0 and dphi_k > 0.0:
                     s[VAS] -= g.st_phikgain_vas * (phi_k - g.st_phik0)
@@ -361,27 +389,9 @@ class VnmcController:
         self._delay.append(new_stim)
         delayed = self._delay.pop(0)
 
-        torques = [0.0, 0.0, 0.0, 0.0]
-        dt = self.dt
-        for leg in (0, 1):
-            phi_h, phi_k = geo[leg][0], geo[leg][1]
-            tau_h = tau_k = 0.0
-            stim = delayed[leg]
-            for muscle, s_i, (base, kh, ref_h, kk, ref_k), (th_i, tk_i) in zip(
-                    self.muscles[leg], stim, _LENGTH_TERMS, _TORQUE_ARMS, strict=True):
-                length = base
-                if kh:
-                    length += kh * (phi_h - ref_h)
-                if kk:
-                    length += kk * (phi_k - ref_k)
-                f = muscle.step(s_i, length, dt)
-                tau_h += th_i * f
-                tau_k += tk_i * f
-            torques[2 * leg], torques[2 * leg + 1] = motor_torques(tau_h, tau_k)
-        return torques, touchdown
+        bank = self.muscles
+        angles = np.array((geo[0][0], geo[0][1], geo[1][0], geo[1][1]))
+        _muscle_tick(bank.state, np.array(delayed[0] + delayed[1]), angles, _LENGTH_TERMS, _TORQUE_ARMS, self.dt,
+                     bank.decay, self._torques)
+        return self._torques.tolist(), touchdown
 
-
-def motor_torques(tau_hip: float, tau_knee: float) -> tuple[float, float]:
-    """Motor a's and b's torques for a virtual hip torque (flexing: raising h = m_b) and knee torque
-    (flexing: raising m_b - m_a), by virtual work."""
-    return -tau_knee, tau_hip + tau_knee

@@ -48,45 +48,49 @@ def test_tendon_force_is_fmax_at_the_reference_strain_and_zero_when_slack():
     assert m.tendon_force(0.2, 0.23, 6000.0) == 0.0
 
 
+def _bank(c: m.MuscleConstants, dt: float = 0.001) -> m.MuscleBank:
+    return m.MuscleBank([c], [c.l_opt + c.l_slack], dt)
+
+
 def test_activation_follows_its_closed_form():
     vas = m.MUSCLES[m.VAS]
-    dt = 0.001
-    muscle = m.Muscle(vas, vas.l_opt + vas.l_slack, dt)
-    a0 = muscle.a
+    bank = _bank(vas)
+    rest = np.array([vas.l_opt + vas.l_slack])
+    a0 = float(bank.activation[0])
     for n in range(1, 60):
-        muscle.step(0.7, vas.l_opt + vas.l_slack, dt)
-        assert muscle.a == pytest.approx(m.activation_closed_form(a0, 0.7, n * dt), rel=1e-12)
-    # and falls back the same way
-    a1, start = muscle.a, 59
+        bank.step(np.array([0.7]), rest)
+        assert bank.activation[0] == pytest.approx(m.activation_closed_form(a0, 0.7, n * 0.001), rel=1e-12)
+    # and falls back the same way, a stimulation of 0 clipped to the pre-activation
+    a1 = float(bank.activation[0])
     for n in range(1, 30):
-        muscle.step(0.0, vas.l_opt + vas.l_slack, dt)  # clipped to the pre-activation
-        assert muscle.a == pytest.approx(m.activation_closed_form(a1, m.PRE_ACTIVATION, n * dt), rel=1e-12)
-    assert start == 59
+        bank.step(np.array([0.0]), rest)
+        assert bank.activation[0] == pytest.approx(m.activation_closed_form(a1, m.PRE_ACTIVATION, n * 0.001),
+                                                   rel=1e-12)
 
 
 def test_full_activation_at_the_reference_length_settles_at_fmax():
     """Isometric at lopt + l_slack (1 + eps_ref): the steady state has the fibre at lopt (f_l = 1, v = 0)
     and the tendon at its reference strain, so the force is Fmax."""
-    for c in m.MUSCLES:
-        muscle = m.Muscle(c, c.l_opt + c.l_slack, 0.001)
-        length = c.l_opt + c.l_slack * (1 + m.EPS_REF)
-        for _ in range(600):
-            force = muscle.step(1.0, length, 0.001)
-        assert force == pytest.approx(c.f_max, rel=0.01), c.name
-        assert muscle.l_ce == pytest.approx(c.l_opt, rel=0.01)
+    bank = m.MuscleBank(m.MUSCLES, [c.l_opt + c.l_slack for c in m.MUSCLES], 0.001)
+    lengths = np.array([c.l_opt + c.l_slack * (1 + m.EPS_REF) for c in m.MUSCLES])
+    for _ in range(600):
+        forces = bank.step(np.ones(6), lengths)
+    for k, c in enumerate(m.MUSCLES):
+        assert forces[k] == pytest.approx(c.f_max, rel=0.01), c.name
+        assert bank.fibre_length[k] == pytest.approx(c.l_opt, rel=0.01), c.name
 
 
 def _stretch_run(c: m.MuscleConstants, substeps: int) -> np.ndarray:
     """Force over 1 s: the unit stretched +-3 cm at 2 Hz, stimulated 0.8 from 0.2 to 0.5 s."""
     dt = 0.001 / substeps
     l0 = c.l_opt + c.l_slack
-    muscle = m.Muscle(c, l0, dt)
+    bank = _bank(c, dt)
     out = []
     for i in range(1000):
+        stim = np.array([0.8 if 0.2 < i * 0.001 < 0.5 else 0.01])
         for k in range(substeps):
-            t = i * 0.001 + k * dt
-            force = muscle.step(0.8 if 0.2 < i * 0.001 < 0.5 else 0.01, l0 + 0.03 * math.sin(4 * math.pi * t), dt)
-        out.append(force)
+            bank.step(stim, np.array([l0 + 0.03 * math.sin(4 * math.pi * (i * 0.001 + k * dt))]))
+        out.append(float(bank.force[0]))
     return np.array(out)
 
 
