@@ -11,6 +11,10 @@ and warm (the space's hand-tuned defaults as trial 1).
 (c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box: Optuna's TPE and GP
     samplers, BoTorch's SE GP with log-EI optimized continuously, and Ax's default generation strategy.
     Warm: the defaults enqueued (Optuna), attached (Ax) or given as the first point (BoTorch).
+(d) 50-D VNMC (paper section V-D): a table of 7 s after the switch at 0.5 m/s; each run a stand-in robot
+    perturbed as in (a) whose start-up also starts from a perturbed state (hip height, pitch, forward
+    speed), so that its state at the switch varies (the paper's robustness check); 30 s at 0.5 m/s after
+    the switch, cost eq. 2. Methods on the grid, and Optuna TPE over the box.
 
 For every method: walking by 1, 3, 5, 10, 20 trials (Wilson 95% CIs), the median best cost over all runs
 at 5, 10 and 20 trials (a run that never walked counts with its best fall; bootstrap 95% CIs), and the
@@ -48,7 +52,7 @@ from dogbo_sim.grid_chunk import grid_row, run_grid_chunk
 from dogbo_sim.landscape import sobol_points
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS, NeighbourhoodJob, search
 from dogbo_sim.spaces import get_space
-from dogbo_sim.variants import ModelVariant
+from dogbo_sim.variants import InitialOffsets, ModelVariant
 from tqdm import tqdm
 
 HERE = Path(__file__).resolve().parent
@@ -65,6 +69,7 @@ EXPERIMENTS = {
     "a": ("raibert9d", 5.0, "speed-up-down", 30.0, GRID_METHODS, 1000),
     "b": ("raibert5d", 3.5, "paper5d", 30.0, GRID_METHODS, 2000),
     "c": ("raibert9d", 5.0, "speed-up-down", 30.0, PEERS, 1000),
+    "d": ("vnmc50", 7.0, "0.5", 30.0, (*GRID_METHODS, "optuna_tpe"), 3000),
 }
 CHUNK = 128
 WALK_MARKS = (1, 3, 5, 10, 20)
@@ -103,9 +108,12 @@ class Objective:
 
     def __init__(self, exp: str, run: int, space: str, profile: str, seconds: float, grid_seconds: float,
                  variant_seed: int | None) -> None:
-        """``variant_seed`` None: the nominal model instead of a perturbed robot."""
+        """``variant_seed`` None: the nominal model instead of a perturbed robot. For (d) the robot's start also
+        varies (``start_offsets``)."""
         self.space, self.profile, self.seconds, self.grid_seconds = space, profile, seconds, grid_seconds
         self.variant = ModelVariant() if variant_seed is None else ModelVariant.perturbed(variant_seed)
+        if exp == "d" and variant_seed is not None:
+            self.variant = self.variant.model_copy(update={"initial": start_offsets(variant_seed)})
         self.path = RESULTS / f"exp_{exp}" / f"run_{run:03d}.jsonl"
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.cache: dict[str, dict] = {}
@@ -127,6 +135,14 @@ class Objective:
                 f.write(json.dumps(row) + "\n")
             self.cache[key] = row
         return self.cache[key]
+
+
+def start_offsets(seed: int) -> InitialOffsets:
+    """(d)'s robots start their start-up from a perturbed state, so that the state at the VNMC's switch varies:
+    hip height +-2 cm, pitch +-0.05 rad, forward speed +-0.1 m/s (uniform)."""
+    rng = np.random.default_rng([seed, 1])
+    h, p, v = rng.uniform(-1.0, 1.0, 3)
+    return InitialOffsets(hip_height=0.02 * float(h), pitch=0.05 * float(p), forward_speed=0.1 * float(v))
 
 
 @cache
@@ -409,6 +425,7 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--grid-9d", type=int, default=100000)
     parser.add_argument("--grid-5d", type=int, default=20000)
+    parser.add_argument("--grid-50d", type=int, default=10000)
     parser.add_argument("--only", default="a,b,c")
     parser.add_argument("--starts", default="cold,warm")
     parser.add_argument("--methods", default=",".join(GRID_METHODS + PEERS))
@@ -423,8 +440,8 @@ def main() -> None:
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     warm_methods = tuple(m.strip() for m in (args.warm_methods or args.methods).split(",") if m.strip())
-    runs = {"a": args.runs, "b": args.runs_b or args.runs, "c": args.runs_c or args.runs}
-    sizes = {"raibert9d": args.grid_9d, "raibert5d": args.grid_5d}
+    runs = {"a": args.runs, "b": args.runs_b or args.runs, "c": args.runs_c or args.runs, "d": args.runs}
+    sizes = {"raibert9d": args.grid_9d, "raibert5d": args.grid_5d, "vnmc50": args.grid_50d}
     grid_paths: dict[str, str] = {}
     for exp in wanted:
         space, grid_seconds, *_ = EXPERIMENTS[exp]
@@ -459,13 +476,17 @@ def main() -> None:
               + " | ".join(f"median best cost at {t} (95% CI)" for t in cost_cols) + " | mean best walking cost"
               + " | falls a run (mean)" + (" | median best at 20 / defaults' cost |" if ratio else " |") + "\n"
               + "|---" * (3 + len(walk_cols) + len(cost_cols) + 2 + int(ratio)) + "|")
-    sizes_flag = {"a": f" --grid-9d {args.grid_9d}", "b": f" --grid-5d {args.grid_5d}", "c": ""}
+    sizes_flag = {"a": f" --grid-9d {args.grid_9d}", "b": f" --grid-5d {args.grid_5d}", "c": "",
+                  "d": f" --grid-50d {args.grid_50d}"}
     titles = {"a": f"(a) 9-D: DoG table of {args.grid_9d:,} points on the nominal model (5 s at 0.5 m/s); "
                    "speed-up-down profile (0.4, 0.6, 1.0, 0.6, 0.2 m/s, 15 steps each), 30 s, cost eq. 2. "
                    "Paper: DoG 96%, SE 56% walking after 20 trials",
               "b": f"(b) 5-D: table of {args.grid_5d:,} points (3.5 s at 0.5 m/s); the paper's 5-D profile; "
                    "a run stops at its first walking trial (the paper's figure)",
-              "c": "(c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box"}
+              "c": "(c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box",
+              "d": f"(d) 50-D VNMC: table of {args.grid_50d:,} points (7 s after the switch at 0.5 m/s, nominal "
+                   "model); robots perturbed as in (a), their start-up from a perturbed state; 30 s at 0.5 m/s "
+                   "after the switch, cost eq. 2. Paper: DoG walking in 100% of runs by 20 trials"}
     for exp in wanted:
         body = [f"**{titles[exp]}**", "",
                 f"Command: `python benchmarks/bo_experiments.py --only {exp} --runs {runs[exp]} --trials {args.trials}"

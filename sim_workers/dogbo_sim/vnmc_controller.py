@@ -233,9 +233,16 @@ PARAMETERS: tuple[tuple[str, float, str, str], ...] = (
     ("Tr_St_sup", 1.0, "", "transition: stance reflexes fade with the other leg's load"),
     ("Tr_Sw", 1.0, "", "transition: HFL and BFSH start the swing"),
 )
-# The search box's centre, as multipliers of the authors' scales, tuned on this simulator
-# (benchmarks/vnmc_centre.py): p = 1 is this centre.
-CENTRE: tuple[float, ...] = (1.0,) * len(PARAMETERS)
+# The search box's centre, as multipliers of the authors' scales, tuned on this simulator as the paper did
+# (benchmarks/vnmc_centre.py, BENCHMARKS.md "VNMC centre"): walker^-0.2, on the line from a CMA-ES walker
+# through all 1. It falls 7 steps after the switch, and about 4% of the box around it walks. p = 1 is
+# this centre.
+CENTRE: tuple[float, ...] = (
+    1.156, 1.025, 1.3, 1.039, 0.865, 0.9907, 1.165, 1.08, 1.034, 0.8857, 1.203, 1.018, 1.029, 1.049, 1.236,
+    0.9052, 1.067, 1.025, 0.9864, 0.8608, 0.9697, 1.123, 1.114, 0.7331, 0.793, 1.275, 0.9961, 1.12, 0.8941,
+    0.8454, 1.192, 0.9501, 0.8894, 0.8832, 0.9656, 1.199, 1.061, 1.216, 0.745, 0.8064, 1.037, 0.7796, 1.272,
+    1.039, 0.9087, 0.983, 0.8539, 1.116, 1.196, 1.277,
+)
 
 
 def _leg_geometry(q: Sequence[float], qd: Sequence[float], leg: int) -> tuple[float, ...]:
