@@ -57,10 +57,10 @@ def _variant_json(text: str | None) -> dict:
 
 @app.command()
 def sim(
-    space: Annotated[str, typer.Option(help="controller space: raibert5d or raibert9d")] = "raibert5d",
+    space: Annotated[str, typer.Option(help="controller space: raibert5d, raibert9d or vnmc50")] = "raibert5d",
     params: Annotated[str, typer.Option(help="'default' or comma-separated values in the space's order")] = "default",
     profile: Annotated[str, typer.Option(help="speed profile, e.g. paper5d, speed-up-down, 0.4x30 or 0.5")] = "paper5d",
-    seconds: Annotated[float, typer.Option(help="time limit of the run")] = 30.0,
+    seconds: Annotated[float, typer.Option(help="time limit of the run (vnmc50: after its start-up's switch)")] = 30.0,
     variant: Annotated[str | None, typer.Option(help="model variant as JSON text or a JSON file")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the full result as JSON")] = False,
 ) -> None:
@@ -82,6 +82,8 @@ def sim(
     outcome = f"FELL at {rec.fall_time:.2f} s after {rec.x_fall:.2f} m ({rec.end_reason})" if rec.fell else (
         f"walked ({rec.end_reason})")
     typer.echo(f"{space} {profile} {seconds:g}s: {outcome}")
+    if spec.vnmc_gains() is not None:
+        typer.echo("  (scored after the start-up's ten reactive steps, from the switch to the VNMC on)")
     typer.echo(f"  steps {len(rec.steps)}, distance {rec.distance:.2f} m, duration {rec.duration:.2f} s")
     d = result.dog
     typer.echo(f"  phi {d.phi:.2f}  (M1 {d.m1:g}, M2 {d.m2:g}, M3 {d.m3:g}, M4 {d.m4:.2f}; "
