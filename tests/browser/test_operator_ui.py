@@ -105,3 +105,28 @@ def test_refused_actions_say_why(browser, ui_server):
     screenshot(a, "study_page_refused_action")
     ctx_a.close()
     ctx_b.close()
+
+
+def test_a_vnmc_study_from_the_form(browser, ui_server):
+    """The 50-D VNMC space is in the form like the others: its 50 parameters in the safe box, a proposal."""
+    ctx, page = signed_in(browser, ui_server, "operator VNMC")
+    page.goto("/#/")
+    form = page.locator("#create-study")
+    form.get_by_label("Name", exact=True).fill("ui: VNMC")
+    form.get_by_label("Controller space").select_option("vnmc50")
+    expect(form.get_by_label("Tr_Sw safe upper")).to_have_value("1.25")
+    expect(form.get_by_label("theta0 safe lower")).to_have_value("0.75")
+    expect(form.locator("input[name^='lo_']")).to_have_count(50)
+    form.get_by_label("Start from the space's defaults").set_checked(False)
+    form.get_by_label("Speed profile").fill("0.5")
+    form.get_by_label("Trial length (s)").fill("2")
+    form.get_by_label("New grid: points").fill("16")
+    form.get_by_label("New grid: seconds per run").fill("1")
+    form.get_by_label("Robot", exact=True).select_option("stand-in")
+    form.get_by_role("button", name="Create study").click()
+    expect(page.locator("#study-header h1")).to_contain_text("ui: VNMC")
+    expect(page.locator("#grid-bar")).to_have_count(0, timeout=120_000)
+    page.get_by_role("button", name="Propose").click()
+    expect(page.locator("#trial-status")).to_have_text("proposed")
+    expect(page.locator("#trial-card")).to_contain_text("Tr_Sw")
+    ctx.close()
