@@ -58,6 +58,7 @@ from tqdm import tqdm
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 FIGURE = HERE / "figures" / "bo_walking_fraction.png"
+FIGURE_VNMC = HERE / "figures" / "bo_vnmc.png"
 GRID_METHODS = ("dog_cost", "dog_cost_grid", "dog", "dog_adjusted", "dog_ard", "se", "random")
 PEERS = ("optuna_tpe", "optuna_gp", "botorch_se_continuous", "ax_default")
 LABELS = {"dog_cost": "**DoG-cost (default)**", "dog_cost_grid": "DoG-cost, grid only", "dog": "DoG",
@@ -388,10 +389,16 @@ def summarize(results: dict[str, list[list[dict]]], trials: int, defaults_cost: 
 
 
 def plot(all_results: dict[str, dict[str, list[list[dict]]]], trials: int) -> None:
-    merged = {**all_results.get("a", {}), **all_results.get("c", {})}
+    """(a) with its peers (c) in one figure, (d) in its own."""
+    figures = {FIGURE: ("(a) 9-D, speed-up-down", {**all_results.get("a", {}), **all_results.get("c", {})}),
+               FIGURE_VNMC: ("(d) 50-D VNMC, 0.5 m/s", all_results.get("d", {}))}
+    for path, (title, merged) in figures.items():
+        if merged:
+            _plot(merged, trials, title, path)
+
+
+def _plot(merged: dict[str, list[list[dict]]], trials: int, title: str, path: Path) -> None:
     starts = sorted({k.split("|")[1] for k in merged})
-    if not merged:
-        return
     fig, axes = plt.subplots(2, len(starts), figsize=(6 * len(starts), 8), squeeze=False)
     t = np.arange(1, trials + 1)
     for col, start in enumerate(starts):
@@ -404,7 +411,7 @@ def plot(all_results: dict[str, dict[str, list[list[dict]]]], trials: int) -> No
             axes[0, col].plot(t, 100 * curve, label=LABELS[m].strip("*"), linestyle=style)
             med = [np.median(best_costs(runs, k)) for k in t]
             axes[1, col].plot(t, med, label=LABELS[m].strip("*"), linestyle=style)
-        axes[0, col].set_title(f"(a) 9-D, speed-up-down, {start} start")
+        axes[0, col].set_title(f"{title}, {start} start")
         axes[0, col].set_ylabel("runs with a walking point (%)")
         axes[0, col].set_ylim(0, 102)
         axes[1, col].set_ylabel("median best cost (falls included)")
@@ -413,8 +420,8 @@ def plot(all_results: dict[str, dict[str, list[list[dict]]]], trials: int) -> No
             ax.set_xlabel("trial")
             ax.legend(fontsize=7)
     fig.tight_layout()
-    FIGURE.parent.mkdir(exist_ok=True)
-    fig.savefig(FIGURE, dpi=110)
+    path.parent.mkdir(exist_ok=True)
+    fig.savefig(path, dpi=110)
 
 
 def main() -> None:

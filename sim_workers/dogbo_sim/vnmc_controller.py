@@ -281,12 +281,11 @@ class VnmcController:
         self.fast_swing = [False, False]
         self.stim = [[0.0] * 6, [0.0] * 6]
         self._delay: list[list[list[float]]] = []
-        self._t = 0.0
+        self._torques = np.zeros(4)
 
     # ---------------------------------------------------------------------------------------- set-up
 
     def start(self, t: float, q: Sequence[float], qd: Sequence[float], stance: int) -> None:
-        self._t = t
         self.stance = stance
         self.in_contact = [leg == stance for leg in (0, 1)]
         self.swing_start = [t, t]
@@ -295,7 +294,6 @@ class VnmcController:
             phi_h, phi_k, *_ = _leg_geometry(q, qd, leg)
             lengths += [mtu_length(_LENGTH_TERMS, i, phi_h, phi_k) for i in range(6)]
         self.muscles = MuscleBank(MUSCLES * 2, lengths, self.dt)
-        self._torques = np.zeros(4)
         rest = [[0.01] * 6, [0.01] * 6]
         self._delay = [[row[:] for row in rest] for _ in range(NEURAL_DELAY_TICKS)]
 
