@@ -28,7 +28,7 @@ from dogbo_sim.contract import JobSpec, result_of
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.simulation import Simulator
 from dogbo_sim.variants import ModelVariant
-from dogbo_sim.vnmc_controller import PARAMETERS, VnmcGains
+from dogbo_sim.vnmc_parameters import PARAMETERS, VnmcGains
 from tqdm import tqdm
 
 RESULTS = Path(__file__).parent / "results"

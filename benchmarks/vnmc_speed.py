@@ -24,10 +24,11 @@ import time
 import numpy as np
 from _report import write_section
 from dogbo_sim.contract import JobSpec, evaluate
-from dogbo_sim.muscles import MUSCLES, MuscleBank
+from dogbo_sim.muscles import MuscleBank
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.simulation import DT, Simulator
 from dogbo_sim.vnmc_controller import _LENGTH_TERMS, _TORQUE_ARMS, _muscle_tick
+from dogbo_sim.vnmc_parameters import MUSCLES
 
 SECONDS = 7.0
 

@@ -19,7 +19,7 @@ from dogbo_sim.reactive_controller import RaibertGains
 from dogbo_sim.simulation import DT, RunLog, Simulator
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
-from dogbo_sim.vnmc_controller import VnmcGains
+from dogbo_sim.vnmc_parameters import VnmcGains
 
 MAX_SECONDS = 120.0
 

@@ -27,10 +27,11 @@ the same function, so the tests check exactly what the simulator runs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from dogbo_sim.vnmc_parameters import MuscleConstants
 
 TAU = 0.01  # excitation-contraction time constant, s
 PRE_ACTIVATION = 0.01  # the lowest stimulation and activation
@@ -46,25 +47,6 @@ NEWTON_ITERATIONS = 12  # at most, per tick, from the last tick's fibre velocity
 FV_ECC_LIMIT = N_ECC + (N_ECC - 1.0) / (7.56 * K_CURV) - 1e-3
 
 
-@dataclass(frozen=True)
-class MuscleConstants:
-    name: str
-    f_max: float  # N
-    l_opt: float  # optimal fibre length, m
-    l_slack: float  # tendon slack length, m
-
-
-# Geyer and Herr's human values as used for ATRIAS' virtual leg (atrias.md).
-MUSCLES: tuple[MuscleConstants, ...] = (
-    MuscleConstants("HFL", 2000.0, 0.11, 0.10),
-    MuscleConstants("GLU", 1500.0, 0.11, 0.13),
-    MuscleConstants("HAM", 3000.0, 0.10, 0.31),
-    MuscleConstants("RF", 1200.0, 0.08, 0.35),
-    MuscleConstants("VAS", 6000.0, 0.08, 0.23),
-    MuscleConstants("BFSH", 350.0, 0.12, 0.10),
-)
-NAMES = tuple(m.name for m in MUSCLES)
-HFL, GLU, HAM, RF, VAS, BFSH = range(6)
 
 
 @njit(cache=True)

@@ -29,7 +29,7 @@ from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.reactive_controller import RaibertGains, ReactiveController
 from dogbo_sim.robot_model import FOOT_RADIUS, GRAVITY, RobotParams, urdf_path
 from dogbo_sim.variants import ModelVariant
-from dogbo_sim.vnmc_controller import VnmcController, VnmcGains
+from dogbo_sim.vnmc_parameters import VnmcGains
 
 DT = 0.001
 TRUNK_LINK = 2
@@ -155,7 +155,7 @@ class Simulator:
         params = RobotParams.from_variant(variant)
         robot = self._build(params)
         self._reset_state(robot, params, gains, variant)
-        ctrl: ReactiveController | VnmcController = ReactiveController(gains, DT, initial_stance=1)
+        ctrl = ReactiveController(gains, DT, initial_stance=1)
         starting = vnmc is not None  # still in the start-up
         counter: StepCounter | None = None
         total_steps = profile.total_steps
@@ -245,9 +245,12 @@ class Simulator:
                 log.contact[1][-1] = 1 if ctrl.stance == 1 else 0
                 if counter.touchdown(t, xc):
                     if starting and counter.steps >= switch_steps:
+                        # Imported here: the VNMC compiles with numba, which reactive runs never need.
+                        from dogbo_sim.vnmc_controller import VnmcController
+
                         handover = VnmcController(vnmc, DT)  # type: ignore[arg-type]
                         handover.start(t, q_true, qd, stance=ctrl.stance)
-                        ctrl = handover
+                        ctrl = handover  # type: ignore[assignment]
                         starting = False
                         log.switch_time = t
                         log.torque_sq_integral = log.torque_abs_integral = 0.0  # the VNMC's effort only

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dogbo_sim.vnmc_controller import PARAMETERS as VNMC_TABLE
+from dogbo_sim.vnmc_parameters import PARAMETERS as VNMC_TABLE
 
 
 class ParameterError(ValueError):

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from dogbo_sim import muscles as m
+from dogbo_sim.vnmc_parameters import MUSCLES, NAMES, VAS, MuscleConstants
 
 
 def test_force_length_is_one_at_the_optimum_and_five_percent_at_the_width():
@@ -48,12 +49,12 @@ def test_tendon_force_is_fmax_at_the_reference_strain_and_zero_when_slack():
     assert m.tendon_force(0.2, 0.23, 6000.0) == 0.0
 
 
-def _bank(c: m.MuscleConstants, dt: float = 0.001) -> m.MuscleBank:
+def _bank(c: MuscleConstants, dt: float = 0.001) -> m.MuscleBank:
     return m.MuscleBank([c], [c.l_opt + c.l_slack], dt)
 
 
 def test_activation_follows_its_closed_form():
-    vas = m.MUSCLES[m.VAS]
+    vas = MUSCLES[VAS]
     bank = _bank(vas)
     rest = np.array([vas.l_opt + vas.l_slack])
     a0 = float(bank.activation[0])
@@ -71,16 +72,16 @@ def test_activation_follows_its_closed_form():
 def test_full_activation_at_the_reference_length_settles_at_fmax():
     """Isometric at lopt + l_slack (1 + eps_ref): the steady state has the fibre at lopt (f_l = 1, v = 0)
     and the tendon at its reference strain, so the force is Fmax."""
-    bank = m.MuscleBank(m.MUSCLES, [c.l_opt + c.l_slack for c in m.MUSCLES], 0.001)
-    lengths = np.array([c.l_opt + c.l_slack * (1 + m.EPS_REF) for c in m.MUSCLES])
+    bank = m.MuscleBank(MUSCLES, [c.l_opt + c.l_slack for c in MUSCLES], 0.001)
+    lengths = np.array([c.l_opt + c.l_slack * (1 + m.EPS_REF) for c in MUSCLES])
     for _ in range(600):
         forces = bank.step(np.ones(6), lengths)
-    for k, c in enumerate(m.MUSCLES):
+    for k, c in enumerate(MUSCLES):
         assert forces[k] == pytest.approx(c.f_max, rel=0.01), c.name
         assert bank.fibre_length[k] == pytest.approx(c.l_opt, rel=0.01), c.name
 
 
-def _stretch_run(c: m.MuscleConstants, substeps: int) -> np.ndarray:
+def _stretch_run(c: MuscleConstants, substeps: int) -> np.ndarray:
     """Force over 1 s: the unit stretched +-3 cm at 2 Hz, stimulated 0.8 from 0.2 to 0.5 s."""
     dt = 0.001 / substeps
     l0 = c.l_opt + c.l_slack
@@ -94,7 +95,7 @@ def _stretch_run(c: m.MuscleConstants, substeps: int) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.parametrize("c", m.MUSCLES, ids=m.NAMES)
+@pytest.mark.parametrize("c", MUSCLES, ids=NAMES)
 def test_one_millisecond_steps_match_a_fine_reference(c):
     """Explicit steps of 1 ms were off by several Fmax here; the implicit step stays within 3% of Fmax of
     32 times finer steps."""

@@ -11,7 +11,8 @@ from dogbo_sim.gait import GaitLog, segment
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.simulation import DT, SWITCH_STEPS, Simulator
 from dogbo_sim.spaces import ParameterError, get_space
-from dogbo_sim.vnmc_controller import DEG, PARAMETERS, VnmcGains, _leg_geometry, motor_torques
+from dogbo_sim.vnmc_controller import _leg_geometry, motor_torques
+from dogbo_sim.vnmc_parameters import DEG, MUSCLES, PARAMETERS, VAS, VnmcGains
 
 CENTRE = JobSpec(space="vnmc50", params=[1.0] * 50, profile="0.5", seconds=3.0)
 
@@ -72,7 +73,7 @@ def test_multipliers_scale_the_authors_values():
     assert g.alpha0 == pytest.approx(70 * DEG)
     assert g.st_phik0 == pytest.approx(175 * DEG)  # 180 deg - 5 deg p
     assert g.st_pres == (0.05, 0.05, 0.05, 0.01, 0.08, 0.02)
-    assert g.st_fgain_vas == pytest.approx(1.1 / 6000)
+    assert g.st_fgain_vas == pytest.approx(1.1 / MUSCLES[VAS].f_max) == pytest.approx(1.1 / 6000)
     g2 = VnmcGains.from_multipliers([1.2] + [1.0] * 11 + [1.2] + [1.0] * 37, centre=[1.0] * 50)
     assert g2.theta0 == pytest.approx(12 * DEG)
     assert g2.st_phik0 == pytest.approx(174 * DEG)
