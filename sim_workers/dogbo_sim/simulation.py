@@ -16,6 +16,7 @@ speed profile start afresh, and the run lasts ``seconds`` more; ``RunLog.switch_
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -68,11 +69,36 @@ class RunLog:
     switch_time: float | None = None  # when the VNMC took over from the start-up controller
 
 
+@dataclass
+class _StartUp:
+    """Where a VNMC run stands at the start of the tick after its switch; nothing in it depends on the VNMC's
+    gains, so every VNMC run of the same start-up continues from it (``Simulator.run``)."""
+
+    key: tuple
+    state_id: int  # pybullet's saved world
+    robot: int
+    tick: int
+    handover: tuple[float, list[float], list[float], int]  # t, q, qd, stance at the switch
+    log: RunLog
+    act: Actuators
+    counter: StepCounter
+    pending: list[list[float]]
+    rng: np.random.Generator | None
+    last_stance: int
+
+
 class Simulator:
-    """One pybullet client, reused across runs (a batch of specs shares it)."""
+    """One pybullet client, reused across runs (a batch of specs shares it).
+
+    VNMC runs on one client reuse their start-up: the first run of a start-up (model variant, profile,
+    start-up gains, frame rate) saves the world and the run's state at the tick after its switch, and
+    later runs of the same start-up restore it instead of walking the ten steps again. The world is the
+    same bodies in the same state, so the result is the same as a fresh run's (tests/sim_workers/test_vnmc.py);
+    any other run rebuilds the world, which forgets the saved start-up."""
 
     def __init__(self) -> None:
         self.client = pb.connect(pb.DIRECT)
+        self._startup: _StartUp | None = None
 
     def close(self) -> None:
         if pb.isConnected(self.client):
@@ -86,6 +112,9 @@ class Simulator:
 
     def _build(self, params: RobotParams) -> int:
         c = self.client
+        if self._startup is not None:
+            pb.removeState(self._startup.state_id, physicsClientId=c)
+            self._startup = None
         pb.resetSimulation(physicsClientId=c)
         pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
         pb.setPhysicsEngineParameter(
@@ -153,27 +182,49 @@ class Simulator:
         """``gains`` drive the whole run, or with ``vnmc`` the start-up's first ``switch_steps`` steps."""
         c = self.client
         params = RobotParams.from_variant(variant)
-        robot = self._build(params)
-        self._reset_state(robot, params, gains, variant)
-        ctrl = ReactiveController(gains, DT, initial_stance=1)
-        starting = vnmc is not None  # still in the start-up
-        counter: StepCounter | None = None
+        startup_key = (variant.model_dump_json(), repr(profile), gains, switch_steps, record_frames_hz)
+        saved = self._startup if vnmc is not None and self._startup and self._startup.key == startup_key else None
+        save_at: int | None = None  # the tick at whose start the start-up is saved
+        handover_state: tuple[float, list[float], list[float], int] | None = None
+        stance_joints = ([3, 4], [5, 6])
         total_steps = profile.total_steps
         joints = list(range(7))
-        act = Actuators(params, DT)
-        last_stance = -1
-        stance_joints = ([3, 4], [5, 6])
         follow_force = 2 * params.torque_limit
         delay = variant.control_delay_ms
-        pending: list[list[float]] = [[0.0] * 4 for _ in range(delay)]
-        rng = np.random.default_rng(variant.noise_seed) if variant.sensor_noise_std > 0 else None
         noise_std = variant.sensor_noise_std
         ground_z = FOOT_RADIUS
         frame_every = round(1.0 / (record_frames_hz * DT)) if record_frames_hz else 0
-        log = RunLog(frames_hz=1.0 / (frame_every * DT) if frame_every else None)
-        n_ticks = round(seconds / DT)
-        if starting:  # the start-up's time comes on top, up to the switch
-            n_ticks += round(MAX_STARTUP_SECONDS / DT)
+        first_tick = 0
+        if saved is not None:
+            from dogbo_sim.vnmc_controller import VnmcController
+
+            robot = saved.robot
+            pb.restoreState(saved.state_id, physicsClientId=c)
+            for sj in stance_joints:  # both legs torque-controlled, as at the switch
+                pb.setJointMotorControlArray(robot, sj, pb.VELOCITY_CONTROL, forces=[0.0, 0.0], physicsClientId=c)
+            log, act, counter = copy.deepcopy((saved.log, saved.act, saved.counter))
+            pending, rng, last_stance = copy.deepcopy(saved.pending), copy.deepcopy(saved.rng), saved.last_stance
+            t_s, q_s, qd_s, stance_s = saved.handover
+            ctrl: ReactiveController | VnmcController = VnmcController(vnmc, DT)  # type: ignore[arg-type]
+            ctrl.start(t_s, q_s, qd_s, stance=stance_s)
+            ctrl.target_speed = counter.target
+            starting = False
+            first_tick = saved.tick
+            n_ticks = first_tick - 1 + round(seconds / DT)
+        else:
+            robot = self._build(params)
+            self._reset_state(robot, params, gains, variant)
+            ctrl = ReactiveController(gains, DT, initial_stance=1)
+            starting = vnmc is not None  # still in the start-up
+            counter = None
+            act = Actuators(params, DT)
+            last_stance = -1
+            pending = [[0.0] * 4 for _ in range(delay)]
+            rng = np.random.default_rng(variant.noise_seed) if variant.sensor_noise_std > 0 else None
+            log = RunLog(frames_hz=1.0 / (frame_every * DT) if frame_every else None)
+            n_ticks = round(seconds / DT)
+            if starting:  # the start-up's time comes on top, up to the switch
+                n_ticks += round(MAX_STARTUP_SECONDS / DT)
         get_states = pb.getJointStates
         get_contacts = pb.getContactPoints
         set_motors = pb.setJointMotorControlArray
@@ -184,7 +235,11 @@ class Simulator:
         plane = self.plane
         true_com = params.true_com_above_hip
         t = 0.0
-        for tick in range(n_ticks + 1):
+        for tick in range(first_tick, n_ticks + 1):
+            if tick == save_at:
+                self._startup = _StartUp(startup_key, pb.saveState(physicsClientId=c), robot, tick,
+                                         handover_state,  # type: ignore[arg-type]
+                                         *copy.deepcopy((log, act, counter, pending, rng)), last_stance)
             t = tick * DT
             states = get_states(robot, joints, physicsClientId=c)
             q = [s[0] for s in states]
@@ -250,6 +305,8 @@ class Simulator:
 
                         handover = VnmcController(vnmc, DT)  # type: ignore[arg-type]
                         handover.start(t, q_true, qd, stance=ctrl.stance)
+                        handover_state = (t, list(q_true), list(qd), ctrl.stance)
+                        save_at = tick + 1
                         ctrl = handover  # type: ignore[assignment]
                         starting = False
                         log.switch_time = t

@@ -6,11 +6,12 @@ import math
 
 import numpy as np
 import pytest
-from dogbo_sim.contract import JobSpec, evaluate
+from dogbo_sim.contract import JobSpec, evaluate, iter_batch
 from dogbo_sim.gait import GaitLog, segment
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.simulation import DT, SWITCH_STEPS, Simulator
 from dogbo_sim.spaces import ParameterError, get_space
+from dogbo_sim.variants import ModelVariant
 from dogbo_sim.vnmc_controller import _leg_geometry, motor_torques
 from dogbo_sim.vnmc_parameters import DEG, MUSCLES, PARAMETERS, VAS, VnmcGains
 
@@ -93,3 +94,26 @@ def test_the_torque_map_conserves_power():
         # flexion rates: the hip's is -dphi_H, the knee's -dphi_K
         assert tau_a * m_a_rate + tau_b * m_b_rate == pytest.approx(tau_h * -dphi_h + tau_k * -dphi_k)
         assert phi_k == pytest.approx(math.pi - abs(qk))
+
+
+def test_a_batch_reuses_the_start_up_and_gets_a_fresh_runs_results():
+    """On one client, VNMC runs of the same start-up continue from the saved switch instead of walking the ten
+    steps again; a reactive run or another model in between rebuilds the world. Every result is exactly a fresh
+    run's."""
+    rng = np.random.default_rng(5)
+    specs = [CENTRE.model_copy(update={"params": [float(v) for v in rng.uniform(0.75, 1.25, 50)], "seconds": 2.0})
+             for _ in range(4)]
+    specs.insert(2, JobSpec(space="raibert5d", profile="0.5", seconds=1.0))
+    specs.append(specs[-1].model_copy(update={"variant": ModelVariant.perturbed(3), "trajectory_hz": 50,
+                                              "keep_log": True}))
+    specs.append(specs[0].model_copy(update={"seconds": 3.0}))
+    with Simulator() as sim:
+        first = next(iter_batch(specs[:1], sim))
+        saved = sim._startup
+        assert saved is not None and saved.key[0] == specs[0].variant.model_dump_json()
+        next(iter_batch(specs[1:2], sim))
+        assert sim._startup is saved  # the second run continued from the first one's switch
+        batch = [first, *iter_batch(specs[1:], sim)]
+        assert sim._startup is not saved and sim._startup.key[0] == specs[-1].variant.model_dump_json()
+    for spec, result in zip(specs, batch, strict=True):
+        assert result.model_dump_json() == evaluate(spec).model_dump_json()
