@@ -66,7 +66,10 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     def spaces() -> dict:
         """The controller spaces (names, bounds, hand-tuned defaults) and the named speed profiles."""
         return {"spaces": {name: {"names": sp.names, "lower": list(sp.lower), "upper": list(sp.upper),
-                                  "defaults": sp.defaults} for name, sp in SPACES.items()},
+                                  "defaults": sp.defaults, "controller": sp.controller,
+                                  "suggested": {"profile": sp.suggested.profile, "seconds": sp.suggested.seconds,
+                                                "grid_seconds": sp.suggested.grid_seconds}}
+                           for name, sp in SPACES.items()},
                 "profiles": NAMED_PROFILES, "kernels": list(KERNELS)}
 
     for router in (studies_router, trials_router, grids_router, jobs_router):

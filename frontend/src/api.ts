@@ -97,6 +97,9 @@ export interface SpaceInfo {
   lower: number[];
   upper: number[];
   defaults: number[];
+  controller: string;
+  // what a new study on the space starts from (the paper's set-up for it)
+  suggested: { profile: string; seconds: number; grid_seconds: number };
 }
 
 export class ApiError extends Error {

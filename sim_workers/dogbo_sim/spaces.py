@@ -60,10 +60,20 @@ VNMC_PARAMETERS: tuple[Parameter, ...] = tuple(
 
 
 @dataclass(frozen=True)
+class StudySettings:
+    """What a new study on a space starts from in the UI: the trial's profile and length, the grid's run."""
+
+    profile: str
+    seconds: float
+    grid_seconds: float
+
+
+@dataclass(frozen=True)
 class ParameterSpace:
     name: str
     parameters: tuple[Parameter, ...]
     controller: str
+    suggested: StudySettings
 
     @property
     def dim(self) -> int:
@@ -124,9 +134,11 @@ class ParameterSpace:
 
 
 SPACES: dict[str, ParameterSpace] = {
-    "raibert5d": ParameterSpace("raibert5d", RAIBERT_PARAMETERS[:5], "reactive"),
-    "raibert9d": ParameterSpace("raibert9d", RAIBERT_PARAMETERS, "reactive"),
-    "vnmc50": ParameterSpace("vnmc50", VNMC_PARAMETERS, "vnmc"),
+    # The paper's set-ups (BENCHMARKS.md, experiments (b), (a) and (d)).
+    "raibert5d": ParameterSpace("raibert5d", RAIBERT_PARAMETERS[:5], "reactive", StudySettings("paper5d", 30.0, 3.5)),
+    "raibert9d": ParameterSpace("raibert9d", RAIBERT_PARAMETERS, "reactive", StudySettings("speed-up-down", 30.0, 5.0)),
+    # VNMC: its seconds count from the switch; its table runs 7 s (the paper's) after it.
+    "vnmc50": ParameterSpace("vnmc50", VNMC_PARAMETERS, "vnmc", StudySettings("0.5", 30.0, 7.0)),
 }
 
 

@@ -117,6 +117,9 @@ def test_a_vnmc_study_from_the_form(browser, ui_server):
     expect(form.get_by_label("Tr_Sw safe upper")).to_have_value("1.25")
     expect(form.get_by_label("theta0 safe lower")).to_have_value("0.75")
     expect(form.locator("input[name^='lo_']")).to_have_count(50)
+    # the space's set-up: 7 s after the switch for its grid, 0.5 m/s
+    expect(form.get_by_label("New grid: seconds per run")).to_have_value("7")
+    expect(form.get_by_label("Speed profile")).to_have_value("0.5")
     form.get_by_label("Start from the space's defaults").set_checked(False)
     form.get_by_label("Speed profile").fill("0.5")
     form.get_by_label("Trial length (s)").fill("2")

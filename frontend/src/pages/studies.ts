@@ -63,6 +63,9 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
 
   const refreshSpace = () => {
     const sp = meta.spaces[space.value];
+    profile.value = sp.suggested.profile;
+    seconds.value = String(sp.suggested.seconds);
+    gridSeconds.value = String(sp.suggested.grid_seconds);
     box.replaceChildren(
       h("span", { class: "muted" }, "parameter"), h("span", { class: "muted" }, "safe lower"), h("span", { class: "muted" }, "safe upper"),
       ...sp.names.flatMap((n, i) => [
