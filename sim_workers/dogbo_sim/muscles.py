@@ -41,12 +41,7 @@ VMAX = -12.0  # lopt/s, negative: the fastest shortening
 N_ECC = 1.5  # eccentric force enhancement
 K_CURV = 5.0  # curvature of the concentric branch
 EPS_REF = 0.04  # tendon strain at Fmax
-# The concentric and eccentric branches meet at v = 0 with f_v = 1; the eccentric branch tends to
-# N + (N - 1) / (7.56 K) as v grows, so forces beyond just below that bound are clamped when inverting.
 NEWTON_ITERATIONS = 12  # at most, per tick, from the last tick's fibre velocity (_step_one says why)
-FV_ECC_LIMIT = N_ECC + (N_ECC - 1.0) / (7.56 * K_CURV) - 1e-3
-
-
 
 
 @njit(cache=True)
@@ -77,20 +72,6 @@ def force_velocity_slope(v: float) -> float:
         return -(1.0 + K_CURV) * VMAX / (d * d)
     d = 7.56 * K_CURV * v - VMAX
     return (N_ECC - 1.0) * (d - (VMAX + v) * 7.56 * K_CURV) / (d * d)
-
-
-def velocity_from_force(f_v: float) -> float:
-    """The CE velocity (lopt/s) at which the Hill curve gives ``f_v`` (clamped to the curve's range)."""
-    if f_v < 1.0:
-        f_v = max(f_v, 0.0)
-        return VMAX * (1.0 - f_v) / (1.0 + K_CURV * f_v)
-    f_v = min(f_v, FV_ECC_LIMIT)
-    return VMAX * (f_v - 1.0) / (7.56 * K_CURV * (f_v - N_ECC) - (N_ECC - 1.0))
-
-
-def tendon_force(l_se: float, l_slack: float, f_max: float) -> float:
-    strain = (l_se - l_slack) / (l_slack * EPS_REF)
-    return f_max * strain * strain if strain > 0.0 else 0.0
 
 
 def activation_closed_form(a0: float, stimulation: float, t: float) -> float:

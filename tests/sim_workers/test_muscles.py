@@ -31,22 +31,11 @@ def test_force_velocity_at_known_points():
     assert m.force_velocity(-1e-9) == pytest.approx(1.0) and m.force_velocity(1e-9) == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("v", [-11.0, -6.0, -1.0, -0.01, 0.0, 0.5, 3.0, 20.0])
-def test_velocity_from_force_inverts_the_curve(v):
-    assert m.velocity_from_force(m.force_velocity(v)) == pytest.approx(v, abs=1e-9)
-
-
 def test_force_velocity_slope_matches_a_finite_difference():
     for v in (-8.0, -2.0, -0.1, 0.1, 2.0, 10.0):
         h = 1e-6
         numeric = (m.force_velocity(v + h) - m.force_velocity(v - h)) / (2 * h)
         assert m.force_velocity_slope(v) == pytest.approx(numeric, rel=1e-5)
-
-
-def test_tendon_force_is_fmax_at_the_reference_strain_and_zero_when_slack():
-    assert m.tendon_force(0.23 * (1 + m.EPS_REF), 0.23, 6000.0) == pytest.approx(6000.0)
-    assert m.tendon_force(0.23, 0.23, 6000.0) == 0.0
-    assert m.tendon_force(0.2, 0.23, 6000.0) == 0.0
 
 
 def _bank(c: MuscleConstants, dt: float = 0.001) -> m.MuscleBank:
