@@ -23,6 +23,14 @@ JOINT_COLUMNS = {"slider_x": "x", "slider_z": "z", "pitch": "pitch", "hip_0": "h
                  "hip_1": "hip_1", "knee_1": "knee_1"}
 
 
+def _switch_frame(trajectory: Trajectory) -> int | None:
+    """The first frame the VNMC drives, for a VNMC run."""
+    if trajectory.switch_time is None:
+        return None
+    t = trajectory.columns.index("t")
+    return next((i for i, f in enumerate(trajectory.frames) if f[t] >= trajectory.switch_time), len(trajectory.frames))
+
+
 class ReplayViewer:
     def __init__(self, host: str = "127.0.0.1", port: int = 8080) -> None:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -33,6 +41,7 @@ class ReplayViewer:
         # Reentrant: setting a viser handle's value runs its on_update callback (show_frame) in this thread.
         self._lock = threading.RLock()
         self.trajectory: Trajectory | None = None
+        self.switch_frame: int | None = None  # VNMC runs: the first frame the VNMC drives
         self.label = ""
         gui = self.server.gui
         self.title = gui.add_markdown("No trial loaded.")
@@ -53,6 +62,7 @@ class ReplayViewer:
         """Show a trial: its frames, the boom path it walks along, and its first frame."""
         with self._lock:
             self.trajectory, self.label = trajectory, label
+            self.switch_frame = _switch_frame(trajectory)
             n = len(trajectory.frames)
             self.frame.max = max(1, n - 1)
             self.frame.value = 0  # runs show_frame(0) when the value changes; when it does not, the call below
@@ -65,15 +75,6 @@ class ReplayViewer:
             x0, x1 = (min(xs) - 1.0, max(xs) + 1.0) if xs else (-1.0, 1.0)
             self.server.scene.add_line_segments("/boom_path", points=np.array([[[x0, 0.0, 0.002], [x1, 0.0, 0.002]]]),
                                                 colors=(200, 120, 40), line_width=3.0)
-
-    @property
-    def switch_frame(self) -> int | None:
-        """The first frame the VNMC drives, for a VNMC run."""
-        traj = self.trajectory
-        if traj is None or traj.switch_time is None:
-            return None
-        t = traj.columns.index("t")
-        return next((i for i, f in enumerate(traj.frames) if f[t] >= traj.switch_time), len(traj.frames))
 
     def config(self, index: int) -> np.ndarray:
         """The joint configuration of frame ``index``, in the URDF's actuated-joint order."""
@@ -91,8 +92,10 @@ class ReplayViewer:
             self.robot.update_cfg(cfg)
             self.shown = index
             switch = self.switch_frame
-            self.phase.content = "" if switch is None else (
+            phase = "" if switch is None else (
                 "Controller: **reactive start-up**" if index < switch else "Controller: **VNMC**")
+            if self.phase.content != phase:  # a message to every browser only when it changes
+                self.phase.content = phase
             return cfg
 
     def _play_loop(self) -> None:

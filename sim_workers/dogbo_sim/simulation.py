@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pybullet as pb
@@ -31,6 +32,9 @@ from dogbo_sim.reactive_controller import RaibertGains, ReactiveController
 from dogbo_sim.robot_model import FOOT_RADIUS, GRAVITY, RobotParams, urdf_path
 from dogbo_sim.variants import ModelVariant
 from dogbo_sim.vnmc_parameters import VnmcGains
+
+if TYPE_CHECKING:
+    from dogbo_sim.vnmc_controller import VnmcController
 
 DT = 0.001
 TRUNK_LINK = 2
@@ -85,6 +89,22 @@ class _StartUp:
     pending: list[list[float]]
     rng: np.random.Generator | None
     last_stance: int
+
+
+def _motor_space(q: list[float], qd: list[float]) -> tuple[list[float], list[float]]:
+    """Motor angles and rates: m_a = q_hip, m_b = q_hip + q_knee (relative to the trunk)."""
+    return [q[3], q[3] + q[4], q[5], q[5] + q[6]], [qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]]
+
+
+def _vnmc_controller(gains: VnmcGains, handover: tuple[float, list[float], list[float], int]) -> VnmcController:
+    """The VNMC, taking over at ``handover`` (t, q, qd, the leg in stance)."""
+    # Imported here: the VNMC compiles with numba, which reactive runs never need.
+    from dogbo_sim.vnmc_controller import VnmcController
+
+    t, q, qd, stance = handover
+    ctrl = VnmcController(gains, DT)
+    ctrl.start(t, q, qd, stance=stance)
+    return ctrl
 
 
 class Simulator:
@@ -196,17 +216,13 @@ class Simulator:
         frame_every = round(1.0 / (record_frames_hz * DT)) if record_frames_hz else 0
         first_tick = 0
         if saved is not None:
-            from dogbo_sim.vnmc_controller import VnmcController
-
             robot = saved.robot
             pb.restoreState(saved.state_id, physicsClientId=c)
             for sj in stance_joints:  # both legs torque-controlled, as at the switch
                 pb.setJointMotorControlArray(robot, sj, pb.VELOCITY_CONTROL, forces=[0.0, 0.0], physicsClientId=c)
             log, act, counter = copy.deepcopy((saved.log, saved.act, saved.counter))
             pending, rng, last_stance = copy.deepcopy(saved.pending), copy.deepcopy(saved.rng), saved.last_stance
-            t_s, q_s, qd_s, stance_s = saved.handover
-            ctrl: ReactiveController | VnmcController = VnmcController(vnmc, DT)  # type: ignore[arg-type]
-            ctrl.start(t_s, q_s, qd_s, stance=stance_s)
+            ctrl = _vnmc_controller(vnmc, saved.handover)  # type: ignore[arg-type]
             ctrl.target_speed = counter.target
             starting = False
             first_tick = saved.tick
@@ -300,14 +316,9 @@ class Simulator:
                 log.contact[1][-1] = 1 if ctrl.stance == 1 else 0
                 if counter.touchdown(t, xc):
                     if starting and counter.steps >= switch_steps:
-                        # Imported here: the VNMC compiles with numba, which reactive runs never need.
-                        from dogbo_sim.vnmc_controller import VnmcController
-
-                        handover = VnmcController(vnmc, DT)  # type: ignore[arg-type]
-                        handover.start(t, q_true, qd, stance=ctrl.stance)
                         handover_state = (t, list(q_true), list(qd), ctrl.stance)
                         save_at = tick + 1
-                        ctrl = handover  # type: ignore[assignment]
+                        ctrl = _vnmc_controller(vnmc, handover_state)  # type: ignore[arg-type, assignment]
                         starting = False
                         log.switch_time = t
                         log.torque_sq_integral = log.torque_abs_integral = 0.0  # the VNMC's effort only
@@ -316,9 +327,8 @@ class Simulator:
                         act.all_torque = True
                         for sj in stance_joints:
                             set_motors(robot, sj, velocity_mode, forces=[0.0, 0.0], physicsClientId=c)
-                        angles = [q_true[3], q_true[3] + q_true[4], q_true[5], q_true[5] + q_true[6]]
-                        rates = [qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]]
-                        act.start_stance(1 - ctrl.stance, angles, rates)  # the swing leg joins the torque loop
+                        # the swing leg joins the torque loop
+                        act.start_stance(1 - ctrl.stance, *_motor_space(q_true, qd))
                     elif not starting and total_steps is not None and counter.steps >= total_steps:
                         log.end_reason = "profile complete"
                         break
@@ -326,7 +336,7 @@ class Simulator:
             if delay:
                 pending.append(cmd)
                 cmd = pending.pop(0)
-            # Motor space: m_a = q_hip, m_b = q_hip + q_knee (relative to the trunk).
+            # Motor space (_motor_space, inlined in the hot loop).
             m_rate = [qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]]
             stance = ctrl.stance
             m_angle = [q_true[3], q_true[3] + q_true[4], q_true[5], q_true[5] + q_true[6]]

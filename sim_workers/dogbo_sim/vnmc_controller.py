@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from dogbo_sim.muscles import FORCE, MuscleBank, _step_one
+from dogbo_sim.muscles import FORCE, PRE_ACTIVATION, MuscleBank, _step_one
 from dogbo_sim.robot_model import GRAVITY, SEGMENT_LENGTH, RobotParams
 from dogbo_sim.vnmc_parameters import BFSH, DEG, GLU, HAM, HFL, MUSCLES, RF, VAS, VnmcGains
 
@@ -174,7 +174,7 @@ class VnmcController:
             phi_h, phi_k, *_ = _leg_geometry(q, qd, leg)
             lengths += [mtu_length(_LENGTH_TERMS, i, phi_h, phi_k) for i in range(6)]
         self.muscles = MuscleBank(MUSCLES * 2, lengths, self.dt)
-        rest = [[0.01] * 6, [0.01] * 6]
+        rest = [[PRE_ACTIVATION] * 6, [PRE_ACTIVATION] * 6]
         self._delay = [[row[:] for row in rest] for _ in range(NEURAL_DELAY_TICKS)]
 
     # ------------------------------------------------------------------------------------------ tick

@@ -13,14 +13,22 @@ LIVE = 2500  # ms: a change in one browser shows in the other within 2 s (+ rend
 
 def create_study(page, name: str, *, from_defaults: bool) -> None:
     page.goto("/#/")
+    submit_study_form(page, name, from_defaults=from_defaults, profile="0.4x10", seconds="6", points="48",
+                      grid_seconds="1.5")
+
+
+def submit_study_form(page, name: str, *, from_defaults: bool, profile: str, seconds: str, points: str,
+                      grid_seconds: str) -> None:
+    """Fill the study form open on ``page`` (its space as chosen), with a stand-in robot; create; wait for the
+    grid."""
     form = page.locator("#create-study")
     form.get_by_label("Name", exact=True).fill(name)
     form.get_by_label("Start from the space's defaults").set_checked(from_defaults)
     form.get_by_label("Simulations around each known controller").fill("4")
-    form.get_by_label("Speed profile").fill("0.4x10")
-    form.get_by_label("Trial length (s)").fill("6")
-    form.get_by_label("New grid: points").fill("48")
-    form.get_by_label("New grid: seconds per run").fill("1.5")
+    form.get_by_label("Speed profile").fill(profile)
+    form.get_by_label("Trial length (s)").fill(seconds)
+    form.get_by_label("New grid: points").fill(points)
+    form.get_by_label("New grid: seconds per run").fill(grid_seconds)
     form.get_by_label("Robot", exact=True).select_option("stand-in")
     form.get_by_role("button", name="Create study").click()
     expect(page.locator("#study-header h1")).to_contain_text(name)
@@ -112,7 +120,6 @@ def test_a_vnmc_study_from_the_form(browser, ui_server):
     ctx, page = signed_in(browser, ui_server, "operator VNMC")
     page.goto("/#/")
     form = page.locator("#create-study")
-    form.get_by_label("Name", exact=True).fill("ui: VNMC")
     form.get_by_label("Controller space").select_option("vnmc50")
     expect(form.get_by_label("Tr_Sw safe upper")).to_have_value("1.25")
     expect(form.get_by_label("theta0 safe lower")).to_have_value("0.75")
@@ -120,15 +127,7 @@ def test_a_vnmc_study_from_the_form(browser, ui_server):
     # the space's set-up: 7 s after the switch for its grid, 0.5 m/s
     expect(form.get_by_label("New grid: seconds per run")).to_have_value("7")
     expect(form.get_by_label("Speed profile")).to_have_value("0.5")
-    form.get_by_label("Start from the space's defaults").set_checked(False)
-    form.get_by_label("Speed profile").fill("0.5")
-    form.get_by_label("Trial length (s)").fill("2")
-    form.get_by_label("New grid: points").fill("16")
-    form.get_by_label("New grid: seconds per run").fill("1")
-    form.get_by_label("Robot", exact=True).select_option("stand-in")
-    form.get_by_role("button", name="Create study").click()
-    expect(page.locator("#study-header h1")).to_contain_text("ui: VNMC")
-    expect(page.locator("#grid-bar")).to_have_count(0, timeout=120_000)
+    submit_study_form(page, "ui: VNMC", from_defaults=False, profile="0.5", seconds="2", points="16", grid_seconds="1")
     page.get_by_role("button", name="Propose").click()
     expect(page.locator("#trial-status")).to_have_text("proposed")
     expect(page.locator("#trial-card")).to_contain_text("Tr_Sw")
