@@ -6,8 +6,8 @@ One clock throughout: CPU time of this process (``time.process_time``), on one c
 
 - **The VNMC's 7 s**: a walking point of the ``vnmc50`` box (the first of a seeded sample of the box that
   walks 7 s after the switch) is run twice per repeat, interleaved: with 7 s after the switch, and with
-  1 ms after it. The difference is the CPU time of the VNMC's 7 s alone (the start-up's ten reactive steps
-  cost the same in both); 7 s over that is its speed in real time.
+  1 ms after it. The difference is the CPU time of the VNMC's 7 s alone (both continue from the client's
+  saved start-up); 7 s over that is its speed in real time.
 - **The muscles' share**: the compiled muscle step of both legs (``vnmc_controller._muscle_tick``, twelve
   muscles), timed alone over as many calls as the 7 s have ticks, at the same stimulation and angles
   for every call.
@@ -66,15 +66,17 @@ def main() -> None:
     spec = JobSpec(space="vnmc50", params=walking_point(), profile="0.5", seconds=SECONDS)
     ticks = round(SECONDS / DT)
     vnmc, muscles, raw = [], [], []
-    with Simulator() as sim:
-        cpu_of_run(sim, spec, SECONDS)  # warm: numba's cache loaded, the URDF written
+    # Two clients: raw stepping rebuilds its world, which would drop the VNMC client's saved start-up; on
+    # the VNMC's own client both runs continue from the saved switch, so the difference is the VNMC's 7 s.
+    with Simulator() as sim, Simulator() as raw_sim:
+        cpu_of_run(sim, spec, SECONDS)  # warm: numba's cache loaded, the URDF written, the start-up saved
         for _ in range(args.repeats):
             full, _ = cpu_of_run(sim, spec, SECONDS)
             short, _ = cpu_of_run(sim, spec, DT)
             vnmc.append(full - short)
             muscles.append(muscle_cpu(ticks))
             t0 = time.process_time()
-            sim.raw_step_rate(seconds=SECONDS)
+            raw_sim.raw_step_rate(seconds=SECONDS)
             raw.append(time.process_time() - t0)
     v, m, r = statistics.median(vnmc), statistics.median(muscles), statistics.median(raw)
     body = f"""## VNMC simulation speed

@@ -71,7 +71,7 @@ class Actuators:
     def step(self, cmd: list[float], stance: int, motor_angles: list[float], motor_rates: list[float]) -> None:
         """Advance one tick: stance motors through the torque loop, swing rotors by their dynamics."""
         for i in range(4):
-            if self.all_torque or i // 2 == stance:
+            if i // 2 == stance or self.all_torque:
                 w = self.rotor_rate[i]
                 defl_rate = w - motor_rates[i]
                 tau_s = self.k * (self.rotor[i] - motor_angles[i]) + self.b * defl_rate

@@ -353,12 +353,13 @@ class Simulator:
             log.torque_sq_integral += sq * DT
             log.torque_abs_integral += (abs(tau[0]) + abs(tau[1]) + abs(tau[2]) + abs(tau[3])) * DT
             # Joint torques from motor torques: tau_hip = tau_a + tau_b, tau_knee = tau_b.
-            torque_legs = (0, 1) if act.all_torque else (stance,)
-            for leg in torque_legs:
-                i = 2 * leg
-                set_motors(robot, stance_joints[leg], torque_mode, forces=[tau[i] + tau[i + 1], tau[i + 1]],
+            if act.all_torque:  # the VNMC: both legs
+                set_motors(robot, stance_joints[0], torque_mode, forces=[tau[0] + tau[1], tau[1]], physicsClientId=c)
+                set_motors(robot, stance_joints[1], torque_mode, forces=[tau[2] + tau[3], tau[3]], physicsClientId=c)
+            else:
+                i = 2 * stance
+                set_motors(robot, stance_joints[stance], torque_mode, forces=[tau[i] + tau[i + 1], tau[i + 1]],
                            physicsClientId=c)
-            if not act.all_torque:
                 j = 2 * (1 - stance)
                 r, rd = act.rotor, act.rotor_rate
                 set_motors(
