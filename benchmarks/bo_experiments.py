@@ -11,10 +11,10 @@ and warm (the space's hand-tuned defaults as trial 1).
 (c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box: Optuna's TPE and GP
     samplers, BoTorch's SE GP with log-EI optimized continuously, and Ax's default generation strategy.
     Warm: the defaults enqueued (Optuna), attached (Ax) or given as the first point (BoTorch).
-(d) 50-D VNMC (paper section V-D): a table of 7 s after the switch at 0.5 m/s; each run a stand-in robot
-    perturbed as in (a) whose start-up also starts from a perturbed state (hip height, pitch, forward
-    speed), so that its state at the switch varies (the paper's robustness check); 30 s at 0.5 m/s after
-    the switch, cost eq. 2. Methods on the grid, and Optuna TPE over the box.
+(d) 50-D VNMC (paper section V-D): a table of 30 s after the switch at 0.5 m/s (``--window-50d``; the
+    paper's: 7 s); each run a stand-in robot perturbed as in (a) whose start-up also starts from a perturbed
+    state (hip height, pitch, forward speed), so that its state at the switch varies (the paper's robustness
+    check); 30 s at 0.5 m/s after the switch, cost eq. 2. Methods on the grid, and Optuna TPE over the box.
 
 For every method: walking by 1, 3, 5, 10, 20 trials (Wilson 95% CIs), the median best cost over all runs
 at 5, 10 and 20 trials (a run that never walked counts with its best fall; bootstrap 95% CIs), and the
@@ -70,8 +70,11 @@ EXPERIMENTS = {
     "a": ("raibert9d", 5.0, "speed-up-down", 30.0, GRID_METHODS, 1000),
     "b": ("raibert5d", 3.5, "paper5d", 30.0, GRID_METHODS, 2000),
     "c": ("raibert9d", 5.0, "speed-up-down", 30.0, PEERS, 1000),
-    "d": ("vnmc50", 7.0, "0.5", 30.0, (*GRID_METHODS, "optuna_tpe"), 3000),
+    "d": ("vnmc50", 30.0, "0.5", 30.0, (*GRID_METHODS, "optuna_tpe"), 3000),
 }
+# (d)'s window, from the switch: the trial's 30 s by default, since the VNMC's gaits in the box drift (most
+# controllers that walk 7 s fall later on the nominal model itself); --window-50d 7 gives the paper's table.
+
 CHUNK = 128
 WALK_MARKS = (1, 3, 5, 10, 20)
 COST_MARKS = (5, 10, 20)
@@ -125,17 +128,22 @@ class Objective:
                     self.cache[row["key"]] = row
 
     def __call__(self, params: list[float]) -> dict:
+        """The robot's cost, whether it fell, and ``phi_hw`` on this experiment's grid window. A cached row
+        keeps phi_hw per window (a table of another length reuses the trial, rescoring only phi_hw)."""
         key = ",".join(f"{v:.10g}" for v in params)
-        if key not in self.cache:
+        window = f"{self.grid_seconds:g}"
+        row = self.cache.get(key)
+        if row is None or window not in row["phi_hw"]:
             spec = JobSpec(space=self.space, params=params, profile=self.profile, seconds=self.seconds,
                            variant=self.variant, keep_log=True)
             r = evaluate(spec)
+            known = row["phi_hw"] if row else {}
             row = {"key": key, "cost": r.costs.simulation, "fell": r.record.fell,
-                   "phi_hw": window_phi(r.log, spec, self.grid_seconds, r.record)}
+                   "phi_hw": {**known, window: window_phi(r.log, spec, self.grid_seconds, r.record)}}
             with self.path.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             self.cache[key] = row
-        return self.cache[key]
+        return {"cost": row["cost"], "fell": row["fell"], "phi_hw": row["phi_hw"][window]}
 
 
 def start_offsets(seed: int) -> InitialOffsets:
@@ -298,12 +306,12 @@ def botorch_continuous_loop(objective: Objective, trials: int, seed: int, warm: 
     return out
 
 
-def run_task(exp: str, run: int, grid_path: str | None, trials: int, methods: tuple[str, ...],
+def run_task(exp: str, run: int, grid_path: str | None, grid_seconds: float, trials: int, methods: tuple[str, ...],
              starts: tuple[str, ...], warm_methods: tuple[str, ...]) -> dict[str, list[dict]]:
     import torch
 
     torch.set_num_threads(1)
-    space, grid_seconds, profile, seconds, exp_methods, offset = EXPERIMENTS[exp]
+    space, _, profile, seconds, exp_methods, offset = EXPERIMENTS[exp]
     objective = Objective(exp if exp != "c" else "a", run, space, profile, seconds, grid_seconds, offset + run)
     table = dict(np.load(grid_path)) if grid_path else None
     seed = 10_000 + run
@@ -433,6 +441,8 @@ def main() -> None:
     parser.add_argument("--grid-9d", type=int, default=100000)
     parser.add_argument("--grid-5d", type=int, default=20000)
     parser.add_argument("--grid-50d", type=int, default=10000)
+    parser.add_argument("--window-50d", type=float, default=EXPERIMENTS["d"][1],
+                        help="seconds after the switch of (d)'s table (the paper's: 7)")
     parser.add_argument("--only", default="a,b,c")
     parser.add_argument("--starts", default="cold,warm")
     parser.add_argument("--methods", default=",".join(GRID_METHODS + PEERS))
@@ -449,9 +459,10 @@ def main() -> None:
     warm_methods = tuple(m.strip() for m in (args.warm_methods or args.methods).split(",") if m.strip())
     runs = {"a": args.runs, "b": args.runs_b or args.runs, "c": args.runs_c or args.runs, "d": args.runs}
     sizes = {"raibert9d": args.grid_9d, "raibert5d": args.grid_5d, "vnmc50": args.grid_50d}
+    windows = {exp: args.window_50d if exp == "d" else EXPERIMENTS[exp][1] for exp in EXPERIMENTS}
     grid_paths: dict[str, str] = {}
     for exp in wanted:
-        space, grid_seconds, *_ = EXPERIMENTS[exp]
+        space, grid_seconds = EXPERIMENTS[exp][0], windows[exp]
         if exp != "c" and space not in grid_paths:
             build_grid(space, sizes[space], grid_seconds, args.workers)
             grid_paths[space] = str(RESULTS / f"grid_{space}_{sizes[space]}_{grid_seconds:g}s.npz")
@@ -459,7 +470,8 @@ def main() -> None:
     tasks = [(exp, r) for exp in wanted for r in range(runs[exp])]
     with tqdm(total=len(tasks), desc="runs", unit="run") as bar, ProcessPoolExecutor(args.workers) as pool:
         futures = {pool.submit(run_task, exp, r, grid_paths.get(EXPERIMENTS[exp][0]) if exp != "c" else None,
-                               args.trials, methods, starts, warm_methods): (exp, r) for exp, r in tasks}
+                               windows[exp], args.trials, methods, starts, warm_methods): (exp, r)
+                   for exp, r in tasks}
         done: dict[tuple[str, int], dict[str, list[dict]]] = {}
         for fut in as_completed(futures):
             done[futures[fut]] = fut.result()
@@ -470,7 +482,8 @@ def main() -> None:
     # The defaults' own cost on each robot (trial 1 of every warm run), for the warm ratio column.
     defaults_cost = {}
     for exp in wanted:
-        space, grid_seconds, profile, seconds, _, offset = EXPERIMENTS[exp]
+        space, _, profile, seconds, _, offset = EXPERIMENTS[exp]
+        grid_seconds = windows[exp]
         if "warm" in starts:
             defaults_cost[exp] = np.array([Objective(exp if exp != "c" else "a", r, space, profile, seconds,
                                                      grid_seconds, offset + r)(get_space(space).defaults)["cost"]
@@ -484,16 +497,16 @@ def main() -> None:
               + " | falls a run (mean)" + (" | median best at 20 / defaults' cost |" if ratio else " |") + "\n"
               + "|---" * (3 + len(walk_cols) + len(cost_cols) + 2 + int(ratio)) + "|")
     sizes_flag = {"a": f" --grid-9d {args.grid_9d}", "b": f" --grid-5d {args.grid_5d}", "c": "",
-                  "d": f" --grid-50d {args.grid_50d}"}
+                  "d": f" --grid-50d {args.grid_50d} --window-50d {args.window_50d:g}"}
     titles = {"a": f"(a) 9-D: DoG table of {args.grid_9d:,} points on the nominal model (5 s at 0.5 m/s); "
                    "speed-up-down profile (0.4, 0.6, 1.0, 0.6, 0.2 m/s, 15 steps each), 30 s, cost eq. 2. "
                    "Paper: DoG 96%, SE 56% walking after 20 trials",
               "b": f"(b) 5-D: table of {args.grid_5d:,} points (3.5 s at 0.5 m/s); the paper's 5-D profile; "
                    "a run stops at its first walking trial (the paper's figure)",
               "c": "(c) peers on (a)'s objective and budget, optimizing continuously over the 9-D box",
-              "d": f"(d) 50-D VNMC: table of {args.grid_50d:,} points (7 s after the switch at 0.5 m/s, nominal "
-                   "model); robots perturbed as in (a), their start-up from a perturbed state; 30 s at 0.5 m/s "
-                   "after the switch, cost eq. 2. Paper: DoG walking in 100% of runs by 20 trials"}
+              "d": f"(d) 50-D VNMC: table of {args.grid_50d:,} points ({args.window_50d:g} s after the switch at "
+                   "0.5 m/s, nominal model); robots perturbed as in (a), their start-up from a perturbed state; "
+                   "30 s at 0.5 m/s after the switch, cost eq. 2. Paper: DoG walking in 100% of runs by 20 trials"}
     for exp in wanted:
         body = [f"**{titles[exp]}**", "",
                 f"Command: `python benchmarks/bo_experiments.py --only {exp} --runs {runs[exp]} --trials {args.trials}"

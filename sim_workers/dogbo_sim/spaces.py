@@ -137,8 +137,9 @@ SPACES: dict[str, ParameterSpace] = {
     # The paper's set-ups (BENCHMARKS.md, experiments (b), (a) and (d)).
     "raibert5d": ParameterSpace("raibert5d", RAIBERT_PARAMETERS[:5], "reactive", StudySettings("paper5d", 30.0, 3.5)),
     "raibert9d": ParameterSpace("raibert9d", RAIBERT_PARAMETERS, "reactive", StudySettings("speed-up-down", 30.0, 5.0)),
-    # VNMC: its seconds count from the switch; its table runs 7 s (the paper's) after it.
-    "vnmc50": ParameterSpace("vnmc50", VNMC_PARAMETERS, "vnmc", StudySettings("0.5", 30.0, 7.0)),
+    # VNMC: its seconds count from the switch. Its table runs as long as the trial (the paper's ran 7 s): the
+    # box's gaits drift, and 72% of the controllers that walk 7 s fall within 30 s on the nominal model.
+    "vnmc50": ParameterSpace("vnmc50", VNMC_PARAMETERS, "vnmc", StudySettings("0.5", 30.0, 30.0)),
 }
 
 

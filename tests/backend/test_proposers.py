@@ -15,7 +15,7 @@ from dogbo.proposers import acquisition
 from dogbo.proposers import features as feats
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation
-from dogbo.proposers.bo_proposer import BOProposer, BOSettings
+from dogbo.proposers.bo_proposer import WALKING_COST, BOProposer, BOSettings
 from dogbo.proposers.neighbourhood import Neighbourhood, local_proposal
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
@@ -212,15 +212,42 @@ def test_initial_points_are_random_then_bo_records_what_it_saw():
     cands = np.arange(256)
     first = proposer.propose(grid, cands, [], [], 2, np.random.default_rng(0))
     assert [p.origin for p in first] == ["random", "random"]
-    obs = [Observation(p.grid_index, p.params, float(cost[p.grid_index]), None) for p in first]
-    (p,) = proposer.propose(grid, cands[~np.isin(cands, [q.grid_index for q in first])], obs, [], 1,
-                            np.random.default_rng(1))
+    walker = int(np.argmax(grid.phi))  # so that the GP has a walker to model
+    assert cost[walker] < WALKING_COST
+    tried = [q.grid_index for q in first] + [walker]
+    obs = [Observation(r, grid.points[r].tolist(), float(cost[r]), None) for r in tried]
+    (p,) = proposer.propose(grid, cands[~np.isin(cands, tried)], obs, [], 1, np.random.default_rng(1))
     assert p.origin == "bo"
     seen = p.seen
-    assert seen["kernel"] == "dog" and seen["acquisition"] == "log_ei" and seen["observations"] == 2
+    assert seen["kernel"] == "dog" and seen["acquisition"] == "log_ei" and seen["observations"] == 3
     assert seen["phi_sim"] == pytest.approx(float(grid.phi[p.grid_index]))
-    assert seen["candidates"] == 254 and math.isfinite(seen["value"]) and seen["std"] > 0
+    assert seen["candidates"] == 253 and math.isfinite(seen["value"]) and seen["std"] > 0
     assert seen["best_cost"] == pytest.approx(min(o.cost for o in obs))
+
+
+def test_dog_kernels_go_down_the_phi_ranking_until_a_trial_walks():
+    grid, _ = synthetic(2, n=512)
+    ranking = [int(r) for r in np.argsort(-grid.phi)]
+    cands = np.arange(512)
+    # Robot falls at the grid's three best-phi points (a sim-to-robot mismatch): each next proposal is the
+    # best phi left, for a single proposal and for a batch alike.
+    falls = [Observation(r, grid.points[r].tolist(), 95.0, None) for r in ranking[:3]]
+    left = cands[~np.isin(cands, ranking[:3])]
+    for kernel in ("dog", "dog_adjusted", "dog_ard", "dog_cost"):
+        proposer = BOProposer(BOSettings(kernel=kernel))
+        (p,) = proposer.propose(grid, left, falls, [], 1, np.random.default_rng(0))
+        assert (p.origin, p.grid_index) == ("grid", ranking[3])
+        assert "no trial has walked yet" in p.seen["why"]
+        batch = proposer.propose(grid, left, falls, [], 3, np.random.default_rng(0))
+        assert [q.grid_index for q in batch] == ranking[3:6]
+    # SE knows no simulation: its GP proposes.
+    (p,) = BOProposer(BOSettings(kernel="se")).propose(grid, left, falls, [], 1, np.random.default_rng(0))
+    assert p.origin == "bo"
+    # Once a trial walked, the GP proposes.
+    walked = [*falls, Observation(ranking[3], grid.points[ranking[3]].tolist(), 4.0, None)]
+    (p,) = BOProposer(BOSettings(kernel="dog")).propose(grid, left[left != ranking[3]], walked, [], 1,
+                                                        np.random.default_rng(0))
+    assert p.origin == "bo" and p.seen["acquisition"] == "log_ei" and p.seen["observations"] == 4
 
 
 def test_same_seed_same_proposals_and_ucb_differs_from_ei():
@@ -267,15 +294,16 @@ def test_hyperparameters_follow_the_policy():
     cands = np.setdiff1d(np.arange(1024), rows)
     falls = obs[:2]
 
-    def seen(policy: str, observations: list[Observation]) -> dict:
-        return BOProposer(BOSettings(kernel="dog", hyper_policy=policy)).propose(
+    def seen(policy: str, observations: list[Observation], kernel: str = "dog") -> dict:
+        return BOProposer(BOSettings(kernel=kernel, hyper_policy=policy)).propose(
             grid, cands, observations, [], 1, np.random.default_rng(0))[0].seen
 
     fixed = seen("fixed", obs)
     assert not fixed["fitted"] and fixed["hypers"]["lengthscale"] == pytest.approx([0.2])
     assert seen("gated", obs)["fitted"] and seen("gated", obs)["hypers"] != fixed["hypers"]
-    assert not seen("gated", falls)["fitted"]  # two falls: costs span less than 50
-    assert seen("learned", falls)["fitted"]
+    # two falls: costs span less than 50 (SE: the phi kernels take the grid's ranking until a trial walks)
+    assert not seen("gated", falls, "se")["fitted"]
+    assert seen("learned", falls, "se")["fitted"]
 
 
 def test_dog_finds_the_optimum_in_fewer_trials_than_se():
@@ -377,16 +405,18 @@ def test_an_off_grid_baseline_is_seen_with_its_own_grid_row():
     assert p.grid_index in {0, 1, 2, 3} and p.seen["observations"] == 1
 
 
-def test_a_batch_before_any_score_is_the_best_phi_point_then_random_ones():
+def test_a_batch_before_any_score_takes_the_best_phi_points_and_se_random_ones():
     grid, _ = synthetic(0, n=256)
     cands = np.arange(256)
+    ranking = [int(r) for r in np.argsort(-grid.phi)]
     batch = get_proposer("dog_cost").propose(grid, cands, [], [], 3, np.random.default_rng(0))
-    assert [p.origin for p in batch] == ["grid", "random", "random"]
-    assert batch[0].grid_index == int(np.argmax(grid.phi)) and len({p.grid_index for p in batch}) == 3
-    # With the grid's pick still pending, the next proposal (no score yet) is random, not a repeat.
-    (p,) = get_proposer("dog_cost").propose(grid, cands[cands != batch[0].grid_index], [], [batch[0].grid_index],
-                                            1, np.random.default_rng(1))
-    assert p.origin == "random" and p.grid_index != batch[0].grid_index
+    assert [p.origin for p in batch] == ["grid"] * 3 and [p.grid_index for p in batch] == ranking[:3]
+    # With the grid's pick still pending, the next proposal (no score yet) is the next best phi, not a repeat.
+    (p,) = get_proposer("dog_cost").propose(grid, cands[cands != ranking[0]], [], [ranking[0]], 1,
+                                            np.random.default_rng(1))
+    assert p.origin == "grid" and p.grid_index == ranking[1]
+    se = get_proposer("se").propose(grid, cands, [], [], 3, np.random.default_rng(0))
+    assert [p.origin for p in se] == ["random"] * 3 and len({p.grid_index for p in se}) == 3
 
 
 def test_dog_cost_prior_mean_by_hand():

@@ -11,7 +11,7 @@ def test_the_spaces_say_what_a_study_on_them_starts_from(server):
     spaces = httpx.get(f"{server.url}/api/v1/spaces", headers={"Authorization": f"Bearer {server.token}"},
                        timeout=10).json()["spaces"]
     assert spaces["vnmc50"]["controller"] == "vnmc" and len(spaces["vnmc50"]["names"]) == 50
-    assert spaces["vnmc50"]["suggested"] == {"profile": "0.5", "seconds": 30.0, "grid_seconds": 7.0}
+    assert spaces["vnmc50"]["suggested"] == {"profile": "0.5", "seconds": 30.0, "grid_seconds": 30.0}
     assert spaces["raibert9d"]["suggested"]["profile"] == "speed-up-down"
     assert spaces["raibert5d"]["controller"] == "reactive"
 

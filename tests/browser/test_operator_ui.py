@@ -124,8 +124,8 @@ def test_a_vnmc_study_from_the_form(browser, ui_server):
     expect(form.get_by_label("Tr_Sw safe upper")).to_have_value("1.25")
     expect(form.get_by_label("theta0 safe lower")).to_have_value("0.75")
     expect(form.locator("input[name^='lo_']")).to_have_count(50)
-    # the space's set-up: 7 s after the switch for its grid, 0.5 m/s
-    expect(form.get_by_label("New grid: seconds per run")).to_have_value("7")
+    # the space's set-up: 30 s after the switch for its grid as for its trials, 0.5 m/s
+    expect(form.get_by_label("New grid: seconds per run")).to_have_value("30")
     expect(form.get_by_label("Speed profile")).to_have_value("0.5")
     submit_study_form(page, "ui: VNMC", from_defaults=False, profile="0.5", seconds="2", points="16", grid_seconds="1")
     page.get_by_role("button", name="Propose").click()

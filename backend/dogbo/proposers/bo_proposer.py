@@ -4,7 +4,8 @@ The cost is minimized. A GP (constant mean, learned noise, SE with ARD on the ke
 to the standardized costs; the acquisition (log-EI, or a confidence bound) is evaluated on every candidate
 row and the best one taken, ties broken at random. The first ``initial_random`` trials are random; with
 none (the default) and no trial yet, the first is the grid's best-phi candidate (the SE kernel, which
-knows no simulation, starts at random). Known controllers (baseline trials) are observations like any.
+knows no simulation, starts at random), and so are the next ones until a trial walks (``_grid_picks``).
+Known controllers (baseline trials) are observations like any.
 Hyperparameters: ``fixed`` keeps the defaults; ``learned`` refits them by marginal likelihood every
 proposal; ``gated`` refits only once the observed costs span more than ``hyper_threshold`` (the authors:
 50, that is, once something walked), since a GP fitted to a handful of falls learns nothing useful.
@@ -44,6 +45,14 @@ LOG_COST_KERNELS = ("dog_cost",)
 # grid, 12 runs, cold): median best cost at trial 20 of 7.2 without the prior (the DoG kernel: 7.1), 4.46
 # with weight 1, 4.38 with 3, 4.63 with 6.
 PRIOR_WEIGHT = 3.0
+# Until a trial walks, every kernel but SE (which knows no simulation) takes the best-phi candidate left. A
+# GP with a constant prior mean knows nothing of phi before it has seen a walker: after one fall at the top
+# of phi it rates the lowest-phi points (sure fallers in simulation) as the most promising, being the
+# farthest from it. Experiment (d) (50-D, 30 robots): BENCHMARKS.md, "The rule: the grid's ranking until a
+# trial walks".
+# Paper eq. 1: a fall costs 100 - the distance walked, a walker its speed error (a few units). Below this
+# is a walker for any trial shorter than 50 m.
+WALKING_COST = 50.0
 DEFAULT_OUTPUTSCALE = 1.0
 DEFAULT_NOISE = 0.01
 TIE_TOLERANCE = 1e-9
@@ -101,10 +110,8 @@ class BOProposer:
         grid, observations = grid.with_observed_rows(observations)
         made: list[Proposal] = []
         started = len(observations) + len(pending)
-        grid_start = not observations and not pending and s.initial_random == 0 and s.kernel != "se"
-        if grid_start:  # (the SE kernel knows no simulation: it starts at random)
-            made.append(self._grid_start(grid, candidates, rng))
-        # Random points: the initial ones asked for, and, with no score to model yet, the rest of a batch.
+        made.extend(self._grid_start(grid, candidates, observations, pending, count, rng))
+        # Random points: the initial ones asked for, and SE's with no score to model yet.
         n_random = count - len(made) if not observations else min(count, max(0, s.initial_random - started))
         if n_random:
             taken = [p.grid_index for p in made]
@@ -118,14 +125,31 @@ class BOProposer:
             made.extend(self._bo(grid, remaining, observations, [*pending, *taken], count - len(made), rng))
         return made
 
-    def _grid_start(self, grid: GridTable, candidates: np.ndarray, rng: np.random.Generator) -> Proposal:
-        """The first trial of a study with no known controller: the candidate with the highest phi, the
-        controller that walked best in simulation (exact ties at random)."""
-        i = pick(grid.phi[candidates], rng)
-        row = int(candidates[i])
-        seen = {"kernel": self.settings.kernel, "why": "highest phi in the safe box (no trial yet)",
-                "phi_sim": float(grid.phi[row]), "observations": 0, "candidates": len(candidates)}
-        return Proposal(row, [float(v) for v in grid.points[row]], "grid", seen)
+    def _grid_picks(self, observations: list[Observation], pending: list[int], count: int) -> tuple[int, str]:
+        """How many of ``count`` proposals take the grid's best phi, and why: all of them until a trial walks,
+        for every kernel but SE, unless random starts were asked for and are not all made."""
+        s = self.settings
+        if s.kernel == "se" or len(observations) + len(pending) < s.initial_random:
+            return 0, ""
+        if any(o.cost < WALKING_COST for o in observations):
+            return 0, ""
+        return count, "no trial has walked yet" if observations else "no trial yet"
+
+    def _grid_start(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
+                    pending: list[int], count: int, rng: np.random.Generator) -> list[Proposal]:
+        """The candidates of the highest phi, the controllers that walked best in simulation (exact ties at
+        random), as many as ``_grid_picks`` says."""
+        n, why = self._grid_picks(observations, pending, count)
+        made: list[Proposal] = []
+        free = candidates
+        for _ in range(min(n, len(candidates))):
+            i = pick(grid.phi[free], rng)
+            row = int(free[i])
+            free = np.delete(free, i)
+            seen = {"kernel": self.settings.kernel, "why": f"highest phi in the safe box ({why})",
+                    "phi_sim": float(grid.phi[row]), "observations": len(observations), "candidates": len(candidates)}
+            made.append(Proposal(row, [float(v) for v in grid.points[row]], "grid", seen))
+        return made
 
     def _bo(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation], pending: list[int],
             count: int, rng: np.random.Generator) -> list[Proposal]:
