@@ -14,6 +14,7 @@ from dogbo.auth.router import router as auth_router
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import install_handlers
+from dogbo.core.limits import BodyLimit
 from dogbo.grids.router import router as grids_router
 from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.router import router as jobs_router
@@ -55,6 +56,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     app = FastAPI(title="DoG-BO", version="0.1.0", lifespan=lifespan,
                   description="Bayesian optimization of walking controllers with the Determinants-of-Gait kernel.")
     app.state.settings = settings
+    app.add_middleware(BodyLimit)
     install_handlers(app)
     api = APIRouter(prefix=API_PREFIX)
 

@@ -160,14 +160,15 @@ def serve(
     base_url = f"http://{host}:{port}"
 
     def ready(application) -> None:  # type: ignore[no-untyped-def]
-        from dogbo.auth.security import issue_token
+        from dogbo.auth.security import LOGIN_TTL, issue_token, replace_startup_token
 
         with application.state.db.session() as s:
             link = issue_token(s, "operator (browser)", "operator", kind="login")
-            api_token = issue_token(s, "operator (scripts)", "operator")
+            api_token = replace_startup_token(s)
         typer.echo(f"DoG-BO is serving at {base_url}  (data: {settings.data_dir.resolve()})")
-        typer.echo(f"  open in a browser (one-time sign-in link): {base_url}/login?token={link}")
-        typer.echo(f"  operator API token for scripts: {api_token}")
+        typer.echo(f"  open in a browser (one-time sign-in link, valid {int(LOGIN_TTL.total_seconds() // 60)} min): "
+                   f"{base_url}/login?token={link}")
+        typer.echo(f"  operator API token for scripts: {api_token}  (it replaces the one the last start printed)")
         typer.echo(f"  resumed {application.state.resumed} unfinished simulation jobs")
         if demo:
             start_demo(application, settings, base_url)
@@ -244,17 +245,27 @@ def tls_certs(
 
 @app.command()
 def token(
-    role: Annotated[str, typer.Option(help="operator, runner or viewer")],
+    role: Annotated[str | None, typer.Option(help="operator, runner or viewer (to create one)")] = None,
     name: Annotated[str, typer.Option(help="who holds it")] = "script",
     data_dir: Annotated[str | None, typer.Option()] = None,
     login: Annotated[bool, typer.Option(help="a one-time browser sign-in link token instead")] = False,
+    list_: Annotated[bool, typer.Option("--list", help="list every token and session (never their secrets)")] = False,
+    revoke: Annotated[int | None, typer.Option(help="revoke the token or session with this id")] = None,
 ) -> None:
-    """Create an API token (printed once; only its hash is stored)."""
+    """Create an API token (printed once; only its hash is stored), or list and revoke them."""
     from dogbo.core.errors import ServiceError
-    from dogbo.server import issue
+    from dogbo.server import issue, revoke_token, token_table
 
+    settings = _settings(data_dir)
     try:
-        typer.echo(issue(_settings(data_dir), name, role, kind="login" if login else "api"))
+        if list_:
+            typer.echo("\n".join(token_table(settings)) or "no tokens yet")
+        elif revoke is not None:
+            typer.echo(revoke_token(settings, revoke))
+        elif role is None:
+            _fail("say what to do: --role ROLE to create a token, --list, or --revoke ID")
+        else:
+            typer.echo(issue(settings, name, role, kind="login" if login else "api"))
     except ServiceError as exc:
         _fail(exc.message)
 

@@ -6,13 +6,15 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Annotated
+from urllib.parse import urlsplit
 
-from fastapi import Depends, Request
+from fastapi import BackgroundTasks, Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
-from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup
+from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup, needs_touch, touch
 from dogbo.core.config import Settings
+from dogbo.core.db import Database
 from dogbo.core.errors import ServiceError
 
 READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
@@ -21,6 +23,11 @@ READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 def get_session(request: Request) -> Iterator[Session]:
     """Reads get a plain session; anything that may write gets a writer session (BEGIN IMMEDIATE)."""
     with request.app.state.db.session(write=request.method not in READ_METHODS) as session:
+        yield session
+
+
+def get_read_session(request: Request) -> Iterator[Session]:
+    with request.app.state.db.session(write=False) as session:
         yield session
 
 
@@ -33,6 +40,8 @@ def get_write_session(request: Request) -> Iterator[Session]:
 # client that got an answer can read what it wrote.
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 WriteSessionDep = Annotated[Session, Depends(get_write_session, scope="function")]
+# Who is asking is a read: it must not hold the write lock while a slow request (an upload) is parsed.
+ReadSessionDep = Annotated[Session, Depends(get_read_session, scope="function")]
 
 
 def get_settings_dep(request: Request) -> Settings:
@@ -46,6 +55,7 @@ SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
 class Principal:
     name: str
     role: str
+    token_id: int
 
 
 # Declares the bearer scheme in the OpenAPI document (the docs page's "Authorize" button); the token
@@ -53,20 +63,42 @@ class Principal:
 bearer = HTTPBearer(auto_error=False, description="a token from 'dogbo serve' or 'dogbo token'")
 
 
+def check_origin(request: Request) -> None:
+    """A write made with the browser's cookie must come from this server's own pages: SameSite alone lets
+    any page on another port of the same host write (it is the same site). Bearer tokens are not sent by
+    browsers on their own, so they need no such check."""
+    sent = request.headers.get("origin") or request.headers.get("referer")
+    host = request.headers.get("host", "")
+    origin = urlsplit(sent).netloc if sent and sent != "null" else None
+    if origin != host:
+        raise ServiceError(403, f"a browser write must come from this server's own page (Origin {sent!r} is not "
+                                f"{host!r}); scripts send 'Authorization: Bearer <token>' instead")
+
+
 def require(permission: str) -> Callable[..., Principal]:
-    def dependency(request: Request, session: SessionDep,
+    def dependency(request: Request, session: ReadSessionDep, background: BackgroundTasks,
                    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
         token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
         row = lookup(session, token)
         if row is None:
             raise ServiceError(401, "a valid token is required: send 'Authorization: Bearer <token>' or sign in "
-                                    "with the link that 'dogbo serve' printed")
+                                    "with the link that 'dogbo serve' printed (sign-in links and idle browser "
+                                    "sessions expire)")
+        if credentials is None and request.method not in READ_METHODS:
+            check_origin(request)
         if row.role not in PERMISSIONS[permission]:
             raise ServiceError(403, f"role {row.role!r} may not do this; it needs one of "
                                     f"{', '.join(sorted(PERMISSIONS[permission]))}")
-        return Principal(name=row.name, role=row.role)
+        if needs_touch(row):  # after the response, in its own short write
+            background.add_task(_touch, request.app.state.db, row.id)
+        return Principal(name=row.name, role=row.role, token_id=row.id)
 
     return dependency
+
+
+def _touch(db: Database, token_id: int) -> None:
+    with db.session() as session:
+        touch(session, token_id)
 
 
 Viewer = Annotated[Principal, Depends(require("read"))]

@@ -8,7 +8,7 @@ import threading
 from fastapi import FastAPI
 from sqlalchemy import select
 
-from dogbo.auth.security import issue_token
+from dogbo.auth.security import is_live, issue_token, list_tokens, revoke
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
 from dogbo.studies.models import Study
@@ -17,13 +17,42 @@ log = logging.getLogger(__name__)
 DEMO_STUDY = "demo: 5-D on the stand-in robot"
 
 
+def _offline_db(settings: Settings) -> Database:
+    upgrade(settings.database_url)
+    return Database(settings.database_url)
+
+
 def issue(settings: Settings, name: str, role: str, kind: str = "api") -> str:
     """A new token (login tokens are one-time sign-in links)."""
-    upgrade(settings.database_url)
-    db = Database(settings.database_url)
+    db = _offline_db(settings)
     try:
         with db.session() as s:
             return issue_token(s, name, role, kind=kind)  # type: ignore[arg-type]
+    finally:
+        db.dispose()
+
+
+def token_table(settings: Settings) -> list[str]:
+    """One line per token ever issued: id, kind, role, name, state."""
+    db = _offline_db(settings)
+    try:
+        with db.session(write=False) as s:
+            rows = []
+            for t in list_tokens(s):
+                state = "live" if is_live(t) else "revoked" if t.revoked else "expired"
+                rows.append(f"{t.id:>5}  {t.kind:<8} {t.role:<9} {state:<8} {t.name}  "
+                            f"(created {t.created_at:%Y-%m-%d %H:%M} UTC)")
+            return rows
+    finally:
+        db.dispose()
+
+
+def revoke_token(settings: Settings, token_id: int) -> str:
+    db = _offline_db(settings)
+    try:
+        with db.session() as s:
+            row = revoke(s, token_id)
+            return f"revoked token {row.id} ({row.kind}, {row.role}, {row.name})"
     finally:
         db.dispose()
 

@@ -14,8 +14,11 @@ shin link (m_b = q_hip + q_knee); leg length is cos((m_b - m_a) / 2) and the abs
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
+import os
+import stat
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -194,14 +197,101 @@ def make_urdf(params: RobotParams) -> str:
     return "\n".join(parts)
 
 
+class ModelCacheError(RuntimeError):
+    """The model cache directory cannot be used safely."""
+
+
+CACHE_ENV = "DOGBO_MODEL_CACHE"
+# Verified model files of this process: (cache dir, params) -> (path, identity of the file when verified).
+_verified: dict[tuple[Path, RobotParams], tuple[Path, tuple[int, int, int]]] = {}
+
+
+def model_cache_dir() -> Path:
+    """The private directory of generated URDFs: ``$DOGBO_MODEL_CACHE``, else
+    ``$XDG_CACHE_HOME/dogbo/models`` (``~/.cache/dogbo/models``). Created with mode 0o700 and refused if
+    another user owns it or others may write to it: pybullet loads whatever file sits there."""
+    override = os.environ.get(CACHE_ENV)
+    if override:
+        path = Path(override).expanduser().absolute()
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME", "")
+        # The XDG spec says to ignore a relative value.
+        base = Path(xdg) if os.path.isabs(xdg) else Path.home() / ".cache"
+        path = base / "dogbo" / "models"
+    try:
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ModelCacheError(f"cannot create the model cache {path}: {exc}; set {CACHE_ENV} to a private "
+                              "directory") from exc
+    _check_private(path)
+    return path
+
+
+def _check_private(path: Path) -> None:
+    st = path.stat()  # follows a symlink: what matters is the directory files land in
+    if not stat.S_ISDIR(st.st_mode):
+        raise ModelCacheError(f"the model cache {path} is not a directory; set {CACHE_ENV} to a private directory")
+    uid = os.getuid() if hasattr(os, "getuid") else None  # no ownership to check on Windows
+    if uid is not None and st.st_uid != uid:
+        raise ModelCacheError(f"the model cache {path} is owned by uid {st.st_uid}, not by this user (uid {uid}); "
+                              f"set {CACHE_ENV} to a directory of your own")
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        raise ModelCacheError(f"the model cache {path} is writable by others (mode {stat.S_IMODE(st.st_mode):o}); "
+                              f"run 'chmod go-w {path}' or set {CACHE_ENV} to a private directory")
+
+
+def _file_id(st: os.stat_result) -> tuple[int, int, int]:
+    return st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def _verified_id(path: Path, data: bytes) -> tuple[int, int, int] | None:
+    """The file's identity if it holds exactly ``data``, else None (missing, truncated, planted)."""
+    try:
+        with path.open("rb") as f:
+            # fstat on the open file: the identity is that of the bytes read, even if the name is replaced.
+            if f.read() == data:
+                return _file_id(os.fstat(f.fileno()))
+    except FileNotFoundError:
+        pass
+    return None
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    """Write under a unique temporary name in the same directory, then rename onto ``path``: a reader
+    sees the old file or the whole new one, and racing writers (forked workers) never share a name."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{path.stem}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()  # no fsync: a file cut short by a crash fails verification and is rewritten
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
 def urdf_path(params: RobotParams) -> Path:
-    """Write the URDF once per parameter set (pybullet loads from files) and return its path."""
-    text = make_urdf(params)
-    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    path = Path(tempfile.gettempdir()) / "dogbo_models" / f"atrias_{digest}.urdf"
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{id(text)}.tmp")
-        tmp.write_text(text)
-        tmp.replace(path)
+    """Write the URDF once per parameter set (pybullet loads from files) and return its path.
+
+    The name carries the text's digest; an existing file is used only if its content is the text, else it
+    is rewritten. A file verified by this process is trusted again while its identity is unchanged (one
+    stat, no read)."""
+    cache_dir = model_cache_dir()
+    key = (cache_dir, params)
+    known = _verified.get(key)
+    if known is not None:
+        path, file_id = known
+        with contextlib.suppress(FileNotFoundError):
+            if _file_id(path.stat()) == file_id:
+                return path
+    data = make_urdf(params).encode()
+    path = cache_dir / f"atrias_{hashlib.sha256(data).hexdigest()[:16]}.urdf"
+    file_id = _verified_id(path, data)
+    if file_id is None:
+        _write_atomically(path, data)
+        file_id = _verified_id(path, data)
+        if file_id is None:  # replaced in between by a writer of other content: only this user can write here
+            raise ModelCacheError(f"{path} changed while it was written; is another program using {cache_dir}?")
+    _verified[key] = (path, file_id)
     return path

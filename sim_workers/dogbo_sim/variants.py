@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 class InitialOffsets(BaseModel):
     """Offsets added to the nominal initial state (metres, radians, m/s)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     hip_height: float = Field(0.0, ge=-0.1, le=0.1)
     pitch: float = Field(0.0, ge=-0.3, le=0.3)
@@ -24,7 +24,7 @@ class InitialOffsets(BaseModel):
 class ModelVariant(BaseModel):
     """Scale factors and settings applied on top of the nominal ATRIAS parameters."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     torso_mass_scale: float = Field(1.0, gt=0.3, lt=3.0)
     leg_mass_scale: float = Field(1.0, gt=0.3, lt=3.0)

@@ -83,7 +83,7 @@ def test_manual_trial_outside_the_safe_box_is_refused(server):
     (b"t,com_x,com_z,pitch,foot_z_left,foot_z_right\n0,0,1,0,0,0.1\n0.001,0,1,0\n", "line 3 has 4 fields"),
     (b"t,com_x,com_z,pitch,foot_z_left,foot_z_right\n0,0,1,0,0,abc\n", "'abc' is not a number"),
     (b"t,com_x,com_z,pitch,foot_z_left,foot_z_right\n0,0,1,0,0,0\n0,0,1,0,0,0\n", "time must increase"),
-    (b"t,com_x,com_z,pitch,foot_z_left,foot_z_right\n0,0,1,0,0,0\n1,0,1,0,0,0\n", "at least 200 Hz"),
+    (b"t,com_x,com_z,pitch,foot_z_left,foot_z_right\n0,0,1,0,0,0\n1,0,1,0,0,0\n", "200 to 2000 Hz is needed"),
     (b"\xff\xfe\x00", "not UTF-8"),
 ])
 def test_malformed_robot_log_is_refused(server, ready_study, csv, message):

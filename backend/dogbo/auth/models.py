@@ -9,8 +9,9 @@ from dogbo.core.db import Base, utcnow
 
 
 class ApiToken(Base):
-    """A bearer token (stored as its SHA-256 only). Kinds: api (long-lived, for scripts and workers),
-    login (one-time, exchanged for a session), session (a browser's cookie)."""
+    """A bearer token (stored as its SHA-256 only). Kinds: api (long-lived until revoked, for scripts and
+    workers), login (one-time and short-lived, exchanged for a session), session (a browser's cookie, which
+    lapses when idle)."""
 
     __tablename__ = "api_tokens"
 
@@ -21,3 +22,5 @@ class ApiToken(Base):
     token_hash: Mapped[str] = mapped_column(String(64), unique=True)
     revoked: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    expires_at: Mapped[datetime | None] = mapped_column(nullable=True)  # login links
+    last_used_at: Mapped[datetime | None] = mapped_column(nullable=True)  # sessions, refreshed coarsely

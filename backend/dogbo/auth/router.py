@@ -1,17 +1,22 @@
 from __future__ import annotations
 
-from fastapi import APIRouter, Query
-from fastapi.responses import RedirectResponse
-from pydantic import BaseModel, ConfigDict, Field
+from datetime import datetime
 
-from dogbo.auth.security import SESSION_COOKIE, Role, exchange_login, issue_token
+from fastapi import APIRouter, Query, Response
+from fastapi.responses import RedirectResponse
+from pydantic import BaseModel, Field
+
+from dogbo.auth import security
+from dogbo.auth.models import ApiToken
+from dogbo.auth.security import SESSION_COOKIE, SESSION_IDLE, Role, exchange_login, issue_token
+from dogbo.core.bounds import INPUT, IdPath
 from dogbo.deps import Operator, SessionDep, Viewer, WriteSessionDep
 
 router = APIRouter(tags=["auth"])
 
 
 class TokenCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
     name: str = Field(min_length=1, max_length=200, description="who or what holds it, e.g. robot-runner")
     role: Role
 
@@ -32,7 +37,48 @@ def login(session: WriteSessionDep, token: str = Query(...)) -> RedirectResponse
     """Exchange a one-time sign-in link for a session cookie."""
     session_token = exchange_login(session, token)
     response = RedirectResponse("/", status_code=303)
-    response.set_cookie(SESSION_COOKIE, session_token, httponly=True, samesite="strict", max_age=30 * 24 * 3600)
+    # The server lapses an idle session; the cookie lives a little longer than that so the 401 says why.
+    response.set_cookie(SESSION_COOKIE, session_token, httponly=True, samesite="strict",
+                        max_age=int(SESSION_IDLE.total_seconds()) * 2)
+    return response
+
+
+class TokenInfo(BaseModel):
+    id: int
+    name: str
+    role: str
+    kind: str = Field(description="api (until revoked), login (one-time sign-in link), session (a browser)")
+    created_at: datetime
+    expires_at: datetime | None
+    last_used_at: datetime | None = Field(description="sessions only, to within a few minutes")
+    revoked: bool
+    live: bool = Field(description="usable now: not revoked, not expired, not idle too long")
+
+
+def _info(row: ApiToken) -> TokenInfo:
+    return TokenInfo(id=row.id, name=row.name, role=row.role, kind=row.kind, created_at=row.created_at,
+                     expires_at=row.expires_at, last_used_at=row.last_used_at, revoked=row.revoked,
+                     live=security.is_live(row))
+
+
+@router.get("/api/v1/tokens")
+def list_tokens(session: SessionDep, _: Operator) -> list[TokenInfo]:
+    """Every token, sign-in link and browser session ever issued (never their secrets)."""
+    return [_info(row) for row in security.list_tokens(session)]
+
+
+@router.delete("/api/v1/tokens/{token_id}")
+def revoke_token(token_id: IdPath, session: SessionDep, _: Operator) -> TokenInfo:
+    """Revoke a token or a browser session at once (idempotent)."""
+    return _info(security.revoke(session, token_id))
+
+
+@router.post("/api/v1/logout", status_code=204)
+def logout(session: SessionDep, who: Viewer) -> Response:
+    """End the caller's own session or token (sign out of a shared tablet)."""
+    security.revoke(session, who.token_id)
+    response = Response(status_code=204)
+    response.delete_cookie(SESSION_COOKIE)
     return response
 
 
@@ -42,7 +88,7 @@ def create_token(body: TokenCreate, session: SessionDep, who: Operator) -> Token
 
 
 class LoginLink(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
     name: str = Field(min_length=1, max_length=200, description="who signs in with it, e.g. tablet at the robot")
     role: Role = "operator"
 

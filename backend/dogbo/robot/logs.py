@@ -12,7 +12,10 @@ Columns (a header row naming them, any order; units SI):
 | ``contact_left``, ``contact_right`` | optional: 1 while that foot is the stance foot, else 0 |
 
 Without the contact columns, touch-downs come from the foot heights. 1 kHz is what the simulator writes;
-the start and end windows of a step are 20 ms, so at least 200 Hz is needed.
+the start and end windows of a step are 20 ms, so at least 200 Hz is needed, and at most 2 kHz is taken
+(resample faster logs). Each column must lie in a physical range (``RANGES``); other columns are ignored.
+The server also holds a log to its trial's length (``trials.scoring``): it may not run much longer than
+the trial, and one that ends early must end in a fall.
 """
 
 from __future__ import annotations
@@ -20,6 +23,9 @@ from __future__ import annotations
 import csv
 import io
 import math
+from array import array
+from collections.abc import Iterator
+from typing import BinaryIO
 
 from dogbo_sim.gait import GaitLog
 
@@ -29,16 +35,38 @@ REQUIRED = ("t", "com_x", "com_z", "pitch", "foot_z_left", "foot_z_right")
 CONTACTS = ("contact_left", "contact_right")
 MAX_BYTES = 64 * 1024 * 1024
 MIN_RATE_HZ = 200.0
+MAX_RATE_HZ = 2000.0
+# Physical ranges of each column (SI): a robot on a boom, on the ground, logged for minutes at most.
+RANGES: dict[str, tuple[float, float]] = {
+    "t": (-1e7, 1e7), "com_x": (-1e4, 1e4), "com_z": (-1.0, 5.0), "pitch": (-2 * math.pi, 2 * math.pi),
+    "foot_z_left": (-1.0, 5.0), "foot_z_right": (-1.0, 5.0), "contact_left": (0.0, 1.0), "contact_right": (0.0, 1.0),
+}
 
 
-def parse_robot_log(data: bytes) -> GaitLog:
-    if len(data) > MAX_BYTES:
-        raise invalid(f"robot log is {len(data)} bytes; the limit is {MAX_BYTES}")
+def _lines(data: bytes | BinaryIO) -> io.TextIOBase:
+    """The log as text lines, read as it goes (an upload stays in its spool file)."""
+    raw = io.BytesIO(data) if isinstance(data, bytes) else data
+    raw.seek(0, io.SEEK_END)
+    size = raw.tell()
+    raw.seek(0)
+    if size > MAX_BYTES:
+        raise invalid(f"robot log is {size} bytes; the limit is {MAX_BYTES}")
+    return io.TextIOWrapper(raw, encoding="utf-8", newline="")  # type: ignore[arg-type]
+
+
+def parse_robot_log(data: bytes | BinaryIO, max_seconds: float | None = None) -> GaitLog:
+    """The log's columns. ``max_seconds``: the longest span of time it may cover (the rest is refused as
+    soon as it is read, so an overlong log is not held whole)."""
+    text = _lines(data)
     try:
-        text = data.decode("utf-8")
+        return _parse(csv.reader(text), max_seconds)
     except UnicodeDecodeError:
         raise invalid("robot log is not UTF-8 text; upload the CSV described in the API docs") from None
-    reader = csv.reader(io.StringIO(text))
+    finally:
+        text.detach()  # leave the caller's file open
+
+
+def _parse(reader: Iterator[list[str]], max_seconds: float | None) -> GaitLog:
     header = next(reader, None)
     if not header:
         raise invalid("robot log is empty; it needs a header row and samples")
@@ -49,7 +77,8 @@ def parse_robot_log(data: bytes) -> GaitLog:
     has_contacts = all(c in names for c in CONTACTS)
     wanted = list(REQUIRED) + (list(CONTACTS) if has_contacts else [])
     pos = {c: names.index(c) for c in wanted}
-    cols: dict[str, list[float]] = {c: [] for c in wanted}
+    cols: dict[str, array] = {c: array("d") for c in wanted}
+    t = cols["t"]
     for line_no, row in enumerate(reader, start=2):
         if not row or all(not cell.strip() for cell in row):
             continue
@@ -57,29 +86,39 @@ def parse_robot_log(data: bytes) -> GaitLog:
             raise invalid(f"robot log line {line_no} has {len(row)} fields, the header has {len(names)} "
                           "(is the file truncated?)")
         for c in wanted:
-            cell = row[pos[c]].strip()
-            try:
-                value = float(cell)
-            except ValueError:
-                raise invalid(f"robot log line {line_no}, column {c}: {cell!r} is not a number") from None
-            if not math.isfinite(value):
-                raise invalid(f"robot log line {line_no}, column {c}: {cell!r} is not finite")
-            cols[c].append(value)
-    n = len(cols["t"])
+            cols[c].append(_value(row[pos[c]], line_no, c))
+        if len(t) > 1 and t[-1] <= t[-2]:
+            raise invalid(f"robot log time must increase: line {line_no} has t={t[-1]} after t={t[-2]}")
+        if max_seconds is not None and t[-1] - t[0] > max_seconds:
+            raise invalid(f"robot log covers more than {max_seconds:g} s (line {line_no} is at {t[-1] - t[0]:.1f} s "
+                          "from its start); a trial's log should hold that run only: cut it to the run")
+    n = len(t)
     if n < 2:
         raise invalid(f"robot log has {n} samples; it needs at least 2")
-    t = cols["t"]
-    for i in range(1, n):
-        if t[i] <= t[i - 1]:
-            raise invalid(f"robot log time must increase: line {i + 2} has t={t[i]} after t={t[i - 1]}")
     rate = (n - 1) / (t[-1] - t[0])
-    if rate < MIN_RATE_HZ:
-        raise invalid(f"robot log is sampled at {rate:.0f} Hz; at least {MIN_RATE_HZ:.0f} Hz is needed")
+    if not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
+        raise invalid(f"robot log is sampled at {rate:.0f} Hz; {MIN_RATE_HZ:.0f} to {MAX_RATE_HZ:.0f} Hz is needed "
+                      "(resample it)")
     contact = None
     if has_contacts:
         contact = tuple([1 if v >= 0.5 else 0 for v in cols[c]] for c in CONTACTS)
-    return GaitLog(t=t, com_x=cols["com_x"], com_z=cols["com_z"], pitch=cols["pitch"],
-                   foot_z=(cols["foot_z_left"], cols["foot_z_right"]), contact=contact)
+    return GaitLog(t=t.tolist(), com_x=cols["com_x"].tolist(), com_z=cols["com_z"].tolist(),
+                   pitch=cols["pitch"].tolist(), foot_z=(cols["foot_z_left"].tolist(), cols["foot_z_right"].tolist()),
+                   contact=contact)
+
+
+def _value(cell: str, line_no: int, column: str) -> float:
+    try:
+        value = float(cell)
+    except ValueError:
+        raise invalid(f"robot log line {line_no}, column {column}: {cell.strip()!r} is not a number") from None
+    if not math.isfinite(value):
+        raise invalid(f"robot log line {line_no}, column {column}: {cell.strip()!r} is not finite")
+    lo, hi = RANGES[column]
+    if not lo <= value <= hi:
+        raise invalid(f"robot log line {line_no}, column {column}: {value:g} is outside its physical range "
+                      f"{lo:g} to {hi:g}")
+    return value
 
 
 def write_robot_log(log: GaitLog) -> bytes:

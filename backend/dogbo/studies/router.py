@@ -3,6 +3,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 from pydantic import BaseModel
 
+from dogbo.core.bounds import IdPath
 from dogbo.deps import Operator, SessionDep, SettingsDep, Viewer
 from dogbo.studies import service
 from dogbo.studies.schemas import StudyCreate, StudyOut, StudyStatusChange
@@ -29,12 +30,12 @@ def list_studies(session: SessionDep, _: Viewer) -> list[StudyOut]:
 
 
 @router.get("/{study_id}")
-def get_study(study_id: int, session: SessionDep, _: Viewer) -> StudyOut:
+def get_study(study_id: IdPath, session: SessionDep, _: Viewer) -> StudyOut:
     return service.study_out(session, service.get_study(session, study_id))
 
 
 @router.post("/{study_id}/status")
-def set_status(study_id: int, body: StudyStatusChange, session: SessionDep, who: Operator) -> StudyOut:
+def set_status(study_id: IdPath, body: StudyStatusChange, session: SessionDep, who: Operator) -> StudyOut:
     study = service.set_status(session, service.get_study(session, study_id), body.status, body.version, who.name)
     return service.study_out(session, study)
 
@@ -44,7 +45,7 @@ class Revision(BaseModel):
 
 
 @router.get("/{study_id}/revision")
-def revision(study_id: int, session: SessionDep, _: Viewer) -> Revision:
+def revision(study_id: IdPath, session: SessionDep, _: Viewer) -> Revision:
     """A cheap token that changes whenever anything the study page shows changes (a trial move, a note, a
     preview or grid chunk finishing): browsers poll it and reload only when it differs."""
     return Revision(revision=service.revision(session, service.get_study(session, study_id)))

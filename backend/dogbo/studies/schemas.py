@@ -10,22 +10,23 @@ from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from dogbo.core.bounds import INPUT, MAX_INT, Seed
 from dogbo.grids.schemas import GridCreate
 from dogbo.proposers.registry import KERNELS
 
 
 class HardwareRobot(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
     kind: Literal["hardware"] = "hardware"
 
 
 class StandInRobot(BaseModel):
     """The stand-in robot: a simulator variant (e.g. the paper's perturbed masses) plays the robot."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
     kind: Literal["stand-in"] = "stand-in"
     variant: ModelVariant | None = None
-    perturbed_seed: int | None = Field(None, ge=0, description="use ModelVariant.perturbed(seed) instead")
+    perturbed_seed: Seed | None = Field(None, description="use ModelVariant.perturbed(seed) instead")
 
     @model_validator(mode="after")
     def _resolve(self) -> StandInRobot:
@@ -36,7 +37,7 @@ class StandInRobot(BaseModel):
 
 
 class StudyCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
 
     name: str = Field(min_length=1, max_length=200)
     space: str = Field(examples=["raibert5d"])
@@ -60,8 +61,8 @@ class StudyCreate(BaseModel):
         "simulations of the search around each baseline (CMA-ES from it on the trial's own run, nominal model): "
         "the simulator's improvements on a known controller, proposed before the grid while the robot's "
         "scores say they pay; 0: none"))
-    seed: int = Field(0, ge=0)
-    grid_id: int | None = Field(None, description="an existing grid of the same space")
+    seed: Seed = 0
+    grid_id: int | None = Field(None, ge=1, le=MAX_INT, description="an existing grid of the same space")
     grid: GridCreate | None = Field(None, description="or build a new grid for this study")
     robot: HardwareRobot | StandInRobot = Field(default_factory=HardwareRobot, discriminator="kind")
     trial_budget: int = Field(20, ge=1, le=10_000)
@@ -150,6 +151,6 @@ class StudyOut(BaseModel):
 
 
 class StudyStatusChange(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
     status: Literal["active", "paused", "done"]
     version: int

@@ -8,10 +8,11 @@ from dogbo_sim.contract import JobResult, Trajectory
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from pydantic import BaseModel, Field
 
+from dogbo.core.bounds import IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError
-from dogbo.deps import Operator, Runner, SessionDep, SettingsDep, Viewer
+from dogbo.deps import Operator, ReadSessionDep, Runner, SessionDep, SettingsDep, Viewer
 from dogbo.studies.service import get_study
-from dogbo.trials import export, service
+from dogbo.trials import export, log_results, service
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
     AbortAction,
@@ -35,10 +36,10 @@ def _ctx(request: Request, settings: SettingsDep) -> service.TrialContext:
 
 
 @router.get("/studies/{study_id}/trials")
-def list_trials(study_id: int, session: SessionDep, _: Viewer,
+def list_trials(study_id: IdPath, session: SessionDep, _: Viewer,
                 status: str | None = Query(None, description="comma-separated statuses, e.g. approved"),
                 order: str = Query("number", description="number, cost or created; prefix - for descending"),
-                limit: int = Query(100, ge=1, le=10_000), offset: int = Query(0, ge=0)) -> TrialPage:
+                limit: int = Query(100, ge=1, le=10_000), offset: OffsetQuery = 0) -> TrialPage:
     get_study(session, study_id)
     total, trials = service.list_trials(session, study_id, status, limit, offset, order)
     return TrialPage(total=total, items=[service.trial_out(session, t) for t in trials])
@@ -46,7 +47,7 @@ def list_trials(study_id: int, session: SessionDep, _: Viewer,
 
 @router.get("/studies/{study_id}/export", response_class=Response,
             responses={200: {"content": {"text/csv": {}, "application/json": {}}}})
-def export_trials(study_id: int, session: SessionDep, _: Viewer,
+def export_trials(study_id: IdPath, session: SessionDep, _: Viewer,
                   format: str = Query("csv", pattern="^(csv|json)$", description="csv or json")) -> Response:
     """Every trial of the study: CSV (a column per parameter) or JSON (the full records)."""
     study = get_study(session, study_id)
@@ -63,7 +64,7 @@ class ViewerOut(BaseModel):
 
 
 @router.post("/trials/{trial_id}/viewer")
-def open_viewer(trial_id: int, session: SessionDep, _: Viewer, request: Request, settings: SettingsDep,
+def open_viewer(trial_id: IdPath, session: SessionDep, _: Viewer, request: Request, settings: SettingsDep,
                 source: str = Query("preview", pattern="^(preview|robot)$",
                                     description="preview (the simulation) or robot (the run's replay frames)")
                 ) -> ViewerOut:
@@ -87,26 +88,26 @@ def open_viewer(trial_id: int, session: SessionDep, _: Viewer, request: Request,
 
 
 @router.post("/studies/{study_id}/proposals", status_code=201)
-def propose(study_id: int, body: ProposeRequest, session: SessionDep, who: Operator, request: Request,
+def propose(study_id: IdPath, body: ProposeRequest, session: SessionDep, who: Operator, request: Request,
             settings: SettingsDep) -> list[TrialOut]:
     trials = service.propose(session, _ctx(request, settings), get_study(session, study_id), body.count, who.name)
     return [service.trial_out(session, t) for t in trials]
 
 
 @router.post("/studies/{study_id}/trials", status_code=201)
-def create_manual(study_id: int, body: ManualTrialCreate, session: SessionDep, who: Operator, request: Request,
+def create_manual(study_id: IdPath, body: ManualTrialCreate, session: SessionDep, who: Operator, request: Request,
                   settings: SettingsDep) -> TrialOut:
     trial = service.create_manual(session, _ctx(request, settings), get_study(session, study_id), body, who.name)
     return service.trial_out(session, trial)
 
 
 @router.get("/trials/{trial_id}")
-def get_trial(trial_id: int, session: SessionDep, _: Viewer) -> TrialOut:
+def get_trial(trial_id: IdPath, session: SessionDep, _: Viewer) -> TrialOut:
     return service.trial_out(session, service.get_trial(session, trial_id))
 
 
 @router.get("/trials/{trial_id}/preview")
-def get_preview(trial_id: int, session: SessionDep, _: Viewer) -> dict:
+def get_preview(trial_id: IdPath, session: SessionDep, _: Viewer) -> dict:
     """The full preview simulation: gait record, DoG, costs and the replay trajectory."""
     trial = service.get_trial(session, trial_id)
     if trial.preview_status != "done" or not trial.preview_path:
@@ -116,45 +117,45 @@ def get_preview(trial_id: int, session: SessionDep, _: Viewer) -> dict:
 
 
 @router.post("/trials/{trial_id}/approve")
-def approve(trial_id: int, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
+def approve(trial_id: IdPath, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
     return service.trial_out(session, service.approve(session, service.get_trial(session, trial_id), body.version,
                                                       who.name))
 
 
 @router.post("/trials/{trial_id}/reject")
-def reject(trial_id: int, body: ReasonAction, session: SessionDep, who: Operator) -> TrialOut:
+def reject(trial_id: IdPath, body: ReasonAction, session: SessionDep, who: Operator) -> TrialOut:
     trial = service.reject(session, service.get_trial(session, trial_id), body.version, body.reason, who.name)
     return service.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/start")
-def start(trial_id: int, body: Versioned, session: SessionDep, who: Runner) -> TrialOut:
+def start(trial_id: IdPath, body: Versioned, session: SessionDep, who: Runner) -> TrialOut:
     """Claim an approved trial for the robot (it becomes running)."""
     return service.trial_out(session, service.start(session, service.get_trial(session, trial_id), body.version,
                                                     who.name))
 
 
 @router.post("/trials/{trial_id}/abort")
-def abort(trial_id: int, body: AbortAction, session: SessionDep, who: Runner, request: Request,
+def abort(trial_id: IdPath, body: AbortAction, session: SessionDep, who: Runner, request: Request,
           settings: SettingsDep) -> TrialOut:
     trial = service.abort(session, _ctx(request, settings), service.get_trial(session, trial_id), body, who.name)
     return service.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/fail")
-def fail(trial_id: int, body: ReasonAction, session: SessionDep, who: Runner) -> TrialOut:
+def fail(trial_id: IdPath, body: ReasonAction, session: SessionDep, who: Runner) -> TrialOut:
     trial = service.fail(session, service.get_trial(session, trial_id), body.version, body.reason, who.name)
     return service.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/retry")
-def retry(trial_id: int, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
+def retry(trial_id: IdPath, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
     return service.trial_out(session, service.retry(session, service.get_trial(session, trial_id), body.version,
                                                     who.name))
 
 
 @router.post("/trials/{trial_id}/result")
-def post_result(trial_id: int, body: ResultSummary, session: SessionDep, who: Runner, request: Request,
+def post_result(trial_id: IdPath, body: ResultSummary, session: SessionDep, who: Runner, request: Request,
                 settings: SettingsDep) -> TrialOut:
     """Score a running trial from a summary (or correct a completed one; the old result stays in the audit
     log)."""
@@ -164,20 +165,21 @@ def post_result(trial_id: int, body: ResultSummary, session: SessionDep, who: Ru
 
 
 @router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC)
-def post_log(trial_id: int, session: SessionDep, who: Runner, request: Request, settings: SettingsDep,
-                   file: Annotated[UploadFile, File(description="the robot log CSV")],
-                   version: Annotated[int, Form(ge=1)],
-                   fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
-                   replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> TrialOut:
-    data = file.file.read()
-    frames = replay.file.read() if replay is not None else None
-    trial = service.post_log(session, _ctx(request, settings), service.get_trial(session, trial_id), data, version,
-                             who.name, fell=fell, replay=frames)
-    return service.trial_out(session, trial)
+def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, request: Request, settings: SettingsDep,
+             file: Annotated[UploadFile, File(description="the robot log CSV")],
+             version: Annotated[Version, Form()],
+             fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
+             replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> TrialOut:
+    # Parsed and scored on a read session; only the last, short step writes (trials.log_results).
+    scored = log_results.score_upload(session, settings.data_dir, service.get_trial(session, trial_id), file.file,
+                                      version, fell, replay.file.read() if replay is not None else None)
+    with request.app.state.db.session() as write:
+        trial = log_results.complete_with_log(write, _ctx(request, settings), scored, who.name)
+        return service.trial_out(write, trial)
 
 
 @router.patch("/trials/{trial_id}/notes")
-def update_notes(trial_id: int, body: NotesUpdate, session: SessionDep, who: Operator) -> TrialOut:
+def update_notes(trial_id: IdPath, body: NotesUpdate, session: SessionDep, who: Operator) -> TrialOut:
     trial = service.update_notes(session, service.get_trial(session, trial_id), body.notes, body.notes_version,
                                  who.name)
     return service.trial_out(session, trial)

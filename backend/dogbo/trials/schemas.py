@@ -6,23 +6,26 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from dogbo.core.bounds import INPUT, Version
+
 MAX_STEPS = 10_000
 
 
 class ProposeRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
     count: int = Field(1, ge=1, le=20, description="batch size: proposals made together, each seeing the others")
 
 
 class ManualTrialCreate(BaseModel):
+    # Non-finite values pass here so that the space's check names the parameter ("'T' must be finite").
     model_config = ConfigDict(extra="forbid")
     params: list[float] = Field(description="controller parameters in the study space's order")
     notes: str = Field("", max_length=10_000)
 
 
 class Versioned(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    version: int = Field(ge=1, description="the trial version you saw; a stale one gets 409")
+    model_config = INPUT
+    version: Version = Field(description="the trial version you saw; a stale one gets 409")
 
 
 class ReasonAction(Versioned):
@@ -69,9 +72,9 @@ class ResultSummary(Versioned):
 
 
 class NotesUpdate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
     notes: str = Field(max_length=10_000)
-    notes_version: int = Field(ge=1, description="the notes version you edited; a stale one gets 409")
+    notes_version: Version = Field(description="the notes version you edited; a stale one gets 409")
 
 
 class TrialOut(BaseModel):

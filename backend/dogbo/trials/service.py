@@ -9,11 +9,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from dogbo_sim.contract import JobSpec, Trajectory, score_log, window_phi
+from dogbo_sim.contract import JobSpec
 from dogbo_sim.costs import FALL_BASE
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.spaces import ParameterError, get_space
-from pydantic import ValidationError
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
@@ -26,7 +25,6 @@ from dogbo.jobs.models import SimJob
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
-from dogbo.robot.logs import parse_robot_log
 from dogbo.studies.models import Study
 from dogbo.trials import lifecycle, neighbourhoods, previews
 from dogbo.trials.models import Trial
@@ -272,11 +270,11 @@ def abort(session: Session, ctx: TrialContext, trial: Trial, body: AbortAction, 
     if body.outcome == "fall":
         values.update(fell=True, x_fall=body.x_fall, cost=FALL_BASE - body.x_fall, result_source="abort")
     trial = transition(session, trial, "abort", body.version, actor, **values)
-    _maybe_auto_propose(session, ctx, trial.study_id, actor)
+    maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
 
 
-def _study_spec(study: Study, trial: Trial) -> JobSpec:
+def study_spec(study: Study, trial: Trial) -> JobSpec:
     return JobSpec(space=study.space, params=trial.params, profile=study.profile, seconds=study.seconds)
 
 
@@ -295,45 +293,7 @@ def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: Result
     if body.notes is not None:
         values["notes"] = body.notes
     trial = transition(session, trial, "complete", body.version, actor, **values)
-    _maybe_auto_propose(session, ctx, trial.study_id, actor)
-    return trial
-
-
-def post_log(session: Session, ctx: TrialContext, trial: Trial, data: bytes, version: int, actor: str,
-             fell: bool | None = None, replay: bytes | None = None) -> Trial:
-    """Score a robot log with the simulator's own code: per-step records, phi_hw and the cost. ``replay``:
-    optional replay frames of the run (the JSON of ``dogbo_sim.contract.Trajectory``) for the 3-D view."""
-    lifecycle.check_move("complete", trial.status)
-    if trial.version != version:  # checked before any file is written: a stale upload overwrites nothing
-        raise conflict(f"trial {trial.id} is at version {trial.version}, not {version}: someone changed it "
-                       f"(it is {trial.status}); reload and retry", status=trial.status, version=trial.version)
-    study = session.get(Study, trial.study_id)
-    robot_log = parse_robot_log(data)
-    frames = None
-    if replay is not None:
-        try:
-            frames = Trajectory.model_validate_json(replay)
-        except ValidationError as exc:
-            raise invalid(f"the replay file is not replay frames (JSON with hz, columns, frames): "
-                          f"{exc.errors()[0]['msg']}") from None
-    spec = _study_spec(study, trial)
-    rec, dog, costs = score_log(robot_log, spec, fell=fell)
-    grid = session.get(Grid, study.grid_id) if study.grid_id is not None else None
-    phi_window = window_phi(robot_log, spec, grid.seconds, rec) if grid is not None else None
-    folder = ctx.data_dir / "robot_logs"
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"trial_{trial.id}_v{version}.csv"
-    path.write_bytes(data)
-    replay_path = None
-    if frames is not None:
-        replay_path = folder / f"trial_{trial.id}_v{version}_replay.json"
-        replay_path.write_text(frames.model_dump_json())
-    cost = costs.simulation if study.cost_kind == "simulation" else costs.hardware
-    values = {"fell": rec.fell, "x_fall": rec.x_fall, "step_speeds": [s.speed for s in rec.steps], "cost": cost,
-              "phi_hw": dog.phi, "phi_hw_window": phi_window, "result_source": "log", "log_path": str(path),
-              "replay_path": str(replay_path) if replay_path else None, "completed_at": utcnow()}
-    trial = transition(session, trial, "complete", version, actor, **values)
-    _maybe_auto_propose(session, ctx, trial.study_id, actor)
+    maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
 
 
@@ -362,10 +322,10 @@ def after_job(db: Database, ctx: TrialContext, job_id: int) -> None:
             return
         study = session.get(Study, session.get(Trial, job.trial_id).study_id)
         if _unscored_baseline(session, study) is None:
-            _maybe_auto_propose(session, ctx, study.id, "the neighbourhood search")
+            maybe_auto_propose(session, ctx, study.id, "the neighbourhood search")
 
 
-def _maybe_auto_propose(session: Session, ctx: TrialContext, study_id: int, actor: str) -> None:
+def maybe_auto_propose(session: Session, ctx: TrialContext, study_id: int, actor: str) -> None:
     """After a result, propose the next trial if the study is active, within budget, idle, and not waiting
     for a neighbourhood search."""
     if not ctx.auto_propose:
