@@ -13,7 +13,7 @@ from fastapi import APIRouter, FastAPI
 from dogbo.auth.router import router as auth_router
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
-from dogbo.core.errors import install_handlers
+from dogbo.core.errors import ERROR_RESPONSES, install_handlers
 from dogbo.core.limits import BodyLimit
 from dogbo.grids.router import router as grids_router
 from dogbo.jobs.dispatch import Dispatcher
@@ -58,7 +58,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     app.state.settings = settings
     app.add_middleware(BodyLimit)
     install_handlers(app)
-    api = APIRouter(prefix=API_PREFIX)
+    api = APIRouter(prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @api.get("/health", tags=["meta"])
     def health() -> dict:
@@ -77,6 +77,6 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     for router in (studies_router, trials_router, grids_router, jobs_router):
         api.include_router(router)
     app.include_router(api)
-    app.include_router(auth_router)
+    app.include_router(auth_router, responses=ERROR_RESPONSES)
     mount_frontend(app)
     return app

@@ -20,14 +20,24 @@ from dogbo.core.errors import ServiceError
 READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 
 
-def get_session(request: Request) -> Iterator[Session]:
-    """Reads get a plain session; anything that may write gets a writer session (BEGIN IMMEDIATE)."""
-    with request.app.state.db.session(write=request.method not in READ_METHODS) as session:
+def get_read_session(request: Request) -> Iterator[Session]:
+    with request.app.state.db.session(write=False) as session:
         yield session
 
 
-def get_read_session(request: Request) -> Iterator[Session]:
-    with request.app.state.db.session(write=False) as session:
+# scope="function": the session commits when the endpoint returns, before the response is sent, so a
+# client that got an answer can read what it wrote.
+# Who is asking is a read: it must not hold the write lock while a slow request (an upload) is parsed.
+ReadSessionDep = Annotated[Session, Depends(get_read_session, scope="function")]
+
+
+def get_session(request: Request, read: ReadSessionDep) -> Iterator[Session]:
+    """Reads share the request's one read session (the caller's token was looked up in it: one pooled
+    connection a request); anything that may write gets a writer session (BEGIN IMMEDIATE)."""
+    if request.method in READ_METHODS:
+        yield read
+        return
+    with request.app.state.db.session(write=True) as session:
         yield session
 
 
@@ -36,12 +46,8 @@ def get_write_session(request: Request) -> Iterator[Session]:
         yield session
 
 
-# scope="function": the session commits when the endpoint returns, before the response is sent, so a
-# client that got an answer can read what it wrote.
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 WriteSessionDep = Annotated[Session, Depends(get_write_session, scope="function")]
-# Who is asking is a read: it must not hold the write lock while a slow request (an upload) is parsed.
-ReadSessionDep = Annotated[Session, Depends(get_read_session, scope="function")]
 
 
 def get_settings_dep(request: Request) -> Settings:

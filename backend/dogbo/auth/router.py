@@ -1,7 +1,5 @@
 from __future__ import annotations
 
-from datetime import datetime
-
 from fastapi import APIRouter, Query, Response
 from fastapi.responses import RedirectResponse
 from pydantic import BaseModel, Field
@@ -9,7 +7,7 @@ from pydantic import BaseModel, Field
 from dogbo.auth import security
 from dogbo.auth.models import ApiToken
 from dogbo.auth.security import SESSION_COOKIE, SESSION_IDLE, Role, exchange_login, issue_token
-from dogbo.core.bounds import INPUT, IdPath
+from dogbo.core.bounds import INPUT, IdPath, UtcDateTime
 from dogbo.deps import Operator, SessionDep, Viewer, WriteSessionDep
 
 router = APIRouter(tags=["auth"])
@@ -48,9 +46,9 @@ class TokenInfo(BaseModel):
     name: str
     role: str
     kind: str = Field(description="api (until revoked), login (one-time sign-in link), session (a browser)")
-    created_at: datetime
-    expires_at: datetime | None
-    last_used_at: datetime | None = Field(description="sessions only, to within a few minutes")
+    created_at: UtcDateTime
+    expires_at: UtcDateTime | None
+    last_used_at: UtcDateTime | None = Field(description="sessions only, to within a few minutes")
     revoked: bool
     live: bool = Field(description="usable now: not revoked, not expired, not idle too long")
 

@@ -6,6 +6,7 @@ from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel, ConfigDict, Field
 
 
 class ServiceError(Exception):
@@ -16,6 +17,24 @@ class ServiceError(Exception):
         self.http_status = http_status
         self.message = message
         self.detail = detail
+
+
+class ErrorOut(BaseModel):
+    """Every error answer: what to fix, and for some the state it met (a 409 says the version it found)."""
+
+    model_config = ConfigDict(extra="allow")
+    error: str = Field(description="what went wrong and what to do about it")
+    problems: list[str] | None = Field(None, description="422: each field that was refused, and why")
+
+
+# The errors any API route may answer, declared in the OpenAPI document.
+ERROR_RESPONSES: dict[int | str, dict] = {
+    status: {"model": ErrorOut, "description": text} for status, text in (
+        (400, "a malformed request"), (401, "no valid token"), (403, "the token's role may not do this, or a "
+         "browser write from another page"), (404, "no such study, trial, grid or token"),
+        (409, "a stale version, or a state that does not allow it"), (413, "a body over its size limit"),
+        (422, "a value that cannot be used; the message names it"))
+}
 
 
 def not_found(what: str, ident: object) -> ServiceError:

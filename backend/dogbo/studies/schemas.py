@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import math
-from datetime import datetime
 from typing import Literal
 
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
@@ -10,7 +9,7 @@ from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from dogbo.core.bounds import INPUT, MAX_INT, Seed
+from dogbo.core.bounds import INPUT, MAX_INT, Seed, UtcDateTime
 from dogbo.grids.schemas import GridCreate
 from dogbo.proposers.registry import KERNELS
 
@@ -144,7 +143,7 @@ class StudyOut(BaseModel):
     robot: dict
     trial_budget: int
     status: str
-    created_at: datetime
+    created_at: UtcDateTime
     version: int
     trial_counts: dict[str, int] = {}
     best_cost: float | None = None

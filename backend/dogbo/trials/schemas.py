@@ -1,12 +1,11 @@
 from __future__ import annotations
 
 import math
-from datetime import datetime
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from dogbo.core.bounds import INPUT, Version
+from dogbo.core.bounds import INPUT, UtcDateTime, Version
 
 MAX_STEPS = 10_000
 
@@ -108,10 +107,10 @@ class TrialOut(BaseModel):
     notes_version: int
     operator: str | None
     approved_by: str | None
-    created_at: datetime
-    approved_at: datetime | None
-    started_at: datetime | None
-    completed_at: datetime | None
+    created_at: UtcDateTime
+    approved_at: UtcDateTime | None
+    started_at: UtcDateTime | None
+    completed_at: UtcDateTime | None
     version: int
 
 
