@@ -74,14 +74,26 @@ export interface TrialPage {
   items: Trial[];
 }
 
+export interface PoolState {
+  kind: "local" | "scheduler";
+  workers: number;
+  ok: boolean;
+  no_workers_for_s: number | null;
+  restarts: number;
+  message: string | null;
+}
+
 export interface Grid {
   id: number;
   space: string;
   size: number;
   seconds: number;
   status: string;
-  progress: { chunks_total: number; chunks_done: number; chunks_failed: number; points_done: number; fraction: number };
+  progress: {
+    chunks_total: number; chunks_done: number; chunks_failed: number; chunks_cancelled: number; points_done: number; fraction: number;
+  };
   failures: string[];
+  pool: PoolState | null;
 }
 
 export interface GridPoints {
@@ -192,6 +204,7 @@ export const api = {
     request<Trial>("PATCH", `/trials/${t.id}/notes`, { notes, notes_version: notesVersion }),
   grid: (id: number) => request<Grid>("GET", `/grids/${id}`),
   grids: () => request<Grid[]>("GET", "/grids"),
+  cancelGrid: (id: number) => request<Grid>("POST", `/grids/${id}/cancel`),
   gridPoints: (id: number, limit = 5000) => request<GridPoints>("GET", `/grids/${id}/points?limit=${limit}`),
   jobs: () => request<Record<string, unknown>>("GET", "/jobs"),
   meta: () => request<{ spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[] }>("GET", "/spaces"),

@@ -22,6 +22,8 @@ class Settings(BaseSettings):
     n_workers: int = Field(default_factory=lambda: os.cpu_count() or 1)
     chunk_size: int = Field(50, ge=1, description="grid points per simulation job")
     task_retries: int = Field(2, ge=0, description="Dask retries of a lost chunk before it is marked failed")
+    no_worker_timeout: float = Field(30.0, gt=0, description=(
+        "seconds without any simulation worker before the pool is reported lost (and a local pool restarted)"))
     viewer_host: str = Field("127.0.0.1", description="where the viser 3-D view listens")
     viewer_port: int = Field(8080, ge=0, le=65535, description="the 3-D view's port (0: a free one)")
     auto_propose: bool = True

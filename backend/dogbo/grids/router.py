@@ -1,12 +1,14 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Query, Request
+from sqlalchemy import select
 
+from dogbo.core.bounds import IdPath
 from dogbo.core.errors import invalid
 from dogbo.deps import Operator, SessionDep, SettingsDep, Viewer
 from dogbo.grids import service
 from dogbo.grids.models import Grid
-from dogbo.grids.schemas import GridCreate, GridOut, GridPoints
+from dogbo.grids.schemas import GridCreate, GridOut, GridPoints, PoolState
 
 router = APIRouter(prefix="/grids", tags=["grids"])
 MAX_POINTS_PER_REQUEST = 100_000
@@ -14,33 +16,46 @@ MAX_POINTS_PER_REQUEST = 100_000
 
 @router.post("", status_code=201)
 def create_grid(body: GridCreate, session: SessionDep, settings: SettingsDep, _: Operator, request: Request) -> GridOut:
+    """Start a build: the answer comes at once, whatever the size (points and jobs are made after commit)."""
     grid = service.create_grid(session, settings.data_dir, body, settings.chunk_size)
     request.app.state.jobs.dispatch_grid_after_commit(session, grid.id)
-    return service.grid_out(session, grid)
+    return service.grid_out(session, grid, _pool(request))
 
 
 @router.get("")
-def list_grids(session: SessionDep, _: Viewer) -> list[GridOut]:
-    from sqlalchemy import select
-
-    return [service.grid_out(session, g) for g in session.scalars(select(Grid).order_by(Grid.id))]
+def list_grids(session: SessionDep, _: Viewer, request: Request) -> list[GridOut]:
+    pool = _pool(request)
+    return [service.grid_out(session, g, pool) for g in session.scalars(select(Grid).order_by(Grid.id))]
 
 
 @router.get("/{grid_id}")
-def get_grid(grid_id: int, session: SessionDep, _: Viewer) -> GridOut:
-    return service.grid_out(session, service.get_grid(session, grid_id))
+def get_grid(grid_id: IdPath, session: SessionDep, _: Viewer, request: Request) -> GridOut:
+    return service.grid_out(session, service.get_grid(session, grid_id), _pool(request))
 
 
 @router.post("/{grid_id}/retry")
-def retry_grid(grid_id: int, session: SessionDep, _: Operator, request: Request) -> GridOut:
+def retry_grid(grid_id: IdPath, session: SessionDep, _: Operator, request: Request) -> GridOut:
     grid = service.get_grid(session, grid_id)
     service.retry_failed(session, grid)
     request.app.state.jobs.dispatch_grid_after_commit(session, grid.id)
+    return service.grid_out(session, grid, _pool(request))
+
+
+@router.post("/{grid_id}/cancel")
+def cancel_grid(grid_id: IdPath, session: SessionDep, who: Operator, request: Request) -> GridOut:
+    """Stop a build for good: the grid and its open chunks become cancelled and their jobs are dropped from
+    the workers; it is never resumed. Cancelling a cancelled grid changes nothing; a complete one is a 409."""
+    grid = service.cancel_grid(session, service.get_grid(session, grid_id), who.name)
+    request.app.state.jobs.cancel_grid_after_commit(session, grid.id)
     return service.grid_out(session, grid)
 
 
+def _pool(request: Request) -> PoolState:
+    return request.app.state.jobs.pool()
+
+
 @router.get("/{grid_id}/points")
-def grid_points(grid_id: int, session: SessionDep, _: Viewer,
+def grid_points(grid_id: IdPath, session: SessionDep, _: Viewer,
                 indices: str | None = Query(None, description="comma-separated rows; default: all (sampled)"),
                 limit: int = Query(5000, ge=1, le=MAX_POINTS_PER_REQUEST)) -> GridPoints:
     """Parameters, phi and cost of grid rows: the phi for any point, and the cloud for plots."""

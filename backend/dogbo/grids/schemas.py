@@ -1,21 +1,23 @@
 from __future__ import annotations
 
-from datetime import datetime
+from typing import Literal
 
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from dogbo.core.bounds import INPUT, Seed, UtcDateTime
+
 MAX_GRID_SIZE = 1_000_000
 
 
 class GridCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = INPUT
 
     space: str = Field(examples=["raibert9d"])
     size: int = Field(ge=1, le=MAX_GRID_SIZE)
-    seed: int = Field(0, ge=0)
+    seed: Seed = 0
     seconds: float = Field(5.0, gt=0, le=60)
     profile: str = Field("0.5", description="target speed of the grid runs (the paper: constant 0.5 m/s)")
     variant: ModelVariant = Field(default_factory=ModelVariant)
@@ -37,8 +39,20 @@ class GridProgress(BaseModel):
     chunks_total: int
     chunks_done: int
     chunks_failed: int
+    chunks_cancelled: int = 0
     points_done: int
     fraction: float
+
+
+class PoolState(BaseModel):
+    """The simulation workers as the dispatcher's watchdog last saw them."""
+
+    kind: Literal["local", "scheduler"] = Field(description="a LocalCluster in the server, or an external scheduler")
+    workers: int = Field(description="workers connected now")
+    ok: bool = Field(description="false once there has been no worker for no_worker_timeout seconds")
+    no_workers_for_s: float | None = Field(None, description="how long there has been no worker; null while some are")
+    restarts: int = Field(0, description="times the watchdog restarted the local pool's workers")
+    message: str | None = Field(None, description="what is wrong and what the server does about it")
 
 
 class GridOut(BaseModel):
@@ -53,10 +67,11 @@ class GridOut(BaseModel):
     variant: dict
     chunk_size: int
     status: str
-    created_at: datetime
-    completed_at: datetime | None
+    created_at: UtcDateTime
+    completed_at: UtcDateTime | None
     progress: GridProgress
     failures: list[str] = []
+    pool: PoolState | None = Field(None, description="the simulation workers' state, while the grid builds")
 
 
 class GridPoints(BaseModel):

@@ -1,38 +1,71 @@
-"""Grid builds: Sobol points -> chunk rows -> simulation jobs; results land in files as they arrive."""
+"""Grid builds: Sobol points -> chunk rows -> simulation jobs; results land in files as they arrive.
+
+No write transaction here does work that grows with the grid: a request inserts the grid row and at most
+``INLINE_CHUNK_ROWS`` chunk rows; the points file, the remaining chunk rows (``ROW_BATCH`` per transaction)
+and the assembled table are made by the dispatcher outside any write transaction (files go to a temporary
+name and are moved into place, so a crash leaves either the whole file or none).
+"""
 
 from __future__ import annotations
 
+import os
+import threading
 from functools import lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from dogbo_sim.grid_chunk import COLUMNS
 from dogbo_sim.landscape import sobol_points
-from sqlalchemy import func, select
+from sqlalchemy import func, insert, select, update
 from sqlalchemy.orm import Session
 
+from dogbo.audit.service import record
 from dogbo.core.db import utcnow
 from dogbo.core.errors import conflict, not_found
 from dogbo.grids.models import Grid, GridChunk
-from dogbo.grids.schemas import GridCreate, GridOut, GridProgress
+from dogbo.grids.schemas import GridCreate, GridOut, GridProgress, PoolState
+
+INLINE_CHUNK_ROWS = 500  # chunk rows the creating request inserts itself (a few ms)
+ROW_BATCH = 1000  # chunk rows per write transaction when the dispatcher adds or claims them
+MAX_FAILURES_SHOWN = 50
+OPEN = ("pending", "running")
 
 
 def grid_dir(data_dir: Path, grid_id: int) -> Path:
     return data_dir / "grids" / str(grid_id)
 
 
+def chunk_count(grid: Grid) -> int:
+    return -(-grid.size // grid.chunk_size)
+
+
 def create_grid(session: Session, data_dir: Path, spec: GridCreate, chunk_size: int) -> Grid:
+    """The grid row and its first chunk rows; the dispatcher makes the rest after commit (``submit_grid``)."""
     grid = Grid(space=spec.space, size=spec.size, seed=spec.seed, seconds=spec.seconds, profile=spec.profile,
                 variant=spec.variant.model_dump(mode="json"), chunk_size=chunk_size, status="building")
     session.add(grid)
     session.flush()
-    folder = grid_dir(data_dir, grid.id)
-    folder.mkdir(parents=True, exist_ok=True)
-    np.save(folder / "points.npy", sobol_points(spec.space, spec.size, spec.seed))
-    for index, start in enumerate(range(0, spec.size, chunk_size)):
-        session.add(GridChunk(grid_id=grid.id, index=index, start=start, stop=min(start + chunk_size, spec.size)))
-    session.flush()
+    add_chunk_rows(session, grid, INLINE_CHUNK_ROWS)
     return grid
+
+
+def missing_chunk_rows(session: Session, grid: Grid) -> int:
+    return chunk_count(grid) - (session.scalar(select(func.count()).where(GridChunk.grid_id == grid.id)) or 0)
+
+
+def add_chunk_rows(session: Session, grid: Grid, limit: int) -> int:
+    """Insert up to ``limit`` more of the grid's chunk rows (in index order, one executemany); returns how
+    many are still missing. Rows are always made in order, so the next index is the count."""
+    have = session.scalar(select(func.count()).where(GridChunk.grid_id == grid.id)) or 0
+    total = chunk_count(grid)
+    stop = min(total, have + limit)
+    size, step = grid.size, grid.chunk_size
+    rows = [{"grid_id": grid.id, "index": i, "start": i * step, "stop": min((i + 1) * step, size)}
+            for i in range(have, stop)]
+    if rows:
+        session.execute(insert(GridChunk.__table__), rows)
+    return total - stop
 
 
 def get_grid(session: Session, grid_id: int) -> Grid:
@@ -42,41 +75,108 @@ def get_grid(session: Session, grid_id: int) -> Grid:
     return grid
 
 
-def progress(session: Session, grid: Grid) -> GridProgress:
+def _status_counts(session: Session, grid_id: int) -> dict[str, tuple[int, int]]:
     rows = session.execute(
         select(GridChunk.status, func.count(), func.sum(GridChunk.stop - GridChunk.start))
-        .where(GridChunk.grid_id == grid.id).group_by(GridChunk.status)
+        .where(GridChunk.grid_id == grid_id).group_by(GridChunk.status)
     ).all()
-    counts = {status: (n, pts or 0) for status, n, pts in rows}
-    total = sum(n for n, _ in counts.values())
+    return {status: (n, pts or 0) for status, n, pts in rows}
+
+
+def progress(session: Session, grid: Grid) -> GridProgress:
+    counts = _status_counts(session, grid.id)
     done, pts_done = counts.get("done", (0, 0))
-    return GridProgress(chunks_total=total, chunks_done=done, chunks_failed=counts.get("failed", (0, 0))[0],
-                        points_done=pts_done, fraction=pts_done / grid.size if grid.size else 1.0)
+    return GridProgress(chunks_total=chunk_count(grid), chunks_done=done, chunks_failed=counts.get("failed", (0, 0))[0],
+                        chunks_cancelled=counts.get("cancelled", (0, 0))[0], points_done=pts_done,
+                        fraction=pts_done / grid.size if grid.size else 1.0)
 
 
-def grid_out(session: Session, grid: Grid) -> GridOut:
-    failures = [f"chunk {c.index}: {c.error}" for c in grid.chunks if c.status == "failed"]
+def failures(session: Session, grid: Grid) -> list[str]:
+    rows = session.execute(select(GridChunk.index, GridChunk.error).where(
+        GridChunk.grid_id == grid.id, GridChunk.status == "failed").order_by(GridChunk.index)
+        .limit(MAX_FAILURES_SHOWN + 1)).all()
+    shown = [f"chunk {index}: {error}" for index, error in rows[:MAX_FAILURES_SHOWN]]
+    if len(rows) > MAX_FAILURES_SHOWN:
+        more = (session.scalar(select(func.count()).where(GridChunk.grid_id == grid.id, GridChunk.status == "failed"))
+                or 0) - MAX_FAILURES_SHOWN
+        shown.append(f"... and {more} more failed chunks")
+    return shown
+
+
+def grid_out(session: Session, grid: Grid, pool: PoolState | None = None) -> GridOut:
+    """The grid as the API shows it; ``pool`` (the simulation workers' state) only while it builds."""
     return GridOut.model_validate({**{k: getattr(grid, k) for k in GridOut.model_fields if hasattr(grid, k)},
-                                   "progress": progress(session, grid), "failures": failures})
+                                   "progress": progress(session, grid), "failures": failures(session, grid),
+                                   "pool": pool if grid.status == "building" else None})
 
 
-def chunk_points(data_dir: Path, chunk: GridChunk) -> np.ndarray:
-    return np.load(grid_dir(data_dir, chunk.grid_id) / "points.npy")[chunk.start:chunk.stop]
+# -- files (written outside any write transaction) -------------------------------------------------------
+def points_path(data_dir: Path, grid_id: int) -> Path:
+    return grid_dir(data_dir, grid_id) / "points.npy"
 
 
-def store_chunk_result(session: Session, data_dir: Path, chunk_id: int, arrays: dict[str, np.ndarray]) -> Grid | None:
-    """Write a finished chunk's arrays and mark it done (idempotent: a chunk done twice is written once).
-    Returns the grid when this chunk completed it."""
-    chunk = session.get(GridChunk, chunk_id)
-    if chunk is None or chunk.status == "done":
-        return None
-    n = chunk.stop - chunk.start
-    if any(len(arrays[c]) != n for c in COLUMNS):
-        raise ValueError(f"chunk {chunk.index} returned the wrong number of rows")
-    path = grid_dir(data_dir, chunk.grid_id) / f"chunk_{chunk.index:06d}.npz"
-    tmp = path.with_suffix(".tmp.npz")
+def chunk_path(data_dir: Path, grid_id: int, index: int) -> Path:
+    return grid_dir(data_dir, grid_id) / f"chunk_{index:06d}.npz"
+
+
+def table_path(data_dir: Path, grid_id: int) -> Path:
+    return grid_dir(data_dir, grid_id) / "grid.npz"
+
+
+def _tmp(path: Path) -> Path:
+    # Unique per writer, so two writers of the same (deterministic) file never share a temporary.
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path.with_name(f"{path.stem}.{os.getpid()}.{threading.get_ident()}.tmp{path.suffix}")
+
+
+def ensure_points(data_dir: Path, grid: Grid) -> Path:
+    """The grid's Sobol points file, made once: a pure function of (space, size, seed)."""
+    path = points_path(data_dir, grid.id)
+    if not path.exists():
+        tmp = _tmp(path)
+        np.save(tmp, sobol_points(grid.space, grid.size, grid.seed))
+        tmp.replace(path)
+    return path
+
+
+def write_chunk_file(data_dir: Path, grid_id: int, index: int, rows: int, arrays: dict[str, np.ndarray]) -> Path:
+    if any(len(arrays[c]) != rows for c in COLUMNS):
+        raise ValueError(f"chunk {index} returned the wrong number of rows")
+    path = chunk_path(data_dir, grid_id, index)
+    tmp = _tmp(path)
     np.savez(tmp, **{c: arrays[c] for c in COLUMNS})
     tmp.replace(path)
+    return path
+
+
+def write_table(data_dir: Path, grid: Grid) -> Path:
+    """Join the chunk files, in order, into the grid's table: exactly ``size`` rows."""
+    parts = []
+    for index in range(chunk_count(grid)):
+        with np.load(chunk_path(data_dir, grid.id, index)) as part:
+            parts.append({c: part[c] for c in COLUMNS})
+    table = {c: np.concatenate([p[c] for p in parts]) for c in COLUMNS}
+    points = np.load(ensure_points(data_dir, grid))
+    if any(len(v) != grid.size for v in table.values()) or len(points) != grid.size:
+        raise ValueError(f"grid {grid.id} assembled with the wrong number of rows")
+    path = table_path(data_dir, grid.id)
+    tmp = _tmp(path)
+    np.savez(tmp, points=points, **table)
+    tmp.replace(path)
+    return path
+
+
+# -- results -------------------------------------------------------------------------------------------
+def store_chunk_result(session: Session, data_dir: Path, chunk_id: int, arrays: dict[str, np.ndarray]) -> Grid | None:
+    """Write a finished chunk's arrays and mark it done (idempotent: a chunk done twice is written once; a
+    cancelled one is ignored). Returns the grid when this chunk completed it. A chunk's file is a pure
+    function of its points, so one already there (written before this transaction) is kept."""
+    chunk = session.get(GridChunk, chunk_id)
+    if chunk is None or chunk.status in ("done", "cancelled") or chunk.grid.status == "cancelled":
+        return None
+    path = chunk_path(data_dir, chunk.grid_id, chunk.index)
+    if not path.exists():
+        write_chunk_file(data_dir, chunk.grid_id, chunk.index, chunk.stop - chunk.start, arrays)
     chunk.status, chunk.path, chunk.error = "done", str(path), None
     session.flush()
     return _settle(session, data_dir, chunk.grid)
@@ -84,19 +184,29 @@ def store_chunk_result(session: Session, data_dir: Path, chunk_id: int, arrays: 
 
 def mark_chunk_failed(session: Session, data_dir: Path, chunk_id: int, reason: str) -> None:
     chunk = session.get(GridChunk, chunk_id)
-    if chunk is None or chunk.status == "done":
+    if chunk is None or chunk.status in ("done", "cancelled") or chunk.grid.status == "cancelled":
         return
     chunk.status, chunk.error = "failed", reason
     session.flush()
     _settle(session, data_dir, chunk.grid)
 
 
+def completes_grid(session: Session, chunk_id: int) -> Grid | None:
+    """The chunk's grid if every other chunk of it is done (so storing this one completes it)."""
+    chunk = session.get(GridChunk, chunk_id)
+    if chunk is None or chunk.status not in OPEN or chunk.grid.status != "building":
+        return None
+    counts = _status_counts(session, chunk.grid_id)
+    others_open = sum(n for status, (n, _) in counts.items() if status != "done") - 1
+    rows = sum(n for n, _ in counts.values())
+    return chunk.grid if others_open == 0 and rows == chunk_count(chunk.grid) else None
+
+
 def _settle(session: Session, data_dir: Path, grid: Grid) -> Grid | None:
-    """Once no chunk is open: complete (assembled) if all are done, else failed. Returns the grid when it
-    just completed."""
-    counts = dict(session.execute(select(GridChunk.status, func.count()).where(GridChunk.grid_id == grid.id)
-                                  .group_by(GridChunk.status)).all())
-    if counts.get("pending", 0) or counts.get("running", 0):
+    """Once every chunk row exists and none is open: complete if all are done, else failed. Returns the grid
+    when it just completed."""
+    counts = {status: n for status, (n, _) in _status_counts(session, grid.id).items()}
+    if counts.get("pending", 0) or counts.get("running", 0) or sum(counts.values()) < chunk_count(grid):
         return None
     if counts.get("failed", 0):
         grid.status = "failed"
@@ -106,29 +216,74 @@ def _settle(session: Session, data_dir: Path, grid: Grid) -> Grid | None:
 
 
 def assemble(data_dir: Path, grid: Grid) -> None:
-    """Join the chunk files, in order, into the grid's table: exactly ``size`` rows."""
-    folder = grid_dir(data_dir, grid.id)
-    parts = [np.load(c.path) for c in sorted(grid.chunks, key=lambda c: c.index)]
-    table = {c: np.concatenate([p[c] for p in parts]) for c in COLUMNS}
-    points = np.load(folder / "points.npy")
-    if any(len(v) != grid.size for v in table.values()) or len(points) != grid.size:
-        raise ValueError(f"grid {grid.id} assembled with the wrong number of rows")
-    path = folder / "grid.npz"
-    tmp = folder / "grid.tmp.npz"
-    np.savez(tmp, points=points, **table)
-    tmp.replace(path)
+    """Mark the grid complete with its table; the dispatcher writes the table before this transaction
+    (``write_table``), so here it is only written when missing (a direct call, a small grid)."""
+    path = table_path(data_dir, grid.id)
+    if not path.exists():
+        write_table(data_dir, grid)
     grid.path, grid.status, grid.completed_at = str(path), "complete", utcnow()
 
 
+def settle_grid(session: Session, data_dir: Path, grid_id: int) -> Grid | None:
+    """Settle a building grid none of whose chunks is open (a crash after its last result); see ``_settle``."""
+    grid = session.get(Grid, grid_id)
+    return _settle(session, data_dir, grid) if grid is not None and grid.status == "building" else None
+
+
+# -- what to run -----------------------------------------------------------------------------------------
+class Claimed(NamedTuple):
+    id: int
+    index: int
+    start: int
+    stop: int
+    attempts: int
+
+
+def building_grids(session: Session) -> list[Grid]:
+    return list(session.scalars(select(Grid).where(Grid.status == "building").order_by(Grid.id)))
+
+
 def chunks_to_run(session: Session, grid_id: int | None = None) -> list[GridChunk]:
-    q = select(GridChunk).join(Grid).where(Grid.status == "building", GridChunk.status.in_(("pending", "running")))
+    q = select(GridChunk).join(Grid).where(Grid.status == "building", GridChunk.status.in_(OPEN))
     if grid_id is not None:
         q = q.where(GridChunk.grid_id == grid_id)
     return list(session.scalars(q.order_by(GridChunk.grid_id, GridChunk.index)))
 
 
+def claim_chunks(session: Session, grid_id: int, after_index: int, skip: set[int], limit: int = ROW_BATCH
+                 ) -> tuple[list[Claimed], int | None]:
+    """Mark the next open chunks of a building grid (index > ``after_index``, id not in ``skip``: in
+    flight) running, one attempt more. Returns them and the last index claimed (None when none was left)."""
+    q = (select(GridChunk.id, GridChunk.index, GridChunk.start, GridChunk.stop, GridChunk.attempts).join(Grid)
+         .where(GridChunk.grid_id == grid_id, Grid.status == "building", GridChunk.status.in_(OPEN),
+                GridChunk.index > after_index))
+    if skip:
+        q = q.where(GridChunk.id.not_in(skip))
+    # Row.index is tuple.index, so the columns are read by position.
+    claimed = [Claimed(r[0], r[1], r[2], r[3], r[4] + 1) for r in session.execute(q.order_by(GridChunk.index)
+                                                                                   .limit(limit))]
+    if not claimed:
+        return [], None
+    session.execute(update(GridChunk).where(GridChunk.id.in_([c.id for c in claimed]))
+                    .values(status="running", attempts=GridChunk.attempts + 1)
+                    .execution_options(synchronize_session=False))
+    return claimed, claimed[-1].index
+
+
+def open_chunk_count(session: Session) -> int:
+    """Chunks still to simulate in every building grid (rows not done, and rows not made yet)."""
+    open_rows = session.scalar(select(func.count()).select_from(GridChunk).join(Grid).where(
+        Grid.status == "building", GridChunk.status.in_(OPEN))) or 0
+    return open_rows + sum(missing_chunk_rows(session, g) for g in building_grids(session))
+
+
+# -- operator actions ------------------------------------------------------------------------------------
 def retry_failed(session: Session, grid: Grid) -> list[GridChunk]:
-    failed = [c for c in grid.chunks if c.status == "failed"]
+    if grid.status == "cancelled":
+        raise conflict(f"grid {grid.id} was cancelled and is never built again; create a new grid instead",
+                       status=grid.status)
+    failed = list(session.scalars(select(GridChunk).where(GridChunk.grid_id == grid.id, GridChunk.status == "failed")
+                                  .order_by(GridChunk.index)))
     if not failed:
         raise conflict(f"grid {grid.id} has no failed chunks to retry (status {grid.status})", status=grid.status)
     for c in failed:
@@ -138,6 +293,24 @@ def retry_failed(session: Session, grid: Grid) -> list[GridChunk]:
     return failed
 
 
+def cancel_grid(session: Session, grid: Grid, actor: str) -> Grid:
+    """Stop a build for good: the grid and its open chunks become cancelled (idempotent). The dispatcher
+    cancels their jobs after commit; a cancelled grid is never resumed."""
+    if grid.status == "complete":
+        raise conflict(f"grid {grid.id} is complete: there is no build to cancel", status=grid.status)
+    if grid.status == "cancelled":
+        return grid
+    before = grid.status
+    session.execute(update(GridChunk).where(GridChunk.grid_id == grid.id, GridChunk.status.in_(OPEN))
+                    .values(status="cancelled", error=f"cancelled by {actor}")
+                    .execution_options(synchronize_session=False))
+    grid.status = "cancelled"
+    session.flush()
+    record(session, actor, "grid", grid.id, "cancel", before={"status": before}, after={"status": "cancelled"})
+    return grid
+
+
+# -- the finished table ----------------------------------------------------------------------------------
 @lru_cache(maxsize=8)
 def _load_table(path: str) -> dict[str, np.ndarray]:
     with np.load(path) as data:
@@ -146,6 +319,9 @@ def _load_table(path: str) -> dict[str, np.ndarray]:
 
 def load_table(grid: Grid) -> dict[str, np.ndarray]:
     """The complete grid's arrays (points, phi, m1..m4, costs, ...), cached per file."""
+    if grid.status == "cancelled":
+        raise conflict(f"grid {grid.id} was cancelled before it was complete, so there is nothing to propose from; "
+                       "create a study with a new grid (or an existing complete one)", status=grid.status)
     if grid.status != "complete" or not grid.path:
         raise conflict(f"grid {grid.id} is not complete yet (status {grid.status})", status=grid.status)
     return _load_table(grid.path)

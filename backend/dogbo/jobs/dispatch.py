@@ -4,17 +4,29 @@ The database is the record of what is done. Jobs are submitted from rows (grid c
 their results come back through one writer thread that stores them and updates the rows, so after a
 crash or restart ``resume`` resubmits exactly the rows that are not done, and a result that arrives
 twice is written once.
+
+Grid builds run in their own thread (``submit_grid``): the points file, the chunk rows a request did not
+make, and the claims (rows marked running, a batch per short write transaction) happen there, and the Dask
+submissions outside any transaction. A watchdog thread notices a pool without workers: it reports it
+(``pool_state``) and, for the local pool, restarts the workers and resubmits what has no live job.
 """
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import logging
+import os
 import queue
+import signal
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 from distributed import Client, LocalCluster
+from distributed.core import Status
 from dogbo_sim.grid_chunk import run_grid_chunk, run_preview_json
 from dogbo_sim.neighbourhood import run_neighbourhood_json
 from sqlalchemy import select
@@ -23,13 +35,17 @@ from dogbo.core.config import Settings
 from dogbo.core.db import Database, utcnow
 from dogbo.core.tls import check_scheduler_address, security
 from dogbo.grids import service as grids
-from dogbo.grids.models import GridChunk
+from dogbo.grids.models import Grid, GridChunk
+from dogbo.grids.schemas import PoolState
 from dogbo.jobs.models import SimJob
 
 log = logging.getLogger(__name__)
 # What a worker runs for each kind of SimJob: spec JSON in, result JSON out.
 JOB_FUNCTIONS: dict[str, Callable[[str], str]] = {"preview": run_preview_json,
                                                   "neighbourhood": run_neighbourhood_json}
+
+MIN_WINDOW = 32
+_closing: set[asyncio.Future] = set()  # nannies being closed by the watchdog (kept referenced until done)
 
 
 class Dispatcher:
@@ -46,35 +62,125 @@ class Dispatcher:
             self.cluster = LocalCluster(n_workers=settings.n_workers, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", dashboard_address=None, silence_logs=logging.WARNING)
             self.client = Client(self.cluster)
-        self._futures: dict[str, Any] = {}
         self._lock = threading.Lock()
+        self._futures: dict[str, Any] = {}  # every live future by key
+        self._chunks: dict[int, tuple[int, Any]] = {}  # chunk id -> (grid id, its live future)
+        self._jobs: dict[int, Any] = {}  # SimJob id -> its live future
+        self._cancelled: set[int] = set()  # grids cancelled while this process runs
+        self._queued: set[int] = set()  # grids waiting for the builder thread
+        self._rows_complete: set[int] = set()  # grids whose chunk rows all exist
+        self._job_specs: Callable[[int], str] | None = None
         self._results: queue.Queue[tuple[str, int, Any] | None] = queue.Queue()
+        self._grid_queue: queue.Queue[int | None] = queue.Queue()
         # (kind, id) after each stored result: "chunk", or the SimJob's kind ("preview", "neighbourhood")
         self.listeners: list[Callable[[str, int], None]] = []
-        self._writer = threading.Thread(target=self._drain, name="dogbo-results", daemon=True)
-        self._writer.start()
+        # The watchdog's view of the pool.
+        self._stop = threading.Event()
+        self._pool_workers = settings.n_workers if self.cluster is not None else 0
+        self._empty_since: float | None = None
+        self._last_restart = 0.0
+        self._restarts = 0
+        self._pool_error: str | None = None
+        self._threads = [threading.Thread(target=self._drain, name="dogbo-results", daemon=True),
+                         threading.Thread(target=self._build_grids, name="dogbo-grids", daemon=True),
+                         threading.Thread(target=self._watch_pool, name="dogbo-pool-watchdog", daemon=True)]
+        for t in self._threads:
+            t.start()
 
     # -- submission ---------------------------------------------------------------------------------
-    def _track(self, kind: str, ident: int, future: Any) -> None:
+    def _track(self, kind: str, ident: int, future: Any, grid_id: int | None = None) -> None:
         with self._lock:
-            self._futures[future.key] = future
+            doomed = grid_id is not None and grid_id in self._cancelled
+            if not doomed:
+                self._futures[future.key] = future
+                if kind == "chunk":
+                    self._chunks[ident] = (grid_id, future)
+                else:
+                    self._jobs[ident] = future
+        if doomed:  # the grid was cancelled while this batch was being submitted
+            future.cancel()
+            return
         future.add_done_callback(lambda f: self._results.put((kind, ident, f)))
 
-    def submit_chunks(self, chunk_ids: list[int]) -> None:
+    def submit_grid(self, grid_id: int) -> None:
+        """Build a grid in the background: its points file, missing chunk rows, and jobs for its open chunks
+        that have none in flight, up to the window. Safe to call again (a retry, a resume, a pool restart)."""
+        with self._lock:
+            if grid_id in self._queued:
+                return
+            self._queued.add(grid_id)
+        self._grid_queue.put(grid_id)
+
+    def _window(self) -> int:
+        """Chunks of one grid in flight at once: enough to keep every worker busy while the rest wait as
+        pending rows (a huge grid is not thousands of Dask tasks, nor a long submission)."""
+        return max(MIN_WINDOW, 4 * self._pool_workers)
+
+    def _build_grids(self) -> None:
+        while True:
+            grid_id = self._grid_queue.get()
+            if grid_id is None:
+                return
+            with self._lock:
+                self._queued.discard(grid_id)
+            try:
+                self._build_grid(grid_id)
+            except Exception:  # one bad grid must not stop the others
+                log.exception("submitting grid %s failed", grid_id)
+
+    def _build_grid(self, grid_id: int) -> None:
+        with self.db.session(write=False) as s:
+            grid = s.get(Grid, grid_id)
+            if grid is None or grid.status != "building":
+                return
+            spec = (grid.space, grid.profile, grid.seconds, grid.variant)
+            rows_missing = grid_id not in self._rows_complete and grids.missing_chunk_rows(s, grid) > 0
+        points = np.load(grids.ensure_points(self.settings.data_dir, grid), mmap_mode="r")
+        while rows_missing:  # the chunk rows the creating request left to us, a batch per transaction
+            with self.db.session() as s:
+                current = s.get(Grid, grid_id)
+                if current.status != "building":
+                    return
+                rows_missing = grids.add_chunk_rows(s, current, grids.ROW_BATCH) > 0
+        self._rows_complete.add(grid_id)
+        after: int | None = -1
+        while after is not None:
+            with self._lock:
+                in_flight = {cid for cid, (gid, _) in self._chunks.items() if gid == grid_id}
+            room = self._window() - len(in_flight)
+            if room <= 0:
+                return
+            with self.db.session() as s:
+                claimed, after = grids.claim_chunks(s, grid_id, after, in_flight, limit=room)
+            if claimed:
+                self._submit_chunks(grid_id, claimed, spec, points)
+        self._settle_if_idle(grid)
+
+    def _submit_chunks(self, grid_id: int, claimed: list[grids.Claimed], spec: tuple, points: np.ndarray) -> None:
+        """One ``map`` per batch: the scheduler takes the whole batch in one message, not one per chunk."""
+        space, profile, seconds, variant = spec
+        n = len(claimed)
+        futures = self.client.map(run_grid_chunk, [space] * n, [points[c.start:c.stop].tolist() for c in claimed],
+                                  [profile] * n, [seconds] * n, [variant] * n,
+                                  key=[f"grid{grid_id}-chunk{c.index}-try{c.attempts}" for c in claimed],
+                                  retries=self.settings.task_retries, pure=False)
+        for c, future in zip(claimed, futures, strict=True):
+            self._track("chunk", c.id, future, grid_id)
+
+    def _settle_if_idle(self, grid: Grid) -> None:
+        """A building grid with no open chunk left (the server died after its last result, before it was
+        marked complete): write its table, then settle it."""
+        with self.db.session(write=False) as s:
+            current = s.get(Grid, grid.id)
+            if current is None or current.status != "building":
+                return
+            p = grids.progress(s, current)
+        if p.chunks_done + p.chunks_failed + p.chunks_cancelled < p.chunks_total:
+            return
+        if p.chunks_done == p.chunks_total:
+            grids.write_table(self.settings.data_dir, grid)
         with self.db.session() as s:
-            for chunk_id in chunk_ids:
-                chunk = s.get(GridChunk, chunk_id)
-                if chunk is None or chunk.status == "done":
-                    continue
-                grid = chunk.grid
-                points = grids.chunk_points(self.settings.data_dir, chunk).tolist()
-                chunk.status, chunk.attempts = "running", chunk.attempts + 1
-                future = self.client.submit(
-                    run_grid_chunk, grid.space, points, grid.profile, grid.seconds, grid.variant,
-                    key=f"grid{grid.id}-chunk{chunk.index}-try{chunk.attempts}", retries=self.settings.task_retries,
-                    pure=False,
-                )
-                self._track("chunk", chunk.id, future)
+            grids.settle_grid(s, self.settings.data_dir, grid.id)
 
     def submit_job(self, job_id: int, spec_json: str) -> None:
         """Submit a SimJob row (a preview or a neighbourhood search) with its spec JSON."""
@@ -89,16 +195,59 @@ class Dispatcher:
         self._track(kind, job_id, future)
 
     def resume(self, job_specs: Callable[[int], str]) -> int:
-        """Resubmit every job the database says is not done; returns how many."""
-        with self.db.session() as s:
-            chunk_ids = [c.id for c in grids.chunks_to_run(s)]
+        """Resubmit every job the database says is not done (grids in the background); returns how many."""
+        self._job_specs = job_specs
+        with self.db.session(write=False) as s:
+            building = grids.building_grids(s)
+            open_chunks = grids.open_chunk_count(s)
             job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == "pending")))
-        self.submit_chunks(chunk_ids)
+        for g in building:
+            self.submit_grid(g.id)
         for job_id in job_ids:
             self.submit_job(job_id, job_specs(job_id))
-        return len(chunk_ids) + len(job_ids)
+        return open_chunks + len(job_ids)
+
+    def _resubmit_lost(self) -> None:
+        """Everything the database says is open and that has no live job (after the pool was restarted)."""
+        with self.db.session(write=False) as s:
+            building = [g.id for g in grids.building_grids(s)]
+            job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == "pending")))
+        for grid_id in building:
+            self.submit_grid(grid_id)
+        with self._lock:
+            lost = [j for j in job_ids if j not in self._jobs]
+        if self._job_specs is not None:
+            for job_id in lost:
+                self.submit_job(job_id, self._job_specs(job_id))
+
+    def cancel_grid(self, grid_id: int) -> int:
+        """Cancel the grid's jobs (after its rows were marked cancelled): the scheduler drops them, so the
+        workers take the next work. Returns how many were in flight."""
+        with self._lock:
+            self._cancelled.add(grid_id)
+            doomed = [f for gid, f in self._chunks.values() if gid == grid_id]
+        if doomed:
+            self.client.cancel(doomed)
+        return len(doomed)
 
     # -- results ------------------------------------------------------------------------------------
+    def _forget(self, kind: str, ident: int, future: Any) -> int | None:
+        """Drop a finished future; for a chunk, returns its grid when the grid's window has room again."""
+        with self._lock:
+            self._futures.pop(future.key, None)
+            if kind != "chunk":
+                if getattr(self._jobs.get(ident), "key", None) == future.key:
+                    del self._jobs[ident]
+                return None
+            grid_id, live = self._chunks.get(ident, (None, None))
+            if live is None or live.key != future.key:
+                return None
+            del self._chunks[ident]
+            if grid_id in self._cancelled:
+                return None
+            left = sum(1 for gid, _ in self._chunks.values() if gid == grid_id)
+            return grid_id if left <= self._window() // 2 else None
+
     def _drain(self) -> None:
         from dogbo.trials import neighbourhoods, previews
 
@@ -110,21 +259,16 @@ class Dispatcher:
             if item is None:
                 return
             kind, ident, future = item
-            with self._lock:
-                self._futures.pop(future.key, None)
+            top_up = self._forget(kind, ident, future)
             if future.status == "cancelled":
                 continue
             try:
                 error = None if future.status == "finished" else repr(future.exception())
                 value = future.result() if error is None else None
-                with self.db.session() as s:
-                    if kind == "chunk":
-                        if error is None:
-                            grids.store_chunk_result(s, self.settings.data_dir, ident, value)
-                        else:
-                            reason = f"failed after {self.settings.task_retries} retries: {error}"
-                            grids.mark_chunk_failed(s, self.settings.data_dir, ident, reason)
-                    else:
+                if kind == "chunk":
+                    self._store_chunk(ident, value, error)
+                else:
+                    with self.db.session() as s:
                         job = s.get(SimJob, ident)
                         if job is not None and job.status != "done":
                             if error is None:
@@ -136,6 +280,33 @@ class Dispatcher:
                     listener(kind, ident)
             except Exception:  # a bad result must not stop the writer
                 log.exception("storing the result of %s %s failed", kind, ident)
+            if top_up is not None:  # after storing, so the next pass sees this chunk done
+                self.submit_grid(top_up)
+
+    def _store_chunk(self, chunk_id: int, value: Any, error: str | None) -> None:
+        """Files first, outside any write transaction (the chunk's, and the grid's table if this chunk is its
+        last), then one short transaction marks the chunk done (and the grid complete)."""
+        data = self.settings.data_dir
+        reason = f"failed after {self.settings.task_retries} retries: {error}"
+        if error is None:
+            with self.db.session(write=False) as s:
+                chunk = s.get(GridChunk, chunk_id)
+                if chunk is None or chunk.status not in grids.OPEN:
+                    return
+                grid_id, index, rows = chunk.grid_id, chunk.index, chunk.stop - chunk.start
+                last = grids.completes_grid(s, chunk_id)
+            try:
+                grids.write_chunk_file(data, grid_id, index, rows, value)
+            except ValueError as exc:
+                reason = f"a result that cannot be stored: {exc}"
+            else:
+                if last is not None:
+                    grids.write_table(data, last)
+                with self.db.session() as s:
+                    grids.store_chunk_result(s, data, chunk_id, value)
+                return
+        with self.db.session() as s:
+            grids.mark_chunk_failed(s, data, chunk_id, reason)
 
     def pending(self) -> int:
         with self._lock:
@@ -150,11 +321,99 @@ class Dispatcher:
             for addr, w in info.get("workers", {}).items()
         ]
 
+    # -- the pool watchdog --------------------------------------------------------------------------
+    def _watch_pool(self) -> None:
+        interval = min(1.0, self.settings.no_worker_timeout / 4)
+        while not self._stop.wait(interval):
+            try:
+                self._check_pool()
+            except Exception:
+                log.exception("the pool watchdog failed")
+
+    def _check_pool(self) -> None:
+        try:
+            n, error = len(self.client.nthreads()), None
+        except Exception as exc:  # an unreachable scheduler counts as no workers
+            n, error = 0, f"{type(exc).__name__}: {exc}"
+        now = time.monotonic()
+        with self._lock:
+            self._pool_workers, self._pool_error = n, error
+            if n:
+                if self._empty_since is not None:
+                    log.warning("simulation workers are back (%d) after %.0f s", n, now - self._empty_since)
+                self._empty_since = None
+                return
+            if self._empty_since is None:
+                self._empty_since = now
+            lost_for = now - self._empty_since
+        timeout = self.settings.no_worker_timeout
+        if lost_for < timeout or now - self._last_restart < timeout:
+            return
+        if self.cluster is None:
+            log.error("no simulation workers for %.0f s on the scheduler %s", lost_for, self.settings.scheduler)
+            self._last_restart = now  # log once per period
+            return
+        self._restart_local_workers(lost_for)
+
+    def _restart_local_workers(self, lost_for: float) -> None:
+        with self._lock:
+            self._restarts += 1
+            self._last_restart = time.monotonic()
+        log.error("no simulation workers for %.0f s: restarting the local pool (restart %d)", lost_for,
+                  self._restarts)
+        assert self.cluster is not None
+        self.cluster.sync(_revive_local, self.cluster, self.settings.n_workers, callback_timeout=60)
+        self._resubmit_lost()
+
+    def pool_state(self) -> PoolState:
+        now = time.monotonic()
+        with self._lock:
+            n, since, restarts, error = self._pool_workers, self._empty_since, self._restarts, self._pool_error
+        lost_for = None if since is None else round(now - since, 1)
+        ok = lost_for is None or lost_for < self.settings.no_worker_timeout
+        message = None
+        if not ok:
+            message = f"no simulation workers for {lost_for:.0f} s"
+            if error:
+                message += f" (the scheduler does not answer: {error})"
+            if self.cluster is not None:
+                message += "; restarting the local workers" + (f" (restart {restarts})" if restarts else "")
+            else:
+                message += (f"; start workers for the scheduler {self.settings.scheduler} "
+                            "('dogbo worker --scheduler ...')")
+        return PoolState(kind="local" if self.cluster is not None else "scheduler", workers=n, ok=ok,
+                         no_workers_for_s=lost_for, restarts=restarts, message=message)
+
     def close(self) -> None:
+        self._stop.set()
+        self._grid_queue.put(None)
         self._results.put(None)
-        self._writer.join(timeout=5)
+        for t in self._threads:
+            t.join(timeout=5)
         try:
             self.client.close(timeout=5)
         finally:
             if self.cluster is not None:
                 self.cluster.close(timeout=10)
+
+
+async def _revive_local(cluster: LocalCluster, n_workers: int) -> None:
+    """Bring a LocalCluster back to ``n_workers``: a worker process that never connected (hung in start-up)
+    is killed, so its nanny starts a fresh one; a nanny that gave up is dropped, and ``scale`` makes a new
+    one for its place. Runs on the cluster's event loop."""
+    connected = {ws.name for ws in cluster.scheduler.workers.values()}
+    for name, nanny in list(cluster.workers.items()):
+        if name in connected:
+            continue
+        pid = nanny.pid
+        if nanny.status == Status.running and pid:
+            log.warning("killing worker process %s (never connected); its nanny restarts it", pid)
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        else:
+            log.warning("replacing worker %s (its nanny is %s)", name, nanny.status.name)
+            cluster.workers.pop(name, None)
+            task = asyncio.ensure_future(nanny.close(reason="dogbo-pool-watchdog"))
+            _closing.add(task)
+            task.add_done_callback(_closing.discard)
+    cluster.scale(n_workers)

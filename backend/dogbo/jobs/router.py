@@ -5,6 +5,7 @@ from pydantic import BaseModel
 from sqlalchemy import select
 
 from dogbo.audit.models import AuditEntry
+from dogbo.core.bounds import MAX_INT
 from dogbo.deps import SessionDep, Viewer
 
 router = APIRouter(tags=["jobs"])
@@ -28,8 +29,9 @@ def jobs(request: Request, session: SessionDep, _: Viewer) -> dict:
 
 
 @router.get("/audit")
-def audit(session: SessionDep, _: Viewer, entity: str | None = None, entity_id: int | None = None,
-          limit: int = Query(200, ge=1, le=5000)) -> list[AuditOut]:
+def audit(session: SessionDep, _: Viewer, entity: str | None = None,
+          entity_id: int | None = Query(None, ge=1, le=MAX_INT), limit: int = Query(200, ge=1, le=5000)
+          ) -> list[AuditOut]:
     q = select(AuditEntry).order_by(AuditEntry.id.desc()).limit(limit)
     if entity:
         q = q.where(AuditEntry.entity == entity)

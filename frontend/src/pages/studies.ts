@@ -76,7 +76,8 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
     );
     gridChoice.replaceChildren(
       h("option", { value: "new" }, "build a new grid"),
-      ...grids.filter((g) => g.space === space.value).map((g) => h("option", { value: String(g.id) }, `grid ${g.id}: ${g.size} points (${g.status})`)),
+      // A cancelled grid is never built, so a study could not propose from it.
+      ...grids.filter((g) => g.space === space.value && g.status !== "cancelled").map((g) => h("option", { value: String(g.id) }, `grid ${g.id}: ${g.size} points (${g.status})`)),
     );
   };
   space.addEventListener("change", refreshSpace);

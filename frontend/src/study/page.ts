@@ -2,14 +2,15 @@
 // workers and jobs; kept live by polling the study's revision (a change shows within about a second).
 
 import * as echarts from "echarts/core";
-import { type Grid, type GridPoints, type Study, type Trial, api, request } from "../api";
-import { act, errorText, fmt, h, toast } from "../ui";
+import { type Grid, type GridPoints, type PoolState, type Study, type Trial, api, request } from "../api";
+import { act, ask, errorText, fmt, h, toast } from "../ui";
 import { trialCard } from "./card";
 import { Plots } from "./plots";
 import { newTableState, trialsTable } from "./table";
 import { openViewer } from "./viewer";
 
 const POLL_MS = 1000;
+const BUILD_POLL_MS = 2000;
 const ACTIVE = ["running", "approved", "proposed"];
 
 export async function renderStudy(root: HTMLElement, id: number): Promise<() => void> {
@@ -31,6 +32,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
   let stopped = false;
   let batch = 1; // the batch size chosen, kept across header re-renders
   let forceCard = false; // after this browser's own action the card re-renders even if it has edits
+  let buildingGrid: number | null = null; // the study's grid while it builds
 
   async function refresh(): Promise<void> {
     const study = await api.study(id);
@@ -39,6 +41,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     if (grid?.status === "complete" && !gridPoints) gridPoints = await api.gridPoints(grid.id, 3000);
     renderHeader(study, grid);
     renderProgress(grid);
+    buildingGrid = grid?.status === "building" ? grid.id : null;
     const space = meta.spaces[study.space];
     const current = (selected !== null ? trials.find((t) => t.id === selected) : undefined)
       ?? ACTIVE.map((s) => trials.filter((t) => t.status === s).sort((a, b) => a.number - b.number)[0]).find(Boolean) ?? null;
@@ -107,9 +110,22 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
   function renderProgress(grid: Grid | null): void {
     if (!grid || grid.status === "complete") { progress.replaceChildren(); return; }
     const pct = Math.round(100 * grid.progress.fraction);
+    const cancel = h("button", { type: "button", class: "secondary", id: "grid-cancel" }, "Cancel build");
+    cancel.addEventListener("click", async () => {
+      // A cancelled grid is never resumed, so ask first.
+      if (!await ask(`Stop building grid ${grid.id} for good? It is never resumed; proposals then need a new grid.`, [])) return;
+      if (await act(cancel, () => api.cancelGrid(grid.id), `Grid ${grid.id} cancelled`)) void tick(true);
+    });
+    const note = grid.status === "cancelled"
+      ? h("p", { class: "error", id: "grid-cancelled" }, `Grid ${grid.id} was cancelled: this study cannot propose from it; create a study with a new grid.`)
+      : null;
     progress.replaceChildren(h("div", { class: "card" },
-      h("label", { for: "grid-bar" }, `Grid ${grid.id} ${grid.status}: ${grid.progress.points_done} of ${grid.size} points simulated (${pct}%)`),
+      h("div", { class: "row spread" },
+        h("label", { for: "grid-bar" }, `Grid ${grid.id} ${grid.status}: ${grid.progress.points_done} of ${grid.size} points simulated (${pct}%)`),
+        grid.status === "building" ? cancel : ""),
       h("progress", { id: "grid-bar", max: 100, value: pct }),
+      ...(grid.pool && !grid.pool.ok ? [h("p", { class: "error", id: "grid-pool" }, `Simulation workers: ${grid.pool.message}`)] : []),
+      ...(note ? [note] : []),
       ...grid.failures.map((f) => h("p", { class: "error" }, f))));
   }
 
@@ -118,8 +134,11 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     if (!jobs) return;
     const workers = (jobs.workers as { name?: string; address?: string; nthreads?: number }[] | undefined) ?? [];
     const line = (label: string, v: unknown) => h("li", {}, `${label}: ${Object.entries((v ?? {}) as Record<string, number>).map(([k, n]) => `${n} ${k}`).join(", ") || "none"}`);
+    const pool = jobs.pool as PoolState | undefined;
     jobsSlot.replaceChildren(h("h2", {}, "Workers and jobs"),
-      h("ul", {}, h("li", {}, `${workers.length} worker${workers.length === 1 ? "" : "s"}`), h("li", {}, `in flight: ${jobs.in_flight}`),
+      ...(pool && !pool.ok ? [h("p", { class: "error", id: "pool-alarm" }, pool.message ?? "no simulation workers")] : []),
+      h("ul", {}, h("li", {}, `${workers.length} worker${workers.length === 1 ? "" : "s"}${pool?.restarts ? ` (pool restarted ${pool.restarts}×)` : ""}`),
+        h("li", {}, `in flight: ${jobs.in_flight}`),
         line("grid chunks", jobs.grid_chunks), line("previews", jobs.previews),
         line("neighbourhood searches", jobs.neighbourhood_searches)));
   }
@@ -157,11 +176,24 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     return running;
   }
 
+  // The revision moves with results; a pool without workers makes none, so while the grid builds its
+  // progress and the pool's state are polled as well.
+  async function pollBuild(): Promise<void> {
+    if (stopped || buildingGrid === null || running) return;
+    const grid = await api.grid(buildingGrid).catch(() => null);
+    if (grid && !stopped && !running) {
+      renderProgress(grid);
+      void renderJobs();
+    }
+  }
+
   await tick(true);
   const timer = window.setInterval(() => void tick(), POLL_MS);
+  const buildTimer = window.setInterval(() => void pollBuild(), BUILD_POLL_MS);
   return () => {
     stopped = true;
     window.clearInterval(timer);
+    window.clearInterval(buildTimer);
     plots.dispose();
     disposeCharts(cardSlot);
   };
