@@ -146,6 +146,7 @@ def main() -> None:
         f"Server memory (RSS): {memory[0]:.0f} MB at the start, {first:.0f} MB after 10 s, {memory[-1]:.0f} MB at the "
         f"end, {max(memory):.0f} MB at most; end against 10 s: {100 * (memory[-1] / first - 1):+.1f}% (goal: within "
         "10%).",
+        "", "RSS each minute (MB): " + ", ".join(f"{m:.0f}" for m in memory[1::6]),
         *([""] + [f"- {n} x {k}" for k, n in sorted(statuses.items(), key=lambda kv: -kv[1])[:10]] if statuses else []),
     ])
     if not args.no_report:

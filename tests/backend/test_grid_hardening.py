@@ -149,6 +149,9 @@ def test_cancel_frees_the_pool_and_a_restart_does_not_resume_it(tmp_path):
             assert no_grid.value.status == 409 and "create a study with a new grid" in no_grid.value.message
             with pytest.raises(ApiError, match="never built again"):
                 api._call("POST", f"/grids/{grid.id}/retry")
+            with pytest.raises(ApiError, match="was cancelled before it was complete; choose another grid") as reuse:
+                api.create_study({"name": "reuses a cancelled grid", "space": "raibert5d", "grid_id": grid.id})
+            assert reuse.value.status == 422
             audit = api._call("GET", "/audit", params={"entity": "grid", "entity_id": grid.id})
             assert [a["action"] for a in audit] == ["cancel"]
         rows = chunk_attempts(data, grid.id)

@@ -62,6 +62,10 @@ def run():
     ("POST", "/studies", {**STUDY, "grid_id": BIG}),
     ("PATCH", "/trials/1/notes", {"notes": "x", "notes_version": BIG}),
     ("POST", "/trials/1/approve", {"version": BIG}),
+    ("POST", "/studies/1/status", {"status": "paused", "version": BIG}),
+    ("GET", f"/grids/{BIG}", None),
+    ("GET", f"/audit?entity=trial&entity_id={BIG}", None),
+    ("DELETE", f"/tokens/{BIG}", None),
 ])
 def test_integers_beyond_64_bits_get_422(server, method, path, body):
     r = httpx.request(method, f"{server.url}/api/v1{path}", json=body, headers=bearer(server))

@@ -23,6 +23,9 @@ def utcnow() -> datetime:
     return datetime.now(UTC).replace(tzinfo=None)
 
 
+READER_CACHE_KIB = 256
+
+
 def make_engine(url: str, writer: bool = False) -> Engine:
     """An engine on the SQLite file. A ``writer`` engine opens every transaction with BEGIN IMMEDIATE: it
     takes the write lock up front (waiting up to the busy timeout), so a transaction that read first can
@@ -41,6 +44,9 @@ def make_engine(url: str, writer: bool = False) -> Engine:
         cur.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
         cur.execute("PRAGMA foreign_keys=ON")
         cur.execute("PRAGMA synchronous=NORMAL")
+        # Each pooled connection keeps its own page cache (2 MB by default): with a reader per request thread
+        # that was 80-100 MB more RSS once the caches filled. The OS page cache holds the file anyway.
+        cur.execute(f"PRAGMA cache_size=-{READER_CACHE_KIB if not writer else 2048}")
         cur.close()
         if writer:
             dbapi_conn.isolation_level = None  # let the begin hook below issue BEGIN itself

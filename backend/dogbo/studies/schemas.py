@@ -9,7 +9,7 @@ from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from dogbo.core.bounds import INPUT, MAX_INT, Seed, UtcDateTime
+from dogbo.core.bounds import INPUT, MAX_INT, Seed, UtcDateTime, Version
 from dogbo.grids.schemas import GridCreate
 from dogbo.proposers.registry import KERNELS
 
@@ -152,4 +152,4 @@ class StudyOut(BaseModel):
 class StudyStatusChange(BaseModel):
     model_config = INPUT
     status: Literal["active", "paused", "done"]
-    version: int
+    version: Version

@@ -28,6 +28,9 @@ def create_study(session: Session, data_dir: Path, spec: StudyCreate, actor: str
             raise invalid(f"grid_id {grid_id} does not exist")
         if grid.space != spec.space:
             raise invalid(f"grid {grid_id} is of space {grid.space!r}, the study is {spec.space!r}")
+        if grid.status == "cancelled":
+            raise invalid(f"grid {grid_id} was cancelled before it was complete; choose another grid or give "
+                          "'grid' to build a new one")
     elif spec.grid is not None:
         grid_id = grids.create_grid(session, data_dir, spec.grid, chunk_size).id
     study = Study(
