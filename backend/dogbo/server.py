@@ -4,57 +4,59 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from fastapi import FastAPI
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
 from dogbo.auth.security import is_live, issue_token, list_tokens, revoke
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
+from dogbo.core.errors import ServiceError
 from dogbo.studies.models import Study
 
 log = logging.getLogger(__name__)
 DEMO_STUDY = "demo: 5-D on the stand-in robot"
 
 
-def _offline_db(settings: Settings) -> Database:
+@contextmanager
+def _offline_session(settings: Settings, write: bool = True) -> Iterator[Session]:
+    """A unit of work on the data directory's database without a running server (the CLI's token commands)."""
+    if not settings.data_dir.is_dir():
+        raise ServiceError(404, f"there is no data directory {settings.data_dir.resolve()} (the database of "
+                                "'dogbo serve'); run the command where the service runs, or pass --data-dir")
     upgrade(settings.database_url)
-    return Database(settings.database_url)
+    db = Database(settings.database_url)
+    try:
+        with db.session(write=write) as s:
+            yield s
+    finally:
+        db.dispose()
 
 
 def issue(settings: Settings, name: str, role: str, kind: str = "api") -> str:
     """A new token (login tokens are one-time sign-in links)."""
-    db = _offline_db(settings)
-    try:
-        with db.session() as s:
-            return issue_token(s, name, role, kind=kind)  # type: ignore[arg-type]
-    finally:
-        db.dispose()
+    with _offline_session(settings) as s:
+        return issue_token(s, name, role, kind=kind)  # type: ignore[arg-type]
 
 
 def token_table(settings: Settings) -> list[str]:
-    """One line per token ever issued: id, kind, role, name, state."""
-    db = _offline_db(settings)
-    try:
-        with db.session(write=False) as s:
-            rows = []
-            for t in list_tokens(s):
-                state = "live" if is_live(t) else "revoked" if t.revoked else "expired"
-                rows.append(f"{t.id:>5}  {t.kind:<8} {t.role:<9} {state:<8} {t.name}  "
-                            f"(created {t.created_at:%Y-%m-%d %H:%M} UTC)")
-            return rows
-    finally:
-        db.dispose()
+    """One line per token ever issued: id, kind, role, state, name."""
+    with _offline_session(settings, write=False) as s:
+        rows = []
+        for t in list_tokens(s):
+            state = "live" if is_live(t) else "revoked" if t.revoked else "expired"
+            rows.append(f"{t.id:>5}  {t.kind:<8} {t.role:<9} {state:<8} {t.name}  "
+                        f"(created {t.created_at:%Y-%m-%d %H:%M} UTC)")
+        return rows
 
 
 def revoke_token(settings: Settings, token_id: int) -> str:
-    db = _offline_db(settings)
-    try:
-        with db.session() as s:
-            row = revoke(s, token_id)
-            return f"revoked token {row.id} ({row.kind}, {row.role}, {row.name})"
-    finally:
-        db.dispose()
+    with _offline_session(settings) as s:
+        row = revoke(s, token_id)
+        return f"revoked token {row.id} ({row.kind}, {row.role}, {row.name})"
 
 
 def demo_study_spec(grid_size: int = 1024) -> dict:

@@ -57,7 +57,24 @@ class RunningServer:
 
 
 def start_server(data_dir: Path, workers: int = 2, chunk_size: int = 50, timeout: float = 90.0,
-                 extra_env: dict[str, str] | None = None, demo: bool = False) -> RunningServer:
+                 extra_env: dict[str, str] | None = None, demo: bool = False, tries: int = 3) -> RunningServer:
+    """A real ``dogbo serve`` on a free port. A free port can be taken (e.g. by a Dask worker) between
+    choosing it and binding it: then it starts again on another, up to ``tries`` times."""
+    for attempt in range(tries):
+        try:
+            return _start_server(data_dir, workers, chunk_size, timeout, extra_env, demo)
+        except PortTakenError:
+            if attempt == tries - 1:
+                raise
+    raise AssertionError("unreachable")
+
+
+class PortTakenError(RuntimeError):
+    pass
+
+
+def _start_server(data_dir: Path, workers: int, chunk_size: int, timeout: float, extra_env: dict[str, str] | None,
+                  demo: bool) -> RunningServer:
     port = free_port()
     env = {**os.environ, "DOGBO_CHUNK_SIZE": str(chunk_size), "DOGBO_VIEWER_PORT": str(free_port()),
            "PYTHONUNBUFFERED": "1", **(extra_env or {})}
@@ -82,6 +99,8 @@ def start_server(data_dir: Path, workers: int = 2, chunk_size: int = 50, timeout
             except httpx.HTTPError:
                 pass
         if proc.poll() is not None:
+            if "address already in use" in text:
+                raise PortTakenError(f"port {port} was taken before the server bound it")
             raise RuntimeError(f"server exited early:\n{text}")
         time.sleep(0.2)
     else:

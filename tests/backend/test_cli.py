@@ -49,3 +49,22 @@ def test_landscape_reports_walk_fraction_and_histogram(tmp_path):
     assert "/8 walked (" in result.output
     assert result.output.count("phi ") == 12
     assert out.exists()
+
+
+def test_token_create_list_and_revoke(tmp_path):
+    data = str(tmp_path / "data")
+    nowhere = runner.invoke(app, ["token", "--list", "--data-dir", data])
+    assert nowhere.exit_code == 2 and "there is no data directory" in nowhere.output and "--data-dir" in nowhere.output
+    (tmp_path / "data").mkdir()
+    created = runner.invoke(app, ["token", "--role", "runner", "--name", "robot-1", "--data-dir", data])
+    assert created.exit_code == 0, created.output
+    listed = runner.invoke(app, ["token", "--list", "--data-dir", data])
+    assert listed.exit_code == 0 and "robot-1" in listed.output and " live " in listed.output, listed.output
+    token_id = listed.output.split()[0]
+    revoked = runner.invoke(app, ["token", "--revoke", token_id, "--data-dir", data])
+    assert revoked.exit_code == 0 and f"revoked token {token_id} (api, runner, robot-1)" in revoked.output
+    assert " revoked " in runner.invoke(app, ["token", "--list", "--data-dir", data]).output
+    missing = runner.invoke(app, ["token", "--revoke", "999", "--data-dir", data])
+    assert missing.exit_code == 2 and "token 999 does not exist" in missing.output
+    nothing = runner.invoke(app, ["token", "--data-dir", data])
+    assert nothing.exit_code == 2 and "--role ROLE to create a token, --list, or --revoke ID" in nothing.output
