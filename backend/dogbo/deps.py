@@ -3,7 +3,7 @@ the app's singletons."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import AsyncIterator, Callable, Iterator
 from dataclasses import dataclass
 from typing import Annotated
 from urllib.parse import urlsplit
@@ -20,7 +20,9 @@ from dogbo.core.errors import ServiceError
 READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 
 
-def get_read_session(request: Request) -> Iterator[Session]:
+async def get_read_session(request: Request) -> AsyncIterator[Session]:
+    # Async, so that opening and closing it costs no trip to the thread pool (a read session takes no lock and
+    # connects lazily; its connection goes back to the pool without waiting).
     with request.app.state.db.session(write=False) as session:
         yield session
 
@@ -82,8 +84,10 @@ def check_origin(request: Request) -> None:
 
 
 def require(permission: str) -> Callable[..., Principal]:
-    def dependency(request: Request, session: ReadSessionDep, background: BackgroundTasks,
-                   credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
+    # Async: the token's lookup is one indexed read of a small table, done on the event loop rather than in
+    # the thread pool (a thread-pool trip cost more CPU than the lookup itself).
+    async def dependency(request: Request, session: ReadSessionDep, background: BackgroundTasks,
+                         credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
         token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
         row = lookup(session, token)
         if row is None:

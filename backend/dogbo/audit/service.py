@@ -9,4 +9,17 @@ from dogbo.audit.models import AuditEntry
 
 def record(session: Session, actor: str, entity: str, entity_id: int, action: str,
            before: dict[str, Any] | None = None, after: dict[str, Any] | None = None) -> None:
-    session.add(AuditEntry(actor=actor, entity=entity, entity_id=entity_id, action=action, before=before, after=after))
+    session.add(AuditEntry(actor=actor, entity=entity, entity_id=entity_id, action=action, before=before, after=after,
+                           study_id=_study_of(session, entity, entity_id)))
+
+
+def _study_of(session: Session, entity: str, entity_id: int) -> int | None:
+    """The study an entry belongs to (what the study's revision poll looks up by index)."""
+    if entity == "study":
+        return entity_id
+    if entity == "trial":
+        from dogbo.trials.models import Trial  # the trials domain imports this module
+
+        trial = session.get(Trial, entity_id)  # the changed trial: already in the session
+        return trial.study_id if trial is not None else None
+    return None

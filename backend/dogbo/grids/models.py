@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import JSON, Float, ForeignKey, Integer, String, Text, UniqueConstraint
+from sqlalchemy import JSON, Float, ForeignKey, Index, Integer, String, Text, UniqueConstraint
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
 from dogbo.core.db import Base, utcnow
@@ -34,7 +34,9 @@ class GridChunk(Base):
     of what is done."""
 
     __tablename__ = "grid_chunks"
-    __table_args__ = (UniqueConstraint("grid_id", "index", name="uq_chunk_index"),)
+    # (grid_id, status): the study revision poll counts finished chunks from the index alone.
+    __table_args__ = (UniqueConstraint("grid_id", "index", name="uq_chunk_index"),
+                      Index("ix_grid_chunks_grid_id_status", "grid_id", "status"))
 
     id: Mapped[int] = mapped_column(primary_key=True)
     grid_id: Mapped[int] = mapped_column(ForeignKey("grids.id", ondelete="CASCADE"), index=True)

@@ -4,7 +4,7 @@ from fastapi import APIRouter, Request
 from pydantic import BaseModel
 
 from dogbo.core.bounds import IdPath
-from dogbo.deps import Operator, SessionDep, SettingsDep, Viewer
+from dogbo.deps import Operator, ReadSessionDep, SessionDep, SettingsDep, Viewer
 from dogbo.studies import service
 from dogbo.studies.schemas import StudyCreate, StudyOut, StudyStatusChange
 from dogbo.trials import service as trials
@@ -45,7 +45,10 @@ class Revision(BaseModel):
 
 
 @router.get("/{study_id}/revision")
-def revision(study_id: IdPath, session: SessionDep, _: Viewer) -> Revision:
+async def revision(study_id: IdPath, session: ReadSessionDep, _: Viewer) -> Revision:
     """A cheap token that changes whenever anything the study page shows changes (a trial move, a note, a
-    preview or grid chunk finishing): browsers poll it and reload only when it differs."""
-    return Revision(revision=service.revision(session, service.get_study(session, study_id)))
+    preview or grid chunk finishing): browsers poll it and reload only what differs. It reads
+    ``{last change}.{finished previews}.{finished grid chunks}.{grid status}.{study version}``, the last
+    change being an audit entry id (``changed_since`` of the trial list)."""
+    # Async: one statement of index seeks, cheaper on the event loop than a trip to the thread pool.
+    return Revision(revision=service.revision(session, study_id))

@@ -3,15 +3,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from dogbo_sim.spaces import get_space
-from sqlalchemy import func, or_, select
+from sqlalchemy import func, select, text
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from dogbo.audit.models import AuditEntry
 from dogbo.audit.service import record
 from dogbo.core.errors import conflict, invalid, not_found
 from dogbo.grids import service as grids
-from dogbo.grids.models import Grid, GridChunk
+from dogbo.grids.models import Grid
 from dogbo.studies.models import Study
 from dogbo.studies.schemas import StudyCreate, StudyOut
 from dogbo.trials import lifecycle
@@ -81,17 +80,24 @@ def set_status(session: Session, study: Study, status: str, version: int, actor:
     return study
 
 
-def revision(session: Session, study: Study) -> str:
-    # The last audited change to this study or one of its trials (other studies' changes do not count).
-    trial_ids = select(Trial.id).where(Trial.study_id == study.id)
-    last_change = session.scalar(select(func.max(AuditEntry.id)).where(or_(
-        (AuditEntry.entity == "study") & (AuditEntry.entity_id == study.id),
-        (AuditEntry.entity == "trial") & AuditEntry.entity_id.in_(trial_ids)))) or 0
-    previews = session.scalar(select(func.count()).where(Trial.study_id == study.id,
-                                                         Trial.preview_status.in_(("done", "failed")))) or 0
-    chunks, grid_status = 0, ""
-    if study.grid_id is not None:
-        chunks = session.scalar(select(func.count()).where(
-            GridChunk.grid_id == study.grid_id, GridChunk.status.in_(("done", "failed")))) or 0
-        grid_status = session.scalar(select(Grid.status).where(Grid.id == study.grid_id))
-    return f"{last_change}.{previews}.{chunks}.{grid_status}.{study.version}"
+def revision(session: Session, study_id: int) -> str:
+    """The last audited change to this study or one of its trials (other studies' changes do not count),
+    the finished previews and grid chunks, the grid's status and the study's version. One statement of
+    index seeks (``audit_log.study_id``, trials and grid chunks by status): its cost does not grow with the
+    study's history. A 404 for an unknown study."""
+    row = session.execute(_REVISION, {"study": study_id}).first()
+    if row is None:
+        raise not_found("study", study_id)
+    last_change, previews, chunks, grid_status, version = row
+    return f"{last_change or 0}.{previews or 0}.{chunks or 0}.{grid_status or ''}.{version}"
+
+
+_REVISION = text("""
+SELECT (SELECT max(a.id) FROM audit_log AS a WHERE a.study_id = s.id),
+       (SELECT count(*) FROM trials AS t WHERE t.study_id = s.id AND t.preview_status IN ('done', 'failed')),
+       (SELECT count(*) FROM grid_chunks AS c WHERE c.grid_id = s.grid_id AND c.status IN ('done', 'failed')),
+       (SELECT g.status FROM grids AS g WHERE g.id = s.grid_id),
+       s.version
+FROM studies AS s WHERE s.id = :study
+""")
+

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import JSON, Boolean, Float, ForeignKey, Integer, String, Text, UniqueConstraint
+from sqlalchemy import JSON, Boolean, Float, ForeignKey, Index, Integer, String, Text, UniqueConstraint
 from sqlalchemy.orm import Mapped, mapped_column
 
 from dogbo.core.db import Base, utcnow
@@ -10,7 +10,9 @@ from dogbo.core.db import Base, utcnow
 
 class Trial(Base):
     __tablename__ = "trials"
-    __table_args__ = (UniqueConstraint("study_id", "number", name="uq_trial_number"),)
+    # (study_id, preview_status): the revision poll counts finished previews from the index alone.
+    __table_args__ = (UniqueConstraint("study_id", "number", name="uq_trial_number"),
+                      Index("ix_trials_study_id_preview_status", "study_id", "preview_status"))
 
     id: Mapped[int] = mapped_column(primary_key=True)
     study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)

@@ -8,7 +8,7 @@ from dogbo_sim.contract import JobResult, Trajectory
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from pydantic import BaseModel, Field
 
-from dogbo.core.bounds import IdPath, OffsetQuery, Version
+from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError
 from dogbo.deps import Operator, ReadSessionDep, Runner, SessionDep, SettingsDep, Viewer
 from dogbo.studies.service import get_study
@@ -35,14 +35,33 @@ def _ctx(request: Request, settings: SettingsDep) -> service.TrialContext:
     return service.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
 
 
-@router.get("/studies/{study_id}/trials")
-def list_trials(study_id: IdPath, session: SessionDep, _: Viewer,
+@router.get("/studies/{study_id}/trials", response_model=TrialPage)
+def list_trials(study_id: IdPath, session: ReadSessionDep, _: Viewer,
                 status: str | None = Query(None, description="comma-separated statuses, e.g. approved"),
                 order: str = Query("number", description="number, cost or created; prefix - for descending"),
-                limit: int = Query(100, ge=1, le=10_000), offset: OffsetQuery = 0) -> TrialPage:
+                limit: int = Query(100, ge=1, le=10_000), offset: OffsetQuery = 0,
+                changed_since: int | None = Query(None, ge=0, le=MAX_INT, description=(
+                    "only trials changed after this audit entry (the first part of the study's revision)")),
+                ids: str | None = Query(None, max_length=100_000, description=(
+                    "only these trials (comma-separated ids; with changed_since: these and the changed ones), "
+                    "e.g. those whose previews were pending"))) -> Response:
     get_study(session, study_id)
-    total, trials = service.list_trials(session, study_id, status, limit, offset, order)
-    return TrialPage(total=total, items=[service.trial_out(session, t) for t in trials])
+    # Built straight from the rows (byte-identical to TrialPage's JSON): the list is what browsers and
+    # scripts poll.
+    return Response(service.list_trials_json(session, study_id, status, limit, offset, order, changed_since,
+                                             _ids(ids)), media_type="application/json")
+
+
+def _ids(text: str | None) -> list[int] | None:
+    if text is None:
+        return None
+    try:
+        ids = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise ServiceError(422, f"ids must be comma-separated trial ids, got {text[:100]!r}") from None
+    if any(i < 1 or i > MAX_INT for i in ids) or len(ids) > 10_000:
+        raise ServiceError(422, "ids must be at most 10,000 positive 64-bit trial ids")
+    return ids
 
 
 @router.get("/studies/{study_id}/export", response_class=Response,
