@@ -7,10 +7,12 @@ from typing import Annotated
 from dogbo_sim.contract import JobResult, Trajectory
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from pydantic import BaseModel, Field
+from sqlalchemy import select
 
 from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
-from dogbo.core.errors import ServiceError
+from dogbo.core.errors import ServiceError, not_found
 from dogbo.deps import Operator, ReadSessionDep, Runner, SessionDep, SettingsDep, Viewer
+from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.trials import export, log_results, service
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
@@ -45,7 +47,8 @@ def list_trials(study_id: IdPath, session: ReadSessionDep, _: Viewer,
                 ids: str | None = Query(None, max_length=100_000, description=(
                     "only these trials (comma-separated ids; with changed_since: these and the changed ones), "
                     "e.g. those whose previews were pending"))) -> Response:
-    get_study(session, study_id)
+    if session.connection().scalar(select(Study.id).where(Study.id == study_id)) is None:
+        raise not_found("study", study_id)
     # Built straight from the rows (byte-identical to TrialPage's JSON): the list is what browsers and
     # scripts poll.
     return Response(service.list_trials_json(session, study_id, status, limit, offset, order, changed_since,

@@ -124,9 +124,9 @@ def list_trials_json(session: Session, study_id: int, status: str | None, limit:
     into ``TrialOut`` and serializing, but built from one Core select of the needed columns (no ORM objects,
     no per-row model), which costs a fraction of the CPU."""
     q, ordering = _list_query(study_id, status, order, changed_since, ids)
-    total = session.scalar(select(func.count()).select_from(q.subquery()))
-    rows = session.connection().execute(q.with_only_columns(*_OUT_COLUMNS).order_by(*ordering).limit(limit)
-                                        .offset(offset))
+    conn = session.connection()
+    total = conn.execute(select(func.count()).select_from(q.subquery())).scalar_one()
+    rows = conn.execute(q.with_only_columns(*_OUT_COLUMNS).order_by(*ordering).limit(limit).offset(offset))
     items = []
     for row in rows:
         item = dict(zip(_OUT_FIELDS, row, strict=True))

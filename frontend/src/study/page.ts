@@ -1,8 +1,10 @@
 // The study page: header and controls, grid build progress, the trial card, the trials table, the plots,
-// workers and jobs; kept live by polling the study's revision (a change shows within about a second).
+// workers and jobs; kept live by polling the study's revision (a change shows within about a second). The
+// revision says what changed, and only that is fetched again: the study, the grid, or the trials changed
+// since the last one seen (never the whole export after the first load).
 
 import * as echarts from "echarts/core";
-import { type Grid, type GridPoints, type PoolState, type Study, type Trial, api, request } from "../api";
+import { type Grid, type GridPoints, type PoolState, type Study, type Trial, type TrialPage, api, request } from "../api";
 import { act, ask, errorText, fmt, h, toast } from "../ui";
 import { trialCard } from "./card";
 import { Plots } from "./plots";
@@ -12,6 +14,21 @@ import { openViewer } from "./viewer";
 const POLL_MS = 1000;
 const BUILD_POLL_MS = 2000;
 const ACTIVE = ["running", "approved", "proposed"];
+
+/** The parts of a study revision: `{last audit entry}.{finished previews}.{finished chunks}.{grid status}.{version}`. */
+interface Parts { last: number; previews: string; chunks: string; gridStatus: string; version: string }
+
+function parseRevision(revision: string): Parts | null {
+  const [last, previews, chunks, gridStatus, version] = revision.split(".");
+  return version === undefined || !/^\d+$/.test(last) ? null : { last: Number(last), previews, chunks, gridStatus, version };
+}
+
+/** Trials changed after audit entry `since`, and those named (their previews were pending). */
+function changedTrials(id: number, since: number, ids: number[]): Promise<TrialPage> {
+  const p = new URLSearchParams({ changed_since: String(since), limit: "10000" });
+  if (ids.length) p.set("ids", ids.join(","));
+  return request<TrialPage>("GET", `/studies/${id}/trials?${p}`);
+}
 
 export async function renderStudy(root: HTMLElement, id: number): Promise<() => void> {
   const meta = await api.meta();
@@ -34,11 +51,34 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
   let forceCard = false; // after this browser's own action the card re-renders even if it has edits
   let buildingGrid: number | null = null; // the study's grid while it builds
 
-  async function refresh(): Promise<void> {
-    const study = await api.study(id);
-    const grid = study.grid_id !== null ? await api.grid(study.grid_id) : null;
-    const trials = await api.allTrials(id);
-    if (grid?.status === "complete" && !gridPoints) gridPoints = await api.gridPoints(grid.id, 3000);
+  let study: Study | null = null;
+  let grid: Grid | null = null;
+  let trials: Trial[] = [];
+  let shown: Parts | null = null; // the revision the page shows
+
+  // Fetch what changed between the revision shown and `next` (everything on the first load), then render.
+  async function refresh(next: string, force: boolean): Promise<void> {
+    const now = parseRevision(next);
+    const was = shown;
+    const all = was === null || now === null;
+    const trialsChanged = all || now.last !== was.last || now.previews !== was.previews;
+    if (all || now.last !== was.last || now.version !== was.version || !study) study = await api.study(id);
+    if (study.grid_id === null) grid = null;
+    else if (all || !grid || now.chunks !== was.chunks || now.gridStatus !== was.gridStatus) grid = await api.grid(study.grid_id);
+    if (all) trials = await api.allTrials(id);
+    else if (trialsChanged) {
+      const pending = trials.filter((t) => t.preview_status === "pending").map((t) => t.id);
+      const changed = await changedTrials(id, was.last, pending);
+      const byId = new Map(trials.map((t) => [t.id, t]));
+      for (const t of changed.items) byId.set(t.id, t);
+      trials = [...byId.values()].sort((a, b) => a.number - b.number);
+    }
+    shown = now;
+    if (!trialsChanged && !force && grid?.status === "building") { // only the build moved
+      renderProgress(grid);
+      void renderJobs();
+      return;
+    }
     renderHeader(study, grid);
     renderProgress(grid);
     buildingGrid = grid?.status === "building" ? grid.id : null;
@@ -159,7 +199,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
       try {
         const r = await api.revision(id);
         if (!stopped && (force || r.revision !== revision)) {
-          await refresh();
+          await refresh(r.revision, force);
           revision = r.revision; // only once the page shows it: a failed refresh is retried next tick
         }
       } catch (err) {
