@@ -17,7 +17,6 @@ import http.client
 import json
 import multiprocessing as mp
 import sqlite3
-import statistics
 import sys
 import tempfile
 import threading
