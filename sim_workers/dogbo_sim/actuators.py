@@ -23,6 +23,8 @@ Why not springs in swing too: a light swinging leg behind a 3500 N m/rad spring 
 1 ms explicit steps integrate poorly; an earlier attempt with springs on all four motors and a weaker
 inner loop let the forces ring and the walking speed drift. In stance the spring works against the loaded
 leg and the authors' well-damped loop, and integrates cleanly.
+
+Compiled by Cython with ``actuators.pxd`` (C doubles); it runs the same uncompiled.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ SWING_LEG_INERTIA = 0.3  # the leg's own share about the hip, added to the rotor
 SEA_K_FF = 0.75
 SEA_KP = 10.0
 SEA_KD = 0.9 * 2 * (SEA_KP / 3500 * REFLECTED_ROTOR_INERTIA) ** 0.5  # s
+ROTOR_INERTIA = REFLECTED_ROTOR_INERTIA  # a C double in the compiled build
 
 
 class Actuators:
@@ -77,7 +80,7 @@ class Actuators:
                 tau_s = self.k * (self.rotor[i] - motor_angles[i]) + self.b * defl_rate
                 u = SEA_K_FF * cmd[i] + SEA_KP * (cmd[i] - tau_s) - SEA_KD * self.k * defl_rate
                 u = self._saturate(u, w)
-                w += self.dt * (u - tau_s) / REFLECTED_ROTOR_INERTIA
+                w += self.dt * (u - tau_s) / ROTOR_INERTIA
                 self.rotor_rate[i] = w
                 self.rotor[i] += self.dt * w
                 self.torque[i] = tau_s

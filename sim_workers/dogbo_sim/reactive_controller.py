@@ -12,14 +12,18 @@ ending at rest relative to the ground (ground-speed matching) and slightly below
 stiff PD in motor space. No double stance: the swing leg becomes the stance leg at touch-down and the
 other leg lifts at once. With our sign convention (pitch forward positive) the torso gains are negative,
 as in the authors' code.
+
+Compiled by Cython with ``reactive_controller.pxd`` (C doubles and ints, C-level calls into the
+kinematics); it runs the same uncompiled.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from dogbo_sim import leg_kinematics as kin
+from cython.cimports.dogbo_sim import leg_kinematics as kin
+from cython.cimports.libc.math import cos, pow, sin
+
 from dogbo_sim.robot_model import GRAVITY, RobotParams
 
 SWING_KP = 2500.0  # motor-space swing PD, N m/rad
@@ -63,11 +67,12 @@ def _quintic(x0: float, v0: float, x1: float, v1: float, duration: float, t: flo
         return x1 + v1 * (t - duration), v1
     T = duration
     dx = x1 - x0
-    c3 = (20 * dx - (8 * v1 + 12 * v0) * T) / (2 * T**3)
-    c4 = (-30 * dx + (14 * v1 + 16 * v0) * T) / (2 * T**4)
-    c5 = (12 * dx - 6 * (v1 + v0) * T) / (2 * T**5)
-    pos = x0 + v0 * t + c3 * t**3 + c4 * t**4 + c5 * t**5
-    vel = v0 + 3 * c3 * t**2 + 4 * c4 * t**3 + 5 * c5 * t**4
+    c3 = (20 * dx - (8 * v1 + 12 * v0) * T) / (2 * pow(T, 3.0))
+    c4 = (-30 * dx + (14 * v1 + 16 * v0) * T) / (2 * pow(T, 4.0))
+    c5 = (12 * dx - 6 * (v1 + v0) * T) / (2 * pow(T, 5.0))
+    # pow, as CPython's float ** does, so the compiled build rounds alike.
+    pos = x0 + v0 * t + c3 * pow(t, 3.0) + c4 * pow(t, 4.0) + c5 * pow(t, 5.0)
+    vel = v0 + 3 * c3 * pow(t, 2.0) + 4 * c4 * pow(t, 3.0) + 5 * c5 * pow(t, 4.0)
     return pos, vel
 
 
@@ -83,22 +88,28 @@ class ReactiveController:
     def __init__(self, gains: RaibertGains, dt: float, initial_stance: int = 1) -> None:
         nominal = RobotParams()
         self.g = gains
+        self.k, self.T, self.C = gains.k, gains.T, gains.C  # the gains again, as C doubles when compiled
+        self.K_pt, self.K_dt, self.theta_des = gains.K_pt, gains.K_dt, gains.theta_des
+        self.z_des, self.K_pz, self.K_dz = gains.z_des, gains.K_pz, gains.K_dz
         self.dt = dt
         self.mass = nominal.moving_mass  # the controller's model is always the nominal robot
         self.com_offset = nominal.com_above_hip
         self.weight = self.mass * GRAVITY
         self.stance = initial_stance
         self.swing_start_time = 0.0
-        self.swing_start_foot = (0.0, 0.0)  # swing foot state at lift-off, relative to the hip
-        self.swing_start_vel = (0.0, 0.0)
+        # swing foot state at lift-off, relative to the hip
+        self.swing_start_x = self.swing_start_z = self.swing_start_vx = self.swing_start_vz = 0.0
+        # this tick's leg angles (absolute, see leg_kinematics) and their rates, per leg
+        self._a, self._b, self._ad, self._bd = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
         self.swing_lifted = False
         self.first_step = True
         self.target_speed = 0.0
-        self._x_hist = [0.0] * VELOCITY_WINDOW_TICKS
+        self._x_hist = [0.0] * 30  # VELOCITY_WINDOW_TICKS (a literal: the compiled build holds it in a C array)
         self._hist_i = 0
         self._hist_filled = False
         self._pending_liftoff = True
-        self._xp: float | None = None  # foot placement, held from XP_FREEZE_FRACTION of the swing on
+        self._xp = 0.0  # foot placement, held from XP_FREEZE_FRACTION of the swing on
+        self._has_xp = False
 
     def control(
         self,
@@ -115,10 +126,9 @@ class ReactiveController:
         centre's height when standing on the ground. Returns motor torques (a0, b0, a1, b1) and whether
         a touch-down happened on this tick.
         """
-        g = self.g
         x, z, th = q[0], q[1], q[2]
         xd, zd, thd = qd[0], qd[1], qd[2]
-        s_th, c_th = math.sin(th), math.cos(th)
+        s_th, c_th = sin(th), cos(th)
         xc = x + self.com_offset * s_th
         zc = z + self.com_offset * c_th
         zcd = zd - self.com_offset * s_th * thd
@@ -135,20 +145,20 @@ class ReactiveController:
         else:
             v = (xc - old) / (VELOCITY_WINDOW_TICKS * self.dt)
 
-        angles = []
-        for leg in (0, 1):
+        for leg in range(2):
             a = q[3 + 2 * leg] - th
-            b = a + q[4 + 2 * leg]
+            self._a[leg] = a
+            self._b[leg] = a + q[4 + 2 * leg]
             ad = qd[3 + 2 * leg] - thd
-            bd = ad + qd[4 + 2 * leg]
-            angles.append((a, b, ad, bd))
+            self._ad[leg] = ad
+            self._bd[leg] = ad + qd[4 + 2 * leg]
 
         sw = 1 - self.stance
         touchdown = False
         elapsed = t - self.swing_start_time
-        swing_time = g.T * (0.5 if self.first_step else 1.0)
+        swing_time = self.T * (0.5 if self.first_step else 1.0)
         if self._pending_liftoff:
-            self._start_swing(t, angles[sw], v)
+            self._start_swing(t, sw, v)
         elif foot_loads[sw] <= 0.0:
             self.swing_lifted = True
         if (
@@ -159,20 +169,20 @@ class ReactiveController:
             touchdown = True
             self.stance, sw = sw, self.stance
             self.first_step = False
-            self._start_swing(t, angles[sw], v)
+            self._start_swing(t, sw, v)
             elapsed = 0.0
-            swing_time = g.T
+            swing_time = self.T
         self._pending_liftoff = False
 
         torques = [0.0, 0.0, 0.0, 0.0]
         # Stance leg: desired GRFs through the Jacobian transpose.
-        a, b, _, _ = angles[self.stance]
+        a, b = self._a[self.stance], self._b[self.stance]
         fx_rel, fz_rel = kin.foot_position(a, b)
         h = zc - (z + fz_rel)
         d = xc - (x + fx_rel)
-        fz = g.K_pz * (g.z_des - zc) - g.K_dz * zcd + self.weight
+        fz = self.K_pz * (self.z_des - zc) - self.K_dz * zcd + self.weight
         fz = max(fz, 0.2 * self.weight)
-        fx = g.K_pt * (g.theta_des - th) - g.K_dt * thd + fz * d / max(h, 0.2)
+        fx = self.K_pt * (self.theta_des - th) - self.K_dt * thd + fz * d / max(h, 0.2)
         fx = min(max(fx, -0.5 * fz), 0.5 * fz)
         j11, j12, j21, j22 = kin.jacobian(a, b)
         # Joint torques for (a, b); the hip joint moves both absolute angles, the knee only b.
@@ -183,18 +193,19 @@ class ReactiveController:
         torques[2 * self.stance + 1] = tau_b_abs
 
         # Swing leg: spline target relative to the hip, IK, motor-space PD.
-        a, b, ad, bd = angles[sw]
-        t_ff = max(g.T, MIN_FEEDFORWARD_SWING_TIME)
-        if elapsed <= XP_FREEZE_FRACTION * swing_time or self._xp is None:
-            xp = g.k * (v - self.target_speed) + g.C * d + 0.5 * v * t_ff
+        a, b, ad, bd = self._a[sw], self._b[sw], self._ad[sw], self._bd[sw]
+        t_ff = max(self.T, MIN_FEEDFORWARD_SWING_TIME)
+        if elapsed <= XP_FREEZE_FRACTION * swing_time or not self._has_xp:
+            xp = self.k * (v - self.target_speed) + self.C * d + 0.5 * v * t_ff
             xp = min(max(xp, -FOOT_PLACEMENT_LIMIT), FOOT_PLACEMENT_LIMIT)
             self._xp = xp
+            self._has_xp = True
         xp = self._xp
         xp += self.com_offset * s_th  # placement is relative to the CoM; the legs hang from the hip
-        px, pvx = _quintic(self.swing_start_foot[0], self.swing_start_vel[0], xp, -v, swing_time, elapsed)
+        px, pvx = _quintic(self.swing_start_x, self.swing_start_vx, xp, -v, swing_time, elapsed)
         apex = FIRST_STEP_APEX if self.first_step else SWING_APEX
         half = swing_time / 2
-        lift_z = self.swing_start_foot[1] + z  # world height of the foot at lift-off
+        lift_z = self.swing_start_z + z  # world height of the foot at lift-off
         if elapsed < half:
             u, du = _smoothstep(elapsed / half)
             fz_world = lift_z + (ground_z + apex - lift_z) * u
@@ -215,11 +226,12 @@ class ReactiveController:
         torques[2 * sw + 1] = tau_b
         return torques, touchdown
 
-    def _start_swing(self, t: float, leg_angles: tuple[float, float, float, float], v: float) -> None:
-        a, b, ad, bd = leg_angles
+    def _start_swing(self, t: float, leg: int, v: float) -> None:
+        """``leg`` lifts off now: its swing starts from where the foot is, at the foot's velocity."""
+        a, b, ad, bd = self._a[leg], self._b[leg], self._ad[leg], self._bd[leg]
         px, pz = kin.foot_position(a, b)
         j11, j12, j21, j22 = kin.jacobian(a, b)
         self.swing_start_time = t
-        self.swing_start_foot = (px, pz)
-        self.swing_start_vel = (j11 * ad + j12 * bd, j21 * ad + j22 * bd)
+        self.swing_start_x, self.swing_start_z = px, pz
+        self.swing_start_vx, self.swing_start_vz = j11 * ad + j12 * bd, j21 * ad + j22 * bd
         self.swing_lifted = False

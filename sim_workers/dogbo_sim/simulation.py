@@ -1,5 +1,10 @@
 """The pybullet simulation of ATRIAS on a boom, 1 kHz physics and control.
 
+Compiled by Cython (setup.py) with the C types declared in ``Simulator.run``; the physics go through
+``bullet.World``, Bullet's C API in pybullet's own library, so a tick costs the physics step and little more
+(BENCHMARKS.md, "Simulator speed"). After editing this module, or any module with a ``.pxd`` beside it,
+rebuild: ``pip install -e .`` (``make setup``); tests/conftest.py refuses a stale build.
+
 Actuation: ``actuators.py`` (series-elastic actuators: a torque loop in stance, rotor-driven swing).
 
 The run ends at a fall (trunk or hip too low, trunk pitched past 1 rad, trunk touching the ground, or
@@ -17,18 +22,21 @@ speed profile start afresh, and the run lasts ``seconds`` more; ``RunLog.switch_
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import cython
 import numpy as np
-import pybullet as pb
+from cython.cimports.dogbo_sim.actuators import Actuators
+from cython.cimports.dogbo_sim.bullet import ContactInformation, World
+from cython.cimports.dogbo_sim.reactive_controller import ReactiveController
+from cython.cimports.libc.math import cos, fabs, sin
 
 from dogbo_sim import leg_kinematics as kin
-from dogbo_sim.actuators import Actuators
+from dogbo_sim import reactive_controller
 from dogbo_sim.gait import StepCounter
 from dogbo_sim.profiles import SpeedProfile
-from dogbo_sim.reactive_controller import RaibertGains, ReactiveController
+from dogbo_sim.reactive_controller import RaibertGains
 from dogbo_sim.robot_model import FOOT_RADIUS, GRAVITY, RobotParams, urdf_path
 from dogbo_sim.variants import ModelVariant
 from dogbo_sim.vnmc_parameters import VnmcGains
@@ -39,6 +47,7 @@ if TYPE_CHECKING:
 DT = 0.001
 TRUNK_LINK = 2
 FOOT_LINKS = (4, 6)
+URDF_USE_INERTIA_FROM_FILE = 2  # pybullet's flag: the URDF's inertia tensors, not ones from the shapes
 FALL_HIP_HEIGHT = 0.45
 FALL_PITCH = 1.0
 # Compliant ground (authors: vertical stiffness m g / 5 mm); damping about half critical.
@@ -91,9 +100,16 @@ class _StartUp:
     last_stance: int
 
 
-def _motor_space(q: list[float], qd: list[float]) -> tuple[list[float], list[float]]:
-    """Motor angles and rates: m_a = q_hip, m_b = q_hip + q_knee (relative to the trunk)."""
-    return [q[3], q[3] + q[4], q[5], q[5] + q[6]], [qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]]
+@cython.cfunc
+@cython.inline
+@cython.locals(q=cython.p_double, qd=cython.p_double, angle=cython.p_double, rate=cython.p_double)
+@cython.returns(cython.void)
+@cython.exceptval(check=False)
+def _motor_space(q, qd, angle, rate):
+    """Motor angles and rates into ``angle`` and ``rate``: m_a = q_hip, m_b = q_hip + q_knee (relative to the
+    trunk)."""
+    angle[0], angle[1], angle[2], angle[3] = q[3], q[3] + q[4], q[5], q[5] + q[6]
+    rate[0], rate[1], rate[2], rate[3] = qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]
 
 
 def _vnmc_controller(gains: VnmcGains, handover: tuple[float, list[float], list[float], int]) -> VnmcController:
@@ -108,7 +124,7 @@ def _vnmc_controller(gains: VnmcGains, handover: tuple[float, list[float], list[
 
 
 class Simulator:
-    """One pybullet client, reused across runs (a batch of specs shares it).
+    """One physics world, reused across runs (a batch of specs shares it).
 
     VNMC runs on one client reuse their start-up: the first run of a start-up (model variant, profile,
     start-up gains, frame rate) saves the world and the run's state at the tick after its switch, and
@@ -117,12 +133,11 @@ class Simulator:
     any other run rebuilds the world, which forgets the saved start-up."""
 
     def __init__(self) -> None:
-        self.client = pb.connect(pb.DIRECT)
+        self.world = World()
         self._startup: _StartUp | None = None
 
     def close(self) -> None:
-        if pb.isConnected(self.client):
-            pb.disconnect(self.client)
+        self.world.close()
 
     def __enter__(self) -> Simulator:
         return self
@@ -131,31 +146,23 @@ class Simulator:
         self.close()
 
     def _build(self, params: RobotParams) -> int:
-        c = self.client
+        w = self.world
         if self._startup is not None:
-            pb.removeState(self._startup.state_id, physicsClientId=c)
+            w.remove_state(self._startup.state_id)
             self._startup = None
-        pb.resetSimulation(physicsClientId=c)
-        pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
-        pb.setPhysicsEngineParameter(
-            fixedTimeStep=DT, numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1,
-            physicsClientId=c,
-        )
-        plane_shape = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
-        plane = pb.createMultiBody(0, plane_shape, physicsClientId=c)
-        pb.changeDynamics(plane, -1, lateralFriction=params.ground_friction, physicsClientId=c)
-        robot = pb.loadURDF(
-            str(urdf_path(params)), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c
-        )
-        n = pb.getNumJoints(robot, physicsClientId=c)
+        w.reset_simulation()
+        w.set_gravity(0, 0, -GRAVITY)
+        w.set_engine(DT, SOLVER_ITERATIONS, 1)
+        plane = w.add_plane()
+        w.change_dynamics(plane, -1, lateral_friction=params.ground_friction)
+        robot = w.load_urdf(str(urdf_path(params)), True, URDF_USE_INERTIA_FROM_FILE)
+        n = w.joints
         for link in range(-1, n):
-            pb.changeDynamics(robot, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+            w.change_dynamics(robot, link, linear_damping=0.0, angular_damping=0.0)
         for foot in FOOT_LINKS:
-            pb.changeDynamics(
-                robot, foot, lateralFriction=params.ground_friction, contactStiffness=GROUND_STIFFNESS,
-                contactDamping=GROUND_DAMPING, physicsClientId=c,
-            )
-        pb.setJointMotorControlArray(robot, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=c)
+            w.change_dynamics(robot, foot, lateral_friction=params.ground_friction, contact_stiffness=GROUND_STIFFNESS,
+                              contact_damping=GROUND_DAMPING)
+        w.disable_motors(robot, list(range(n)))
         self.plane = plane
         return robot
 
@@ -169,12 +176,11 @@ class Simulator:
         steps = int(seconds / DT)
         start = time.perf_counter()
         for _ in range(steps):
-            pb.stepSimulation(physicsClientId=self.client)
+            self.world.step()
         return steps / (time.perf_counter() - start)
 
     def _reset_state(self, robot: int, params: RobotParams, gains: RaibertGains, variant: ModelVariant) -> None:
         """Stance leg (right) vertical and loaded, CoM at z_des (reachable), swing leg short."""
-        c = self.client
         off = variant.initial
         com_offset = RobotParams().com_above_hip
         stance_len = min(max(gains.z_des - com_offset - FOOT_RADIUS, 0.55), 0.9)
@@ -187,8 +193,19 @@ class Simulator:
             state += [a + pitch, b - a]
         for j, value in enumerate(state):
             rate = off.forward_speed if j == 0 else 0.0
-            pb.resetJointState(robot, j, value, rate, physicsClientId=c)
+            self.world.reset_joint(robot, j, value, rate)
 
+    @cython.locals(tick=cython.int, first_tick=cython.int, n_ticks=cython.int, frame_every=cython.int,
+                   delay=cython.int, last_stance=cython.int, stance=cython.int, leg=cython.int, link=cython.int,
+                   i=cython.int, j=cython.int, t=cython.double, th=cython.double, xc=cython.double,
+                   zc=cython.double, a=cython.double, load0=cython.double, load1=cython.double,
+                   trunk_hit=cython.bint, starting=cython.bint, noise_std=cython.double, ground_z=cython.double,
+                   true_com=cython.double, follow_force=cython.double, tau0=cython.double, tau1=cython.double,
+                   tau2=cython.double, tau3=cython.double, act=Actuators, world=World, k=cython.int,
+                   rc=ReactiveController, dt=cython.double,
+                   fall_hip=cython.double, fall_pitch=cython.double, startup_limit=cython.double, foot0=cython.int,
+                   foot1=cython.int, trunk=cython.int, kp=cython.double, kd=cython.double,
+                   effort_sq=cython.double, effort_abs=cython.double)
     def run(
         self,
         gains: RaibertGains,
@@ -200,7 +217,6 @@ class Simulator:
         switch_steps: int = SWITCH_STEPS,
     ) -> RunLog:
         """``gains`` drive the whole run, or with ``vnmc`` the start-up's first ``switch_steps`` steps."""
-        c = self.client
         params = RobotParams.from_variant(variant)
         startup_key = (variant.model_dump_json(), repr(profile), gains, switch_steps, record_frames_hz)
         saved = self._startup if vnmc is not None and self._startup and self._startup.key == startup_key else None
@@ -208,7 +224,6 @@ class Simulator:
         handover_state: tuple[float, list[float], list[float], int] | None = None
         stance_joints = ([3, 4], [5, 6])
         total_steps = profile.total_steps
-        joints = list(range(7))
         follow_force = 2 * params.torque_limit
         delay = variant.control_delay_ms
         noise_std = variant.sensor_noise_std
@@ -217,12 +232,13 @@ class Simulator:
         first_tick = 0
         if saved is not None:
             robot = saved.robot
-            pb.restoreState(saved.state_id, physicsClientId=c)
+            self.world.restore_state(saved.state_id)
             for sj in stance_joints:  # both legs torque-controlled, as at the switch
-                pb.setJointMotorControlArray(robot, sj, pb.VELOCITY_CONTROL, forces=[0.0, 0.0], physicsClientId=c)
+                self.world.disable_motors(robot, sj)
             log, act, counter = copy.deepcopy((saved.log, saved.act, saved.counter))
             pending, rng, last_stance = copy.deepcopy(saved.pending), copy.deepcopy(saved.rng), saved.last_stance
             ctrl = _vnmc_controller(vnmc, saved.handover)  # type: ignore[arg-type]
+            rc = None
             ctrl.target_speed = counter.target
             starting = False
             first_tick = saved.tick
@@ -230,7 +246,9 @@ class Simulator:
         else:
             robot = self._build(params)
             self._reset_state(robot, params, gains, variant)
-            ctrl = ReactiveController(gains, DT, initial_stance=1)
+            # Looked up on the module, so a test may put a subclass there; ``rc`` calls it without Python's
+            # method-call overhead while the reactive controller is in charge.
+            ctrl = rc = reactive_controller.ReactiveController(gains, DT, initial_stance=1)
             starting = vnmc is not None  # still in the start-up
             counter = None
             act = Actuators(params, DT)
@@ -241,47 +259,56 @@ class Simulator:
             n_ticks = round(seconds / DT)
             if starting:  # the start-up's time comes on top, up to the switch
                 n_ticks += round(MAX_STARTUP_SECONDS / DT)
-        get_states = pb.getJointStates
-        get_contacts = pb.getContactPoints
-        set_motors = pb.setJointMotorControlArray
-        step = pb.stepSimulation
-        torque_mode = pb.TORQUE_CONTROL
-        position_mode = pb.POSITION_CONTROL
-        velocity_mode = pb.VELOCITY_CONTROL
+        world: World = self.world
+        # The tick's joint states, contacts and motor-space state, as C arrays and a C struct.
+        qa = cython.declare(cython.double[7])
+        qda = cython.declare(cython.double[7])
+        m_angle = cython.declare(cython.double[4])
+        m_rate = cython.declare(cython.double[4])
+        contacts = cython.declare(ContactInformation)
         plane = self.plane
         true_com = params.true_com_above_hip
+        # The module's constants as C values for the loop (Python objects otherwise, in the compiled build).
+        dt, fall_hip, fall_pitch, startup_limit = DT, FALL_HIP_HEIGHT, FALL_PITCH, MAX_STARTUP_SECONDS
+        foot0, foot1, trunk, kp, kd = FOOT_LINKS[0], FOOT_LINKS[1], TRUNK_LINK, FOLLOW_KP, FOLLOW_KD
+        effort_sq, effort_abs = log.torque_sq_integral, log.torque_abs_integral  # written back to log below
         t = 0.0
+        log_t, log_com_x, log_com_z, log_pitch = log.t, log.com_x, log.com_z, log.pitch
+        log_foot_z, log_contact = log.foot_z, log.contact
         for tick in range(first_tick, n_ticks + 1):
             if tick == save_at:
-                self._startup = _StartUp(startup_key, pb.saveState(physicsClientId=c), robot, tick,
+                log.torque_sq_integral, log.torque_abs_integral = effort_sq, effort_abs
+                self._startup = _StartUp(startup_key, world.save_state(), robot, tick,
                                          handover_state,  # type: ignore[arg-type]
                                          *copy.deepcopy((log, act, counter, pending, rng)), last_stance)
-            t = tick * DT
-            states = get_states(robot, joints, physicsClientId=c)
-            q = [s[0] for s in states]
-            qd = [s[1] for s in states]
-            loads = [0.0, 0.0]
+            t = tick * dt
+            world.read_joints(robot, 7, qa, qda)
+            q = [qa[0], qa[1], qa[2], qa[3], qa[4], qa[5], qa[6]]
+            qd = [qda[0], qda[1], qda[2], qda[3], qda[4], qda[5], qda[6]]
+            load0 = load1 = 0.0
             trunk_hit = False
-            for cp in get_contacts(robot, plane, physicsClientId=c):
-                link = cp[3]
-                if link == FOOT_LINKS[0]:
-                    loads[0] += cp[9]
-                elif link == FOOT_LINKS[1]:
-                    loads[1] += cp[9]
-                elif link == TRUNK_LINK:
+            world.contacts(robot, plane, cython.address(contacts))
+            for k in range(contacts.count):
+                link = contacts.points[k].link_a
+                if link == foot0:
+                    load0 += contacts.points[k].normal_force
+                elif link == foot1:
+                    load1 += contacts.points[k].normal_force
+                elif link == trunk:
                     trunk_hit = True
             # Log the true state; the controller sees the noisy one.
-            th = q[2]
-            xc = q[0] + true_com * math.sin(th)
-            zc = q[1] + true_com * math.cos(th)
-            log.t.append(t)
-            log.com_x.append(xc)
-            log.com_z.append(zc)
-            log.pitch.append(th)
-            for leg in (0, 1):
-                a = q[3 + 2 * leg] - th
-                log.foot_z[leg].append(q[1] - 0.5 * (math.cos(a) + math.cos(a + q[4 + 2 * leg])))
-                log.contact[leg].append(1 if ctrl.stance == leg else 0)
+            th = qa[2]
+            xc = qa[0] + true_com * sin(th)
+            zc = qa[1] + true_com * cos(th)
+            log_t.append(t)
+            log_com_x.append(xc)
+            log_com_z.append(zc)
+            log_pitch.append(th)
+            stance = ctrl.stance
+            for leg in range(2):
+                a = qa[3 + 2 * leg] - th
+                log_foot_z[leg].append(qa[1] - 0.5 * (cos(a) + cos(a + qa[4 + 2 * leg])))
+                log_contact[leg].append(1 if stance == leg else 0)
             if counter is None:
                 counter = StepCounter(profile, t, xc)
                 ctrl.target_speed = counter.target
@@ -291,16 +318,16 @@ class Simulator:
             fall = None
             if trunk_hit:
                 fall = "trunk touched the ground"
-            elif q[1] < FALL_HIP_HEIGHT:
+            elif qa[1] < fall_hip:
                 fall = "hip dropped below 0.45 m"
-            elif abs(th) > FALL_PITCH:
+            elif fabs(th) > fall_pitch:
                 fall = "trunk pitched past 1 rad"
             elif counter.stalled(t):
                 fall = "no step for 2 s"
             if fall:
                 log.fell, log.fall_reason, log.end_reason = True, fall, "fall"
                 break
-            if tick == n_ticks or (starting and t >= MAX_STARTUP_SECONDS):
+            if tick == n_ticks or (starting and t >= startup_limit):
                 if starting:
                     log.fell, log.fall_reason, log.end_reason = True, "no switch to the VNMC", "fall"
                 break
@@ -309,26 +336,31 @@ class Simulator:
             if rng is not None:
                 noise = rng.normal(0.0, noise_std, 7)
                 q = [qi + float(ni) for qi, ni in zip(q, noise, strict=True)]
-            cmd, touchdown = ctrl.control(t, q, qd, (loads[0], loads[1]), ground_z)
+            if rc is not None:
+                cmd, touchdown = rc.control(t, q, qd, (load0, load1), ground_z)
+            else:
+                cmd, touchdown = ctrl.control(t, q, qd, (load0, load1), ground_z)
             if touchdown:
                 # Mark the switch in this tick's log row so segmentation sees the touch-down now.
-                log.contact[0][-1] = 1 if ctrl.stance == 0 else 0
-                log.contact[1][-1] = 1 if ctrl.stance == 1 else 0
+                log_contact[0][-1] = 1 if ctrl.stance == 0 else 0
+                log_contact[1][-1] = 1 if ctrl.stance == 1 else 0
                 if counter.touchdown(t, xc):
                     if starting and counter.steps >= switch_steps:
                         handover_state = (t, list(q_true), list(qd), ctrl.stance)
                         save_at = tick + 1
                         ctrl = _vnmc_controller(vnmc, handover_state)  # type: ignore[arg-type, assignment]
+                        rc = None
                         starting = False
                         log.switch_time = t
-                        log.torque_sq_integral = log.torque_abs_integral = 0.0  # the VNMC's effort only
+                        effort_sq = effort_abs = 0.0  # the VNMC's effort only
                         n_ticks = tick + round(seconds / DT)
                         counter = StepCounter(profile, t, xc)
                         act.all_torque = True
                         for sj in stance_joints:
-                            set_motors(robot, sj, velocity_mode, forces=[0.0, 0.0], physicsClientId=c)
-                        # the swing leg joins the torque loop
-                        act.start_stance(1 - ctrl.stance, *_motor_space(q_true, qd))
+                            world.disable_motors(robot, sj)
+                        # the swing leg joins the torque loop (in motor space, from the true state)
+                        _motor_space(qa, qda, m_angle, m_rate)
+                        act.start_stance(1 - ctrl.stance, m_angle, m_rate)
                     elif not starting and total_steps is not None and counter.steps >= total_steps:
                         log.end_reason = "profile complete"
                         break
@@ -336,38 +368,30 @@ class Simulator:
             if delay:
                 pending.append(cmd)
                 cmd = pending.pop(0)
-            # Motor space (_motor_space, inlined in the hot loop).
-            m_rate = [qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]]
+            _motor_space(qa, qda, m_angle, m_rate)
             stance = ctrl.stance
-            m_angle = [q_true[3], q_true[3] + q_true[4], q_true[5], q_true[5] + q_true[6]]
             if stance != last_stance and not act.all_torque:
                 act.start_swing(1 - stance, m_angle, m_rate)
                 act.start_stance(stance, m_angle, m_rate)
                 # The new stance leg leaves position control for torque control.
-                sj = stance_joints[stance]
-                set_motors(robot, sj, velocity_mode, forces=[0.0, 0.0], physicsClientId=c)
+                world.disable_motors(robot, stance_joints[stance])
                 last_stance = stance
             act.step(cmd, stance, m_angle, m_rate)
-            tau = act.torque
-            sq = tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2] + tau[3] * tau[3]
-            log.torque_sq_integral += sq * DT
-            log.torque_abs_integral += (abs(tau[0]) + abs(tau[1]) + abs(tau[2]) + abs(tau[3])) * DT
+            tau0, tau1, tau2, tau3 = act.torque[0], act.torque[1], act.torque[2], act.torque[3]
+            effort_sq += (tau0 * tau0 + tau1 * tau1 + tau2 * tau2 + tau3 * tau3) * dt
+            effort_abs += (fabs(tau0) + fabs(tau1) + fabs(tau2) + fabs(tau3)) * dt
             # Joint torques from motor torques: tau_hip = tau_a + tau_b, tau_knee = tau_b.
             if act.all_torque:  # the VNMC: both legs
-                set_motors(robot, stance_joints[0], torque_mode, forces=[tau[0] + tau[1], tau[1]], physicsClientId=c)
-                set_motors(robot, stance_joints[1], torque_mode, forces=[tau[2] + tau[3], tau[3]], physicsClientId=c)
+                world.torques(robot, 3, 4, tau0 + tau1, tau1)
+                world.torques(robot, 5, 6, tau2 + tau3, tau3)
             else:
                 i = 2 * stance
-                set_motors(robot, stance_joints[stance], torque_mode, forces=[tau[i] + tau[i + 1], tau[i + 1]],
-                           physicsClientId=c)
+                world.torques(robot, 3 + i, 4 + i, act.torque[i] + act.torque[i + 1], act.torque[i + 1])
                 j = 2 * (1 - stance)
                 r, rd = act.rotor, act.rotor_rate
-                set_motors(
-                    robot, stance_joints[1 - stance], position_mode,
-                    targetPositions=[r[j], r[j + 1] - r[j]], targetVelocities=[rd[j], rd[j + 1] - rd[j]],
-                    forces=[follow_force, follow_force], positionGains=[FOLLOW_KP, FOLLOW_KP],
-                    velocityGains=[FOLLOW_KD, FOLLOW_KD], physicsClientId=c,
-                )
-            step(physicsClientId=c)
+                world.position_targets(robot, 3 + j, 4 + j, r[j], r[j + 1] - r[j], rd[j], rd[j + 1] - rd[j],
+                                       follow_force, kp, kd)
+            world.step()
+        log.torque_sq_integral, log.torque_abs_integral = effort_sq, effort_abs
         log.duration = t
         return log

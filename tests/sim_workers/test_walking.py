@@ -75,7 +75,7 @@ def test_9d_default_walks_all_five_speed_up_down_segments_within_30_s():
 def test_chattering_controller_is_no_walk(monkeypatch):
     """A controller that calls a touch-down every 20 ms: the stance switches 16 times in 0.3 s. None is a
     step (no stance lasts 0.1 s), so the profile does not advance and the run is no walk."""
-    import dogbo_sim.simulation as simulation
+    import dogbo_sim.reactive_controller as reactive_controller
     from dogbo_sim.reactive_controller import ReactiveController
 
     class Chattering(ReactiveController):
@@ -84,7 +84,7 @@ def test_chattering_controller_is_no_walk(monkeypatch):
             loads[1 - self.stance] = 0.0 if round(t * 1000) % 20 < 10 else 2 * self.weight
             return super().control(t, q, qd, (loads[0], loads[1]), ground_z)
 
-    monkeypatch.setattr(simulation, "ReactiveController", Chattering)
+    monkeypatch.setattr(reactive_controller, "ReactiveController", Chattering)  # the simulator builds it from there
     result = evaluate(JobSpec(space="raibert9d", params="default", profile="0.4x40", seconds=5, keep_log=True))
     contact = np.array(result.log.contact)
     touchdowns = int((np.diff(contact, axis=1) == 1).sum())
