@@ -2,7 +2,7 @@
 
     python benchmarks/vnmc_speed.py [--repeats 7]
 
-One clock throughout: CPU time of this process (``time.process_time``), on one core.
+One clock throughout: CPU time of the simulating thread (``time.thread_time``), on one core.
 
 - **The VNMC's 7 s**: a walking point of the ``vnmc50`` box (the first of a seeded sample of the box that
   walks 7 s after the switch) is run twice per repeat, interleaved: with 7 s after the switch, and with
@@ -11,7 +11,8 @@ One clock throughout: CPU time of this process (``time.process_time``), on one c
 - **The muscles' share**: the compiled muscle step of both legs (``vnmc_controller._muscle_tick``, twelve
   muscles), timed alone over as many calls as the 7 s have ticks, at the same stimulation and angles
   for every call.
-- **The physics' share**: raw pybullet steps of the same model with no controller, per tick.
+- **The physics' share**: the thread's CPU time inside the physics steps of the same 7 s
+  (``World.time_steps``, the clock's own cost taken off).
 """
 
 from __future__ import annotations
@@ -43,20 +44,24 @@ def walking_point(seed: int = 0, tries: int = 200) -> list[float]:
 
 
 def cpu_of_run(sim: Simulator, spec: JobSpec, seconds: float) -> tuple[float, float]:
-    """CPU seconds of one run with ``seconds`` after the switch, and its switch time."""
-    t0 = time.process_time()
-    run = sim.run(spec.gains(), SpeedProfile.parse(spec.profile), seconds, spec.variant, vnmc=spec.vnmc_gains())
-    return time.process_time() - t0, run.switch_time or 0.0
+    """CPU seconds of one run with ``seconds`` after the switch, and of the physics steps in it."""
+    sim.world.time_steps(True)
+    t0 = time.thread_time()
+    sim.run(spec.gains(), SpeedProfile.parse(spec.profile), seconds, spec.variant, vnmc=spec.vnmc_gains())
+    cpu = time.thread_time() - t0
+    physics, steps = sim.world.step_clock
+    sim.world.time_steps(False)
+    return cpu, physics - steps * sim.world.clock_overhead()
 
 
 def muscle_cpu(ticks: int) -> float:
     bank = MuscleBank(MUSCLES * 2, [c.l_opt + c.l_slack for c in MUSCLES * 2], DT)
     stim, angles, out = np.full(12, 0.3), np.array([2.8, 2.9, 2.7, 3.0]), np.zeros(4)
     _muscle_tick(bank.state, stim, angles, _LENGTH_TERMS, _TORQUE_ARMS, DT, bank.decay, out)  # compiled already
-    t0 = time.process_time()
+    t0 = time.thread_time()
     for _ in range(ticks):
         _muscle_tick(bank.state, stim, angles, _LENGTH_TERMS, _TORQUE_ARMS, DT, bank.decay, out)
-    return time.process_time() - t0
+    return time.thread_time() - t0
 
 
 def main() -> None:
@@ -66,30 +71,27 @@ def main() -> None:
     spec = JobSpec(space="vnmc50", params=walking_point(), profile="0.5", seconds=SECONDS)
     ticks = round(SECONDS / DT)
     vnmc, muscles, raw = [], [], []
-    # Two clients: raw stepping rebuilds its world, which would drop the VNMC client's saved start-up; on
-    # the VNMC's own client both runs continue from the saved switch, so the difference is the VNMC's 7 s.
-    with Simulator() as sim, Simulator() as raw_sim:
+    # Both runs continue from the client's saved switch, so the differences are the VNMC's 7 s.
+    with Simulator() as sim:
         cpu_of_run(sim, spec, SECONDS)  # warm: numba's cache loaded, the URDF written, the start-up saved
         for _ in range(args.repeats):
-            full, _ = cpu_of_run(sim, spec, SECONDS)
-            short, _ = cpu_of_run(sim, spec, DT)
+            full, full_physics = cpu_of_run(sim, spec, SECONDS)
+            short, short_physics = cpu_of_run(sim, spec, DT)
             vnmc.append(full - short)
+            raw.append(full_physics - short_physics)
             muscles.append(muscle_cpu(ticks))
-            t0 = time.process_time()
-            raw_sim.raw_step_rate(seconds=SECONDS)
-            raw.append(time.process_time() - t0)
     v, m, r = statistics.median(vnmc), statistics.median(muscles), statistics.median(raw)
     body = f"""## VNMC simulation speed
 
 Command: `python benchmarks/vnmc_speed.py --repeats {args.repeats}` ({platform.machine()}, one process; CPU time of
-the process; medians of {args.repeats} interleaved repeats)
+the simulating thread; medians of {args.repeats} interleaved repeats)
 
 | measure | CPU for 7 s ({ticks:,} ticks) | per tick |
 |---|---|---|
 | the VNMC's 7 s after the switch (a walking point of the box; reflexes, muscles, actuators, physics) \
 | {v:.3f} s = **{SECONDS / v:.1f}x real time** (goal >= 20x) | {1e6 * v / ticks:.1f} us |
 | of which the twelve muscles (compiled step, timed alone) | {m:.3f} s ({m / v:.0%}) | {1e6 * m / ticks:.1f} us |
-| raw pybullet stepping of the same model, no controller | {r:.3f} s ({r / v:.0%}) | {1e6 * r / ticks:.1f} us |
+| of which the physics steps (timed inside the same runs) | {r:.3f} s ({r / v:.0%}) | {1e6 * r / ticks:.1f} us |
 
 The muscles were 26 us a tick in plain Python (as much as the physics step); compiled with numba they are
 {1e6 * m / ticks:.1f} us, with bit-identical results on a fixed set of controllers. The reflexes stay in Python.

@@ -135,6 +135,7 @@ class Simulator:
     def __init__(self) -> None:
         self.world = World()
         self._startup: _StartUp | None = None
+        self._built: tuple[tuple[str, float], int, int] | None = None  # model key, robot body, its built state
 
     def close(self) -> None:
         self.world.close()
@@ -146,10 +147,22 @@ class Simulator:
         self.close()
 
     def _build(self, params: RobotParams) -> int:
+        """The world for a run of ``params``: built afresh, or, when the last run used the same model, put back
+        as it stood when built (a chunk's points share one model; building it is most of a short run's
+        overhead). Either way every joint's motor is off, as the run expects."""
         w = self.world
         if self._startup is not None:
             w.remove_state(self._startup.state_id)
             self._startup = None
+        key = str(urdf_path(params)), params.ground_friction
+        if self._built is not None and self._built[0] == key:
+            _, robot, state_id = self._built
+            w.restore_state(state_id)
+            w.disable_motors(robot, list(range(w.joints)))  # motor settings are not part of a saved state
+            return robot
+        if self._built is not None:
+            w.remove_state(self._built[2])
+            self._built = None
         w.reset_simulation()
         w.set_gravity(0, 0, -GRAVITY)
         w.set_engine(DT, SOLVER_ITERATIONS, 1)
@@ -163,21 +176,9 @@ class Simulator:
             w.change_dynamics(robot, foot, lateral_friction=params.ground_friction, contact_stiffness=GROUND_STIFFNESS,
                               contact_damping=GROUND_DAMPING)
         w.disable_motors(robot, list(range(n)))
+        self._built = key, robot, w.save_state()
         self.plane = plane
         return robot
-
-    def raw_step_rate(self, seconds: float = 2.0, variant: ModelVariant | None = None) -> float:
-        """Physics steps per wall second for the model standing with no controller (benchmark aid)."""
-        import time
-
-        params = RobotParams.from_variant(variant or ModelVariant())
-        robot = self._build(params)
-        self._reset_state(robot, params, RaibertGains(0.1, 0.3, 0, -600, -120, 0, 0.95, 3000, 300), ModelVariant())
-        steps = int(seconds / DT)
-        start = time.perf_counter()
-        for _ in range(steps):
-            self.world.step()
-        return steps / (time.perf_counter() - start)
 
     def _reset_state(self, robot: int, params: RobotParams, gains: RaibertGains, variant: ModelVariant) -> None:
         """Stance leg (right) vertical and loaded, CoM at z_des (reachable), swing leg short."""

@@ -90,3 +90,19 @@ def test_the_simulator_gives_the_recorded_results_bit_for_bit():
     ends = {w["end"] for w in want}
     assert "time limit" in ends and any(e not in ("time limit", "profile complete") for e in ends)
     assert len({w["com_x"] for w in want}) == len(want)
+
+
+def test_runs_of_one_model_reuse_its_world_and_give_a_fresh_worlds_results():
+    """A chunk's points share a model: the second run restores the world as built instead of building it again,
+    and gives what a fresh simulator gives."""
+    first, second = _specs()[5], _specs()[6]  # two 5-D Sobol points, nominal model
+    other = _specs()[17]  # a 9-D point on a perturbed robot: another model
+    with Simulator() as sim:
+        _fingerprint(first, sim)
+        built = sim._built
+        reused = _fingerprint(second, sim)
+        assert sim._built == built  # the same saved world, no second build
+        _fingerprint(other, sim)
+        assert sim._built is not None and sim._built[0] != built[0]
+    with Simulator() as fresh:
+        assert _fingerprint(second, fresh) == reused
