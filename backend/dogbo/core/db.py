@@ -31,9 +31,11 @@ def make_engine(url: str, writer: bool = False) -> Engine:
     takes the write lock up front (waiting up to the busy timeout), so a transaction that read first can
     never fail on upgrading to a write ("database is locked"), which is what deferred transactions do
     under concurrent writers."""
-    # Readers: one pooled connection per request thread, and more than the server's thread pool (anyio's 40)
-    # so that a request never waits on the pool. Writers take turns behind the process's write lock.
-    pool = {"pool_size": 2, "max_overflow": 4} if writer else {"pool_size": 8, "max_overflow": 56}
+    # Readers: a request's read session is opened on the event loop (deps.get_read_session) and held until
+    # the request ends, so a bounded pool could block the loop while the sessions it would wait for can only
+    # close on that loop. No bound, then (connections to a local file are cheap); 8 stay open between bursts.
+    # Writers take turns behind the process's write lock.
+    pool = {"pool_size": 2, "max_overflow": 4} if writer else {"pool_size": 8, "max_overflow": -1}
     engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": BUSY_TIMEOUT_MS / 1000},
                            **pool)
 
