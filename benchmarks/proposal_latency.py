@@ -5,7 +5,9 @@
 What a proposal costs in the service once the grid file is loaded: the grid's table and candidate mask,
 the kernel's features (for adjusted DoG, the mismatch GP over every row), the GP fit (the observed costs
 span more than 50, so the gated policy refits every time: the worst case), and log-EI on every
-candidate. The grid's values are synthetic (latency does not depend on them); one process, one thread
+candidate (the posterior screened in float32, and recomputed in float64 wherever the rounding could change
+the pick). The grid's values are synthetic (latency depends on them only through how many candidates the
+screen leaves to recompute in float64: 1 to 95 of them here); one process, one thread
 per torch op pool as the server runs it. The clock is the process's CPU time (this machine is shared).
 """
 
@@ -28,6 +30,8 @@ SIZES = (100_000, 250_000)
 KERNELS = ("dog_cost", "dog", "dog_adjusted", "dog_ard", "se")
 OBSERVATIONS = (20, 50)
 GOALS = {(100_000, 50): 0.3, (100_000, 20): 0.5, (250_000, 20): 1.5, (250_000, 50): 1.5}
+# Issue 11, goal 4: tighter for dog and dog_adjusted at 100,000 points and 50 observations.
+KERNEL_GOALS = {(100_000, 50, "dog"): 0.2, (100_000, 50, "dog_adjusted"): 0.4}
 
 
 def synthetic_table(n: int) -> dict[str, np.ndarray]:
@@ -71,7 +75,7 @@ def main() -> None:
                 times = [one_proposal(kernel, table, taken, obs, s)
                          for s in tqdm(range(args.repeats), desc=f"{kernel} {n} {n_obs}", unit="call")]
                 p50, p95 = np.percentile(times, 50), np.percentile(times, 95)
-                goal = GOALS[(n, n_obs)]
+                goal = KERNEL_GOALS.get((n, n_obs, kernel), GOALS[(n, n_obs)])
                 rows.append(f"| {n:,} | {n_obs} | {kernel} | {1000 * p50:.0f} ms | {1000 * p95:.0f} ms "
                             f"| p50 <= {goal:g} s {'met' if p50 <= goal else 'missed'} |")
     body = [
@@ -79,7 +83,8 @@ def main() -> None:
         "",
         f"Command: `python benchmarks/proposal_latency.py --repeats {args.repeats}` ({platform.machine()}, "
         f"one process, torch {torch.__version__} with {torch.get_num_threads()} threads; 9-D grid, "
-        "hyperparameters refit every call; CPU time of the process)",
+        "hyperparameters refit every call; CPU time of the process; the posterior over the candidates in float32 "
+        "blocks of 2,048 rows, recomputed in float64 wherever its rounding bounds could change the pick)",
         "",
         "| grid points | observations | kernel | p50 | p95 | goal |",
         "|---|---|---|---|---|---|",

@@ -213,8 +213,32 @@ class BOProposer:
         return PRIOR_WEIGHT * x[:, 1:3].mean(axis=1)
 
     def _acquisition(self, gp: object, x: np.ndarray, best_f: float, prior: np.ndarray) -> np.ndarray:
-        mean, std = gps.posterior(gp, x)
-        mean = mean + prior
+        """The acquisition at every row of ``x``, exact (float64) wherever it decides the pick. The posterior
+        is screened in float32 with bounds on its rounding (``gps.Predictor.screen``); since both scores fall
+        as the mean rises and grow with the spread, each point's score lies between its value at the
+        bounds' worst and best corners. Every point whose upper bound reaches the best lower bound (less
+        ``pick``'s tie tolerance) is recomputed in float64; the others keep their upper bound, which stays
+        below every point that can win. So ``pick`` chooses, ties and random draws included, what a float64
+        computation everywhere would, at a float32 cost where the bounds are tight (tens of points
+        recomputed) and at most the float64 one plus the screen where they are not."""
+        pred = gps.Predictor.of(gp)
+        mean, var, mean_error, var_error = pred.screen(x)
+        mean += prior
+        upper = self._score(mean - mean_error, np.sqrt(np.maximum(var + var_error, 1e-12)), best_f)
+        lower = self._score(mean + mean_error, np.sqrt(np.maximum(var - var_error, 1e-12)), best_f)
+        lower = np.where(np.isnan(lower), -np.inf, lower)
+        finite = upper[np.isfinite(upper)]
+        top = float(lower.max(initial=-np.inf))
+        band = 2 * TIE_TOLERANCE * max(1.0, abs(top) if np.isfinite(top) else 0.0,
+                                       float(np.abs(finite).max(initial=0.0)))
+        near = np.flatnonzero(~(upper < top - band))  # NaN upper bounds too
+        values = upper
+        if len(near):
+            m, sd = pred.at(x[near])
+            values[near] = self._score(m + prior[near], sd, best_f)
+        return values
+
+    def _score(self, mean: np.ndarray, std: np.ndarray, best_f: float) -> np.ndarray:
         if self.settings.acquisition == "log_ei":
             return acquisition.log_ei(mean, std, best_f)
         return acquisition.ucb(mean, std, self.settings.ucb_beta)

@@ -84,7 +84,7 @@ def mismatch_map(grid: GridTable, observations: list[Observation], phi_unit: np.
     hypers = gps.Hypers(lengthscale=(MISMATCH_LENGTHSCALE_PER_SQRT_DIM * np.sqrt(dim),),
                         outputscale=MISMATCH_OUTPUTSCALE, noise=MISMATCH_NOISE)
     g = gps.build_gp(x, d, hypers, zero_mean=True)
-    g_star, _ = gps.posterior(g, grid.normalized(grid.points))
+    g_star = gps.posterior_mean(g, grid.normalized(grid.points))  # its mean alone: no variance needed
     return g_star, {"mismatch_points": len(scored), "mismatch": [float(v) for v in d]}
 
 

@@ -156,31 +156,138 @@ def fit(gp: SingleTaskGP) -> str | None:
     return None
 
 
-def posterior(gp: SingleTaskGP, x: np.ndarray, chunk: int = 131072) -> tuple[np.ndarray, np.ndarray]:
+# Rows per block of the posterior: a (rows, n) kernel block and its products stay in a core's L2 cache (one
+# block of 100,000 rows made the posterior at 50 observations 1.8 times slower).
+CHUNK = 2048
+EPS32 = float(np.finfo(np.float32).eps)
+# Below the normal range (about 1e-308 in float64, 1e-38 in float32) exp, the products and the squares after
+# it run 5-10 times slower: a short fitted length scale on a 250,000-point grid put a third of the kernel
+# there (the float64 posterior took 0.26 s instead of 0.08). So log k is floored (k = e^-300 or e^-25
+# instead of less: float32 squares of |W k| stay normal) and float32 weights under 1e-12 of the largest are
+# zeroed; ``screen``'s bounds count both (e^-25 is under 3% of its rounding bound at the smallest outputscale).
+LOG_K_FLOOR = -300.0
+LOG_K_FLOOR32 = -25.0
+WEIGHT_FLOOR32 = 1e-12
+
+
+@dataclass(frozen=True)
+class Predictor:
+    """A GP's posterior at new points, from what it needs computed once in float64: the training inputs
+    centred and divided by the length scales (small numbers, so that distances keep their digits),
+    alpha = K^-1 (y - m) and W = L^-1 (K = L L^T). Then mean = m + k^T alpha and var = s^2 - |W k|^2, both
+    from one matrix product per block of rows (BoTorch's batched posterior costs about 5 us per point, too
+    slow for a 250,000-point grid every proposal; a triangular solve per block, twice this one)."""
+
+    centre: np.ndarray  # (f,)
+    lengthscale: np.ndarray  # (f,)
+    x: np.ndarray  # (n, f + 2): the scaled training inputs b, then 1 and log(s^2) - |b|^2 / 2 (``_log_k``)
+    alpha: np.ndarray  # (n,)
+    w: np.ndarray  # (n, n)
+    mean: float
+    outputscale: float
+    weights: np.ndarray  # (n, n + 1): [W^T, alpha]
+    weights32: np.ndarray  # (n, n + 2): [W^T, alpha, |alpha|] in float32, the tiniest zeroed
+
+    @classmethod
+    def of(cls, gp: SingleTaskGP) -> Predictor:
+        h = hypers_of(gp)
+        x_train = gp.train_inputs[0].detach().numpy()
+        y_train = gp.train_targets.detach().numpy()
+        ls = np.asarray(h.lengthscale, dtype=float)
+        centre = x_train.mean(axis=0)
+        xs = (x_train - centre) / ls
+        chol = np.linalg.cholesky(_se(xs, xs, h.outputscale) + h.noise * np.eye(len(xs)))
+        w = solve_triangular(chol, np.eye(len(xs)), lower=True)
+        alpha = w.T @ (w @ (y_train - h.mean))
+        aug = np.hstack([xs, np.ones((len(xs), 1)), (math.log(h.outputscale) - 0.5 * (xs * xs).sum(1))[:, None]])
+        weights = np.hstack([w.T, alpha[:, None]])
+        weights32 = np.hstack([weights, np.abs(alpha)[:, None]])
+        weights32[np.abs(weights32) < WEIGHT_FLOOR32 * np.abs(weights32).max(initial=0.0)] = 0.0
+        return cls(centre=centre, lengthscale=ls, x=aug, alpha=alpha, w=w, mean=h.mean, outputscale=h.outputscale,
+                   weights=weights, weights32=weights32.astype(np.float32))
+
+    def _log_k(self, x: np.ndarray, floor: float, out: np.ndarray | None = None) -> np.ndarray:
+        """log k(x_i, x_train_j), (m, n), at least ``floor``, as one float64 product [a, -|a|^2 / 2, 1] .
+        [b, 1, log s^2 - |b|^2 / 2] of centred and scaled inputs (|a|, |b| of tens at most: the cancellation
+        costs about 1e-13), into ``out`` (float32 for ``screen``) or a new float64 array."""
+        a = (np.asarray(x, dtype=float) - self.centre) / self.lengthscale
+        aug = np.hstack([a, -0.5 * np.einsum("ij,ij->i", a, a)[:, None], np.ones((len(a), 1))])
+        prod = aug @ self.x.T
+        return np.clip(prod, floor, math.log(self.outputscale), out=prod if out is None else out, casting="same_kind")
+
+    def mean_at(self, x: np.ndarray) -> np.ndarray:
+        """The posterior mean alone (float64)."""
+        out = np.empty(len(x))
+        for s in range(0, len(x), CHUNK):
+            out[s:s + CHUNK] = np.exp(self._log_k(x[s:s + CHUNK], LOG_K_FLOOR)) @ self.alpha
+        return out + self.mean
+
+    def at(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Posterior mean and standard deviation of the latent function at each row of ``x`` (m, f), each point
+        on its own (no joint covariance), in float64."""
+        n = len(self.alpha)
+        mean, var = np.empty(len(x)), np.empty(len(x))
+        for s in range(0, len(x), CHUNK):
+            g = np.exp(self._log_k(x[s:s + CHUNK], LOG_K_FLOOR)) @ self.weights
+            mean[s:s + CHUNK] = g[:, n]
+            var[s:s + CHUNK] = np.einsum("ij,ij->i", g[:, :n], g[:, :n])
+        return mean + self.mean, np.sqrt(np.maximum(self.outputscale - var, 1e-12))
+
+    def screen(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The posterior as ``at`` gives it but with the kernel block and its products in float32 (at 50
+        observations a fifth less CPU: the float32 product costs half the float64 one), and per-point bounds
+        on what that rounding can change: (mean, var, mean_error, var_error) with |mean - float64 mean| <=
+        mean_error and |var - float64 var| <= var_error (worst case), so that a caller can recompute in
+        float64 exactly the points whose order it could change."""
+        n = len(self.alpha)
+        s2 = self.outputscale
+        mean, var, abs_k, norm_k = (np.empty(len(x)) for _ in range(4))
+        k = np.empty((min(CHUNK, len(x)), n), dtype=np.float32)
+        for s in range(0, len(x), CHUNK):
+            kb = k[:len(x[s:s + CHUNK])]
+            np.exp(self._log_k(x[s:s + CHUNK], LOG_K_FLOOR32, out=kb), out=kb)
+            g = kb @ self.weights32
+            mean[s:s + CHUNK] = g[:, n]
+            abs_k[s:s + CHUNK] = g[:, n + 1]
+            var[s:s + CHUNK] = np.einsum("ij,ij->i", g[:, :n], g[:, :n])
+            norm_k[s:s + CHUNK] = np.einsum("ij,ij->i", kb, kb)
+        mean += self.mean  # in float64, as is the difference below
+        norm_v = np.sqrt(var)
+        var = s2 - var
+        norm_k = np.sqrt(norm_k)
+        # Rounding, worst case (u = eps / 2): each k_ij above the floor carries the rounding of its exponent
+        # to float32 (u |log k|) and exp's own (3 ulp at most; 4 with the float64 exponent's own error, under
+        # 1e-10): a relative error under rel, with |log k| <= max(25, |log s^2|); a floored one is off by at
+        # most e^-25. A float32 product of length n adds at most (n + 1) u of the sum of |terms| (Higham's
+        # gamma_n and the weights' rounding), so for v = W k: |v' - v| <= dv with the norms of W and |W|;
+        # then | |v'|^2 - |v|^2 | <= dv (2 |v'| + 3 dv), plus the float32 sum of squares' own rounding.
+        u = EPS32 / 2
+        rel = EPS32 * (max(-LOG_K_FLOOR32, abs(math.log(s2))) / 2 + 4.0)
+        gamma = (n + 2) * u
+        floor = math.exp(LOG_K_FLOOR32)
+        zeroed = WEIGHT_FLOOR32 * float(np.abs(self.weights).max(initial=0.0))  # per zeroed weight, times k
+        abs_k *= 1 + 2 * gamma  # the computed sum of |alpha_j| k_ij, made an upper bound of the exact one
+        norm_k *= 1 + 2 * gamma
+        mean_error = ((rel + gamma) * abs_k + math.sqrt(n) * zeroed * norm_k + floor * float(np.abs(self.alpha).sum())
+                      + 2 * u * abs(self.mean))
+        w2, w_abs2 = float(np.linalg.norm(self.w, 2)), float(np.linalg.norm(np.abs(self.w), 2))
+        dv = w2 * (rel * norm_k + math.sqrt(n) * floor) + (gamma * w_abs2 + n * zeroed) * norm_k
+        var_error = dv * (2 * norm_v + 3 * dv) + gamma * norm_v**2 + 2 * u * s2
+        return mean, var, mean_error, var_error
+
+
+def posterior(gp: SingleTaskGP, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Posterior mean and standard deviation of the latent function at each row of ``x`` (m, f), each
-    point on its own (no joint covariance). Computed from the GP's Cholesky factor directly: BoTorch's
-    batched posterior costs about 5 us per point, too slow for a 250,000-point grid every proposal."""
-    h = hypers_of(gp)
-    x_train = gp.train_inputs[0].detach().numpy()
-    y_train = gp.train_targets.detach().numpy()
-    ls = np.asarray(h.lengthscale)
-    k_train = _se(x_train / ls, x_train / ls, h.outputscale) + h.noise * np.eye(len(x_train))
-    chol = np.linalg.cholesky(k_train)
-    alpha = solve_triangular(chol.T, solve_triangular(chol, y_train - h.mean, lower=True), lower=False)
-    means, stds = [], []
-    for start in range(0, len(x), chunk):
-        k_star = _se(np.asarray(x[start:start + chunk], dtype=float) / ls, x_train / ls, h.outputscale)
-        v = solve_triangular(chol, k_star.T, lower=True, check_finite=False)
-        means.append(h.mean + k_star @ alpha)
-        stds.append(np.sqrt(np.maximum(h.outputscale - np.einsum("ij,ij->j", v, v), 1e-12)))
-    if not means:
-        return np.empty(0), np.empty(0)
-    return np.concatenate(means), np.concatenate(stds)
+    point on its own (no joint covariance), in float64 (``Predictor.at``)."""
+    return Predictor.of(gp).at(x)
+
+
+def posterior_mean(gp: SingleTaskGP, x: np.ndarray) -> np.ndarray:
+    return Predictor.of(gp).mean_at(x)
 
 
 def _se(a: np.ndarray, b: np.ndarray, outputscale: float) -> np.ndarray:
-    """s^2 exp(-|a - b|^2 / 2) between rows of already length-scaled inputs (in place on one (m, n) array:
-    on a 100,000-row grid the temporaries cost more than the arithmetic)."""
+    """s^2 exp(-|a - b|^2 / 2) between rows of already length-scaled inputs."""
     out = a @ b.T  # becomes -|a - b|^2 / 2 + log(s^2), then its exp
     out -= 0.5 * np.einsum("ij,ij->i", a, a)[:, None]
     out -= 0.5 * np.einsum("ij,ij->i", b, b)[None, :]
