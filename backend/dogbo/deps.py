@@ -12,7 +12,7 @@ from fastapi import BackgroundTasks, Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
-from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup, needs_touch, touch
+from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup_bearer, needs_touch, touch
 from dogbo.core.config import Settings
 from dogbo.core.db import Database
 from dogbo.core.errors import ServiceError
@@ -89,7 +89,7 @@ def require(permission: str) -> Callable[..., Principal]:
     async def dependency(request: Request, session: ReadSessionDep, background: BackgroundTasks,
                          credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
         token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
-        row = lookup(session, token)
+        row = lookup_bearer(session, token)
         if row is None:
             raise ServiceError(401, "a valid token is required: send 'Authorization: Bearer <token>' or sign in "
                                     "with the link that 'dogbo serve' printed (sign-in links and idle browser "

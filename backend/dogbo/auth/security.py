@@ -13,7 +13,7 @@ import secrets
 from datetime import timedelta
 from typing import Literal
 
-from sqlalchemy import select, update
+from sqlalchemy import Row, bindparam, select, update
 from sqlalchemy.orm import Session
 
 from dogbo.auth.models import ApiToken
@@ -60,13 +60,23 @@ def is_live(row: ApiToken) -> bool:
 
 
 def lookup(session: Session, token: str | None, kinds: tuple[str, ...] = BEARER_KINDS) -> ApiToken | None:
-    """The live token row of ``token`` among ``kinds``, or None."""
+    """The live token row of ``token`` among ``kinds``, or None: the ORM object, for a write to it."""
     if not token:
         return None
     row = session.scalar(select(ApiToken).where(ApiToken.token_hash == hash_token(token)))
-    if row is None or row.kind not in kinds or not is_live(row):
+    return row if row is not None and row.kind in kinds and is_live(row) else None
+
+
+_BY_HASH = select(*ApiToken.__table__.columns).where(ApiToken.__table__.c.token_hash == bindparam("token_hash"))
+
+
+def lookup_bearer(session: Session, token: str | None) -> Row | None:
+    """``lookup`` of a bearer token for a request: the same row's columns read through Core, without building
+    an ORM object (every request makes this read; through the ORM it was a third of a small request's CPU)."""
+    if not token:
         return None
-    return row
+    row = session.connection().execute(_BY_HASH, {"token_hash": hash_token(token)}).first()
+    return row if row is not None and row.kind in BEARER_KINDS and is_live(row) else None  # type: ignore[arg-type]
 
 
 def needs_touch(row: ApiToken) -> bool:

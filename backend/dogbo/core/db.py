@@ -33,9 +33,10 @@ def make_engine(url: str, writer: bool = False) -> Engine:
     under concurrent writers."""
     # Readers: a request's read session is opened on the event loop (deps.get_read_session) and held until
     # the request ends, so a bounded pool could block the loop while the sessions it would wait for can only
-    # close on that loop. No bound, then (connections to a local file are cheap); 8 stay open between bursts.
+    # close on that loop. No bound, then; up to 64 stay open (a connection opened past those is closed on its
+    # return, and opening one costs more than a request: its pragmas, its page cache).
     # Writers take turns behind the process's write lock.
-    pool = {"pool_size": 2, "max_overflow": 4} if writer else {"pool_size": 8, "max_overflow": -1}
+    pool = {"pool_size": 2, "max_overflow": 4} if writer else {"pool_size": 64, "max_overflow": -1}
     engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": BUSY_TIMEOUT_MS / 1000},
                            **pool)
 
