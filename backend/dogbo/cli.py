@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import socket
 from typing import Annotated
 
 import numpy as np
@@ -155,6 +157,9 @@ def serve(
     from dogbo.api import create_app
     from dogbo.server import start_demo
 
+    # The port first: a second server on a busy port must stop before it migrates, starts workers or
+    # prints a sign-in link and a token for a database nobody can reach. Uvicorn serves this very socket.
+    listener = _listen(host, port)
     settings = _settings(data_dir, host=host, port=port, scheduler=scheduler, n_workers=workers,
                          viewer_port=viewer_port)
     base_url = f"http://{host}:{port}"
@@ -173,7 +178,25 @@ def serve(
         if demo:
             start_demo(application, settings, base_url)
 
-    uvicorn.run(create_app(settings, on_ready=ready), host=host, port=port, log_level="warning")
+    config = uvicorn.Config(create_app(settings, on_ready=ready), host=host, port=port, log_level="warning")
+    uvicorn.Server(config).run(sockets=[listener])
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    """A listening socket on ``host:port``, or a clear error (exit 2) when it is taken or not this machine's."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        taken = exc.errno == errno.EADDRINUSE
+        _fail(f"{host}:{port} is already in use (another 'dogbo serve'?): stop it or choose --port" if taken
+              else f"cannot listen on {host}:{port}: {exc.strerror}")
+    sock.listen(2048)
+    sock.set_inheritable(True)
+    return sock
 
 
 @app.command()

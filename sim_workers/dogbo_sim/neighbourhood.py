@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from typing import Literal
 
-import cma
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -80,6 +79,8 @@ def search(job: NeighbourhoodJob) -> list[NeighbourRow]:
             return cost
 
         run(centre, [float(min(max(v, a), b)) for v, a, b in zip(job.centre, job.lower, job.upper, strict=True)])
+        import cma  # here: the API's schemas read this module's defaults, and the client should not load CMA-ES
+
         es = cma.CMAEvolutionStrategy(centre, job.sigma, {"bounds": [0.0, 1.0], "seed": job.seed + 1,
                                                           "verbose": -9})
         while len(rows) < job.evaluations:

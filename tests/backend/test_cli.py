@@ -68,3 +68,25 @@ def test_token_create_list_and_revoke(tmp_path):
     assert missing.exit_code == 2 and "token 999 does not exist" in missing.output
     nothing = runner.invoke(app, ["token", "--data-dir", data])
     assert nothing.exit_code == 2 and "--role ROLE to create a token, --list, or --revoke ID" in nothing.output
+
+
+def test_serve_on_a_busy_port_exits_before_it_prints_a_token(tmp_path):
+    """A second server on a taken port says so and stops: no sign-in link, no token, no new database."""
+    import socket
+    import subprocess
+    import sys
+
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen(1)
+    port = busy.getsockname()[1]
+    data = tmp_path / "data"
+    try:
+        out = subprocess.run([sys.executable, "-m", "dogbo.cli", "serve", "--port", str(port), "--data-dir", str(data),
+                              "--workers", "1", "--no-demo"], capture_output=True, text=True, timeout=120)
+    finally:
+        busy.close()
+    assert out.returncode == 2
+    assert f"127.0.0.1:{port} is already in use" in out.stderr
+    assert "token" not in out.stdout and "login?token=" not in out.stdout
+    assert not data.exists()
