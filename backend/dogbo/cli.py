@@ -293,5 +293,26 @@ def token(
         _fail(exc.message)
 
 
+@app.command("login-url")
+def login_url(
+    role: Annotated[str, typer.Option(help="operator, runner or viewer")] = "operator",
+    url: Annotated[str, typer.Option(help="the server's address as the browser will reach it")] = "http://127.0.0.1:8000",
+    name: Annotated[str, typer.Option(help="who signs in with it")] = "browser",
+    data_dir: Annotated[str | None, typer.Option()] = None,
+) -> None:
+    """Print a one-time browser sign-in link (run it where the server's data directory is)."""
+    from dogbo.auth.security import LOGIN_TTL
+    from dogbo.core.errors import ServiceError
+    from dogbo.server import issue
+
+    try:
+        token = issue(_settings(data_dir), f"{name} ({role})", role, kind="login")
+    except ServiceError as exc:
+        _fail(exc.message)
+        return
+    typer.echo(f"{url.rstrip('/')}/login?token={token}")
+    typer.echo(f"  one sign-in, within {int(LOGIN_TTL.total_seconds() // 60)} min", err=True)
+
+
 if __name__ == "__main__":
     app()

@@ -90,3 +90,27 @@ def test_serve_on_a_busy_port_exits_before_it_prints_a_token(tmp_path):
     assert f"127.0.0.1:{port} is already in use" in out.stderr
     assert "token" not in out.stdout and "login?token=" not in out.stdout
     assert not data.exists()
+
+
+def test_login_url_prints_a_link_that_signs_in_once_and_then_explains_itself(server):
+    """``dogbo login-url`` on the server's data directory: the link signs a browser in; used again, a browser
+    gets a page naming the command (a script still gets the JSON error)."""
+    import subprocess
+    import sys
+
+    import httpx
+
+    out = subprocess.run([sys.executable, "-m", "dogbo.cli", "login-url", "--role", "viewer", "--url", server.url,
+                          "--data-dir", str(server.data_dir)], capture_output=True, text=True, timeout=60, check=True)
+    link = out.stdout.strip().splitlines()[-1]
+    assert link.startswith(f"{server.url}/login?token=")
+    with httpx.Client() as browser:
+        first = browser.get(link, headers={"Accept": "text/html"})
+        assert first.status_code == 303 and first.headers["location"] == "/"
+        assert browser.get(f"{server.url}/api/v1/studies").status_code == 200  # signed in by the cookie
+        again = browser.get(link, headers={"Accept": "text/html,application/xhtml+xml"})
+    assert again.status_code == 401
+    assert again.headers["content-type"].startswith("text/html")
+    assert "dogbo login-url" in again.text and "<script" not in again.text
+    scripted = httpx.get(link)
+    assert scripted.status_code == 401 and "dogbo login-url" in scripted.json()["error"]

@@ -1,13 +1,16 @@
 from __future__ import annotations
 
-from fastapi import APIRouter, Query, Response
-from fastapi.responses import RedirectResponse
+import html
+
+from fastapi import APIRouter, Query, Request, Response
+from fastapi.responses import HTMLResponse, RedirectResponse
 from pydantic import BaseModel, Field
 
 from dogbo.auth import security
 from dogbo.auth.models import ApiToken
 from dogbo.auth.security import SESSION_COOKIE, SESSION_IDLE, Role, exchange_login, issue_token
 from dogbo.core.bounds import INPUT, IdPath, UtcDateTime
+from dogbo.core.errors import ServiceError
 from dogbo.deps import Operator, SessionDep, Viewer, WriteSessionDep
 
 router = APIRouter(tags=["auth"])
@@ -31,14 +34,31 @@ class WhoAmI(BaseModel):
 
 
 @router.get("/login", include_in_schema=False)
-def login(session: WriteSessionDep, token: str = Query(...)) -> RedirectResponse:
-    """Exchange a one-time sign-in link for a session cookie."""
-    session_token = exchange_login(session, token)
+def login(request: Request, session: WriteSessionDep, token: str = Query(...)) -> Response:
+    """Exchange a one-time sign-in link for a session cookie. A browser whose link is spent or expired gets a
+    page that says how to get a new one (a script gets the JSON error)."""
+    try:
+        session_token = exchange_login(session, token)
+    except ServiceError as exc:
+        if "text/html" not in request.headers.get("accept", ""):
+            raise
+        return HTMLResponse(_SIGN_IN_FAILED.format(message=html.escape(exc.message)), status_code=exc.http_status)
     response = RedirectResponse("/", status_code=303)
     # The server lapses an idle session; the cookie lives a little longer than that so the 401 says why.
     response.set_cookie(SESSION_COOKIE, session_token, httponly=True, samesite="strict",
                         max_age=int(SESSION_IDLE.total_seconds()) * 2)
     return response
+
+
+_SIGN_IN_FAILED = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">
+<title>DoG-BO: sign-in link not valid</title>
+<style>body{{font:16px/1.5 system-ui,sans-serif;max-width:36rem;margin:3rem auto;padding:0 1rem;color:#222}}
+code{{background:#f2f2f2;padding:.1rem .3rem;border-radius:3px}}</style></head>
+<body><h1>This sign-in link is not valid</h1><p>{message}.</p>
+<p>On the machine that runs the server, <code>dogbo login-url</code> prints a new link (valid for one
+sign-in). Open it in this browser.</p></body></html>
+"""
 
 
 class TokenInfo(BaseModel):

@@ -93,7 +93,7 @@ def exchange_login(session: Session, token: str) -> str:
     if row is None:
         raise ServiceError(401, "this sign-in link is invalid, expired (links last "
                                 f"{int(LOGIN_TTL.total_seconds() // 60)} minutes) or was already used; print a new "
-                                "one with 'dogbo token --login --role operator' and open /login?token=<it>")
+                                "one with 'dogbo login-url' where the server runs, and open it")
     row.revoked = True
     return issue_token(session, row.name, row.role, kind="session")  # type: ignore[arg-type]
 
