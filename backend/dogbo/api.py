@@ -53,7 +53,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
             await anyio.to_thread.run_sync(dispatcher.close)
             app.state.db.dispose()
 
-    app = FastAPI(title="DoG-BO", version="0.1.0", lifespan=lifespan,
+    app = FastAPI(title="DoG-BO", version="0.1.0", lifespan=lifespan, docs_url=None, redoc_url=None,  # web.py: /docs
                   description="Bayesian optimization of walking controllers with the Determinants-of-Gait kernel.")
     app.state.settings = settings
     app.add_middleware(BodyLimit)
