@@ -5,16 +5,18 @@ Cython compiles four plain-Python modules with the C types of their ``.pxd`` fil
 is off so that the compiled arithmetic rounds as CPython's does (tests/sim_workers/test_golden_runs.py).
 """
 
+from pathlib import Path
+
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
-SOURCES = ["leg_kinematics.py", "actuators.py", "reactive_controller.py", "simulation.py", "bullet.pyx"]
+PACKAGE = Path("sim_workers/dogbo_sim")
+# One rule: a module with a .pxd beside it is compiled (its .pyx, or else its .py).
+SOURCES = sorted(p.with_suffix(".pyx") if p.with_suffix(".pyx").exists() else p.with_suffix(".py")
+                 for p in PACKAGE.glob("*.pxd"))
 
-extensions = [
-    Extension(f"dogbo_sim.{name.rsplit('.', 1)[0]}", [f"sim_workers/dogbo_sim/{name}"],
-              extra_compile_args=["-O2", "-ffp-contract=off"])
-    for name in SOURCES
-]
+extensions = [Extension(f"dogbo_sim.{source.stem}", [str(source)], extra_compile_args=["-O2", "-ffp-contract=off"])
+              for source in SOURCES]
 
 setup(ext_modules=cythonize(extensions, compiler_directives={"language_level": 3, "annotation_typing": False},
                             quiet=True))

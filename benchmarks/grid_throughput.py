@@ -17,20 +17,18 @@ model, as the service builds it.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 from _report import write_section
+from _trees import ROOT, checkout, run_probe
 from dogbo.testing import start_server
 from tqdm import tqdm
 
-ROOT = Path(__file__).resolve().parent.parent
 SECONDS = 5.0
 CHUNK = 50  # the service's default (Settings.chunk_size)
 
@@ -49,19 +47,7 @@ print(json.dumps({"cpu": time.thread_time() - t0, "walked": walked}))
 
 
 def probe(tree: Path, n: int) -> dict[str, float]:
-    code = PROBE % {"n": n, "seconds": SECONDS, "chunk": CHUNK}
-    env = {"PYTHONPATH": str(tree / "sim_workers"), "PATH": "/usr/bin:/bin", "HOME": str(Path.home()),
-           "OPENBLAS_NUM_THREADS": "1"}
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env, cwd=tree)
-    return json.loads(out.stdout.strip().splitlines()[-1])
-
-
-def checkout(rev: str) -> Path:
-    path = Path(tempfile.gettempdir()) / f"dogbo-sim-baseline-{rev}"
-    if not path.exists():
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), rev], check=True,
-                       capture_output=True)
-    return path
+    return run_probe(tree, PROBE % {"n": n, "seconds": SECONDS, "chunk": CHUNK})
 
 
 def build_wall_time(size: int, workers: int, label: str) -> float:

@@ -18,17 +18,14 @@ on one walking run, the 5-D defaults walking 20 s at 0.5 m/s (20,000 ticks).
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 from _report import write_section
+from _trees import ROOT, checkout, run_probe
 
-ROOT = Path(__file__).resolve().parent.parent
 SECONDS = 20.0
 
 # Runs in a fresh interpreter on either source tree: prints the thread CPU seconds of one evaluate(), of the
@@ -67,24 +64,11 @@ print(json.dumps({"walk": walk, "loop": loop, "physics": physics, "module": simu
 
 
 def probe(tree: Path) -> dict[str, float]:
-    env_path = f"{tree / 'sim_workers'}"
-    out = subprocess.run([sys.executable, "-c", PROBE % {"seconds": SECONDS}], check=True, capture_output=True,
-                         text=True, env={"PYTHONPATH": env_path, "PATH": "/usr/bin:/bin", "HOME": str(Path.home()),
-                                         "OPENBLAS_NUM_THREADS": "1"}, cwd=tree)
-    result = json.loads(out.stdout.strip().splitlines()[-1])
+    result = run_probe(tree, PROBE % {"seconds": SECONDS})
     module = Path(result.pop("module"))
     if tree.resolve() not in module.resolve().parents:
         raise SystemExit(f"{tree} ran the simulator at {module}")
     return result
-
-
-def checkout(rev: str) -> Path:
-    """A detached worktree of ``rev`` (plain Python: nothing to build)."""
-    path = Path(tempfile.gettempdir()) / f"dogbo-sim-baseline-{rev}"
-    if not path.exists():
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), rev], check=True,
-                       capture_output=True)
-    return path
 
 
 def summary(runs: list[dict[str, float]]) -> dict[str, float]:

@@ -8,14 +8,13 @@ from pathlib import Path
 import dogbo_sim
 import pytest
 
-COMPILED = ("leg_kinematics", "actuators", "reactive_controller", "simulation", "bullet")
-
 
 def pytest_sessionstart(session: pytest.Session) -> None:
-    """Refuse to test a stale build: an extension older than its .py/.pyx or .pxd would run old code."""
+    """Refuse to test a stale build: an extension older than its .py/.pyx or .pxd would run old code. The
+    compiled modules are those with a .pxd (setup.py's rule)."""
     package = Path(dogbo_sim.__file__).parent
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
-    for name in COMPILED:
+    for name in sorted(p.stem for p in package.glob("*.pxd")):
         built = package / f"{name}{suffix}"
         if not built.exists():
             raise pytest.UsageError(f"{built.name} is not built: run `pip install -e .` (make setup)")
