@@ -29,8 +29,10 @@ class ApiError(RuntimeError):
 
 
 class DogboClient:
-    def __init__(self, base_url: str, token: str, timeout: float = 30.0) -> None:
-        self.http = httpx.Client(base_url=base_url.rstrip("/") + "/api/v1", timeout=timeout,
+    def __init__(self, base_url: str, token: str, timeout: float = 30.0, verify: str | bool = True) -> None:
+        """``verify``: for an https server, the CA file that signed its certificate (e.g. the ca.pem of
+        'dogbo tls-certs'), or True for the system's CAs."""
+        self.http = httpx.Client(base_url=base_url.rstrip("/") + "/api/v1", timeout=timeout, verify=verify,
                                  headers={"Authorization": f"Bearer {token}"})
 
     def close(self) -> None:
@@ -59,8 +61,13 @@ class DogboClient:
     def study(self, study_id: int) -> StudyOut:
         return StudyOut.model_validate(self._call("GET", f"/studies/{study_id}"))
 
-    def studies(self) -> list[StudyOut]:
-        return [StudyOut.model_validate(s) for s in self._call("GET", "/studies")]
+    def studies(self, include_archived: bool = False) -> list[StudyOut]:
+        params = {"include_archived": "true"} if include_archived else {}
+        return [StudyOut.model_validate(s) for s in self._call("GET", "/studies", params=params)]
+
+    def copy_study(self, study_id: int, name: str) -> StudyOut:
+        """A new study with this one's settings (same grid, same known controllers), no trials."""
+        return StudyOut.model_validate(self._call("POST", f"/studies/{study_id}/copy", json={"name": name}))
 
     def set_study_status(self, study_id: int, status: str, version: int) -> StudyOut:
         return StudyOut.model_validate(self._call("POST", f"/studies/{study_id}/status",

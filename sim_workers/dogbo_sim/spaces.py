@@ -28,6 +28,7 @@ class Parameter:
     high: float
     default: float
     description: str
+    unit: str = ""  # what the UI prints after a value ("" for a pure number)
 
 
 # Hand-tuned defaults: the authors' table except k 0.1 -> 0.16, C 0 -> 0.1 (its upper bound),
@@ -41,20 +42,22 @@ class Parameter:
 # z_des 1.03-1.05, theta_des 0-0.12, T 0.3) stay within 0.14. k >= 0.2 over-corrects: the speed swings
 # from step to step and undershoots the 1.0 -> 0.2 m/s drop.
 RAIBERT_PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("k", 0.0, 1.0, 0.16, "foot-placement velocity gain (s)"),
-    Parameter("T", 0.1, 0.7, 0.3, "swing time (s)"),
+    Parameter("k", 0.0, 1.0, 0.16, "foot-placement velocity gain (s)", "s"),
+    Parameter("T", 0.1, 0.7, 0.3, "swing time (s)", "s"),
     Parameter("C", 0.0, 0.1, 0.1, "foot-placement distance gain"),
-    Parameter("K_pt", -1000.0, -200.0, -1000.0, "torso P gain (N/rad; negative: pitch forward is positive)"),
-    Parameter("K_dt", -200.0, -50.0, -150.0, "torso D gain (N s/rad)"),
-    Parameter("theta_des", -math.pi / 8, math.pi / 4, 0.1, "desired trunk pitch (rad, forward positive)"),
-    Parameter("z_des", 0.7, 1.2, 1.05, "desired CoM height (m)"),
-    Parameter("K_pz", 1000.0, 3500.0, 3000.0, "height P gain (N/m)"),
-    Parameter("K_dz", 100.0, 350.0, 300.0, "height D gain (N s/m)"),
+    Parameter("K_pt", -1000.0, -200.0, -1000.0, "torso P gain (N/rad; negative: pitch forward is positive)",
+              "N/rad"),
+    Parameter("K_dt", -200.0, -50.0, -150.0, "torso D gain (N s/rad)", "N s/rad"),
+    Parameter("theta_des", -math.pi / 8, math.pi / 4, 0.1, "desired trunk pitch (rad, forward positive)", "rad"),
+    Parameter("z_des", 0.7, 1.2, 1.05, "desired CoM height (m)", "m"),
+    Parameter("K_pz", 1000.0, 3500.0, 3000.0, "height P gain (N/m)", "N/m"),
+    Parameter("K_dz", 100.0, 350.0, 300.0, "height D gain (N s/m)", "N s/m"),
 )
 
 
 VNMC_PARAMETERS: tuple[Parameter, ...] = tuple(
-    Parameter(name, 0.75, 1.25, 1.0, f"{what} (x the centre; authors' scale {scale:g}{' ' + unit if unit else ''})")
+    Parameter(name, 0.75, 1.25, 1.0, f"{what} (x the centre; authors' scale {scale:g}{' ' + unit if unit else ''})",
+              "x centre")
     for name, scale, unit, what in VNMC_TABLE
 )
 
@@ -82,6 +85,10 @@ class ParameterSpace:
     @property
     def names(self) -> list[str]:
         return [p.name for p in self.parameters]
+
+    @property
+    def units(self) -> list[str]:
+        return [p.unit for p in self.parameters]
 
     @property
     def lower(self) -> np.ndarray:

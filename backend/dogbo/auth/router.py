@@ -31,6 +31,10 @@ class TokenIssued(BaseModel):
 class WhoAmI(BaseModel):
     name: str
     role: str
+    permissions: list[str] = Field(description=(
+        "what this caller may do: read (everything a viewer sees), run (the robot side: start, abort, fail, "
+        "post and correct results) and operate (everything else: approve, reject, propose, notes, studies, "
+        "tokens); the UI shows only the actions these allow"))
 
 
 @router.get("/login", include_in_schema=False)
@@ -123,4 +127,4 @@ def create_login_link(body: LoginLink, session: SessionDep, who: Operator) -> Lo
 
 @router.get("/api/v1/me")
 def me(who: Viewer) -> WhoAmI:
-    return WhoAmI(name=who.name, role=who.role)
+    return WhoAmI(name=who.name, role=who.role, permissions=security.permissions_of(who.role))

@@ -35,6 +35,11 @@ BEARER_KINDS = ("api", "session")
 STARTUP_TOKEN_NAME = "operator (scripts)"  # the name the audit log has always shown
 
 
+def permissions_of(role: str) -> list[str]:
+    """What a role may do (``PERMISSIONS``' keys that include it), e.g. ['read', 'run'] for a runner."""
+    return [name for name, roles in PERMISSIONS.items() if role in roles]
+
+
 def hash_token(token: str) -> str:
     return hashlib.sha256(token.encode()).hexdigest()
 

@@ -49,7 +49,7 @@ def serve_forever(api: DogboClient, study_id: int, poll: float = 0.5, max_trials
             break
         ran = run_one(api, study_id)
         if ran is None:
-            if api.study(study_id).status == "done":
+            if api.study(study_id).status in ("done", "archived"):
                 break
             time.sleep(poll)
         else:

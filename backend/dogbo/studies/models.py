@@ -29,6 +29,6 @@ class Study(Base):
     grid_id: Mapped[int | None] = mapped_column(ForeignKey("grids.id"), nullable=True)
     robot: Mapped[dict] = mapped_column(JSON)  # {"kind": "hardware"} | {"kind": "stand-in", "variant": {...}}
     trial_budget: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(16), default="active")  # active | paused | done
+    status: Mapped[str] = mapped_column(String(16), default="active")  # studies.schemas.StudyStatus
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     version: Mapped[int] = mapped_column(Integer, default=1)

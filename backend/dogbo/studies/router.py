@@ -1,12 +1,14 @@
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Query, Request
 from pydantic import BaseModel
+from sqlalchemy.orm import Session
 
 from dogbo.core.bounds import IdPath
+from dogbo.core.config import Settings
 from dogbo.deps import Operator, ReadSessionDep, SessionDep, SettingsDep, Viewer
 from dogbo.studies import service
-from dogbo.studies.schemas import StudyCreate, StudyOut, StudyStatusChange
+from dogbo.studies.schemas import StudyCopy, StudyCreate, StudyOut, StudyStatusChange
 from dogbo.trials import service as trials
 
 router = APIRouter(prefix="/studies", tags=["studies"])
@@ -15,18 +17,32 @@ router = APIRouter(prefix="/studies", tags=["studies"])
 @router.post("", status_code=201)
 def create_study(body: StudyCreate, session: SessionDep, settings: SettingsDep, who: Operator,
                  request: Request) -> StudyOut:
-    study = service.create_study(session, settings.data_dir, body, who.name, settings.chunk_size)
+    return _create(body, session, settings, who.name, request)
+
+
+def _create(body: StudyCreate, session: Session, settings: Settings, actor: str, request: Request) -> StudyOut:
+    study = service.create_study(session, settings.data_dir, body, actor, settings.chunk_size)
     if body.baselines:
         ctx = trials.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
-        trials.create_baselines(session, ctx, study, body.baselines, who.name)
+        trials.create_baselines(session, ctx, study, body.baselines, actor)
     if body.grid is not None:
         request.app.state.jobs.dispatch_grid_after_commit(session, study.grid_id)
     return service.study_out(session, study)
 
 
+@router.post("/{study_id}/copy", status_code=201)
+def copy_study(study_id: IdPath, body: StudyCopy, session: SessionDep, settings: SettingsDep, who: Operator,
+               request: Request) -> StudyOut:
+    """A new study with this one's settings (the same grid, not rebuilt; its known controllers again as
+    baselines) and none of its trials."""
+    spec = service.copy_spec(session, service.get_study(session, study_id), body.name)
+    return _create(spec, session, settings, who.name, request)
+
+
 @router.get("")
-def list_studies(session: SessionDep, _: Viewer) -> list[StudyOut]:
-    return [service.study_out(session, s) for s in service.list_studies(session)]
+def list_studies(session: SessionDep, _: Viewer,
+                 include_archived: bool = Query(False, description="also the archived studies")) -> list[StudyOut]:
+    return [service.study_out(session, s) for s in service.list_studies(session, include_archived)]
 
 
 @router.get("/{study_id}")

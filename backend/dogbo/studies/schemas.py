@@ -149,7 +149,20 @@ class StudyOut(BaseModel):
     best_cost: float | None = None
 
 
+# active: proposes; paused, done: no proposals, no new trials; archived: as done, and left out of the default
+# study list (GET /studies?include_archived=true lists it). Any of them can be set again.
+StudyStatus = Literal["active", "paused", "done", "archived"]
+
+
 class StudyStatusChange(BaseModel):
     model_config = INPUT
-    status: Literal["active", "paused", "done"]
+    status: StudyStatus = Field(description="active | paused | done | archived (hidden from the default list)")
     version: Version
+
+
+class StudyCopy(BaseModel):
+    """A new study with another study's settings: space, safe box, profile, length, cost, kernel and its
+    settings, seed, grid (the same one, not rebuilt), robot, budget and known controllers; no trials."""
+
+    model_config = INPUT
+    name: str = Field(min_length=1, max_length=200, description="the new study's name (names are unique)")

@@ -3,6 +3,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dogbo_sim.spaces import get_space
+from pydantic import ValidationError
 from sqlalchemy import func, select, text
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
@@ -66,8 +67,30 @@ def study_out(session: Session, study: Study) -> StudyOut:
                                     "trial_counts": counts, "best_cost": best})
 
 
-def list_studies(session: Session) -> list[Study]:
-    return list(session.scalars(select(Study).order_by(Study.id)))
+def list_studies(session: Session, include_archived: bool = False) -> list[Study]:
+    q = select(Study).order_by(Study.id)
+    return list(session.scalars(q if include_archived else q.where(Study.status != "archived")))
+
+
+def copy_spec(session: Session, study: Study, name: str) -> StudyCreate:
+    """What creates a study with ``study``'s settings under ``name``: the same grid (not rebuilt) and its known
+    controllers (its baseline trials' parameters) as baselines; none of its trials."""
+    grid = session.get(Grid, study.grid_id) if study.grid_id is not None else None
+    if grid is not None and grid.status == "cancelled":
+        raise conflict(f"study {study.id}'s grid {grid.id} was cancelled before it was complete, so a copy could "
+                       "not propose from it; create a new study with a new grid instead", status=grid.status)
+    baselines = list(session.scalars(select(Trial.params).where(Trial.study_id == study.id,
+                                                                Trial.origin == "baseline").order_by(Trial.number)))
+    try:
+        return StudyCreate(
+            name=name, space=study.space, safe_lower=study.safe_lower, safe_upper=study.safe_upper,
+            profile=study.profile, seconds=study.seconds, cost_kind=study.cost_kind, kernel=study.kernel,
+            acquisition=study.acquisition, hyper_policy=study.hyper_policy, hyper_threshold=study.hyper_threshold,
+            initial_random=study.initial_random, baselines=baselines, neighbourhood=study.neighbourhood,
+            seed=study.seed, grid_id=study.grid_id, robot=study.robot, trial_budget=study.trial_budget)
+    except ValidationError as exc:  # settings today's rules refuse (made under older ones)
+        raise invalid(f"study {study.id}'s settings cannot be copied as they are: "
+                      f"{exc.errors()[0]['msg']}; create the study from the form instead") from None
 
 
 def set_status(session: Session, study: Study, status: str, version: int, actor: str) -> Study:
