@@ -10,6 +10,7 @@ from urllib.parse import urlsplit
 
 from fastapi import BackgroundTasks, Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy import Row
 from sqlalchemy.orm import Session
 
 from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup_bearer, needs_touch, touch
@@ -83,22 +84,28 @@ def check_origin(request: Request) -> None:
                                 f"{host!r}); scripts send 'Authorization: Bearer <token>' instead")
 
 
+def authorize(session: Session, token: str | None, permission: str) -> Row:
+    """The token's row if it is live and its role has ``permission``; else the 401 or 403 that says why."""
+    row = lookup_bearer(session, token)
+    if row is None:
+        raise ServiceError(401, "a valid token is required: send 'Authorization: Bearer <token>' or sign in "
+                                "with the link that 'dogbo serve' printed (sign-in links and idle browser "
+                                "sessions expire)")
+    if row.role not in PERMISSIONS[permission]:
+        raise ServiceError(403, f"role {row.role!r} may not do this; it needs one of "
+                                f"{', '.join(sorted(PERMISSIONS[permission]))}")
+    return row
+
+
 def require(permission: str) -> Callable[..., Principal]:
     # Async: the token's lookup is one indexed read of a small table, done on the event loop rather than in
     # the thread pool (a thread-pool trip cost more CPU than the lookup itself).
     async def dependency(request: Request, session: ReadSessionDep, background: BackgroundTasks,
                          credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
         token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
-        row = lookup_bearer(session, token)
-        if row is None:
-            raise ServiceError(401, "a valid token is required: send 'Authorization: Bearer <token>' or sign in "
-                                    "with the link that 'dogbo serve' printed (sign-in links and idle browser "
-                                    "sessions expire)")
+        row = authorize(session, token, permission)
         if credentials is None and request.method not in READ_METHODS:
             check_origin(request)
-        if row.role not in PERMISSIONS[permission]:
-            raise ServiceError(403, f"role {row.role!r} may not do this; it needs one of "
-                                    f"{', '.join(sorted(PERMISSIONS[permission]))}")
         if needs_touch(row):  # after the response, in its own short write
             background.add_task(_touch, request.app.state.db, row.id)
         return Principal(name=row.name, role=row.role, token_id=row.id)

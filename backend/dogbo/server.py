@@ -67,8 +67,9 @@ def demo_study_spec(grid_size: int = 1024) -> dict:
     }
 
 
-def start_demo(app: FastAPI, settings: Settings, base_url: str) -> None:
-    """Create the demo study once, and run the stand-in robot for it in a background thread."""
+def start_demo(app: FastAPI, settings: Settings, base_url: str, verify: bool = True) -> None:
+    """Create the demo study once, and run the stand-in robot for it in a background thread. ``verify=False``
+    for an https server reached over loopback (its certificate names the lab's address, from a lab's CA)."""
     from dogbo.client import DogboClient
     from dogbo.robot.stand_in import serve_forever
 
@@ -83,7 +84,7 @@ def start_demo(app: FastAPI, settings: Settings, base_url: str) -> None:
         time.sleep(1.0)  # the server starts listening right after the lifespan's start-up
         study_id = existing
         if operator is not None:
-            with DogboClient(base_url, operator) as api:
+            with DogboClient(base_url, operator, verify=verify) as api:
                 study = api.create_study(demo_study_spec(settings.demo_grid_size))
                 study_id = study.id
                 # The first proposal is waiting for the operator once the grid is built.
@@ -92,7 +93,7 @@ def start_demo(app: FastAPI, settings: Settings, base_url: str) -> None:
                         api.propose(study_id)
                 except Exception:  # the operator can still press Propose
                     log.exception("demo: no first proposal")
-        with DogboClient(base_url, runner) as api:
+        with DogboClient(base_url, runner, verify=verify) as api:
             while True:
                 try:
                     serve_forever(api, study_id)

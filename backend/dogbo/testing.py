@@ -8,6 +8,7 @@ import os
 import re
 import signal
 import socket
+import ssl
 import subprocess
 import sys
 import time
@@ -33,13 +34,15 @@ class RunningServer:
     token: str
     login_token: str
     output: list[str] = field(default_factory=list)
+    scheme: str = "http"
+    ca: Path | None = None  # https: the CA that signed the server's certificate
 
     @property
     def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
+        return f"{self.scheme}://127.0.0.1:{self.port}"
 
     def client(self, token: str | None = None) -> DogboClient:
-        return DogboClient(self.url, token or self.token)
+        return DogboClient(self.url, token or self.token, verify=str(self.ca) if self.ca else True)
 
     def kill(self) -> None:
         """A crash: SIGKILL the server and its worker processes."""
@@ -57,12 +60,14 @@ class RunningServer:
 
 
 def start_server(data_dir: Path, workers: int = 2, chunk_size: int = 50, timeout: float = 90.0,
-                 extra_env: dict[str, str] | None = None, demo: bool = False, tries: int = 3) -> RunningServer:
-    """A real ``dogbo serve`` on a free port. A free port can be taken (e.g. by a Dask worker) between
-    choosing it and binding it: then it starts again on another, up to ``tries`` times."""
+                 extra_env: dict[str, str] | None = None, demo: bool = False, tries: int = 3,
+                 tls: tuple[Path, Path, Path] | None = None) -> RunningServer:
+    """A real ``dogbo serve`` on a free port; with ``tls`` (certificate, key, the CA that signed them) it
+    serves https. A free port can be taken (e.g. by a Dask worker) between choosing it and binding it: then it
+    starts again on another, up to ``tries`` times."""
     for attempt in range(tries):
         try:
-            return _start_server(data_dir, workers, chunk_size, timeout, extra_env, demo)
+            return _start_server(data_dir, workers, chunk_size, timeout, extra_env, demo, tls)
         except PortTakenError:
             if attempt == tries - 1:
                 raise
@@ -74,15 +79,17 @@ class PortTakenError(RuntimeError):
 
 
 def _start_server(data_dir: Path, workers: int, chunk_size: int, timeout: float, extra_env: dict[str, str] | None,
-                  demo: bool) -> RunningServer:
+                  demo: bool, tls: tuple[Path, Path, Path] | None) -> RunningServer:
     port = free_port()
-    env = {**os.environ, "DOGBO_CHUNK_SIZE": str(chunk_size), "DOGBO_VIEWER_PORT": str(free_port()),
-           "PYTHONUNBUFFERED": "1", **(extra_env or {})}
+    env = {**os.environ, "DOGBO_CHUNK_SIZE": str(chunk_size), "PYTHONUNBUFFERED": "1", **(extra_env or {})}
+    tls_args = ["--certfile", str(tls[0]), "--keyfile", str(tls[1])] if tls else []
+    scheme = "https" if tls else "http"
+    verify: ssl.SSLContext | bool = ssl.create_default_context(cafile=str(tls[2])) if tls else True
     log_path = data_dir.parent / f"server-{port}.log"
     log_file = open(log_path, "w")  # noqa: SIM115 - lives as long as the server
     proc = subprocess.Popen(
         [sys.executable, "-m", "dogbo.cli", "serve", "--port", str(port), "--data-dir", str(data_dir),
-         "--workers", str(workers), "--demo" if demo else "--no-demo"],
+         "--workers", str(workers), "--demo" if demo else "--no-demo", *tls_args],
         stdout=log_file, stderr=subprocess.STDOUT, env=env, start_new_session=True,
     )
     deadline = time.monotonic() + timeout
@@ -94,7 +101,7 @@ def _start_server(data_dir: Path, workers: int, chunk_size: int, timeout: float,
         if m and n:
             token, login = m.group(1), n.group(1)
             try:
-                if httpx.get(f"http://127.0.0.1:{port}/api/v1/health", timeout=2).status_code == 200:
+                if httpx.get(f"{scheme}://127.0.0.1:{port}/api/v1/health", timeout=2, verify=verify).status_code == 200:
                     break
             except httpx.HTTPError:
                 pass
@@ -106,4 +113,5 @@ def _start_server(data_dir: Path, workers: int, chunk_size: int, timeout: float,
     else:
         os.killpg(proc.pid, signal.SIGKILL)
         raise RuntimeError(f"server did not start in {timeout} s:\n{log_path.read_text()}")
-    return RunningServer(data_dir=data_dir, port=port, proc=proc, token=token, login_token=login)
+    return RunningServer(data_dir=data_dir, port=port, proc=proc, token=token, login_token=login, scheme=scheme,
+                         ca=tls[2] if tls else None)

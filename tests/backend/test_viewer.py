@@ -1,13 +1,19 @@
-"""The 3-D view: viser serves the robot scene, and a replayed frame poses every joint as simulated."""
+"""The 3-D view: a replayed frame poses every joint as simulated; the view is served through the service's own
+port behind its sign-in, its websocket relayed to the loopback scene server."""
 
 from __future__ import annotations
+
+import asyncio
 
 import httpx
 import numpy as np
 import pytest
+import viser
+import websockets
 from dogbo.testing import free_port
-from dogbo.viewer import ReplayViewer
+from dogbo.viewer.scene import ReplayScene
 from dogbo_sim.contract import JobSpec, evaluate
+from websockets.asyncio.client import connect
 
 # Each URDF joint: (origin, axis, prismatic?) as dogbo_sim.robot_model writes them.
 JOINTS = {
@@ -22,14 +28,13 @@ COLUMN = {"slider_x": "x", "slider_z": "z", "pitch": "pitch", "hip_0": "hip_0", 
 
 @pytest.fixture(scope="module")
 def viewer():
-    v = ReplayViewer(port=free_port())
-    yield v
-    v.close()
+    """A scene drawn on a whole viser server (in the service, each browser's client gets its own)."""
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    yield ReplayScene(server)
+    server.stop()
 
 
-def test_viser_serves_the_robot_scene(viewer):
-    r = httpx.get(f"http://127.0.0.1:{viewer.port}/", timeout=10)
-    assert r.status_code == 200 and "<html" in r.text.lower()
+def test_the_scene_holds_the_robots_joints(viewer):
     assert viewer.joint_names == list(JOINTS)
 
 
@@ -58,19 +63,61 @@ def test_replayed_frames_match_the_stored_trajectory(viewer):
 
 
 def test_the_service_opens_a_trials_preview_in_the_view(server, ready_study):
+    headers = {"Authorization": f"Bearer {server.token}"}
     with server.client() as api:
         (trial,) = api.propose(ready_study["study_id"])
-        early = httpx.post(f"{server.url}/api/v1/trials/{trial.id}/viewer",
-                           headers={"Authorization": f"Bearer {server.token}"})
+        early = httpx.post(f"{server.url}/api/v1/trials/{trial.id}/viewer", headers=headers)
         api.wait_for_preview(trial.id)
-        r = httpx.post(f"{server.url}/api/v1/trials/{trial.id}/viewer",
-                       headers={"Authorization": f"Bearer {server.token}"})
+        r = httpx.post(f"{server.url}/api/v1/trials/{trial.id}/viewer", headers=headers)
     if early.status_code != 200:  # asked before the preview finished: refused with the reason
         assert early.status_code == 409 and "no finished preview" in early.json()["error"]
     assert r.status_code == 200, r.text
-    url = r.json()["url"]
-    assert url.startswith("http://127.0.0.1:")
-    assert httpx.get(url, timeout=10).status_code == 200
+    body = r.json()
+    path = f"/viewer/trials/{trial.id}/preview"
+    assert body == {"path": path, "url": f"{server.url}{path}"}
+    page = httpx.get(body["url"], headers=headers, timeout=10)
+    assert page.status_code == 200 and "<html" in page.text.lower() and "viser" in page.text.lower()
+    # Without a sign-in the page says how to sign in, and shows no scene.
+    anonymous = httpx.get(body["url"], timeout=10)
+    assert anonymous.status_code == 401 and "Sign in first" in anonymous.text and "viser" not in anonymous.text.lower()
+    # A trial without a replay: the page says why.
+    missing = httpx.get(f"{server.url}/viewer/trials/{trial.id}/robot", headers=headers, timeout=10)
+    assert missing.status_code == 409 and "no replay frames" in missing.text
+
+
+async def _first_message(url: str, **kwargs) -> bytes:
+    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], open_timeout=30, **kwargs) as ws:
+        assert ws.subprotocol == f"viser-v{viser.__version__}"
+        return await asyncio.wait_for(ws.recv(), timeout=30)
+
+
+def test_the_views_websocket_needs_a_sign_in_and_this_servers_origin(server, ready_study):
+    with server.client() as api:
+        (trial,) = api.propose(ready_study["study_id"])
+        api.wait_for_preview(trial.id)
+    ws_url = f"ws://127.0.0.1:{server.port}/viewer/trials/{trial.id}/preview"
+    # With a token, the relay hands viser's messages on (msgpack frames of the scene).
+    first = asyncio.run(_first_message(ws_url, additional_headers={"Authorization": f"Bearer {server.token}"}))
+    assert isinstance(first, bytes) and len(first) > 0
+    with pytest.raises(websockets.InvalidStatus) as refused:
+        asyncio.run(_first_message(ws_url))
+    assert refused.value.response.status_code == 403
+    # A browser's cookie, sent from a page of another site, is refused too.
+    login = httpx.get(f"{server.url}/login", params={"token": _login_token(server)}, follow_redirects=False)
+    cookie = login.cookies.get("dogbo_session")
+    assert cookie
+    with pytest.raises(websockets.InvalidStatus):
+        asyncio.run(_first_message(ws_url, origin="http://evil.example", additional_headers={
+            "Cookie": f"dogbo_session={cookie}"}))
+    same_site = asyncio.run(_first_message(ws_url, origin=f"http://127.0.0.1:{server.port}", additional_headers={
+        "Cookie": f"dogbo_session={cookie}"}))
+    assert isinstance(same_site, bytes)
+
+
+def _login_token(server) -> str:
+    r = httpx.post(f"{server.url}/api/v1/login-links", json={"name": "viewer test"},
+                   headers={"Authorization": f"Bearer {server.token}"})
+    return r.json()["path"].split("token=")[1]
 
 
 def test_a_stand_in_run_replays_in_the_view(server, ready_study):
@@ -90,7 +137,7 @@ def test_a_stand_in_run_replays_in_the_view(server, ready_study):
         assert done.status == "completed" and done.has_replay
         r = httpx.post(f"{server.url}/api/v1/trials/{trial.id}/viewer?source=robot", headers=headers)
     assert r.status_code == 200, r.text
-    assert httpx.get(r.json()["url"], timeout=10).status_code == 200
+    assert httpx.get(r.json()["url"], headers=headers, timeout=10).status_code == 200
 
 
 def test_a_vnmc_replay_shows_the_switch(viewer):

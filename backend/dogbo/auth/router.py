@@ -50,6 +50,7 @@ def login(request: Request, session: WriteSessionDep, token: str = Query(...)) -
     response = RedirectResponse("/", status_code=303)
     # The server lapses an idle session; the cookie lives a little longer than that so the 401 says why.
     response.set_cookie(SESSION_COOKIE, session_token, httponly=True, samesite="strict",
+                        secure=request.url.scheme == "https",  # over https, never sent in clear
                         max_age=int(SESSION_IDLE.total_seconds()) * 2)
     return response
 

@@ -24,8 +24,9 @@ class Settings(BaseSettings):
     task_retries: int = Field(2, ge=0, description="Dask retries of a lost chunk before it is marked failed")
     no_worker_timeout: float = Field(30.0, gt=0, description=(
         "seconds without any simulation worker before the pool is reported lost (and a local pool restarted)"))
-    viewer_host: str = Field("127.0.0.1", description="where the viser 3-D view listens")
-    viewer_port: int = Field(8080, ge=0, le=65535, description="the 3-D view's port (0: a free one)")
+    viewer_port: int = Field(0, ge=0, le=65535, description=(
+        "loopback port of the 3-D view's viser server (0: a free one); browsers reach the view through the "
+        "service's own port, at /viewer/"))
     auto_propose: bool = True
     demo_grid_size: int = Field(1024, ge=1, description="grid points of the demo study ('dogbo serve')")
 

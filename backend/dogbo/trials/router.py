@@ -4,7 +4,6 @@ import json
 from pathlib import Path
 from typing import Annotated
 
-from dogbo_sim.contract import JobResult, Trajectory
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from pydantic import BaseModel, Field
 from sqlalchemy import select
@@ -15,6 +14,7 @@ from dogbo.deps import Operator, ReadSessionDep, Runner, SessionDep, SettingsDep
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.trials import export, log_results, service
+from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
     AbortAction,
@@ -27,6 +27,7 @@ from dogbo.trials.schemas import (
     TrialPage,
     Versioned,
 )
+from dogbo.viewer.routes import viewer_path
 
 router = APIRouter(tags=["trials"])
 REPLAY_DOC = ("optional: replay frames of the run for the 3-D view, JSON {hz, columns, frames} with columns "
@@ -82,31 +83,20 @@ def export_trials(study_id: IdPath, session: SessionDep, _: Viewer,
 
 
 class ViewerOut(BaseModel):
-    url: str = Field(description="the 3-D view (viser), now showing this trial")
+    path: str = Field(description="the trial's 3-D view on this server (the study page embeds it); the same "
+                                  "sign-in as the UI opens it")
+    url: str = Field(description="the same page as a whole address, as this request reached the server")
 
 
 @router.post("/trials/{trial_id}/viewer")
-def open_viewer(trial_id: IdPath, session: SessionDep, _: Viewer, request: Request, settings: SettingsDep,
-                source: str = Query("preview", pattern="^(preview|robot)$",
-                                    description="preview (the simulation) or robot (the run's replay frames)")
-                ) -> ViewerOut:
-    """Load the trial's simulated preview, or its robot run, into the 3-D view; return where to open it."""
-    trial = service.get_trial(session, trial_id)
-    if source == "robot":
-        if not trial.replay_path:
-            raise ServiceError(409, f"trial {trial_id} has no replay frames of its robot run (a runner uploads "
-                                    "them with the log)")
-        trajectory = Trajectory.model_validate_json(Path(trial.replay_path).read_text())
-    else:
-        if trial.preview_status != "done" or not trial.preview_path:
-            raise ServiceError(409, f"trial {trial_id} has no finished preview yet (preview {trial.preview_status})")
-        trajectory = JobResult.model_validate_json(Path(trial.preview_path).read_text()).trajectory
-        if trajectory is None:
-            raise ServiceError(409, f"the preview of trial {trial_id} kept no trajectory")
-    viewer = request.app.state.viewer.get()
-    what = "simulated preview" if source == "preview" else "robot run"
-    viewer.load(f"Trial {trial.number} of study {trial.study_id}: {what}", trajectory)
-    return ViewerOut(url=f"http://{settings.viewer_host}:{viewer.port}")
+def open_viewer(trial_id: IdPath, session: SessionDep, _: Viewer, request: Request,
+                source: Annotated[ReplaySource, Query(description="preview (the simulation) or robot (the run's "
+                                                                  "replay frames)")] = "preview") -> ViewerOut:
+    """Where the trial's simulated preview, or its robot run, replays in 3-D: each browser that opens it gets a
+    scene of its own. Refused (409) while the trial has nothing to replay."""
+    replay_of(session, trial_id, source)
+    path = viewer_path(trial_id, source)
+    return ViewerOut(path=path, url=str(request.base_url).rstrip("/") + path)
 
 
 @router.post("/studies/{study_id}/proposals", status_code=201)

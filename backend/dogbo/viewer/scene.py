@@ -1,15 +1,14 @@
-"""The 3-D view: a viser server in the service's process that replays a trial's simulated gait.
+"""One trial's replay in viser: the simulator's own URDF posed frame by frame, with play, pause, scrub and speed.
 
-The robot is the simulator's own URDF (``dogbo_sim.robot_model``); a replay frame sets every joint of it,
-the planar base included (slider_x, slider_z, pitch), so what is drawn is exactly what was simulated. The
-operator plays, pauses, scrubs and changes the speed in viser's panel; the ground grid and the boom's path
-(the line the robot walks along) are drawn with it.
+The robot is ``dogbo_sim.robot_model``'s URDF; a frame sets every joint of it, the planar base included
+(slider_x, slider_z, pitch), so what is drawn is exactly what was simulated. A scene draws on one target: a
+browser's own client handle in the service (each browser its own robot, panel and playback), or a whole viser
+server in tests.
 """
 
 from __future__ import annotations
 
 import threading
-import time
 
 import numpy as np
 import viser
@@ -31,32 +30,32 @@ def _switch_frame(trajectory: Trajectory) -> int | None:
     return next((i for i, f in enumerate(trajectory.frames) if f[t] >= trajectory.switch_time), len(trajectory.frames))
 
 
-class ReplayViewer:
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080) -> None:
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self.server.scene.set_up_direction("+z")
-        self.robot = ViserUrdf(self.server, urdf_path(RobotParams()), root_node_name="/robot")
+class ReplayScene:
+    def __init__(self, target: viser.ViserServer | viser.ClientHandle) -> None:
+        self.target = target
+        target.scene.set_up_direction("+z")
+        # Its own URDF object: ViserUrdf poses the model it holds, so two scenes must not share one.
+        self.robot = ViserUrdf(target, urdf_path(RobotParams()), root_node_name="/robot")
         self.joint_names = list(self.robot.get_actuated_joint_names())
-        self.server.scene.add_grid("/ground", width=60.0, height=4.0, position=(25.0, 0.0, 0.0), cell_size=0.5)
+        target.scene.add_grid("/ground", width=60.0, height=4.0, position=(25.0, 0.0, 0.0), cell_size=0.5)
         # Reentrant: setting a viser handle's value runs its on_update callback (show_frame) in this thread.
         self._lock = threading.RLock()
         self.trajectory: Trajectory | None = None
         self.switch_frame: int | None = None  # VNMC runs: the first frame the VNMC drives
         self.label = ""
-        gui = self.server.gui
+        self.shown = 0
+        self._due = 0.0  # when playback shows its next frame (time.monotonic)
+        gui = target.gui
         self.title = gui.add_markdown("No trial loaded.")
         self.phase = gui.add_markdown("")  # VNMC runs: which controller drives the frame shown
         self.playing = gui.add_checkbox("Play", initial_value=False)
         self.frame = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0)
         self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1")
         self.frame.on_update(lambda _: self.show_frame(int(self.frame.value)))
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._play_loop, name="dogbo-viewer", daemon=True)
-        self._thread.start()
 
-    @property
-    def port(self) -> int:
-        return self.server.get_port()
+    def show_message(self, text: str) -> None:
+        """A line in the panel instead of a replay (e.g. why this trial has none)."""
+        self.title.content = text
 
     def load(self, label: str, trajectory: Trajectory) -> None:
         """Show a trial: its frames, the boom path it walks along, and its first frame."""
@@ -73,8 +72,8 @@ class ReplayViewer:
                                        f"{trajectory.switch_time:.2f} s (frame {self.switch_frame})")
             xs = [f[trajectory.columns.index("x")] for f in trajectory.frames]
             x0, x1 = (min(xs) - 1.0, max(xs) + 1.0) if xs else (-1.0, 1.0)
-            self.server.scene.add_line_segments("/boom_path", points=np.array([[[x0, 0.0, 0.002], [x1, 0.0, 0.002]]]),
-                                                colors=(200, 120, 40), line_width=3.0)
+            self.target.scene.add_line_segments("/boom_path", points=np.array([[[x0, 0.0, 0.002], [x1, 0.0, 0.002]]]),
+                                                colors=(200, 120, 40), thickness=3.0, thickness_units="screen")
 
     def config(self, index: int) -> np.ndarray:
         """The joint configuration of frame ``index``, in the URDF's actuated-joint order."""
@@ -94,20 +93,19 @@ class ReplayViewer:
             switch = self.switch_frame
             phase = "" if switch is None else (
                 "Controller: **reactive start-up**" if index < switch else "Controller: **VNMC**")
-            if self.phase.content != phase:  # a message to every browser only when it changes
+            if self.phase.content != phase:  # a message to the browser only when it changes
                 self.phase.content = phase
             return cfg
 
-    def _play_loop(self) -> None:
-        while not self._stop.is_set():
-            with self._lock:
-                traj = self.trajectory
-                playing = traj is not None and bool(self.playing.value)
-                if playing:
-                    dt = 1.0 / (traj.hz * float(self.speed.value))
-                    nxt = int(self.frame.value) + 1
-                    self.frame.value = nxt if nxt < len(traj.frames) else 0  # its on_update shows the frame
-            time.sleep(dt if playing else 0.05)
+    def advance(self, now: float) -> None:
+        """Playback: the next frame once its time has come (called by the scene server's clock)."""
+        with self._lock:
+            traj = self.trajectory
+            if traj is None or not self.playing.value or now < self._due:
+                return
+            self._due = now + 1.0 / (traj.hz * float(self.speed.value))
+            nxt = int(self.frame.value) + 1
+            self.frame.value = nxt if nxt < len(traj.frames) else 0  # its on_update shows the frame
 
     def joint_transforms(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """What the scene shows now: each joint's child-link frame as (position, wxyz) relative to its
@@ -116,27 +114,3 @@ class ReplayViewer:
         joints = self.robot._urdf.joint_map
         return {name: (np.asarray(h.position), np.asarray(h.wxyz)) for name, h in zip(joints, handles, strict=True)}
 
-    def close(self) -> None:
-        self._stop.set()
-        self.server.stop()
-
-
-class ViewerHolder:
-    """Starts the viewer on first use (it costs a port and a thread), and stops it with the service."""
-
-    def __init__(self, host: str, port: int) -> None:
-        self.host, self.port = host, port
-        self._viewer: ReplayViewer | None = None
-        self._lock = threading.Lock()
-
-    def get(self) -> ReplayViewer:
-        with self._lock:
-            if self._viewer is None:
-                self._viewer = ReplayViewer(self.host, self.port)
-            return self._viewer
-
-    def close(self) -> None:
-        with self._lock:
-            if self._viewer is not None:
-                self._viewer.close()
-                self._viewer = None

@@ -1,0 +1,105 @@
+"""Serving the lab network: where `dogbo serve` listens, the links it prints, its warnings, and https."""
+
+from __future__ import annotations
+
+import asyncio
+import re
+import ssl
+import subprocess
+import sys
+
+import httpx
+import pytest
+import viser
+from dogbo.core.tls import make_certificates
+from dogbo.serving import lan_address, serve_plan
+from dogbo.testing import free_port, start_server
+from websockets.asyncio.client import connect
+
+
+def test_by_default_only_this_machine_is_served():
+    plan = serve_plan(None, 8000, lan=False, public_url=None, certfile=None, keyfile=None)
+    assert (plan.host, plan.base_url, plan.local_url, plan.warnings) == (
+        "127.0.0.1", "http://127.0.0.1:8000", "http://127.0.0.1:8000", [])
+
+
+def test_lan_listens_everywhere_links_with_the_lan_address_and_warns(tmp_path):
+    plan = serve_plan(None, 8123, lan=True, public_url=None, certfile=None, keyfile=None)
+    assert plan.host == "0.0.0.0"
+    assert plan.base_url == f"http://{lan_address()}:8123" and plan.local_url == "http://127.0.0.1:8123"
+    assert len(plan.warnings) == 2
+    assert "every machine that reaches it reaches the API" in plan.warnings[0]
+    assert "unencrypted" in plan.warnings[1]
+    cert, key = tmp_path / "c.pem", tmp_path / "k.pem"
+    cert.write_text("x")
+    key.write_text("x")
+    tls = serve_plan(None, 8123, lan=True, public_url="https://atrias-lab.local:8123/", certfile=str(cert),
+                     keyfile=str(key))
+    assert tls.base_url == "https://atrias-lab.local:8123" and tls.local_url == "https://127.0.0.1:8123"
+    assert len(tls.warnings) == 1 and "unencrypted" not in tls.warnings[0]
+
+
+def test_lan_address_is_an_address_of_this_machine():
+    address = lan_address()
+    assert address and " " not in address and address != "0.0.0.0"
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"host": "127.0.0.1", "lan": True}, "leave out --host 127.0.0.1"),
+    ({"certfile": "cert.pem"}, "both --certfile and --keyfile"),
+    ({"certfile": "/nonexistent/c.pem", "keyfile": "/nonexistent/k.pem"}, "/nonexistent/c.pem is not a file"),
+    ({"public_url": "atrias-lab:8000"}, "--public-url must look like https://host:port"),
+])
+def test_bad_serving_options_say_what_to_fix(kwargs, message):
+    options = {"host": None, "port": 8000, "lan": False, "public_url": None, "certfile": None, "keyfile": None,
+               **kwargs}
+    with pytest.raises(ValueError, match=re.escape(message)):
+        serve_plan(**options)
+
+
+def test_serve_refuses_half_a_tls_setup_before_listening(tmp_path):
+    port = free_port()
+    out = subprocess.run([sys.executable, "-m", "dogbo.cli", "serve", "--port", str(port), "--data-dir",
+                          str(tmp_path / "data"), "--certfile", str(tmp_path / "missing.pem")],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert "both --certfile and --keyfile" in out.stderr and "token" not in out.stdout
+    assert not (tmp_path / "data").exists()
+
+
+@pytest.fixture(scope="module")
+def tls_server(tmp_path_factory):
+    certs = tmp_path_factory.mktemp("certs")
+    make_certificates(certs, ["atrias-lab.local"])  # its names include loopback, where the test reaches it
+    srv = start_server(tmp_path_factory.mktemp("tls") / "data", workers=1, chunk_size=16,
+                       tls=(certs / "node.pem", certs / "node-key.pem", certs / "ca.pem"))
+    yield srv
+    srv.stop()
+
+
+def test_https_serves_the_api_the_sign_in_and_the_3d_view(tls_server):
+    ca = ssl.create_default_context(cafile=str(tls_server.ca))
+    log = (tls_server.data_dir.parent / f"server-{tls_server.port}.log").read_text()
+    assert f"DoG-BO is serving at https://127.0.0.1:{tls_server.port}" in log
+    assert f"https://127.0.0.1:{tls_server.port}/login?token=" in log
+    assert httpx.get(f"{tls_server.url}/api/v1/health", verify=ca).status_code == 200
+    with pytest.raises(httpx.HTTPError):  # plain http on the https port gets no answer
+        httpx.get(f"http://127.0.0.1:{tls_server.port}/api/v1/health", timeout=5)
+    # The sign-in cookie is https-only.
+    r = httpx.get(f"{tls_server.url}/login", params={"token": tls_server.login_token}, verify=ca)
+    set_cookie = r.history[0].headers["set-cookie"] if r.history else r.headers["set-cookie"]
+    assert "dogbo_session=" in set_cookie and "Secure" in set_cookie
+    with tls_server.client() as api:  # the client, trusting the lab's CA
+        study = api.create_study({"name": "tls", "space": "raibert5d", "seconds": 2.0,
+                                  "grid": {"space": "raibert5d", "size": 16, "seconds": 1.0}})
+        assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
+        (trial,) = api.propose(study.id)
+        api.wait_for_preview(trial.id)
+    # The 3-D view's websocket over wss, on the same port.
+    async def first_message() -> bytes:
+        async with connect(f"wss://127.0.0.1:{tls_server.port}/viewer/trials/{trial.id}/preview", ssl=ca,
+                           subprotocols=[f"viser-v{viser.__version__}"],
+                           additional_headers={"Authorization": f"Bearer {tls_server.token}"}, open_timeout=30) as ws:
+            return await asyncio.wait_for(ws.recv(), timeout=30)
+
+    assert len(asyncio.run(first_message())) > 0
