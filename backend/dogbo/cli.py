@@ -13,7 +13,27 @@ import typer
 from pydantic import ValidationError
 from tqdm import tqdm
 
+from dogbo.lab_cli import study_app, trial_app
+
 app = typer.Typer(help="DoG-BO: tune walking controllers with the Determinants-of-Gait kernel.", no_args_is_help=True)
+app.add_typer(study_app, name="study")
+app.add_typer(trial_app, name="trial")
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"dogbo {version('dogbo')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: Annotated[bool, typer.Option("--version", callback=_print_version, is_eager=True,
+                                                help="print the version and exit")] = False) -> None:
+    pass
+
+
 
 
 def _fail(message: str) -> None:
@@ -235,7 +255,7 @@ def worker(
 @app.command("robot-sim")
 def robot_sim(
     study: Annotated[int, typer.Option(help="study id")],
-    url: Annotated[str, typer.Option(help="the server")] = "http://127.0.0.1:8000",
+    url: Annotated[str, typer.Option(envvar="DOGBO_URL", help="the server")] = "http://127.0.0.1:8000",
     token: Annotated[str | None, typer.Option(envvar="DOGBO_TOKEN", help="a runner or operator token")] = None,
     max_trials: Annotated[int | None, typer.Option(help="stop after this many trials")] = None,
 ) -> None:

@@ -8,7 +8,9 @@
 
 from __future__ import annotations
 
+import os
 import time
+from collections.abc import Callable
 from typing import Any
 
 import httpx
@@ -28,12 +30,24 @@ class ApiError(RuntimeError):
         self.body = body
 
 
+DEFAULT_URL = "http://127.0.0.1:8000"
+
+
 class DogboClient:
     def __init__(self, base_url: str, token: str, timeout: float = 30.0, verify: str | bool = True) -> None:
         """``verify``: for an https server, the CA file that signed its certificate (e.g. the ca.pem of
         'dogbo tls-certs'), or True for the system's CAs."""
         self.http = httpx.Client(base_url=base_url.rstrip("/") + "/api/v1", timeout=timeout, verify=verify,
                                  headers={"Authorization": f"Bearer {token}"})
+
+    @classmethod
+    def from_env(cls, **kwargs: Any) -> DogboClient:
+        """The server at ``DOGBO_URL`` (default http://127.0.0.1:8000) with the token in ``DOGBO_TOKEN``, as the
+        ``dogbo study`` and ``dogbo trial`` commands read them; ``kwargs`` go to the constructor."""
+        token = os.environ.get("DOGBO_TOKEN")
+        if not token:
+            raise ValueError("DOGBO_TOKEN is not set: export a token ('dogbo token --role operator' prints one)")
+        return cls(os.environ.get("DOGBO_URL") or DEFAULT_URL, token, **kwargs)
 
     def close(self) -> None:
         self.http.close()
@@ -46,13 +60,17 @@ class DogboClient:
 
     def _call(self, method: str, path: str, **kwargs: Any) -> Any:
         response = self.http.request(method, path, **kwargs)
+        self._raise_for(response)
+        return response.json()
+
+    @staticmethod
+    def _raise_for(response: httpx.Response) -> None:
         if response.status_code >= 400:
             try:
                 body = response.json()
             except ValueError:
                 body = {"error": response.text}
             raise ApiError(response.status_code, str(body.get("error", body)), body)
-        return response.json()
 
     # studies and grids
     def create_study(self, spec: dict) -> StudyOut:
@@ -83,10 +101,14 @@ class DogboClient:
         params = {"indices": ",".join(map(str, indices))} if indices else {}
         return GridPoints.model_validate(self._call("GET", f"/grids/{grid_id}/points", params=params))
 
-    def wait_for_grid(self, grid_id: int, timeout: float = 600.0, poll: float = 0.5) -> GridOut:
+    def wait_for_grid(self, grid_id: int, timeout: float = 600.0, poll: float = 0.5,
+                      on_progress: Callable[[GridOut], None] | None = None) -> GridOut:
+        """Wait until the grid is no longer building; ``on_progress`` sees each poll's grid."""
         deadline = time.monotonic() + timeout
         while True:
             grid = self.grid(grid_id)
+            if on_progress is not None:
+                on_progress(grid)
             if grid.status != "building":
                 return grid
             if time.monotonic() > deadline:
@@ -103,6 +125,12 @@ class DogboClient:
 
     def trial(self, trial_id: int) -> TrialOut:
         return TrialOut.model_validate(self._call("GET", f"/trials/{trial_id}"))
+
+    def export(self, study_id: int, format: str = "csv") -> bytes:
+        """Every trial of the study as the server exports it: CSV (a column per parameter) or JSON."""
+        response = self.http.get(f"/studies/{study_id}/export", params={"format": format})
+        self._raise_for(response)
+        return response.content
 
     def propose(self, study_id: int, count: int = 1) -> list[TrialOut]:
         return [TrialOut.model_validate(t) for t in self._call("POST", f"/studies/{study_id}/proposals",
