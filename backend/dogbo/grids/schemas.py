@@ -42,6 +42,9 @@ class GridProgress(BaseModel):
     chunks_cancelled: int = 0
     points_done: int
     fraction: float
+    points_per_s: float | None = Field(None, description="while building: the rate of the last chunks to finish "
+                                       "(null until two have)")
+    eta_s: float | None = Field(None, description="while building: seconds left at that rate")
 
 
 class PoolState(BaseModel):

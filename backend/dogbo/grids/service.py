@@ -29,6 +29,7 @@ from dogbo.grids.schemas import GridCreate, GridOut, GridProgress, PoolState
 INLINE_CHUNK_ROWS = 500  # chunk rows the creating request inserts itself (a few ms)
 ROW_BATCH = 1000  # chunk rows per write transaction when the dispatcher adds or claims them
 MAX_FAILURES_SHOWN = 50
+RATE_WINDOW = 32  # finished chunks the build rate (and so the ETA) is measured over
 OPEN = ("pending", "running")
 
 
@@ -86,9 +87,24 @@ def _status_counts(session: Session, grid_id: int) -> dict[str, tuple[int, int]]
 def progress(session: Session, grid: Grid) -> GridProgress:
     counts = _status_counts(session, grid.id)
     done, pts_done = counts.get("done", (0, 0))
+    rate = build_rate(session, grid.id) if grid.status == "building" else None
+    left = max(0, grid.size - pts_done)
     return GridProgress(chunks_total=chunk_count(grid), chunks_done=done, chunks_failed=counts.get("failed", (0, 0))[0],
                         chunks_cancelled=counts.get("cancelled", (0, 0))[0], points_done=pts_done,
-                        fraction=pts_done / grid.size if grid.size else 1.0)
+                        fraction=pts_done / grid.size if grid.size else 1.0, points_per_s=rate,
+                        eta_s=left / rate if rate else None)
+
+
+def build_rate(session: Session, grid_id: int) -> float | None:
+    """Points simulated per second over the last ``RATE_WINDOW`` chunks to finish: the points of all but the
+    first of them over the time from the first to the last (a recent rate: workers join and leave)."""
+    rows = session.execute(select(GridChunk.updated_at, GridChunk.stop - GridChunk.start).where(
+        GridChunk.grid_id == grid_id, GridChunk.status == "done").order_by(GridChunk.updated_at.desc())
+        .limit(RATE_WINDOW)).all()
+    if len(rows) < 2:
+        return None
+    seconds = (rows[0][0] - rows[-1][0]).total_seconds()
+    return sum(n for _, n in rows[:-1]) / seconds if seconds > 0 else None
 
 
 def failures(session: Session, grid: Grid) -> list[str]:

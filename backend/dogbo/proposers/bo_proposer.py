@@ -100,6 +100,27 @@ def pick(values: np.ndarray, rng: np.random.Generator) -> int:
     return int(ties[0] if len(ties) == 1 else rng.choice(ties))
 
 
+@dataclass
+class FittedModel:
+    """A fitted GP and how its targets relate to costs: the GP models ``y_fit`` = y - prior(train), where y is
+    the standardized cost (or log(1 + cost)): cost-model units = (latent + prior) * y_std + y_mean."""
+
+    features: feats.Features
+    gp: object  # SingleTaskGP
+    hypers: gps.Hypers
+    prior: np.ndarray  # (N,) the prior mean at every grid row, standardized units
+    prior_train: np.ndarray  # (n,) at the observations
+    costs: np.ndarray  # (n,) observed costs
+    y: np.ndarray  # (n,) standardized (log) costs
+    y_fit: np.ndarray  # (n,) the GP's targets
+    y_mean: float
+    y_std: float
+    log_cost: bool  # the GP models log(1 + cost)
+    span: float  # the observed costs' range
+    fitted: bool  # the hyperparameters were fitted (``hyper_policy``)
+    fit_error: str | None
+
+
 class BOProposer:
     def __init__(self, settings: BOSettings) -> None:
         self.settings = settings
@@ -155,20 +176,11 @@ class BOProposer:
             count: int, rng: np.random.Generator) -> list[Proposal]:
         s = self.settings
         t0 = time.perf_counter()
-        f = feats.build(s.kernel, grid, observations)
-        costs = np.array([o.cost for o in observations], dtype=float)
-        log_cost = s.kernel in LOG_COST_KERNELS
-        y, y_mean, y_std = standardize(np.log1p(np.maximum(costs, 0.0)) if log_cost else costs)
-        prior = self._prior_mean(f.grid)
-        y_fit = y - self._prior_mean(f.train)
-        gp = gps.build_gp(f.train, y_fit, s.default_hypers(f.dim))
-        span = float(np.ptp(costs))
-        fit_error = None
-        fitted = s.hyper_policy == "learned" or (s.hyper_policy == "gated" and span > s.hyper_threshold)
-        if fitted:
-            fit_error = gps.fit(gp)
-        hypers = gps.hypers_of(gp)
-        x_train, y_train = f.train, y_fit
+        model = self.fit_model(grid, observations)
+        f, gp, prior, hypers, costs = model.features, model.gp, model.prior, model.hypers, model.costs
+        y, y_mean, y_std, log_cost = model.y, model.y_mean, model.y_std, model.log_cost
+        span, fitted, fit_error = model.span, model.fitted, model.fit_error
+        x_train, y_train = f.train, model.y_fit
         if pending:
             believed, _ = gps.posterior(gp, f.grid[pending])
             x_train, y_train = np.vstack([x_train, f.grid[pending]]), np.concatenate([y_train, believed])
@@ -204,6 +216,25 @@ class BOProposer:
                 x_train, y_train = np.vstack([x_train, f.grid[[row]]]), np.concatenate([y_train, mean])
                 gp = gps.build_gp(x_train, y_train, hypers)
         return made
+
+    def fit_model(self, grid: GridTable, observations: list[Observation]) -> FittedModel:
+        """The GP this study's next proposal uses, fitted to ``observations`` (on ``grid`` already holding the
+        off-grid observations' own rows, ``GridTable.with_observed_rows``); pending trials not believed yet."""
+        s = self.settings
+        f = feats.build(s.kernel, grid, observations)
+        costs = np.array([o.cost for o in observations], dtype=float)
+        log_cost = s.kernel in LOG_COST_KERNELS
+        y, y_mean, y_std = standardize(np.log1p(np.maximum(costs, 0.0)) if log_cost else costs)
+        y_fit = y - self._prior_mean(f.train)
+        gp = gps.build_gp(f.train, y_fit, s.default_hypers(f.dim))
+        span = float(np.ptp(costs))
+        fit_error = None
+        fitted = s.hyper_policy == "learned" or (s.hyper_policy == "gated" and span > s.hyper_threshold)
+        if fitted:
+            fit_error = gps.fit(gp)
+        return FittedModel(features=f, gp=gp, hypers=gps.hypers_of(gp), prior=self._prior_mean(f.grid),
+                           prior_train=self._prior_mean(f.train), costs=costs, y=y, y_fit=y_fit, y_mean=y_mean,
+                           y_std=y_std, log_cost=log_cost, span=span, fitted=fitted, fit_error=fit_error)
 
     def _prior_mean(self, x: np.ndarray) -> np.ndarray:
         """The GP's prior mean at feature rows ``x``: for dog_cost, PRIOR_WEIGHT times the mean of its two

@@ -7,7 +7,8 @@ from sqlalchemy.orm import Session
 from dogbo.core.bounds import IdPath
 from dogbo.core.config import Settings
 from dogbo.deps import Operator, ReadSessionDep, SessionDep, SettingsDep, Viewer
-from dogbo.studies import service
+from dogbo.studies import diagnostics, service
+from dogbo.studies.diagnostics_schemas import StudyModel
 from dogbo.studies.schemas import StudyCopy, StudyCreate, StudyOut, StudyStatusChange
 from dogbo.trials import service as trials
 
@@ -54,6 +55,37 @@ def get_study(study_id: IdPath, session: SessionDep, _: Viewer) -> StudyOut:
 def set_status(study_id: IdPath, body: StudyStatusChange, session: SessionDep, who: Operator) -> StudyOut:
     study = service.set_status(session, service.get_study(session, study_id), body.status, body.version, who.name)
     return service.study_out(session, study)
+
+
+@router.get("/{study_id}/model")
+def study_model(study_id: IdPath, session: SessionDep, _: Viewer,
+                x: str | None = Query(None, description="the map's first parameter (default: the most important)"),
+                y: str | None = Query(None, description="its second (default: the next most important)"),
+                bins: int = Query(diagnostics.DEFAULT_MAP_BINS, ge=2, le=40, description="map bins per axis")
+                ) -> StudyModel:
+    """What the study's model says, for its plots: the GP of the study's next proposal (its kernel, features,
+    hyperparameters and prior mean; pending trials not counted), read back over the grid's candidates (grid
+    rows in the safe box that no trial holds; over 100,000 of them, a random subset seeded by the study's
+    seed, ``points``).
+
+    - ``importance``: per parameter, the first-order share of the variance of the predicted mean over the
+      candidates (a Sobol index estimated by binning the candidates by that parameter: the variance of the
+      slice's bin means over the variance of all predictions). It measures the model, whatever the kernel:
+      the DoG kernels compare simulated phi, so they have no length scales over parameters (``lengthscale``
+      is given only for se, and for dog_cost's parameter features).
+    - ``slices``: per parameter, the candidates in equal bins over the safe box: the average predicted cost,
+      +/- the bin's average posterior standard deviation, and the best (lowest) predicted cost.
+    - ``contour``: the candidates binned over parameters ``x`` and ``y``: per cell the average and the lowest
+      predicted cost (null: no grid point in the cell). The DoG kernels predict only where phi is known, so
+      the map bins the grid's predictions instead of inventing values between them.
+    - ``trials``: each scored trial's cost against its leave-one-out prediction (closed form: the model
+      without that trial, hyperparameters, standardization and features kept), with ``loo`` their RMSE and
+      rank correlation.
+
+    For a log-cost kernel (``scale``) averages and spreads are taken on log(1 + cost) and mapped to costs.
+    409 without a model yet (fewer than 2 scored trials, grid not complete, kernel random); 422 for an unknown
+    or repeated parameter."""
+    return diagnostics.study_model(session, service.get_study(session, study_id), x, y, bins)
 
 
 class Revision(BaseModel):

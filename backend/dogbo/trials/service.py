@@ -178,11 +178,16 @@ def candidates(session: Session, study: Study, table: GridTable) -> np.ndarray:
     return np.flatnonzero(inside)
 
 
+def scored_trials(session: Session, study: Study) -> list[Trial]:
+    """The trials the optimizer learns from (completed, and aborts scored as falls), by number."""
+    return list(session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.SCORED),
+                                                    Trial.cost.is_not(None)).order_by(Trial.number)))
+
+
 def observations(session: Session, study: Study, grid: Grid) -> list[Observation]:
     """Scored trials (completed, and aborts scored as falls), the robot's phi on the grid's window."""
-    done = session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.SCORED),
-                                               Trial.cost.is_not(None)).order_by(Trial.number)).all()
-    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw_window, t.grid_row) for t in done]
+    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw_window, t.grid_row)
+            for t in scored_trials(session, study)]
 
 
 def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor: str) -> list[Trial]:

@@ -1,0 +1,115 @@
+"""A study's model for its plots (``GET /studies/{id}/model``): the proposer's own fit, read back over the grid.
+
+The database is read once (study, grid, scored trials, candidates); everything else is arithmetic on the grid
+file (cached) and a GP of tens of points. Grids over ``MAX_POINTS`` candidates are subsampled (seeded by the
+study's seed, so the same study answers the same).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from dogbo_sim.spaces import get_space
+from sqlalchemy.orm import Session
+
+from dogbo.core.errors import conflict, invalid
+from dogbo.proposers import diagnostics as diag
+from dogbo.proposers.bo_proposer import BOProposer
+from dogbo.proposers.registry import get_proposer
+from dogbo.studies import diagnostics_schemas as out
+from dogbo.studies.models import Study
+from dogbo.trials import service as trials
+
+MIN_OBSERVATIONS = 2
+MAX_POINTS = 100_000  # the proposer scores this many in well under a second; beyond, a seeded subset
+DEFAULT_MAP_BINS = 12
+QUALITY_FEATURES = ("speed error", "transport per step")
+
+
+def feature_names(kernel: str, parameters: list[str]) -> list[str]:
+    """What each of the kernel's length scales measures (``features.build``'s columns)."""
+    return {"se": parameters, "dog": ["phi"], "dog_adjusted": ["phi", "g* (predicted phi mismatch)"],
+            "dog_ard": ["M1", "M2", "M3", "M4"], "dog_cost": ["phi", *QUALITY_FEATURES, *parameters]}[kernel]
+
+
+def parameter_lengthscales(kernel: str, lengthscale: tuple[float, ...], dim: int) -> list[float | None]:
+    """The length scale over each parameter where the kernel has one (se; dog_cost after its three leading
+    simulated features); None for the DoG kernels, which see phi and not the parameters."""
+    if kernel == "se":
+        return list(lengthscale)
+    if kernel == "dog_cost":
+        return list(lengthscale[3:3 + dim])
+    return [None] * dim
+
+
+def _parameter(names: list[str], value: str | None, default: int, what: str) -> int:
+    if value is None:
+        return default
+    if value in names:
+        return names.index(value)
+    raise invalid(f"{what} {value!r} is not a parameter of this study; use one of {', '.join(names)}")
+
+
+def study_model(session: Session, study: Study, x: str | None = None, y: str | None = None,
+                map_bins: int = DEFAULT_MAP_BINS) -> out.StudyModel:
+    names = get_space(study.space).names
+    if x is not None and x == y:
+        raise invalid(f"the map needs two different parameters; both are {x!r}")
+    if study.kernel == "random":
+        raise conflict(f"study {study.id} proposes at random (kernel random): it has no model to show", status="random")
+    scored = trials.scored_trials(session, study)
+    if len(scored) < MIN_OBSERVATIONS:
+        raise conflict(f"the model needs {MIN_OBSERVATIONS} scored trials; study {study.id} has {len(scored)}",
+                       status="no model yet", observations=len(scored))
+    grid_row, table = trials.grid_table(session, study)  # 409 while the grid builds, or without one
+    rows = trials.candidates(session, study, table)
+    if not len(rows):  # the safe box is used up: show the model over all of it
+        rows = np.flatnonzero(np.all((table.points >= table.lower) & (table.points <= table.upper), axis=1))
+    candidates = len(rows)
+    if candidates > MAX_POINTS:
+        rows = np.sort(np.random.default_rng(study.seed).choice(rows, MAX_POINTS, replace=False))
+
+    proposer = get_proposer(study.kernel, study.acquisition, study.hyper_policy, study.hyper_threshold,
+                            study.initial_random)
+    if not isinstance(proposer, BOProposer):
+        raise conflict(f"kernel {study.kernel!r} has no model to show", status=study.kernel)
+    observations = trials.observations(session, study, grid_row)
+    grid, observations = table.with_observed_rows(observations)
+    model = proposer.fit_model(grid, observations)
+    pred = diag.predict(model, rows)
+    points = table.points[rows]
+    lower, upper = table.lower, table.upper
+    bins = diag.bins_for(len(rows))
+
+    shares = diag.first_order(pred.mean, points, lower, upper, bins)
+    scales = parameter_lengthscales(study.kernel, model.hypers.lengthscale, len(names))
+    importance = sorted((out.ParameterImportance(parameter=n, index=k, first_order=float(shares[k]),
+                                                 lengthscale=scales[k]) for k, n in enumerate(names)),
+                        key=lambda p: (-p.first_order, p.index))
+    slices = []
+    for k, n in enumerate(names):
+        cut = diag.slice_of(pred, points[:, k], lower[k], upper[k], bins, model.log_cost)
+        slices.append(out.ParameterSlice(parameter=n, index=k, **vars(cut)))
+    xi = _parameter(names, x, importance[0].index, "x")
+    yi = _parameter(names, y, next(p.index for p in importance if p.index != xi), "y")
+    if xi == yi:
+        raise invalid(f"the map needs two different parameters; both are {names[xi]!r}")
+    grid_map = diag.map_2d(pred, points[:, xi], points[:, yi], (lower[xi], upper[xi]), (lower[yi], upper[yi]), map_bins,
+                           model.log_cost)
+
+    loo_mean, loo_std = diag.leave_one_out(model)
+    to_cost = lambda v: diag.to_cost(v, model.log_cost)  # noqa: E731
+    checks = [out.TrialCheck(trial_id=t.id, number=t.number, status=t.status, params=list(t.params), cost=float(t.cost),
+                         fell=bool(t.fell), loo_mean=float(to_cost(m)), loo_lower=float(to_cost(m - s)),
+                         loo_upper=float(to_cost(m + s)))
+              for t, m, s in zip(scored, loo_mean, loo_std, strict=True)]
+    predicted = np.array([c.loo_mean for c in checks])
+    observed = np.array([c.cost for c in checks])
+    return out.StudyModel(
+        study_id=study.id, kernel=study.kernel, scale="log(1 + cost)" if model.log_cost else "cost",
+        observations=len(observations), fitted=model.fitted and model.fit_error is None, fit_error=model.fit_error,
+        hypers=model.hypers.as_dict(), feature_names=feature_names(study.kernel, names), parameters=names,
+        points=out.PointsUsed(candidates=candidates, used=len(rows), subsampled=len(rows) < candidates),
+        importance=importance, interactions=max(0.0, 1.0 - float(shares.sum())), slices=slices,
+        contour=out.ModelMap(x=names[xi], y=names[yi], x_index=xi, y_index=yi, **vars(grid_map)),
+        trials=checks, loo=out.LooSummary(rmse=float(np.sqrt(np.mean((observed - predicted) ** 2))),
+                                      spearman=diag.spearman(predicted, observed)))
