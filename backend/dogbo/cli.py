@@ -290,7 +290,8 @@ def tls_certs(
 def token(
     role: Annotated[str | None, typer.Option(help="operator, runner or viewer (to create one)")] = None,
     name: Annotated[str, typer.Option(help="who holds it")] = "script",
-    data_dir: Annotated[str | None, typer.Option()] = None,
+    data_dir: Annotated[str | None, typer.Option(
+        help="the service's data directory (default: ./data, or DOGBO_DATA_DIR)", show_default=False)] = None,
     login: Annotated[bool, typer.Option(help="a one-time browser sign-in link token instead")] = False,
     list_: Annotated[bool, typer.Option("--list", help="list every token and session (never their secrets)")] = False,
     revoke: Annotated[int | None, typer.Option(help="revoke the token or session with this id")] = None,
@@ -318,7 +319,8 @@ def login_url(
     role: Annotated[str, typer.Option(help="operator, runner or viewer")] = "operator",
     url: Annotated[str, typer.Option(help="the server's address as the browser will reach it")] = "http://127.0.0.1:8000",
     name: Annotated[str, typer.Option(help="who signs in with it")] = "browser",
-    data_dir: Annotated[str | None, typer.Option()] = None,
+    data_dir: Annotated[str | None, typer.Option(
+        help="the service's data directory (default: ./data, or DOGBO_DATA_DIR)", show_default=False)] = None,
 ) -> None:
     """Print a one-time browser sign-in link (run it where the server's data directory is)."""
     from dogbo.auth.security import LOGIN_TTL

@@ -9,6 +9,7 @@ from contextlib import contextmanager
 
 from fastapi import FastAPI
 from sqlalchemy import select
+from sqlalchemy.exc import DatabaseError
 from sqlalchemy.orm import Session
 
 from dogbo.auth.security import is_live, issue_token, list_tokens, revoke
@@ -23,17 +24,28 @@ DEMO_STUDY = "demo: 5-D on the stand-in robot"
 
 @contextmanager
 def _offline_session(settings: Settings, write: bool = True) -> Iterator[Session]:
-    """A unit of work on the data directory's database without a running server (the CLI's token commands)."""
-    if not settings.data_dir.is_dir():
-        raise ServiceError(404, f"there is no data directory {settings.data_dir.resolve()} (the database of "
-                                "'dogbo serve'); run the command where the service runs, or pass --data-dir")
-    upgrade(settings.database_url)
-    db = Database(settings.database_url)
+    """A unit of work on the database of an existing data directory without a running server (the CLI's token
+    commands). A missing database is refused, not created: a token in a database no server reads opens nothing."""
+    where = settings.data_dir.resolve()
+    choose = ("run the command where 'dogbo serve' runs (its ./data), or choose the data directory with --data-dir "
+              "or DOGBO_DATA_DIR")
+    if not where.is_dir():
+        raise ServiceError(404, f"there is no data directory {where} (the database of 'dogbo serve'); {choose}")
+    if not settings.database_path.is_file():
+        raise ServiceError(404, f"there is no DoG-BO database in {where} ('dogbo serve' creates "
+                                f"{settings.database_path.name} there when it first starts); {choose}")
+    db = None
     try:
+        upgrade(settings.database_url)
+        db = Database(settings.database_url)
         with db.session(write=write) as s:
             yield s
+    except DatabaseError as exc:  # unreadable, not SQLite, read-only, ...
+        raise ServiceError(500, f"cannot use the database {where / settings.database_path.name} "
+                                f"({exc.orig}); {choose}") from None
     finally:
-        db.dispose()
+        if db is not None:
+            db.dispose()
 
 
 def issue(settings: Settings, name: str, role: str, kind: str = "api") -> str:

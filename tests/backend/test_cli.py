@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from dogbo.cli import app
+from dogbo.core.db import upgrade
 from typer.testing import CliRunner
 
 runner = CliRunner()
@@ -56,6 +57,10 @@ def test_token_create_list_and_revoke(tmp_path):
     nowhere = runner.invoke(app, ["token", "--list", "--data-dir", data])
     assert nowhere.exit_code == 2 and "there is no data directory" in nowhere.output and "--data-dir" in nowhere.output
     (tmp_path / "data").mkdir()
+    empty = runner.invoke(app, ["token", "--role", "runner", "--data-dir", data])
+    assert empty.exit_code == 2 and f"there is no DoG-BO database in {tmp_path / 'data'}" in empty.output
+    assert not (tmp_path / "data" / "dogbo.sqlite").exists()  # refused, not created
+    upgrade(f"sqlite:///{tmp_path / 'data' / 'dogbo.sqlite'}")  # what 'dogbo serve' does on its first start
     created = runner.invoke(app, ["token", "--role", "runner", "--name", "robot-1", "--data-dir", data])
     assert created.exit_code == 0, created.output
     listed = runner.invoke(app, ["token", "--list", "--data-dir", data])
@@ -114,3 +119,43 @@ def test_login_url_prints_a_link_that_signs_in_once_and_then_explains_itself(ser
     assert "dogbo login-url" in again.text and "<script" not in again.text
     scripted = httpx.get(link)
     assert scripted.status_code == 401 and "dogbo login-url" in scripted.json()["error"]
+
+
+def test_token_commands_outside_the_repository_say_where_they_looked(tmp_path, server):
+    """Run from a folder without ./data: no traceback, the resolved folder named, and how to choose one; with
+    DOGBO_DATA_DIR the token is made in the server's database and opens its API."""
+    import os
+    import subprocess
+    import sys
+
+    import httpx
+
+    elsewhere = tmp_path / "lab"
+    elsewhere.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "DOGBO_DATA_DIR"}
+    for command in (["token", "--role", "runner"], ["token", "--list"], ["login-url"]):
+        out = subprocess.run([sys.executable, "-m", "dogbo.cli", *command], cwd=elsewhere, env=env,
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2, (command, out.stderr)
+        assert "Traceback" not in out.stderr and out.stdout == ""
+        error = out.stderr.strip().splitlines()[-1]
+        assert error == (f"error: there is no data directory {elsewhere.resolve() / 'data'} (the database of "
+                         "'dogbo serve'); run the command where 'dogbo serve' runs (its ./data), or choose the data "
+                         "directory with --data-dir or DOGBO_DATA_DIR"), (command, error)
+
+    made = subprocess.run([sys.executable, "-m", "dogbo.cli", "token", "--role", "viewer", "--name", "elsewhere"],
+                          cwd=elsewhere, env={**env, "DOGBO_DATA_DIR": str(server.data_dir)}, capture_output=True,
+                          text=True, timeout=60)
+    assert made.returncode == 0, made.stderr
+    token = made.stdout.strip().splitlines()[-1]
+    assert httpx.get(f"{server.url}/api/v1/studies", headers={"Authorization": f"Bearer {token}"}).status_code == 200
+    assert not (elsewhere / "data").exists()
+
+
+def test_token_on_a_file_that_is_not_a_database_says_so(tmp_path):
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "dogbo.sqlite").write_text("not a database")
+    result = runner.invoke(app, ["token", "--role", "runner", "--data-dir", str(tmp_path / "data")])
+    assert result.exit_code == 2
+    assert (f"error: cannot use the database {tmp_path / 'data' / 'dogbo.sqlite'} (file is not a database); run the "
+            "command where 'dogbo serve' runs") in result.output
