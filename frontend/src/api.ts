@@ -106,6 +106,8 @@ export interface GridPoints {
 
 export interface SpaceInfo {
   names: string[];
+  units: string[]; // "" for a pure number
+  descriptions: string[];
   lower: number[];
   upper: number[];
   defaults: number[];
@@ -167,8 +169,12 @@ function safeJson(text: string): unknown {
 }
 
 export const api = {
-  me: () => request<{ name: string; role: string }>("GET", "/me"),
-  studies: () => request<Study[]>("GET", "/studies"),
+  me: () => request<{ name: string; role: string; permissions: string[] }>("GET", "/me"),
+  logout: () => request<null>("POST", "/logout"),
+  studies: (includeArchived = false) => request<Study[]>("GET", `/studies${includeArchived ? "?include_archived=true" : ""}`),
+  copyStudy: (id: number, name: string) => request<Study>("POST", `/studies/${id}/copy`, { name }),
+  addManualTrial: (id: number, params: number[], notes: string) =>
+    request<Trial>("POST", `/studies/${id}/trials`, { params, notes }),
   study: (id: number) => request<Study>("GET", `/studies/${id}`),
   createStudy: (spec: unknown) => request<Study>("POST", "/studies", spec),
   setStudyStatus: (id: number, status: string, version: number) =>

@@ -1,10 +1,12 @@
 // The single-page app: a hash router over the sign-in, studies and study pages.
 
 import "./style.css";
-import { ApiError, api } from "./api";
+import { setPermissions } from "./access";
+import { ApiError, api, setToken } from "./api";
 import { renderSignIn } from "./pages/signin";
 import { renderStudies } from "./pages/studies";
 import { renderStudy } from "./study/page";
+import { act } from "./ui";
 
 let teardown: (() => void) | null = null;
 let generation = 0;
@@ -20,8 +22,13 @@ async function route(): Promise<void> {
   try {
     const me = await api.me();
     document.getElementById("whoami")!.textContent = `${me.name} (${me.role})`;
+    setPermissions(me.permissions);
+    signOutButton().hidden = false;
   } catch (err) {
     if (err instanceof ApiError && err.status === 401) {
+      setPermissions([]);
+      document.getElementById("whoami")!.textContent = "";
+      signOutButton().hidden = true;
       if (mine === generation) renderSignIn(view, () => void route());
       return;
     }
@@ -35,6 +42,22 @@ async function route(): Promise<void> {
     if (mine === generation) teardown = stop;
     else stop();
   } else await renderStudies(view);
+}
+
+/** Sign out of a shared tablet: the server ends this browser's session (its cookie no longer works). */
+function signOutButton(): HTMLButtonElement {
+  let button = document.getElementById("sign-out") as HTMLButtonElement | null;
+  if (button) return button;
+  button = document.createElement("button");
+  Object.assign(button, { type: "button", id: "sign-out", className: "secondary", textContent: "Sign out", hidden: true });
+  button.addEventListener("click", () => void act(button, async () => {
+    await api.logout();
+    setToken(null);
+    location.hash = "#/";
+    await route();
+  }));
+  document.querySelector(".topbar")!.append(button);
+  return button;
 }
 
 window.addEventListener("hashchange", () => void route());

@@ -1,6 +1,9 @@
-"""What a caller may do (GET /me), copying a study, and archiving one: against a real server."""
+"""What a caller may do (GET /me), copying a study, archiving one, and phi in the exports: against a real server."""
 
 from __future__ import annotations
+
+import csv
+import io
 
 import httpx
 import pytest
@@ -103,3 +106,21 @@ def test_an_archived_study_leaves_the_list_and_proposes_nothing_until_restored(s
     r = httpx.post(f"{server.url}/api/v1/studies/{study.id}/status", json={"status": "deleted", "version": 1},
                    headers={"Authorization": f"Bearer {server.token}"})
     assert r.status_code == 422 and "archived" in r.text
+
+
+def test_the_csv_and_json_exports_give_phi_alike(server, ready_study):
+    """One convention: the raw phi, each column on its named window (phi_sim: the grid's; preview_phi: the trial's)."""
+    with server.client() as api:
+        study = _study(api, ready_study, "export: phi", baselines=["default"])
+        (trial,) = api.trials(study.id).items
+        trial = api.wait_for_preview(trial.id)
+    headers = {"Authorization": f"Bearer {server.token}"}
+    rows = list(csv.DictReader(io.StringIO(httpx.get(
+        f"{server.url}/api/v1/studies/{study.id}/export?format=csv", headers=headers).text)))
+    (record,) = httpx.get(f"{server.url}/api/v1/studies/{study.id}/export?format=json", headers=headers).json()
+    assert trial.preview_status == "done" and record["preview"]["phi"] == trial.preview["phi"]
+    assert float(rows[0]["preview_phi"]) == record["preview"]["phi"]
+    assert float(rows[0]["phi_sim"]) == record["proposal"]["phi_sim"] == trial.grid_row["phi"]
+    # the grid's window (4 s trial, 2 s grid): not the same run, so not the same score
+    assert record["proposal"]["phi_sim"] != record["preview"]["phi"]
+    assert rows[0]["phi_hw"] == rows[0]["phi_hw_comparable"] == ""  # not run on the robot yet

@@ -1,4 +1,11 @@
-"""A study's trials as CSV (one row per trial, one column per parameter) or JSON (the full records)."""
+"""A study's trials as CSV (one row per trial, one column per parameter) or JSON (the full records).
+
+phi, here as on the study page and in the JSON, is always the raw Determinants-of-Gait score (never scaled to
+[0, 1] or by a run length; ``dogbo_sim.dog``), and each value is scored over a named window: ``phi_sim`` (the
+grid's simulation of the point, its first grid-seconds) and ``phi_hw_comparable`` (the robot's log cut to the
+same window) compare with each other; ``preview_phi`` (the preview simulation) and ``phi_hw`` (the robot's log)
+cover the whole trial. Parameters are in the space's units (``GET /spaces``: ``units``).
+"""
 
 from __future__ import annotations
 
@@ -15,9 +22,8 @@ from dogbo.trials.models import Trial
 from dogbo.trials.schemas import TrialOut
 
 CSV_FIELDS = ("number", "status", "origin", "grid_index", "cost", "fell", "x_fall", "phi_sim", "phi_hw",
-              "phi_hw_comparable", "predicted_cost", "predicted_std", "result_source", "approved_by", "operator",
-              "reason",
-              "created_at", "completed_at", "notes")
+              "phi_hw_comparable", "preview_phi", "predicted_cost", "predicted_std", "result_source", "approved_by",
+              "operator", "reason", "created_at", "completed_at", "notes")
 
 
 def _trials(session: Session, study: Study) -> list[Trial]:
@@ -36,7 +42,8 @@ def as_csv(session: Session, study: Study) -> str:
     for t in _trials(session, study):
         row = TrialOut.model_validate(t)
         values = {"phi_sim": t.proposal.get("phi_sim"), "predicted_cost": t.proposal.get("mean"),
-                  "predicted_std": t.proposal.get("std"), "phi_hw_comparable": t.phi_hw_window}
+                  "predicted_std": t.proposal.get("std"), "phi_hw_comparable": t.phi_hw_window,
+                  "preview_phi": (t.preview or {}).get("phi")}
         cells = [values[f] if f in values else getattr(row, f) for f in CSV_FIELDS]
         writer.writerow([*cells[:4], *t.params, *cells[4:]])
     return out.getvalue()

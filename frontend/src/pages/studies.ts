@@ -1,11 +1,22 @@
 // The studies list and the create-study form.
 
+import { may } from "../access";
 import { type SpaceInfo, type Study, api } from "../api";
 import { act, errorText, fmt, h } from "../ui";
 
 export async function renderStudies(root: HTMLElement): Promise<void> {
-  const [studies, meta, grids] = await Promise.all([api.studies(), api.meta(), api.grids()]);
-  root.append(h("h1", {}, "Studies"), h("section", { class: "card" }, studiesTable(studies)), createForm(meta, grids));
+  const showArchived = sessionStorage.getItem("dogbo.showArchived") === "1";
+  const [studies, meta, grids] = await Promise.all([api.studies(showArchived), api.meta(), api.grids()]);
+  const toggle = h("input", { type: "checkbox", id: "show-archived", checked: showArchived });
+  toggle.addEventListener("change", () => {
+    sessionStorage.setItem("dogbo.showArchived", toggle.checked ? "1" : "0");
+    root.replaceChildren();
+    void renderStudies(root);
+  });
+  root.append(h("div", { class: "row spread" }, h("h1", {}, "Studies"),
+    h("label", { for: toggle.id }, toggle, " show archived")), h("section", { class: "card" }, studiesTable(studies)),
+    // Creating a study is an operator's: others see the list only.
+    may("operate") ? createForm(meta, grids) : h("p", { class: "muted", id: "read-only" }, "Studies are created by an operator."));
 }
 
 function studiesTable(studies: Study[]): HTMLElement {
@@ -69,7 +80,7 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
     box.replaceChildren(
       h("span", { class: "muted" }, "parameter"), h("span", { class: "muted" }, "safe lower"), h("span", { class: "muted" }, "safe upper"),
       ...sp.names.flatMap((n, i) => [
-        h("span", {}, n),
+        h("span", { title: sp.descriptions[i] }, sp.units[i] ? `${n} (${sp.units[i]})` : n),
         h("input", { name: `lo_${i}`, type: "number", step: "any", value: String(sp.lower[i]), "aria-label": `${n} safe lower` }),
         h("input", { name: `hi_${i}`, type: "number", step: "any", value: String(sp.upper[i]), "aria-label": `${n} safe upper` }),
       ]),

@@ -2,13 +2,17 @@
 // lifecycle's actions for its state, the score form, and the notes editor.
 
 import * as echarts from "echarts/core";
+import { may } from "../access";
 import { type Study, type Trial, api } from "../api";
+import { PHI_HELP, costHelp, fmtParam, gridWindowHelp, predictionHelp } from "../numbers";
 import { act, ask, fmt, h, toast } from "../ui";
 
 export interface CardContext {
   study: Study;
   spaceLower: number[];
   spaceUpper: number[];
+  units: string[]; // each parameter's unit, "" for a pure number
+  gridSeconds: number | null; // the grid window: seconds simulated per grid point
   allFell: number; // completed trials so far, if all of them fell (0 otherwise)
   onChanged: () => void;
   openViewer: (trial: Trial, source: "preview" | "robot") => void;
@@ -17,7 +21,8 @@ export interface CardContext {
 export function trialCard(trial: Trial | null, ctx: CardContext): HTMLElement {
   if (!trial) {
     return h("section", { class: "card", id: "trial-card" }, h("h2", {}, "Next proposal"),
-      h("p", { class: "muted" }, "Nothing proposed. Press Propose (the grid must be complete)."));
+      h("p", { class: "muted" }, may("operate") ? "Nothing proposed. Press Propose (the grid must be complete)."
+        : "Nothing proposed yet."));
   }
   const p = trial.proposal;
   const pv = trial.preview;
@@ -29,22 +34,46 @@ export function trialCard(trial: Trial | null, ctx: CardContext): HTMLElement {
       h("span", { class: `badge ${trial.status}`, id: "trial-status" }, trial.status)),
     h("p", { class: "muted" }, `${trial.origin}${p.kernel ? ` · kernel ${p.kernel}` : ""}${trial.grid_index !== null ? ` · grid row ${trial.grid_index}` : ""}`),
     paramBars(trial, ctx),
-    h("dl", { class: "facts" },
-      h("dt", {}, "predicted cost"), h("dd", { id: "predicted" }, p.mean !== undefined ? `${fmt(p.mean)} ± ${fmt(p.std)}` : "– (random or manual)"),
-      h("dt", {}, "phi (simulated)"), h("dd", {}, fmt(p.phi_sim ?? pv?.phi)),
-      h("dt", {}, "preview"), h("dd", { id: "preview-outcome" }, previewText(trial)),
-      ...(trial.cost !== null ? [h("dt", {}, "result"), h("dd", { id: "result" }, resultText(trial))] : []),
-      ...(trial.phi_hw !== null ? [h("dt", {}, "phi (robot, grid window)"), h("dd", {}, fmt(trial.phi_hw_comparable))] : []),
-      ...(trial.reason ? [h("dt", {}, "reason"), h("dd", {}, trial.reason)] : []),
-    ),
+    facts(trial, ctx),
   );
   const warnings = warningsFor(trial, ctx);
   if (warnings.length) card.append(h("ul", { class: "warnings", id: "warnings" }, ...warnings.map((w) => h("li", {}, w))));
   if (pv?.step_speeds?.length) card.append(speedChart(pv.step_speeds, pv.target_speeds ?? [], trial.step_speeds ?? []));
   card.append(actions(trial, ctx));
-  if (trial.status === "running") card.append(scoreForm(trial, ctx));
-  card.append(notesEditor(trial, ctx));
+  if (trial.status === "running" && may("run")) card.append(scoreForm(trial, ctx, false));
+  if (trial.status === "completed" && may("run")) {
+    card.append(h("details", { id: "correct" }, h("summary", {}, "Correct the result…"), scoreForm(trial, ctx, true)));
+  }
+  card.append(may("operate") ? notesEditor(trial, ctx) : notesText(trial));
   return card;
+}
+
+/** The trial's numbers, each with what it means (a tooltip on its name, and a line where it puzzles). phi is
+ * always the raw score (as in the CSV and JSON) and each names its window: the grid's or the whole trial. */
+function facts(trial: Trial, ctx: CardContext): HTMLElement {
+  const p = trial.proposal;
+  const pv = trial.preview;
+  const gridWin = ctx.gridSeconds === null ? "grid window" : `first ${ctx.gridSeconds} s`;
+  const fact = (name: string, help: string, value: HTMLElement) => [h("dt", { title: help }, name), value];
+  const predictionText = predictionHelp(ctx.study.cost_kind, p.model !== undefined);
+  const predicted = p.mean !== undefined
+    ? h("dd", { id: "predicted", title: predictionText }, `${fmt(p.mean)} ± ${fmt(p.std)}`,
+      h("p", { class: "explain", id: "predicted-explain" }, `the model's mean ± 1 sd of the ${ctx.study.cost_kind} cost; lower is better`))
+    : h("dd", { id: "predicted" }, "– (no model prediction: a baseline, manual, random or first trial)");
+  return h("dl", { class: "facts" },
+    ...fact("predicted cost", predictionText, predicted),
+    ...fact(`phi_sim (grid, ${gridWin})`, `${PHI_HELP} ${gridWindowHelp(ctx.gridSeconds)}`,
+      h("dd", { id: "phi-sim" }, fmt(p.phi_sim),
+        h("p", { class: "explain" }, "Determinants-of-Gait score: 0 (falls at once) up to about 3 + speed per step; higher walks better"))),
+    ...fact("preview", `The preview: this controller simulated for the whole trial (${ctx.study.seconds} s) on the nominal model. ${costHelp(ctx.study.cost_kind)}`,
+      h("dd", { id: "preview-outcome" }, previewText(trial))),
+    ...(pv?.phi !== undefined ? fact(`phi, preview (whole ${ctx.study.seconds} s)`, PHI_HELP, h("dd", { id: "phi-preview" }, fmt(pv.phi))) : []),
+    ...(trial.cost !== null ? fact("result", costHelp(ctx.study.cost_kind), h("dd", { id: "result" }, resultText(trial))) : []),
+    ...(trial.phi_hw !== null ? [
+      ...fact(`phi_hw_comparable (robot, ${gridWin})`, `${PHI_HELP} ${gridWindowHelp(ctx.gridSeconds)}`, h("dd", { id: "phi-hw-comparable" }, fmt(trial.phi_hw_comparable))),
+      ...fact("phi_hw (robot, whole trial)", PHI_HELP, h("dd", { id: "phi-hw" }, fmt(trial.phi_hw)))] : []),
+    ...(trial.reason ? [h("dt", {}, "reason"), h("dd", {}, trial.reason)] : []),
+  );
 }
 
 function previewText(t: Trial): string {
@@ -67,11 +96,15 @@ function paramBars(trial: Trial, ctx: CardContext): HTMLElement {
     const pct = (v: number) => `${(100 * (v - lo)) / (hi - lo || 1)}%`;
     const v = trial.params[i];
     const safe = h("div", { class: "safe", style: `left:${pct(ctx.study.safe_lower[i])};width:calc(${pct(ctx.study.safe_upper[i])} - ${pct(ctx.study.safe_lower[i])})` });
-    const mark = h("div", { class: "mark", style: `left:${pct(v)}`, title: String(v) });
+    const unit = ctx.units[i] ?? "";
+    const shown = fmtParam(v, lo, hi);
+    const mark = h("div", { class: "mark", style: `left:${pct(v)}`, title: `${v}${unit ? ` ${unit}` : ""} (exact)` });
+    const range = `${fmtParam(lo, lo, hi)} to ${fmtParam(hi, lo, hi, unit)}`;
     return h("div", { class: "param" },
-      h("span", { class: "pname" }, name),
-      h("div", { class: "bar", role: "img", "aria-label": `${name} = ${v} in [${lo}, ${hi}]` }, safe, mark),
-      h("span", { class: "num" }, fmt(v, 3)));
+      h("span", { class: "pname", title: unit ? `${name} in ${unit}` : name }, name),
+      h("div", { class: "bar", role: "img", "aria-label": `${name} = ${shown}${unit ? ` ${unit}` : ""} in ${range}` }, safe, mark),
+      h("span", { class: "num", title: `${v} (exact); bounds ${range}, safe box shaded` }, shown,
+        unit ? h("span", { class: "unit" }, ` ${unit}`) : ""));
   });
   return h("div", { class: "params" }, ...rows);
 }
@@ -83,7 +116,8 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
   ctx.study.parameter_names.forEach((n, i) => {
     const lo = ctx.study.safe_lower[i], hi = ctx.study.safe_upper[i];
     const margin = 0.02 * (hi - lo);
-    if (t.params[i] <= lo + margin || t.params[i] >= hi - margin) out.push(`${n} = ${fmt(t.params[i], 3)} is at the edge of the safe box.`);
+    const shown = fmtParam(t.params[i], ctx.spaceLower[i], ctx.spaceUpper[i], ctx.units[i]);
+    if (t.params[i] <= lo + margin || t.params[i] >= hi - margin) out.push(`${n} = ${shown} is at the edge of the safe box.`);
   });
   if (typeof t.proposal.std === "number" && t.proposal.std > 30) out.push(`The model is unsure here (± ${fmt(t.proposal.std)}).`);
   if (ctx.allFell >= 2 && t.status === "proposed") out.push(`All ${ctx.allFell} trials so far fell: hyperparameters stay at their defaults until something walks.`);
@@ -132,15 +166,17 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
     });
     row.append(b);
   };
-  if (t.status === "proposed") {
+  // Each action only for a caller allowed it (the server's permissions, GET /me): approve, reject and retry
+  // operate; start and abort run (the robot side).
+  if (t.status === "proposed" && may("operate")) {
     button("Approve", "approve", () => api.approve(t));
     button("Reject…", "reject", async () => {
       const v = await ask("Reject this proposal", [{ name: "reason", label: "Why (kept with the trial)", type: "textarea", required: true }]);
       if (v) await api.reject(t, v.reason);
     }, "secondary");
   }
-  if (t.status === "approved") button("Start", "start", () => api.start(t));
-  if (t.status === "approved" || t.status === "running") {
+  if (t.status === "approved" && may("run")) button("Start", "start", () => api.start(t));
+  if ((t.status === "approved" || t.status === "running") && may("run")) {
     button("Abort…", "abort", async () => {
       const v = await ask("Abort this trial", [
         { name: "reason", label: "Reason", type: "textarea", required: true },
@@ -150,7 +186,7 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
       if (v) await api.abort(t, v.reason, v.outcome, v.outcome === "fall" ? Number(v.x_fall) : null);
     }, "danger");
   }
-  if (t.status === "failed") button("Retry", "retry", () => api.retry(t));
+  if (t.status === "failed" && may("operate")) button("Retry", "retry", () => api.retry(t));
   if (t.preview_status === "done") {
     const b = h("button", { type: "button", id: "open-3d", class: "secondary" }, "3-D: preview");
     b.addEventListener("click", () => ctx.openViewer(t, "preview"));
@@ -164,15 +200,19 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
   return row;
 }
 
-function scoreForm(t: Trial, ctx: CardContext): HTMLElement {
-  const outcome = h("select", { name: "outcome", id: "score-outcome" }, h("option", { value: "walked" }, "walked"), h("option", { value: "fell" }, "fell"));
-  const xFall = h("input", { name: "x_fall", id: "score-x-fall", type: "number", step: "any", value: "0" });
-  const speeds = h("input", { name: "speeds", id: "score-speeds", placeholder: "0.41, 0.45, 0.52, …" });
+/** The score form of a running trial, or (``correcting``) a completed trial's result to correct, filled with
+ * the result it has: the new one replaces it, the old stays in the audit log. */
+function scoreForm(t: Trial, ctx: CardContext, correcting: boolean): HTMLElement {
+  const outcome = h("select", { name: "outcome", id: "score-outcome" }, h("option", { value: "walked" }, "walked"),
+    h("option", { value: "fell", selected: correcting && t.fell === true }, "fell"));
+  const xFall = h("input", { name: "x_fall", id: "score-x-fall", type: "number", step: "any", value: correcting && t.x_fall !== null ? String(t.x_fall) : "0" });
+  const speeds = h("input", { name: "speeds", id: "score-speeds", placeholder: "0.41, 0.45, 0.52, …",
+    value: correcting && t.step_speeds ? t.step_speeds.join(", ") : "" });
   const notes = h("input", { name: "notes", id: "score-notes" });
   const file = h("input", { type: "file", id: "score-log", accept: ".csv,text/csv" });
-  const submit = h("button", { type: "submit", id: "score-submit" }, "Save result");
+  const submit = h("button", { type: "submit", id: "score-submit" }, correcting ? "Save the correction" : "Save result");
   const form = h("form", { class: "stack score", id: "score-form" },
-    h("h3", {}, "Score the trial"),
+    h("h3", {}, correcting ? "Correct the result (the old one stays in the audit log)" : "Score the trial"),
     h("div", { class: "form-grid" },
       h("div", { class: "field" }, h("label", { for: outcome.id }, "Outcome"), outcome),
       h("div", { class: "field" }, h("label", { for: xFall.id }, "Distance before the fall (m)"), xFall),
@@ -188,10 +228,16 @@ function scoreForm(t: Trial, ctx: CardContext): HTMLElement {
       const list = speeds.value.split(/[,\s]+/).filter(Boolean).map(Number);
       if (list.some((v) => !Number.isFinite(v))) throw new Error("per-step speeds must be numbers separated by commas");
       return api.postResult(t, { fell, x_fall: fell ? Number(xFall.value) : null, step_speeds: list, notes: notes.value || null });
-    }, "Result saved");
+    }, correcting ? "Result corrected" : "Result saved");
     if (ok) ctx.onChanged();
   });
   return form;
+}
+
+/** The notes for a caller who may not edit them: shown, not editable. */
+function notesText(t: Trial): HTMLElement {
+  return h("div", { class: "stack notes" }, h("h3", {}, "Notes"),
+    h("p", { id: "notes-text", class: t.notes ? "" : "muted" }, t.notes || "no notes"));
 }
 
 function notesEditor(t: Trial, ctx: CardContext): HTMLElement {

@@ -5,11 +5,14 @@
 
 import * as echarts from "echarts/core";
 import { type Grid, type GridPoints, type PoolState, type Study, type Trial, type TrialPage, api, request } from "../api";
+import { may } from "../access";
+import { gridWindowHelp } from "../numbers";
 import { act, ask, errorText, fmt, h, toast } from "../ui";
 import { trialCard } from "./card";
+import { manualTrialDialog } from "./manual";
 import { Plots } from "./plots";
 import { newTableState, trialsTable } from "./table";
-import { openViewer } from "./viewer";
+import { ViewerPanel } from "./viewer";
 
 const POLL_MS = 1000;
 const BUILD_POLL_MS = 2000;
@@ -39,7 +42,8 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
   const jobsSlot = h("section", { class: "card", id: "jobs" });
   const stale = h("div", { id: "stale", class: "banner", hidden: true });
   const plots = new Plots();
-  root.append(header, progress, stale, h("div", { class: "columns" }, h("div", {}, cardSlot, jobsSlot), h("div", {}, tableSlot)), plots.element);
+  const viewer = new ViewerPanel();
+  root.append(header, progress, stale, h("div", { class: "columns" }, h("div", {}, cardSlot, viewer.element, jobsSlot), h("div", {}, tableSlot)), plots.element);
 
   const tableState = newTableState();
   let selected: number | null = null;
@@ -102,8 +106,8 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
         disposeCharts(oldCard);
         const done = trials.filter((t) => t.status === "completed");
         const card = trialCard(current, {
-          study, spaceLower: space.lower, spaceUpper: space.upper, allFell: done.length && done.every((t) => t.fell) ? done.length : 0,
-          onChanged: () => { forceCard = true; void tick(true); }, openViewer: (t: Trial, source) => openViewer(t, source),
+          study, spaceLower: space.lower, spaceUpper: space.upper, units: space.units, gridSeconds: grid?.seconds ?? null, allFell: done.length && done.every((t) => t.fell) ? done.length : 0,
+          onChanged: () => { forceCard = true; void tick(true); }, openViewer: (t: Trial, source) => void viewer.open(t, source),
         });
         card.addEventListener("input", () => (card.dataset.dirty = "1"));
         cardSlot.replaceChildren(card);
@@ -124,10 +128,40 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     propose.addEventListener("click", async () => {
       if (await act(propose, () => api.propose(id, Number(count.value)), "Proposed")) void tick(true);
     });
-    const statusButtons = ["active", "paused", "done"].filter((s) => s !== study.status).map((s) => {
-      const b = h("button", { type: "button", class: "secondary", id: `status-${s}` }, { active: "Resume", paused: "Pause", done: "Mark done" }[s]!);
-      b.addEventListener("click", async () => { if (await act(b, () => api.setStudyStatus(id, s, study.version))) void tick(true); });
+    const statusButtons = ["active", "paused", "done", "archived"].filter((s) => s !== study.status).map((s) => {
+      const b = h("button", { type: "button", class: "secondary", id: `status-${s}` },
+        { active: study.status === "archived" ? "Restore" : "Resume", paused: "Pause", done: "Mark done", archived: "Archive…" }[s]!);
+      b.addEventListener("click", async () => {
+        // Archiving hides the study from the list and stops its proposals (Restore undoes it): ask first.
+        if (s === "archived" && !await ask(`Archive "${study.name}"? It leaves the studies list (shown again with "show archived") and proposes nothing until restored.`, [])) return;
+        if (await act(b, () => api.setStudyStatus(id, s, study.version))) void tick(true);
+      });
       return b;
+    });
+    const copy = h("button", { type: "button", class: "secondary", id: "copy-study" }, "Copy…");
+    copy.addEventListener("click", async () => {
+      let name = `${study.name} (copy)`;
+      for (;;) { // a refused name (taken, empty) is asked again, as typed
+        const v = await ask("A new study with these settings (the same grid and known controllers; no trials)",
+          [{ name: "name", label: "Name of the copy", value: name, required: true }]);
+        if (!v) return;
+        name = v.name;
+        try {
+          const made = await api.copyStudy(id, name);
+          toast(`Copied to study ${made.id}`);
+          location.hash = `#/studies/${made.id}`;
+          return;
+        } catch (err) {
+          toast(errorText(err), "error");
+        }
+      }
+    });
+    const manual = h("button", { type: "button", class: "secondary", id: "manual-trial" }, "Manual trial…");
+    manual.addEventListener("click", async () => {
+      const space = meta.spaces[study.space];
+      const start = space.defaults.map((v, i) => Math.min(study.safe_upper[i], Math.max(study.safe_lower[i], v)));
+      const made = await manualTrialDialog(study, space, start);
+      if (made) { toast(`Trial ${made.number} added`); selected = made.id; forceCard = true; void tick(true); }
     });
     const invite = h("button", { type: "button", class: "secondary", id: "invite" }, "Sign in another browser…");
     invite.addEventListener("click", () => act(invite, async () => {
@@ -140,10 +174,13 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     header.replaceChildren(
       h("div", { class: "row spread" },
         h("h1", {}, study.name, " ", h("span", { class: `badge ${study.status}`, id: "study-status" }, study.status)),
-        h("div", { class: "row" }, count, propose, ...statusButtons, invite)),
+        // Only what this caller may do (GET /me): a viewer sees the study, not the operator's controls.
+        may("operate") ? h("div", { class: "row" }, count, propose, manual, ...statusButtons, copy, invite) : h("span", { class: "muted", id: "read-only" },
+          may("run") ? "robot side: start, abort and score trials" : "read only")),
       h("p", { class: "muted" }, `${study.space} · kernel ${study.kernel} (${study.acquisition}, hyperparameters ${study.hyper_policy}) · profile ${study.profile}, ${study.seconds} s · ${study.cost_kind} cost · robot ${study.robot.kind}`),
       h("p", {}, h("strong", { id: "best-cost" }, `best cost ${fmt(study.best_cost)}`), ` · ${counts} · budget ${study.trial_budget} · `,
-        exportLink(id, "csv"), " · ", exportLink(id, "json"), grid ? ` · grid ${grid.id}: ${grid.size} points, ${grid.seconds} s each` : ""),
+        exportLink(id, "csv"), " · ", exportLink(id, "json"),
+        grid ? h("span", { id: "grid-window", title: gridWindowHelp(grid.seconds) }, ` · grid ${grid.id}: ${grid.size} points, ${grid.seconds} s simulated each (the grid window)`) : ""),
     );
   }
 
@@ -162,7 +199,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     progress.replaceChildren(h("div", { class: "card" },
       h("div", { class: "row spread" },
         h("label", { for: "grid-bar" }, `Grid ${grid.id} ${grid.status}: ${grid.progress.points_done} of ${grid.size} points simulated (${pct}%)`),
-        grid.status === "building" ? cancel : ""),
+        grid.status === "building" && may("operate") ? cancel : ""),
       h("progress", { id: "grid-bar", max: 100, value: pct }),
       ...(grid.pool && !grid.pool.ok ? [h("p", { class: "error", id: "grid-pool" }, `Simulation workers: ${grid.pool.message}`)] : []),
       ...(note ? [note] : []),
@@ -235,6 +272,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
     window.clearInterval(timer);
     window.clearInterval(buildTimer);
     plots.dispose();
+    viewer.close();
     disposeCharts(cardSlot);
   };
 }

@@ -1,6 +1,7 @@
 // The trials table: server-side paging, sorting and status filter, so thousands of trials stay fast.
 
 import { type Trial, api } from "../api";
+import { PHI_HELP } from "../numbers";
 import { fmt, h } from "../ui";
 
 const STATUSES = ["", "proposed", "approved", "running", "completed", "rejected", "aborted", "failed"];
@@ -60,7 +61,8 @@ export async function trialsTable(studyId: number, state: TableState, selected: 
     h("div", { class: "row spread" }, h("h2", {}, "Trials"), filter),
     h("table", { class: "table" },
       h("thead", {}, h("tr", {}, sortable("#", "number"), h("th", {}, "status"), h("th", {}, "origin"), sortable("cost", "cost"),
-        h("th", {}, "outcome"), h("th", {}, "phi sim"), h("th", {}, "phi robot"), h("th", {}, "notes"))),
+        h("th", {}, "outcome"), h("th", { title: `phi_sim: ${PHI_HELP} Over the grid window.` }, "phi sim"),
+        h("th", { title: `phi_hw_comparable: the robot's phi over the grid window (comparable with phi sim). ${PHI_HELP}` }, "phi robot"), h("th", {}, "notes"))),
       h("tbody", {}, ...rows)),
     h("div", { class: "row spread" }, h("span", { class: "muted", id: "trials-count" }, `${first}–${state.offset + page.items.length} of ${page.total}`),
       h("div", { class: "row" }, prev, next)));

@@ -1,0 +1,118 @@
+"""The UI follows the role the server reports (GET /me): a viewer sees the data and no operator action, a runner
+the robot side only; signing out of a shared tablet ends its session."""
+
+from __future__ import annotations
+
+import httpx
+from browser_helpers import screenshot, signed_in
+from playwright.sync_api import expect
+
+# Every operator control, by id: none may be in a viewer's page (absent, not disabled).
+OPERATOR_ONLY = ["#propose", "#propose-count", "#manual-trial", "#copy-study", "#invite", "#status-paused",
+                 "#status-done", "#status-archived", "#approve", "#reject", "#retry", "#save-notes", "#notes",
+                 "#grid-cancel", "#create-study"]
+RUNNER_ONLY = ["#start", "#abort", "#score-form", "#correct"]
+
+
+def scored_study(api, name: str):
+    """A study whose trial 1 (the defaults) is scored, and trial 2 proposed after it; trial 1 carries a note."""
+    study = api.create_study({"name": name, "space": "raibert5d", "profile": "0.4x10", "seconds": 3,
+                              "grid": {"space": "raibert5d", "size": 16, "seconds": 1.0},
+                              "baselines": ["default"], "neighbourhood": 0})
+    api.wait_for_grid(study.grid_id, timeout=300)
+    (first,) = api.trials(study.id).items
+    first = api.approve(first.id, first.version)
+    first = api.start(first.id, first.version)
+    api.post_result(first.id, first.version, fell=False, step_speeds=[0.38, 0.41, 0.43], notes="steady walk")
+    return study
+
+
+def absent(page, selectors: list[str]) -> None:
+    for selector in selectors:
+        expect(page.locator(selector)).to_have_count(0)
+
+
+def test_a_viewer_sees_the_data_and_no_operator_action(browser, ui_server):
+    with ui_server.client() as api:
+        study = scored_study(api, "roles: viewer")
+        building = api.create_study({"name": "roles: a build", "space": "raibert5d", "seconds": 2,
+                                     "grid": {"space": "raibert5d", "size": 20_000, "seconds": 1.0}})
+    ctx, page = signed_in(browser, ui_server, "watcher", role="viewer")
+    try:
+        page.goto(f"/#/studies/{study.id}")
+        expect(page.locator("#study-header h1")).to_contain_text("roles: viewer")
+        # The data is all there: the proposal with its parameters and prediction, the table, the best cost.
+        expect(page.locator("#trial-card h2")).to_have_text("Trial 2")
+        expect(page.locator("#trial-card .param")).to_have_count(5)
+        expect(page.locator("#predicted")).not_to_be_empty()
+        expect(page.locator("#trials tr[data-trial]")).to_have_count(2)
+        expect(page.locator("#best-cost")).not_to_have_text("best cost –")
+        expect(page.locator("#read-only")).to_have_text("read only")
+        absent(page, OPERATOR_ONLY + RUNNER_ONLY)
+        screenshot(page, "viewer_study_page")
+        # The scored trial: its result and note shown, nothing to correct or edit.
+        page.locator("#trials tr[data-trial]").filter(has_text="completed").click()
+        expect(page.locator("#trial-card h2")).to_have_text("Trial 1")
+        expect(page.locator("#result")).to_contain_text("walked 3 steps")
+        expect(page.locator("#notes-text")).to_have_text("steady walk")
+        absent(page, OPERATOR_ONLY + RUNNER_ONLY)
+        # A grid that builds: its progress, and no cancel.
+        page.goto(f"/#/studies/{building.id}")
+        expect(page.locator("#grid-progress")).to_contain_text(f"Grid {building.grid_id} building")
+        absent(page, OPERATOR_ONLY)
+        # The studies list without the form.
+        page.goto("/#/")
+        expect(page.locator("#studies")).to_contain_text("roles: viewer")
+        absent(page, ["#create-study"])
+        expect(page.locator("#sign-out")).to_be_visible()
+    finally:
+        ctx.close()
+        httpx.post(f"{ui_server.url}/api/v1/grids/{building.grid_id}/cancel",
+                   headers={"Authorization": f"Bearer {ui_server.token}"}).raise_for_status()
+
+
+def test_a_runner_sees_the_robot_side_only(browser, ui_server):
+    with ui_server.client() as api:
+        study = scored_study(api, "roles: runner")
+    ctx, page = signed_in(browser, ui_server, "robot tablet", role="runner")
+    try:
+        page.goto(f"/#/studies/{study.id}")
+        expect(page.locator("#trial-card h2")).to_have_text("Trial 2")
+        expect(page.locator("#trial-status")).to_have_text("proposed")
+        absent(page, [*OPERATOR_ONLY, "#start"])  # a proposal waits for an operator's approval
+        with ui_server.client() as api:
+            second = next(t for t in api.trials(study.id).items if t.number == 2)
+            api.approve(second.id, second.version)
+        expect(page.locator("#trial-status")).to_have_text("approved", timeout=5000)
+        expect(page.locator("#start")).to_be_visible()
+        expect(page.locator("#abort")).to_be_visible()
+        absent(page, OPERATOR_ONLY)
+        page.locator("#trials tr[data-trial]").filter(has_text="completed").click()
+        expect(page.locator("#trial-card h2")).to_have_text("Trial 1")
+        expect(page.locator("#correct")).to_have_count(1)  # a runner may correct a result it posted
+        absent(page, ["#save-notes", "#notes"])
+    finally:
+        ctx.close()
+
+
+def test_sign_out_returns_to_sign_in_and_the_old_cookie_is_dead(browser, ui_server):
+    ctx, page = signed_in(browser, ui_server, "shared tablet")
+    try:
+        page.goto("/#/")
+        expect(page.locator("#studies, #create-study").first).to_be_visible()
+        cookie = next(c["value"] for c in ctx.cookies() if c["name"] == "dogbo_session")
+        me = httpx.get(f"{ui_server.url}/api/v1/me", cookies={"dogbo_session": cookie})
+        assert me.status_code == 200 and me.json()["name"] == "shared tablet"
+        page.locator("#sign-out").click()
+        expect(page.get_by_role("heading", name="Sign in")).to_be_visible()
+        expect(page.locator("#whoami")).to_have_text("")
+        expect(page.locator("#sign-out")).to_be_hidden()
+        assert not [c for c in ctx.cookies() if c["name"] == "dogbo_session"]
+        screenshot(page, "signed_out")
+        # The session is ended on the server: the old cookie no longer works, and a reload stays signed out.
+        again = httpx.get(f"{ui_server.url}/api/v1/me", cookies={"dogbo_session": cookie})
+        assert again.status_code == 401
+        page.reload()
+        expect(page.get_by_role("heading", name="Sign in")).to_be_visible()
+    finally:
+        ctx.close()
