@@ -66,8 +66,11 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
 
     @api.get("/spaces", tags=["meta"])
     def spaces() -> dict:
-        """The controller spaces (names, bounds, hand-tuned defaults) and the named speed profiles."""
-        return {"spaces": {name: {"names": sp.names, "lower": list(sp.lower), "upper": list(sp.upper),
+        """The controller spaces (names, units, what each parameter does, bounds, hand-tuned defaults) and the
+        named speed profiles."""
+        return {"spaces": {name: {"names": sp.names, "units": sp.units,
+                                  "descriptions": [p.description for p in sp.parameters],
+                                  "lower": list(sp.lower), "upper": list(sp.upper),
                                   "defaults": sp.defaults, "controller": sp.controller,
                                   "suggested": {"profile": sp.suggested.profile, "seconds": sp.suggested.seconds,
                                                 "grid_seconds": sp.suggested.grid_seconds}}
