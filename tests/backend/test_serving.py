@@ -13,7 +13,7 @@ import pytest
 import viser
 from dogbo.core.tls import make_certificates
 from dogbo.serving import lan_address, serve_plan
-from dogbo.testing import free_port, start_server
+from dogbo.testing import free_port, in_thread, start_server
 from websockets.asyncio.client import connect
 
 
@@ -102,4 +102,4 @@ def test_https_serves_the_api_the_sign_in_and_the_3d_view(tls_server):
                            additional_headers={"Authorization": f"Bearer {tls_server.token}"}, open_timeout=30) as ws:
             return await asyncio.wait_for(ws.recv(), timeout=30)
 
-    assert len(asyncio.run(first_message())) > 0
+    assert len(in_thread(first_message())) > 0

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import viser
 import websockets
-from dogbo.testing import free_port
+from dogbo.testing import free_port, in_thread
 from dogbo.viewer.scene import ReplayScene
 from dogbo_sim.contract import JobSpec, evaluate
 from websockets.asyncio.client import connect
@@ -97,19 +97,19 @@ def test_the_views_websocket_needs_a_sign_in_and_this_servers_origin(server, rea
         api.wait_for_preview(trial.id)
     ws_url = f"ws://127.0.0.1:{server.port}/viewer/trials/{trial.id}/preview"
     # With a token, the relay hands viser's messages on (msgpack frames of the scene).
-    first = asyncio.run(_first_message(ws_url, additional_headers={"Authorization": f"Bearer {server.token}"}))
+    first = in_thread(_first_message(ws_url, additional_headers={"Authorization": f"Bearer {server.token}"}))
     assert isinstance(first, bytes) and len(first) > 0
     with pytest.raises(websockets.InvalidStatus) as refused:
-        asyncio.run(_first_message(ws_url))
+        in_thread(_first_message(ws_url))
     assert refused.value.response.status_code == 403
     # A browser's cookie, sent from a page of another site, is refused too.
     login = httpx.get(f"{server.url}/login", params={"token": _login_token(server)}, follow_redirects=False)
     cookie = login.cookies.get("dogbo_session")
     assert cookie
     with pytest.raises(websockets.InvalidStatus):
-        asyncio.run(_first_message(ws_url, origin="http://evil.example", additional_headers={
+        in_thread(_first_message(ws_url, origin="http://evil.example", additional_headers={
             "Cookie": f"dogbo_session={cookie}"}))
-    same_site = asyncio.run(_first_message(ws_url, origin=f"http://127.0.0.1:{server.port}", additional_headers={
+    same_site = in_thread(_first_message(ws_url, origin=f"http://127.0.0.1:{server.port}", additional_headers={
         "Cookie": f"dogbo_session={cookie}"}))
     assert isinstance(same_site, bytes)
 

@@ -51,7 +51,11 @@ class ReplayScene:
         self.playing = gui.add_checkbox("Play", initial_value=False)
         self.frame = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0)
         self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1")
+        self.follow = gui.add_checkbox("Follow the robot", initial_value=True)
         self.frame.on_update(lambda _: self.show_frame(int(self.frame.value)))
+        # A browser's own camera (a whole server's initial camera is not moved per frame).
+        self._camera = target.camera if isinstance(target, viser.ClientHandle) else None
+        self._followed_x = 0.0  # the base x the camera was last moved for
 
     def show_message(self, text: str) -> None:
         """A line in the panel instead of a replay (e.g. why this trial has none)."""
@@ -64,6 +68,12 @@ class ReplayScene:
             self.switch_frame = _switch_frame(trajectory)
             n = len(trajectory.frames)
             self.frame.max = max(1, n - 1)
+            if self._camera is not None and n:
+                # From the side, level with the boom, a few metres back: the planar gait reads best there.
+                x0 = trajectory.frames[0][trajectory.columns.index("x")]
+                self._camera.position = (x0, -4.0, 1.2)
+                self._camera.look_at = (x0, 0.0, 0.8)
+                self._followed_x = x0
             self.frame.value = 0  # runs show_frame(0) when the value changes; when it does not, the call below
             self.show_frame(0)
             self.title.content = f"**{label}**: {n} frames at {trajectory.hz:g} Hz"
@@ -90,6 +100,12 @@ class ReplayScene:
             cfg = self.config(index)
             self.robot.update_cfg(cfg)
             self.shown = index
+            if self._camera is not None and self.follow.value:
+                x = self.trajectory.frames[index][self.trajectory.columns.index("x")]
+                if abs(x - self._followed_x) > 1e-3:  # moving the position moves its look-at point with it
+                    shift = np.array([x - self._followed_x, 0.0, 0.0])
+                    self._camera.position = np.asarray(self._camera.position) + shift
+                    self._followed_x = x
             switch = self.switch_frame
             phase = "" if switch is None else (
                 "Controller: **reactive start-up**" if index < switch else "Controller: **VNMC**")
