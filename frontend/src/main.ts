@@ -49,7 +49,8 @@ function signOutButton(): HTMLButtonElement {
   let button = document.getElementById("sign-out") as HTMLButtonElement | null;
   if (button) return button;
   button = document.createElement("button");
-  Object.assign(button, { type: "button", id: "sign-out", className: "secondary", textContent: "Sign out", hidden: true });
+  Object.assign(button, { type: "button", id: "sign-out", className: "secondary", textContent: "Sign out", hidden: true,
+    title: "End this browser's sign-in on the server (an API token pasted here is revoked with it)" });
   button.addEventListener("click", () => void act(button, async () => {
     await api.logout();
     setToken(null);

@@ -87,6 +87,7 @@ def test_a_runner_sees_the_robot_side_only(browser, ui_server):
         expect(page.locator("#start")).to_be_visible()
         expect(page.locator("#abort")).to_be_visible()
         absent(page, OPERATOR_ONLY)
+        screenshot(page, "runner_study_page")
         page.locator("#trials tr[data-trial]").filter(has_text="completed").click()
         expect(page.locator("#trial-card h2")).to_have_text("Trial 1")
         expect(page.locator("#correct")).to_have_count(1)  # a runner may correct a result it posted
@@ -114,5 +115,31 @@ def test_sign_out_returns_to_sign_in_and_the_old_cookie_is_dead(browser, ui_serv
         assert again.status_code == 401
         page.reload()
         expect(page.get_by_role("heading", name="Sign in")).to_be_visible()
+    finally:
+        ctx.close()
+
+
+def test_a_pasted_viewer_token_reads_only_and_sign_out_revokes_it(browser, ui_server):
+    r = httpx.post(f"{ui_server.url}/api/v1/tokens", json={"name": "analyst laptop", "role": "viewer"},
+                   headers={"Authorization": f"Bearer {ui_server.token}"})
+    token = r.json()["token"]
+    with ui_server.client() as api:
+        study = api.create_study({"name": "roles: pasted token", "space": "raibert5d"})
+    ctx = browser.new_context(base_url=ui_server.url)
+    page = ctx.new_page()
+    try:
+        page.goto("/")
+        page.locator("#token").fill(token)
+        page.get_by_role("button", name="Sign in").click()
+        expect(page.locator("#whoami")).to_have_text("analyst laptop (viewer)")
+        expect(page.locator("#studies")).to_contain_text("roles: pasted token")
+        absent(page, ["#create-study"])
+        page.goto(f"/#/studies/{study.id}")
+        expect(page.locator("#study-header h1")).to_contain_text("roles: pasted token")
+        absent(page, OPERATOR_ONLY)
+        page.locator("#sign-out").click()
+        expect(page.get_by_role("heading", name="Sign in")).to_be_visible()
+        me = httpx.get(f"{ui_server.url}/api/v1/me", headers={"Authorization": f"Bearer {token}"})
+        assert me.status_code == 401
     finally:
         ctx.close()
