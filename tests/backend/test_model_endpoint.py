@@ -125,6 +125,7 @@ def test_the_map_bins_the_predictions_of_the_grid_candidates(server, ready_study
     # By default the map shows the two most important parameters.
     default = get_model(server, se_study["id"]).json()["contour"]
     assert default["x"] == m["importance"][0]["parameter"] and default["y"] == m["importance"][1]["parameter"]
+    assert len(default["count"]) == len(default["count"][0]) == round(np.sqrt(len(rows) / 4))  # ~4 points a cell
 
 
 @pytest.mark.slow

@@ -7,6 +7,8 @@ study's seed, so the same study answers the same).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from dogbo_sim.spaces import get_space
 from sqlalchemy.orm import Session
@@ -21,7 +23,7 @@ from dogbo.trials import service as trials
 
 MIN_OBSERVATIONS = 2
 MAX_POINTS = 100_000  # the proposer scores this many in well under a second; beyond, a seeded subset
-DEFAULT_MAP_BINS = 12
+MAX_MAP_BINS = 16
 QUALITY_FEATURES = ("speed error", "transport per step")
 
 
@@ -41,6 +43,11 @@ def parameter_lengthscales(kernel: str, lengthscale: tuple[float, ...], dim: int
     return [None] * dim
 
 
+def map_bins_for(n: int) -> int:
+    """Map bins per axis for ``n`` points: about four points a cell, 4 to ``MAX_MAP_BINS`` bins."""
+    return int(min(MAX_MAP_BINS, max(4, round(math.sqrt(n / 4)))))
+
+
 def _parameter(names: list[str], value: str | None, default: int, what: str) -> int:
     if value is None:
         return default
@@ -50,7 +57,7 @@ def _parameter(names: list[str], value: str | None, default: int, what: str) -> 
 
 
 def study_model(session: Session, study: Study, x: str | None = None, y: str | None = None,
-                map_bins: int = DEFAULT_MAP_BINS) -> out.StudyModel:
+                map_bins: int | None = None) -> out.StudyModel:
     names = get_space(study.space).names
     if x is not None and x == y:
         raise invalid(f"the map needs two different parameters; both are {x!r}")
@@ -93,8 +100,8 @@ def study_model(session: Session, study: Study, x: str | None = None, y: str | N
     yi = _parameter(names, y, next(p.index for p in importance if p.index != xi), "y")
     if xi == yi:
         raise invalid(f"the map needs two different parameters; both are {names[xi]!r}")
-    grid_map = diag.map_2d(pred, points[:, xi], points[:, yi], (lower[xi], upper[xi]), (lower[yi], upper[yi]), map_bins,
-                           model.log_cost)
+    grid_map = diag.map_2d(pred, points[:, xi], points[:, yi], (lower[xi], upper[xi]), (lower[yi], upper[yi]),
+                           map_bins or map_bins_for(len(rows)), model.log_cost)
 
     loo_mean, loo_std = diag.leave_one_out(model)
     to_cost = lambda v: diag.to_cost(v, model.log_cost)  # noqa: E731

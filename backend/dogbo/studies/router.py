@@ -61,7 +61,8 @@ def set_status(study_id: IdPath, body: StudyStatusChange, session: SessionDep, w
 def study_model(study_id: IdPath, session: SessionDep, _: Viewer,
                 x: str | None = Query(None, description="the map's first parameter (default: the most important)"),
                 y: str | None = Query(None, description="its second (default: the next most important)"),
-                bins: int = Query(diagnostics.DEFAULT_MAP_BINS, ge=2, le=40, description="map bins per axis")
+                bins: int | None = Query(None, ge=2, le=40, description="map bins per axis (default: about four "
+                                         "candidates a cell, 4 to 16)")
                 ) -> StudyModel:
     """What the study's model says, for its plots: the GP of the study's next proposal (its kernel, features,
     hyperparameters and prior mean; pending trials not counted), read back over the grid's candidates (grid

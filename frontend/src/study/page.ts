@@ -9,6 +9,7 @@ import { may } from "../access";
 import { gridWindowHelp } from "../numbers";
 import { act, ask, errorText, fmt, h, toast } from "../ui";
 import { trialCard } from "./card";
+import { etaText } from "./eta";
 import { manualTrialDialog } from "./manual";
 import { Plots } from "./plots";
 import { newTableState, trialsTable } from "./table";
@@ -198,7 +199,8 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
       : null;
     progress.replaceChildren(h("div", { class: "card" },
       h("div", { class: "row spread" },
-        h("label", { for: "grid-bar" }, `Grid ${grid.id} ${grid.status}: ${grid.progress.points_done} of ${grid.size} points simulated (${pct}%)`),
+        h("label", { for: "grid-bar" }, `Grid ${grid.id} ${grid.status}: ${grid.progress.points_done} of ${grid.size} points simulated (${pct}%)`,
+          grid.status === "building" ? etaText(grid.progress) : ""),
         grid.status === "building" && may("operate") ? cancel : ""),
       h("progress", { id: "grid-bar", max: 100, value: pct }),
       ...(grid.pool && !grid.pool.ok ? [h("p", { class: "error", id: "grid-pool" }, `Simulation workers: ${grid.pool.message}`)] : []),

@@ -4,23 +4,44 @@
 import * as echarts from "echarts/core";
 import { LineChart, ParallelChart, ScatterChart } from "echarts/charts";
 import { GridComponent, LegendComponent, ParallelComponent, TooltipComponent, VisualMapComponent } from "echarts/components";
-import { CanvasRenderer } from "echarts/renderers";
+import { CanvasRenderer, SVGRenderer } from "echarts/renderers";
 import type { GridPoints, Study, Trial } from "../api";
 import { h } from "../ui";
+import { DiagnosticsPanel } from "./diagnostics";
+import { downloadButtons } from "./download";
 
 echarts.use([LineChart, ScatterChart, ParallelChart, GridComponent, LegendComponent, TooltipComponent, ParallelComponent,
-  VisualMapComponent, CanvasRenderer]);
+  VisualMapComponent, CanvasRenderer, SVGRenderer]);
+
+/** The trials that walked and those that fell, for a series each (a fall is drawn as a red triangle). */
+function outcomes(trials: Trial[]): [string, Trial[], boolean][] {
+  return [["walked", trials.filter((t) => !t.fell), false], ["fell", trials.filter((t) => t.fell), true]];
+}
+
+/** The chart drawn again by ECharts' SVG renderer (server-side mode, off the page), for a download. */
+function chartSvg(chart: echarts.ECharts): SVGSVGElement {
+  const off = echarts.init(null, undefined, { renderer: "svg", ssr: true, width: chart.getWidth(), height: chart.getHeight() });
+  off.setOption({ ...(chart.getOption() as object), animation: false, backgroundColor: "#fff" });
+  const text = off.renderToSVGString();
+  off.dispose();
+  return new DOMParser().parseFromString(text, "image/svg+xml").documentElement as unknown as SVGSVGElement;
+}
 
 export class Plots {
   readonly element: HTMLElement;
   private charts: Record<string, echarts.ECharts> = {};
   private resize = () => Object.values(this.charts).forEach((c) => c.resize());
+  // The model's plots (importance, slices, the 2-D map, leave-one-out, the comparison) below these.
+  private readonly diagnostics = new DiagnosticsPanel();
 
   constructor() {
-    const box = (id: string, title: string) => h("figure", { class: "plot" }, h("figcaption", {}, title), h("div", { class: "chart", id }));
+    const box = (id: string, title: string) => h("figure", { class: "plot" },
+      h("figcaption", { class: "row spread" }, title, downloadButtons(() => (this.charts[id] ? chartSvg(this.charts[id]) : null), id.replace("plot-", ""))),
+      h("div", { class: "chart", id }));
     this.element = h("section", { class: "card plots", id: "plots" },
       box("plot-history", "Best cost so far (falls marked)"), box("plot-phi-cost", "phi against cost: grid and trials"),
-      box("plot-parallel", "Trials: parallel coordinates"), box("plot-mismatch", "phi simulated against phi on the robot"));
+      box("plot-parallel", "Trials: parallel coordinates"), box("plot-mismatch", "phi simulated against phi on the robot"),
+      this.diagnostics.element);
     window.addEventListener("resize", this.resize);
   }
 
@@ -35,6 +56,7 @@ export class Plots {
   }
 
   update(study: Study, trials: Trial[], grid: GridPoints | null): void {
+    this.diagnostics.update(study, trials);
     const done = trials.filter((t) => t.status === "completed" && t.cost !== null).sort((a, b) => a.number - b.number);
     let best = Infinity;
     const bestLine = done.map((t) => [t.number, (best = Math.min(best, t.cost!))]);
@@ -61,8 +83,9 @@ export class Plots {
     this.chart("plot-phi-cost").setOption({
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "phi (sim)" }, yAxis: { type: "log", name: "cost" },
-      series: [...gridSeries, { name: "trials", type: "scatter", symbolSize: 10, itemStyle: { color: "#27ae60" },
-        data: done.map((t) => [t.proposal.phi_sim ?? null, t.cost, t.number]).filter((d) => d[0] !== null) }],
+      series: [...gridSeries, ...outcomes(done).map(([name, some, fell]) => ({ name: `trials: ${name}`, type: "scatter", symbolSize: 10,
+        ...(fell ? { symbol: "triangle", itemStyle: { color: "#c0392b" } } : { itemStyle: { color: "#27ae60" } }),
+        data: some.map((t) => [t.proposal.phi_sim ?? null, t.cost, t.number]).filter((d) => d[0] !== null) }))],
     }, true);
     const dims = [...study.parameter_names, "cost"];
     this.chart("plot-parallel").setOption({
@@ -71,7 +94,9 @@ export class Plots {
         ? { min: study.safe_lower[dim], max: study.safe_upper[dim] } : { type: "log" }) })),
       parallel: { left: 40, right: 50, top: 30, bottom: 20 },
       visualMap: { show: false, dimension: dims.length - 1, min: 0, max: 100, inRange: { color: ["#27ae60", "#f1c40f", "#c0392b"] } },
-      series: [{ type: "parallel", lineStyle: { width: 1.5, opacity: 0.7 }, data: done.map((t) => [...t.params, Math.max(t.cost!, 1e-3)]) }],
+      // A fall is a dashed line.
+      series: [{ type: "parallel", lineStyle: { width: 1.5, opacity: 0.7 }, data: done.map((t) => ({ value: [...t.params, Math.max(t.cost!, 1e-3)],
+        ...(t.fell ? { lineStyle: { type: "dashed" } } : {}) })) }],
     }, true);
     const scored = done.filter((t) => t.phi_hw_comparable !== null && t.proposal.phi_sim !== undefined);
     const all = scored.flatMap((t) => [t.proposal.phi_sim as number, t.phi_hw_comparable!]);
@@ -80,7 +105,8 @@ export class Plots {
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "phi sim", min: lo, max: hi }, yAxis: { type: "value", name: "phi robot", min: lo, max: hi },
       series: [
-        { name: "trials", type: "scatter", symbolSize: 9, data: scored.map((t) => [t.proposal.phi_sim, t.phi_hw_comparable, t.number]) },
+        ...outcomes(scored).map(([name, some, fell]) => ({ name, type: "scatter", symbolSize: 9, ...(fell ? { symbol: "triangle", itemStyle: { color: "#c0392b" } } : {}),
+          data: some.map((t) => [t.proposal.phi_sim, t.phi_hw_comparable, t.number]) })),
         { name: "no mismatch", type: "line", showSymbol: false, lineStyle: { type: "dashed" }, data: [[lo, lo], [hi, hi]] },
       ],
     }, true);

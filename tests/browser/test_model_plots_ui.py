@@ -1,0 +1,141 @@
+"""The model's plots on the study page in a real browser: importance, slices, the 2-D map and predicted against
+observed drawn from the study's data, walked and fell marked apart, downloads, two studies on one history,
+and a line instead of plots while there is no model; on a desktop, a tablet and a phone."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from browser_helpers import screenshot, signed_in
+from playwright.sync_api import expect
+
+# (walked?, cost or distance before the fall): the profile "0.4x10" makes a one-step walk at 0.4 + c cost c.
+RESULTS = [(True, 2.0), (True, 0.6), (False, 3.0), (True, 1.2)]
+
+
+def scored_study(api, name: str, grid_id: int | None, results: list[tuple[bool, float]]) -> int:
+    spec = {"name": name, "space": "raibert5d", "profile": "0.4x10", "seconds": 4, "neighbourhood": 0,
+            "robot": {"kind": "stand-in"}, "trial_budget": 30}
+    spec.update({"grid_id": grid_id} if grid_id else {"grid": {"space": "raibert5d", "size": 48, "seconds": 1.5}})
+    study = api.create_study(spec)
+    assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
+    for k, (walked, value) in enumerate(results):
+        u = (k + 0.5) / len(results)
+        t = api.add_manual_trial(study.id, [0.25 + 0.3 * u, 0.3, 0.05 * u, -1000.0 + 300 * u, -150.0])
+        t = api.start(t.id, api.approve(t.id, t.version).version)
+        if walked:
+            api.post_result(t.id, t.version, fell=False, step_speeds=[0.4 + value])
+        else:
+            api.post_result(t.id, t.version, fell=True, x_fall=value)
+    return study.id
+
+
+@pytest.fixture(scope="module")
+def studies(ui_server) -> dict:
+    with ui_server.client() as api:
+        a = scored_study(api, "model: four trials", None, RESULTS)
+        grid = api.study(a).grid_id
+        b = scored_study(api, "model: other", grid, [(True, 1.5), (True, 0.9)])
+        empty = scored_study(api, "model: none yet", grid, [(True, 1.0)])
+    return {"a": a, "b": b, "empty": empty}
+
+
+@pytest.mark.slow
+def test_the_model_plots_render_with_data_and_marked_outcomes(browser, ui_server, studies, tmp_path):
+    ctx, page = signed_in(browser, ui_server, "model plots")
+    page.goto(f"/#/studies/{studies['a']}")
+    status = page.locator("#model-status")
+    expect(status).to_contain_text("Kernel dog_cost on log(1 + cost), 4 scored trials", timeout=20_000)
+    # Importance: one bar per parameter, the most important named on the plot.
+    importance = page.locator("#plot-importance svg")
+    expect(importance.locator("rect.bar")).to_have_count(5)
+    names = [page.locator("#contour-x option").nth(i).get_attribute("value") for i in range(5)]
+    first = importance.get_attribute("data-first")
+    assert first in names and importance.locator("rect.bar").first.get_attribute("data-parameter") == first
+    # Predicted against observed: every scored trial, three walked and one fell, drawn apart.
+    loo = page.locator("#plot-loo svg")
+    expect(loo.locator(".trial.walked")).to_have_count(3)
+    expect(loo.locator("path.trial.fell")).to_have_count(1)
+    assert loo.locator("circle.trial").count() == 3  # a walk is a circle, a fall a triangle
+    # A slice per parameter (5 here), each with the trials on it.
+    slices = page.locator("#model-slices .plot-slice")
+    expect(slices).to_have_count(5)
+    for i in range(5):
+        expect(slices.nth(i).locator(".trial.fell")).to_have_count(1)
+        expect(slices.nth(i).locator("path.mean")).to_have_count(1)
+    # The map: bins x bins cells (4 x 4 for this grid's 47 candidates), the empty ones shown as such; trials on it.
+    contour = page.locator("#plot-contour svg")
+    expect(contour).to_have_attribute("data-bins", "4")
+    expect(contour.locator("rect.cell")).to_have_count(16)
+    assert contour.locator("rect.cell:not(.empty)").count() > 0
+    expect(contour.locator(".trial.fell")).to_have_count(1)
+    # The user picks the map's parameters: it is fetched again for them.
+    x_param = page.locator("#contour-x option").nth(4).get_attribute("value")
+    y_param = page.locator("#contour-y option").nth(0).get_attribute("value")
+    page.select_option("#contour-x", x_param)
+    page.select_option("#contour-y", y_param)
+    shown = page.locator("#plot-contour svg")
+    expect(shown).to_have_attribute("aria-label", f"best predicted cost over {x_param} and {y_param}")
+    page.select_option("#contour-show", "mean")
+    expect(shown).to_have_attribute("aria-label", f"mean predicted cost over {x_param} and {y_param}")
+    # The history plot marks falls too (ECharts: walked and fell series).
+    expect(page.locator("#plot-history")).to_have_attribute("data-points", "4")
+
+    # Downloads: the SVG as drawn, and a PNG made from it.
+    with page.expect_download() as got:
+        page.locator("#plot-importance button[data-format=svg]").click()
+    svg_file = Path(got.value.path())
+    assert got.value.suggested_filename == "importance.svg"
+    text = svg_file.read_text()
+    assert "<svg" in text and 'class="bar"' in text
+    with page.expect_download() as got:
+        page.locator("#plot-loo button[data-format=png]").click()
+    assert got.value.suggested_filename == "predicted_vs_observed.png"
+    assert Path(got.value.path()).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with page.expect_download() as got:  # an ECharts plot, drawn again as SVG
+        page.locator("#plots figure:has(#plot-history) button[data-format=svg]").click()
+    assert got.value.suggested_filename == "history.svg" and "<svg" in Path(got.value.path()).read_text()
+
+    # Two studies on one history plot.
+    compare = page.locator("#plot-compare svg")
+    expect(compare).to_have_attribute("data-studies", "1")
+    page.select_option("#compare-with", str(studies["b"]))
+    expect(page.locator("#plot-compare svg")).to_have_attribute("data-studies", "2")
+    series = page.locator("#plot-compare path.series")
+    expect(series).to_have_count(2)
+    assert [series.nth(i).get_attribute("data-points") for i in range(2)] == ["4", "2"]
+    expect(page.locator("#plot-compare .trial.fell")).to_have_count(1)
+    page.locator("#diagnostics").scroll_into_view_if_needed()
+    screenshot(page, "model_plots_1280x800")
+    ctx.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("width, height", [(820, 1180), (390, 844)])
+def test_the_model_plots_fit_a_tablet_and_a_phone(browser, ui_server, studies, width, height):
+    ctx, page = signed_in(browser, ui_server, f"model plots {width}", width=width, height=height)
+    page.goto(f"/#/studies/{studies['a']}")
+    expect(page.locator("#plot-importance svg rect.bar")).to_have_count(5, timeout=20_000)
+    expect(page.locator("#model-slices .plot-slice")).to_have_count(5)
+    # Nothing of the panel reaches past the screen's width (no horizontal scrolling for it).
+    overflow = page.evaluate("""() => [...document.querySelectorAll(
+            '#diagnostics, #diagnostics figure, #diagnostics svg, #diagnostics select')]
+        .map(e => e.getBoundingClientRect().right)
+        .filter(r => r > document.documentElement.clientWidth + 0.5).length""")
+    assert overflow == 0
+    page.locator("#diagnostics").scroll_into_view_if_needed()
+    screenshot(page, f"model_plots_{width}x{height}")
+    ctx.close()
+
+
+@pytest.mark.slow
+def test_no_model_yet_is_a_line_not_a_broken_plot(browser, ui_server, studies):
+    ctx, page = signed_in(browser, ui_server, "model plots, none yet")
+    page.goto(f"/#/studies/{studies['empty']}")
+    expect(page.locator("#model-status")).to_contain_text("No model to show yet: the model needs 2 scored trials",
+                                                          timeout=20_000)
+    expect(page.locator("#model-figures")).to_be_hidden()
+    expect(page.locator("#model-slices .plot-slice")).to_have_count(0)
+    expect(page.locator("#plot-compare svg")).to_have_attribute("data-studies", "1")  # the history still shows
+    ctx.close()
