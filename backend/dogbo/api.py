@@ -22,9 +22,11 @@ from dogbo.jobs.service import Jobs
 from dogbo.proposers.registry import KERNELS
 from dogbo.studies.router import router as studies_router
 from dogbo.trials import neighbourhoods
+from dogbo.trials.replays import replay_of
 from dogbo.trials.router import router as trials_router
 from dogbo.trials.service import TrialContext, after_job
-from dogbo.viewer import ViewerHolder
+from dogbo.viewer.routes import router as viewer_router
+from dogbo.viewer.scenes import SceneServerHolder
 from dogbo.web import mount_frontend
 
 API_PREFIX = "/api/v1"
@@ -43,7 +45,12 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         dispatcher.listeners.append(
             lambda kind, ident: kind == neighbourhoods.KIND and after_job(app.state.db, ctx, ident))
         app.state.resumed = await anyio.to_thread.run_sync(app.state.jobs.resume)
-        app.state.viewer = ViewerHolder(settings.viewer_host, settings.viewer_port)
+
+        def replay(trial_id: int, source: str):  # type: ignore[no-untyped-def]
+            with app.state.db.session(write=False) as session:
+                return replay_of(session, trial_id, source)  # type: ignore[arg-type]
+
+        app.state.viewer = SceneServerHolder(replay, settings.viewer_port)
         if on_ready:
             on_ready(app)
         try:
@@ -81,5 +88,6 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         api.include_router(router)
     app.include_router(api)
     app.include_router(auth_router, responses=ERROR_RESPONSES)
+    app.include_router(viewer_router)
     mount_frontend(app)
     return app

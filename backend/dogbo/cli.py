@@ -34,8 +34,6 @@ def _main(version: Annotated[bool, typer.Option("--version", callback=_print_ver
     pass
 
 
-
-
 def _fail(message: str) -> None:
     typer.secho(f"error: {message}", fg=typer.colors.RED, err=True)
     raise typer.Exit(2)
@@ -163,26 +161,36 @@ def _settings(data_dir: str | None, **overrides: object):  # type: ignore[no-unt
 
 @app.command()
 def serve(
-    host: Annotated[str, typer.Option(help="bind address; anything but 127.0.0.1 exposes the API")] = "127.0.0.1",
+    host: Annotated[str | None, typer.Option(help="bind address (default 127.0.0.1, this machine only)")] = None,
     port: Annotated[int, typer.Option()] = 8000,
+    lan: Annotated[bool, typer.Option(help="serve the lab network: listen on every interface and print links "
+                                           "with this machine's LAN address")] = False,
+    public_url: Annotated[str | None, typer.Option(help="the address browsers use, for the links printed "
+                                                        "(e.g. https://atrias-lab.local:8000)")] = None,
+    certfile: Annotated[str | None, typer.Option(help="TLS: serve https with this certificate (PEM)")] = None,
+    keyfile: Annotated[str | None, typer.Option(help="TLS: the certificate's private key (PEM)")] = None,
     data_dir: Annotated[str | None, typer.Option(help="SQLite file, grids, previews, logs")] = None,
     scheduler: Annotated[str | None, typer.Option(help="tcp://host:port of a Dask scheduler; default: local")] = None,
     workers: Annotated[int | None, typer.Option(help="local worker processes (default: one per core)")] = None,
     demo: Annotated[bool, typer.Option(help="create the demo study and run its stand-in robot")] = True,
-    viewer_port: Annotated[int | None, typer.Option(help="port of the 3-D view (viser; default 8080)")] = None,
 ) -> None:
-    """Run migrations, start the simulation workers, and serve the API and UI."""
+    """Run migrations, start the simulation workers, and serve the API, the UI and the 3-D view (one port)."""
     import uvicorn
 
     from dogbo.api import create_app
     from dogbo.server import start_demo
+    from dogbo.serving import serve_plan
 
+    try:
+        plan = serve_plan(host, port, lan, public_url, certfile, keyfile)
+    except ValueError as exc:
+        _fail(str(exc))
+        return
     # The port first: a second server on a busy port must stop before it migrates, starts workers or
     # prints a sign-in link and a token for a database nobody can reach. Uvicorn serves this very socket.
-    listener = _listen(host, port)
-    settings = _settings(data_dir, host=host, port=port, scheduler=scheduler, n_workers=workers,
-                         viewer_port=viewer_port)
-    base_url = f"http://{host}:{port}"
+    listener = _listen(plan.host, port)
+    settings = _settings(data_dir, host=plan.host, port=port, scheduler=scheduler, n_workers=workers)
+    base_url = plan.base_url
 
     def ready(application) -> None:  # type: ignore[no-untyped-def]
         from dogbo.auth.security import LOGIN_TTL, issue_token, replace_startup_token
@@ -191,14 +199,17 @@ def serve(
             link = issue_token(s, "operator (browser)", "operator", kind="login")
             api_token = replace_startup_token(s)
         typer.echo(f"DoG-BO is serving at {base_url}  (data: {settings.data_dir.resolve()})")
+        for warning in plan.warnings:
+            typer.secho(f"  warning: {warning}", fg=typer.colors.YELLOW, err=True)
         typer.echo(f"  open in a browser (one-time sign-in link, valid {int(LOGIN_TTL.total_seconds() // 60)} min): "
                    f"{base_url}/login?token={link}")
         typer.echo(f"  operator API token for scripts: {api_token}  (it replaces the one the last start printed)")
         typer.echo(f"  resumed {application.state.resumed} unfinished simulation jobs")
         if demo:
-            start_demo(application, settings, base_url)
+            start_demo(application, settings, plan.local_url, verify=certfile is None)
 
-    config = uvicorn.Config(create_app(settings, on_ready=ready), host=host, port=port, log_level="warning")
+    config = uvicorn.Config(create_app(settings, on_ready=ready), host=plan.host, port=port, log_level="warning",
+                            ssl_certfile=certfile, ssl_keyfile=keyfile)
     uvicorn.Server(config).run(sockets=[listener])
 
 
