@@ -135,6 +135,24 @@ def test_the_block_runs_as_written(block: Block, server: RunningServer, tmp_path
                                  f"{out.stdout[-4000:]}\n--- stderr\n{out.stderr[-4000:]}")
 
 
+@pytest.mark.slow
+def test_a_serve_line_runs_until_its_sign_in_link_then_the_block_goes_on(server: RunningServer, tmp_path: Path):
+    """The ``dogbo serve`` convention, for blocks that show serving: a free port, the block's own ./data."""
+    script = tmp_path / "serve.sh"
+    script.write_text(STAND_INS + "dogbo serve --port 8000 --no-demo\necho served\n")
+    out = subprocess.run(["bash", str(script)], cwd=tmp_path, env=_environment(server), capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "/login?token=" in out.stdout and out.stdout.rstrip().endswith("served")
+    assert "127.0.0.1:8000/" not in out.stdout  # on a free port, not the one written
+    assert (tmp_path / "data" / "dogbo.sqlite").is_file()  # its own data, not the test server's
+    early = tmp_path / "early.sh"
+    early.write_text(STAND_INS + "dogbo serve --no-such-option\n")
+    out = subprocess.run(["bash", str(early)], cwd=tmp_path, env=_environment(server), capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode != 0 and "before its sign-in link" in out.stderr
+
+
 def test_a_failing_command_fails_its_block(server: RunningServer, tmp_path: Path):
     """The runner is not blind: a failing line, a stand-in that finds nothing to check, a bad make target."""
     for code in ("dogbo study show 999999\necho unreachable\n", "docker compose up --scale nosuch=2\n",

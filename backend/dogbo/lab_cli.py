@@ -74,6 +74,8 @@ def _api(url: str | None, token: str | None) -> Iterator[DogboClient]:
         _fail(f"the server at {url} did not answer in time")
     except (httpx.InvalidURL, httpx.UnsupportedProtocol) as exc:
         _fail(f"--url {url!r} is not a server address ({exc}); e.g. {DEFAULT_URL}")
+    except httpx.HTTPError as exc:
+        _fail(f"the exchange with the server at {url} failed: {exc!r}")
     except TimeoutError as exc:
         _fail(str(exc))
 

@@ -183,6 +183,8 @@ def test_refusals_print_what_to_fix(server: RunningServer, tmp_path: Path):
     nobody = runner.invoke(app, ["study", "list", "--url", "http://127.0.0.1:1", "--token", "x"])
     assert nobody.exit_code == 2 and "error: cannot reach the server at http://127.0.0.1:1" in nobody.stderr
     assert "--url or DOGBO_URL" in nobody.stderr
+    not_http = runner.invoke(app, ["study", "list", "--url", "ftp://robot", "--token", "x"])
+    assert not_http.exit_code == 2 and "error: --url 'ftp://robot' is not a server address" in not_http.stderr
 
 
 def _server_message(server: RunningServer, method: str, path: str, token: str) -> str:
