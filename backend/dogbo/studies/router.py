@@ -64,8 +64,9 @@ def study_model(study_id: IdPath, session: SessionDep, _: Viewer,
                 bins: int | None = Query(None, ge=2, le=40, description="map bins per axis (default: about four "
                                          "candidates a cell, 4 to 16)")
                 ) -> StudyModel:
-    """What the study's model says, for its plots: the GP of the study's next proposal (its kernel, features,
-    hyperparameters and prior mean; pending trials not counted), read back over the grid's candidates (grid
+    """What the study's model says, for its plots: the GP its grid proposals use (the study's kernel, features,
+    hyperparameters and prior mean, fitted to the scored trials; pending trials not counted; a known controller's
+    neighbours are ranked by a model of their own, not shown here), read back over the grid's candidates (grid
     rows in the safe box that no trial holds; over 100,000 of them, a random subset seeded by the study's
     seed, ``points``).
 
