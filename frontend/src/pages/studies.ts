@@ -34,12 +34,12 @@ function studiesTable(studies: Study[]): HTMLElement {
       h("td", { class: "num" }, fmt(s.best_cost)),
     );
   });
-  return h(
+  return h("div", { class: "table-scroll" }, h(
     "table",
     { class: "table", id: "studies" },
     h("thead", {}, h("tr", {}, ...["study", "space", "kernel", "status", "trials", "best cost"].map((c) => h("th", {}, c)))),
     h("tbody", {}, ...rows),
-  );
+  ));
 }
 
 function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[] },

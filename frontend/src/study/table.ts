@@ -59,11 +59,11 @@ export async function trialsTable(studyId: number, state: TableState, selected: 
   const first = page.total ? state.offset + 1 : 0;
   return h("section", { class: "card", id: "trials" },
     h("div", { class: "row spread" }, h("h2", {}, "Trials"), filter),
-    h("table", { class: "table" },
+    h("div", { class: "table-scroll" }, h("table", { class: "table" },
       h("thead", {}, h("tr", {}, sortable("#", "number"), h("th", {}, "status"), h("th", {}, "origin"), sortable("cost", "cost"),
         h("th", {}, "outcome"), h("th", { title: `phi_sim: ${PHI_HELP} Over the grid window.` }, "phi sim"),
         h("th", { title: `phi_hw_comparable: the robot's phi over the grid window (comparable with phi sim). ${PHI_HELP}` }, "phi robot"), h("th", {}, "notes"))),
-      h("tbody", {}, ...rows)),
+      h("tbody", {}, ...rows))),
     h("div", { class: "row spread" }, h("span", { class: "muted", id: "trials-count" }, `${first}–${state.offset + page.items.length} of ${page.total}`),
       h("div", { class: "row" }, prev, next)));
 }
