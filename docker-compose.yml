@@ -32,7 +32,7 @@ services:
   server:
     build: .
     command: ["dogbo", "serve", "--host", "0.0.0.0", "--port", "8000", "--data-dir", "/data",
-              "--scheduler", "tcp://scheduler:8786", "--no-demo"]
+              "--scheduler", "tcp://scheduler:8786", "--no-demo", "--public-url", "http://127.0.0.1:8000"]
     depends_on:
       scheduler:
         condition: service_healthy

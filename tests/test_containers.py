@@ -142,6 +142,23 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> RunningServer:
     srv.stop()
 
 
+def test_the_compose_commands_options_are_the_cli_s():
+    """Every option the compose file passes to ``dogbo serve`` and ``dogbo worker`` exists (a renamed or removed
+    option would stop the container at start)."""
+    import typer
+    from dogbo.cli import app
+
+    group = typer.main.get_command(app)
+    for name, service in compose()["services"].items():
+        command = service["command"]
+        if command[0] != "dogbo":
+            continue
+        sub = group.commands[command[1]]  # type: ignore[attr-defined]
+        known = {opt for param in sub.params for opt in (*param.opts, *param.secondary_opts)}
+        given = {word for word in command[2:] if word.startswith("--")}
+        assert given <= known, f"{name}: dogbo {command[1]} has no {sorted(given - known)}"
+
+
 def _run_check(test: list[str], url: str) -> subprocess.CompletedProcess:
     command = [sys.executable if word == "python" else word for word in test[1:-1]] + [url]
     return subprocess.run(command, capture_output=True, text=True, timeout=60)
