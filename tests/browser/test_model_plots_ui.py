@@ -4,8 +4,10 @@ and a line instead of plots while there is no model; on a desktop, a tablet and 
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
+import httpx
 import pytest
 from browser_helpers import screenshot, signed_in
 from playwright.sync_api import expect
@@ -138,4 +140,21 @@ def test_no_model_yet_is_a_line_not_a_broken_plot(browser, ui_server, studies):
     expect(page.locator("#model-figures")).to_be_hidden()
     expect(page.locator("#model-slices .plot-slice")).to_have_count(0)
     expect(page.locator("#plot-compare svg")).to_have_attribute("data-studies", "1")  # the history still shows
+    ctx.close()
+
+
+@pytest.mark.slow
+def test_a_grid_build_shows_its_time_left(browser, ui_server):
+    with ui_server.client() as api:  # 640 points: some seconds of building, cancelled once the ETA shows
+        study = api.create_study({"name": "model: eta", "space": "raibert5d", "profile": "0.4x10", "seconds": 4,
+                                  "grid": {"space": "raibert5d", "size": 640, "seconds": 2.0}, "neighbourhood": 0})
+    ctx, page = signed_in(browser, ui_server, "grid eta")
+    page.goto(f"/#/studies/{study.id}")
+    expect(page.locator("#grid-eta")).to_have_text(re.compile(r"^ · about \d+ (s|min) left \([\d.]+ points/s\)$"),
+                                                   timeout=30_000)
+    r = httpx.post(f"{ui_server.url}/api/v1/grids/{study.grid_id}/cancel",
+                   headers={"Authorization": f"Bearer {ui_server.token}"})
+    assert r.status_code == 200
+    expect(page.locator("#grid-cancelled")).to_be_visible(timeout=10_000)
+    expect(page.locator("#grid-eta")).to_have_count(0)  # a cancelled build has no time left
     ctx.close()

@@ -34,7 +34,7 @@ function roundStep(span: number, count: number): number {
   return [1, 2, 2.5, 5, 10].map((m) => m * mag).find((st) => st >= raw) ?? 10 * mag;
 }
 
-/** A linear scale from `domain` (widened to round ticks) onto [r0, r1]; or, with `log`, a cost scale: position by
+/** A linear scale from `domain` onto [r0, r1]; or, with `log`, a cost scale: position by
  * log(1 + max(v, 0)), so that 0 has a place, falls (about 100) and walkers (about 1) both show, and a model's
  * prediction below 0 sits at 0. */
 export function scale(domain: [number, number], r0: number, r1: number, log = false, count = 5): Scale {
@@ -51,11 +51,10 @@ export function scale(domain: [number, number], r0: number, r1: number, log = fa
     f = (v) => r0 + ((Math.log1p(Math.max(v, 0)) - a) / (b - a)) * (r1 - r0);
   } else {
     if (!(hi > lo)) { const pad = Math.abs(lo) * 0.1 || 1; lo -= pad; hi += pad; }
+    // The domain as given (a safe box's edges are the plot's), with round ticks inside it.
     const st = roundStep(hi - lo, count);
-    lo = Math.floor(lo / st + 1e-9) * st;
-    hi = Math.ceil(hi / st - 1e-9) * st;
     ticks = [];
-    for (let t = lo; t <= hi + st * 1e-6; t += st) ticks.push(Math.abs(t) < st * 1e-9 ? 0 : t);
+    for (let t = Math.ceil(lo / st - 1e-9) * st; t <= hi + st * 1e-6; t += st) ticks.push(Math.abs(t) < st * 1e-9 ? 0 : t);
     f = (v) => r0 + ((v - lo) / (hi - lo)) * (r1 - r0);
   }
   const sc = f as Scale;
