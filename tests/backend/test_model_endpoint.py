@@ -82,6 +82,15 @@ def se_refit(se_study: dict, m: dict, keep: np.ndarray | None = None):
 
 
 @pytest.mark.slow
+def test_the_model_is_the_one_the_next_proposal_uses(server, se_study):
+    m = get_model(server, se_study["id"]).json()
+    with server.client() as api:
+        (made,) = api.propose(se_study["id"])
+    assert made.origin == "bo" and made.proposal["observations"] == m["observations"]
+    assert made.proposal["hypers"] == pytest.approx(m["hypers"], rel=1e-12)
+
+
+@pytest.mark.slow
 def test_leave_one_out_equals_a_refit_without_the_trial(server, se_study):
     m = get_model(server, se_study["id"]).json()
     for i, t in enumerate(m["trials"]):
