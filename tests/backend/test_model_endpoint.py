@@ -135,6 +135,9 @@ def test_the_map_bins_the_predictions_of_the_grid_candidates(server, ready_study
     default = get_model(server, se_study["id"]).json()["contour"]
     assert default["x"] == m["importance"][0]["parameter"] and default["y"] == m["importance"][1]["parameter"]
     assert len(default["count"]) == len(default["count"][0]) == round(np.sqrt(len(rows) / 4))  # ~4 points a cell
+    top = m["importance"][0]["parameter"]
+    only_y = get_model(server, se_study["id"], y=top).json()["contour"]  # x: the most important left
+    assert (only_y["x"], only_y["y"]) == (m["importance"][1]["parameter"], top)
 
 
 @pytest.mark.slow

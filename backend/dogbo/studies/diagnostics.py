@@ -48,9 +48,9 @@ def map_bins_for(n: int) -> int:
     return int(min(MAX_MAP_BINS, max(4, round(math.sqrt(n / 4)))))
 
 
-def _parameter(names: list[str], value: str | None, default: int, what: str) -> int:
+def _parameter(names: list[str], value: str | None, what: str) -> int | None:
     if value is None:
-        return default
+        return None
     if value in names:
         return names.index(value)
     raise invalid(f"{what} {value!r} is not a parameter of this study; use one of {', '.join(names)}")
@@ -96,8 +96,12 @@ def study_model(session: Session, study: Study, x: str | None = None, y: str | N
     for k, n in enumerate(names):
         cut = diag.slice_of(pred, points[:, k], lower[k], upper[k], bins, model.log_cost)
         slices.append(out.ParameterSlice(parameter=n, index=k, **vars(cut)))
-    xi = _parameter(names, x, importance[0].index, "x")
-    yi = _parameter(names, y, next(p.index for p in importance if p.index != xi), "y")
+    # Unnamed axes take the most important parameters the other axis does not show.
+    xi, yi = _parameter(names, x, "x"), _parameter(names, y, "y")
+    if xi is None:
+        xi = next(p.index for p in importance if p.index != yi)
+    if yi is None:
+        yi = next(p.index for p in importance if p.index != xi)
     if xi == yi:
         raise invalid(f"the map needs two different parameters; both are {names[xi]!r}")
     grid_map = diag.map_2d(pred, points[:, xi], points[:, yi], (lower[xi], upper[xi]), (lower[yi], upper[yi]),
