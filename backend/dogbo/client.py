@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import os
+import ssl
 import time
 from collections.abc import Callable
 from typing import Any
@@ -37,7 +38,8 @@ class DogboClient:
     def __init__(self, base_url: str, token: str, timeout: float = 30.0, verify: str | bool = True) -> None:
         """``verify``: for an https server, the CA file that signed its certificate (e.g. the ca.pem of
         'dogbo tls-certs'), or True for the system's CAs."""
-        self.http = httpx.Client(base_url=base_url.rstrip("/") + "/api/v1", timeout=timeout, verify=verify,
+        tls = ssl.create_default_context(cafile=verify) if isinstance(verify, str) else verify
+        self.http = httpx.Client(base_url=base_url.rstrip("/") + "/api/v1", timeout=timeout, verify=tls,
                                  headers={"Authorization": f"Bearer {token}"})
 
     @classmethod
