@@ -63,6 +63,7 @@ export class DiagnosticsPanel {
     for (const sel of [this.xSelect, this.ySelect]) sel.addEventListener("change", () => void this.load(true));
     this.showSelect.addEventListener("change", () => this.drawContour());
     this.otherSelect.addEventListener("change", () => void this.pickOther());
+    this.otherSelect.addEventListener("focus", () => void this.listStudies()); // studies made since show too
     this.modelFigures.append(this.importance.element, this.loo.element, this.contour.element);
     this.element = h("div", { class: "diagnostics", id: "diagnostics" },
       h("h2", {}, "The model"), this.status, this.modelFigures, this.slices, h("div", { class: "model-grid tracks" }, this.compare.element));
@@ -138,9 +139,11 @@ export class DiagnosticsPanel {
   }
 
   private async listStudies(): Promise<void> {
-    const studies = await api.studies().catch(() => [] as Study[]);
-    const mine = this.study?.id;
-    this.otherSelect.append(...studies.filter((st) => st.id !== mine).map((st) => h("option", { value: String(st.id) }, `compare with ${st.id}: ${st.name}`)));
+    const studies = await api.studies().catch(() => null);
+    if (!studies) return;
+    const mine = this.study?.id, chosen = this.otherSelect.value;
+    this.otherSelect.replaceChildren(h("option", { value: "" }, "no other study"),
+      ...studies.filter((st) => st.id !== mine).map((st) => h("option", { value: String(st.id), selected: String(st.id) === chosen }, `compare with ${st.id}: ${st.name}`)));
   }
 
   private async pickOther(): Promise<void> {
