@@ -37,22 +37,30 @@ def free_port() -> int:
 
 
 def serve(args: list[str]) -> int:
-    """``dogbo serve ARGS`` with ``--port`` replaced by a free one, in the block's folder, on its own data (the
+    """``dogbo serve ARGS`` with ``--port`` replaced by a free one (``--lan`` by loopback and a ``--public-url``
+    with this machine's LAN address), in the block's folder, on its own data (the
     test server's DOGBO_DATA_DIR is not passed on), one worker, a tiny demo grid; stopped once it printed its
     sign-in link."""
     rest: list[str] = []
     skip = False
+    port = free_port()
     for arg in args:
         if skip:
             skip = False
         elif arg == "--port":
             skip = True
+        elif arg == "--lan":
+            from dogbo.serving import lan_address
+
+            # Servers in tests bind 127.0.0.1 only: the links still carry the LAN address, as --lan prints them.
+            scheme = "https" if "--certfile" in args else "http"
+            rest += ["--host", "127.0.0.1", "--public-url", f"{scheme}://{lan_address()}:{port}"]
         elif not arg.startswith("--port="):
             rest.append(arg)
     env = {k: v for k, v in os.environ.items() if k != "DOGBO_DATA_DIR"}
     env.update(DOGBO_N_WORKERS="1", DOGBO_DEMO_GRID_SIZE="16", PYTHONUNBUFFERED="1")
     with tempfile.TemporaryFile("w+") as out:
-        proc = subprocess.Popen([sys.executable, "-m", "dogbo.cli", "serve", *rest, "--port", str(free_port())],
+        proc = subprocess.Popen([sys.executable, "-m", "dogbo.cli", "serve", *rest, "--port", str(port)],
                                 stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
         deadline = time.monotonic() + SERVE_TIMEOUT_S
         try:

@@ -15,9 +15,10 @@ The conventions (a new block must fit one, or add its own here):
   a test and are replaced by shell functions (tests/readme_stand_ins.py) that check them instead:
   - ``make TARGET``: ``make --dry-run -C <repository> TARGET`` (the target exists and its recipe parses; the
     real ``make test`` is this suite, ``make serve`` a server that never exits);
-  - ``dogbo serve ARGS``: run with ``--port`` replaced by a free port, on the block's own ``./data`` unless
-    ARGS say ``--data-dir``, with one worker and a 16-point demo grid, until it prints its one-time sign-in
-    link (``/login?token=``); then stopped, and the block goes on;
+  - ``dogbo serve ARGS``: run with ``--port`` replaced by a free port (``--lan`` by ``--host 127.0.0.1`` and a
+    ``--public-url`` with this machine's LAN address: tests bind loopback only, the links are as ``--lan``'s),
+    on the block's own ``./data`` unless ARGS say ``--data-dir``, with one worker and a 16-point demo grid,
+    until it prints its one-time sign-in link (``/login?token=``); then stopped, and the block goes on;
   - ``docker compose ...`` (no Docker engine here): the subcommand is known and every service it names
     (``--scale NAME=N``, ``exec NAME``) is in docker-compose.yml; tests/test_containers.py tests the compose
     file and the Dockerfile themselves;

@@ -284,17 +284,24 @@ def robot_sim(
 @app.command("tls-certs")
 def tls_certs(
     out: Annotated[str, typer.Option(help="folder for ca.pem, node.pem, node-key.pem")],
-    host: Annotated[list[str], typer.Option(help="a host name or IP the scheduler is reached at (repeat)")],
+    host: Annotated[list[str] | None, typer.Option(help="a host name or IP this machine is reached at (repeat; "
+                                                        "default: its LAN address and host name)")] = None,
 ) -> None:
-    """Create the certificates that let a Dask scheduler listen beyond 127.0.0.1 (mutual TLS)."""
+    """Create a lab CA and this machine's certificate: https for 'dogbo serve --lan', and mutual TLS for a Dask
+    scheduler listening beyond 127.0.0.1."""
+    import socket
     from pathlib import Path
 
     from dogbo.core.tls import make_certificates
+    from dogbo.serving import lan_address
 
-    make_certificates(Path(out), host)
-    typer.echo(f"wrote {out}/ca.pem, node.pem, node-key.pem; start the scheduler with\n"
-               f"  dask scheduler --tls-ca-file {out}/ca.pem --tls-cert {out}/node.pem --tls-key {out}/node-key.pem\n"
-               f"and the server and workers with DOGBO_TLS_DIR={out} and a tls:// address")
+    names = host or list(dict.fromkeys([lan_address(), socket.gethostname()]))
+    make_certificates(Path(out), names)
+    typer.echo(f"wrote {out}/ca.pem, node.pem, node-key.pem for {', '.join(names)} (and loopback)")
+    typer.echo(f"  https: dogbo serve --lan --certfile {out}/node.pem --keyfile {out}/node-key.pem, and install "
+               f"{out}/ca.pem as a trusted CA on each tablet (scripts: SSL_CERT_FILE={out}/ca.pem)")
+    typer.echo(f"  Dask: dask scheduler --tls-ca-file {out}/ca.pem --tls-cert {out}/node.pem --tls-key "
+               f"{out}/node-key.pem; the server and workers with DOGBO_TLS_DIR={out} and a tls:// address")
 
 
 @app.command()
