@@ -15,11 +15,13 @@ from sqlalchemy.orm import Session
 
 from dogbo.core.errors import conflict, invalid
 from dogbo.proposers import diagnostics as diag
+from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.bo_proposer import BOProposer
 from dogbo.proposers.registry import get_proposer
 from dogbo.studies import diagnostics_schemas as out
 from dogbo.studies.models import Study
 from dogbo.trials import service as trials
+from dogbo.trials.models import Trial
 
 MIN_OBSERVATIONS = 2
 MAX_POINTS = 100_000  # the proposer scores this many in well under a second; beyond, a seeded subset
@@ -59,6 +61,8 @@ def _parameter(names: list[str], value: str | None, what: str) -> int | None:
 def study_model(session: Session, study: Study, x: str | None = None, y: str | None = None,
                 map_bins: int | None = None) -> out.StudyModel:
     names = get_space(study.space).names
+    for value, axis in ((x, "x"), (y, "y")):  # a 422 before any work
+        _parameter(names, value, axis)
     if x is not None and x == y:
         raise invalid(f"the map needs two different parameters; both are {x!r}")
     if study.kernel == "random":
@@ -71,15 +75,22 @@ def study_model(session: Session, study: Study, x: str | None = None, y: str | N
     rows = trials.candidates(session, study, table)
     if not len(rows):  # the safe box is used up: show the model over all of it
         rows = np.flatnonzero(np.all((table.points >= table.lower) & (table.points <= table.upper), axis=1))
+    return describe(study, table, rows, scored, trials.observations(session, study, grid_row), x, y, map_bins)
+
+
+def describe(study: Study, table: GridTable, rows: np.ndarray, scored: list[Trial], observations: list[Observation],
+             x: str | None = None, y: str | None = None, map_bins: int | None = None) -> out.StudyModel:
+    """The model's diagnostics over grid ``rows`` (the candidates), from the study's settings and its scored trials
+    (``observations`` are the same trials as the proposer sees them). No database: what a request costs beyond
+    its reads (benchmarks/model_diagnostics.py)."""
+    names = get_space(study.space).names
     candidates = len(rows)
     if candidates > MAX_POINTS:
         rows = np.sort(np.random.default_rng(study.seed).choice(rows, MAX_POINTS, replace=False))
-
     proposer = get_proposer(study.kernel, study.acquisition, study.hyper_policy, study.hyper_threshold,
                             study.initial_random)
     if not isinstance(proposer, BOProposer):
         raise conflict(f"kernel {study.kernel!r} has no model to show", status=study.kernel)
-    observations = trials.observations(session, study, grid_row)
     grid, observations = table.with_observed_rows(observations)
     model = proposer.fit_model(grid, observations)
     pred = diag.predict(model, rows)
