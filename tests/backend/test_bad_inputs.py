@@ -102,7 +102,7 @@ def test_malformed_robot_log_is_refused(server, ready_study, csv, message):
 
 
 def test_truncated_robot_log_is_refused(server, ready_study):
-    from dogbo.robot.logs import write_robot_log
+    from dogbo.trials.robot_logs import write_robot_log
     from dogbo_sim.contract import JobSpec, evaluate
 
     log = evaluate(JobSpec(space="raibert5d", profile="0.5", seconds=1, keep_log=True)).log

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import httpx
 import pytest
-from dogbo.robot.logs import write_robot_log
 from dogbo.testing import start_server
+from dogbo.trials.robot_logs import write_robot_log
 from dogbo_sim.contract import JobSpec, evaluate
 
 BIG = 2**63  # one above SQLite's largest integer

@@ -127,7 +127,7 @@ def _message_of(server: RunningServer, action: str, trial_id: int, version: int)
 
 @pytest.mark.slow
 def test_a_trial_scored_from_a_robot_log_file(server: RunningServer, cli_study: int, tmp_path: Path):
-    from dogbo.robot.logs import write_robot_log
+    from dogbo.trials.robot_logs import write_robot_log
     from dogbo_sim.contract import JobSpec, evaluate
 
     (trial_id,) = (int(i) for i in dogbo(server, "study", "propose", str(cli_study)).stdout.split())

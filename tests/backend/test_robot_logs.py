@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from dogbo.client import ApiError
 from dogbo.core.errors import ServiceError
-from dogbo.robot.logs import parse_robot_log, write_robot_log
+from dogbo.trials.robot_logs import parse_robot_log, write_robot_log
 from dogbo_sim.contract import JobSpec, evaluate, score_log
 
 

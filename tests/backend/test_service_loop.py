@@ -71,7 +71,7 @@ def test_a_study_that_starts_from_the_defaults(server):
     """The defaults are trial #1: previewed (with their own grid row), run and scored before any proposal,
     and the optimizer's first observation. The robot's phi on the grid's window is the simulator's phi of
     its log cut to that window."""
-    from dogbo.robot.logs import parse_robot_log
+    from dogbo.trials.robot_logs import parse_robot_log
     from dogbo_sim.contract import JobSpec, evaluate, window_phi
     from dogbo_sim.gait import segment
     from dogbo_sim.profiles import SpeedProfile

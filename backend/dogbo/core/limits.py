@@ -9,7 +9,7 @@ from typing import Any
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from dogbo.robot.logs import MAX_BYTES as MAX_LOG_BYTES
+from dogbo.trials.robot_logs import MAX_BYTES as MAX_LOG_BYTES
 
 MAX_JSON_BYTES = 1024 * 1024
 # A robot log and its replay frames (30 s at 100 Hz is about 1 MB of JSON) with room to spare.

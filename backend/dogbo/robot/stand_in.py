@@ -10,7 +10,7 @@ from dogbo_sim.contract import JobSpec, evaluate
 from dogbo_sim.variants import ModelVariant
 
 from dogbo.client import ApiError, DogboClient
-from dogbo.robot.logs import write_robot_log
+from dogbo.trials.robot_logs import write_robot_log
 
 log = logging.getLogger(__name__)
 REPLAY_HZ = 50.0  # the run's replay frames for the 3-D view, as the previews keep them

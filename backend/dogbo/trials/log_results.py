@@ -24,10 +24,10 @@ from sqlalchemy.orm import Session
 from dogbo.core.db import utcnow
 from dogbo.core.errors import conflict, invalid
 from dogbo.grids.models import Grid
-from dogbo.robot.logs import parse_robot_log
 from dogbo.studies.models import Study
 from dogbo.trials import lifecycle, service
 from dogbo.trials.models import Trial
+from dogbo.trials.robot_logs import parse_robot_log
 
 # A runner may log a little before and after the run; more than this past the trial's length is not one run.
 SLACK_SECONDS = 60.0
