@@ -10,6 +10,7 @@ from dogbo_sim.profiles import NAMED_PROFILES
 from dogbo_sim.spaces import SPACES
 from fastapi import APIRouter, FastAPI
 
+from dogbo.audit.router import router as audit_router
 from dogbo.auth.router import router as auth_router
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
@@ -84,7 +85,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
                            for name, sp in SPACES.items()},
                 "profiles": NAMED_PROFILES, "kernels": list(KERNELS)}
 
-    for router in (studies_router, trials_router, grids_router, jobs_router):
+    for router in (studies_router, trials_router, grids_router, jobs_router, audit_router):
         api.include_router(router)
     app.include_router(api)
     app.include_router(auth_router, responses=ERROR_RESPONSES)

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from dogbo.audit.models import AuditEntry
@@ -23,3 +24,13 @@ def _study_of(session: Session, entity: str, entity_id: int) -> int | None:
         trial = session.get(Trial, entity_id)  # the changed trial: already in the session
         return trial.study_id if trial is not None else None
     return None
+
+
+def entries(session: Session, entity: str | None, entity_id: int | None, limit: int) -> list[AuditEntry]:
+    """The newest ``limit`` entries, of one kind of entity (and one of them) if asked."""
+    q = select(AuditEntry).order_by(AuditEntry.id.desc()).limit(limit)
+    if entity:
+        q = q.where(AuditEntry.entity == entity)
+    if entity_id is not None:
+        q = q.where(AuditEntry.entity_id == entity_id)
+    return list(session.scalars(q))

@@ -7,11 +7,12 @@ from fastapi.responses import HTMLResponse, RedirectResponse
 from pydantic import BaseModel, Field
 
 from dogbo.auth import security
+from dogbo.auth.deps import Operator, Viewer
 from dogbo.auth.models import ApiToken
 from dogbo.auth.security import SESSION_COOKIE, SESSION_IDLE, Role, exchange_login, issue_token
 from dogbo.core.bounds import INPUT, IdPath, UtcDateTime
 from dogbo.core.errors import ServiceError
-from dogbo.deps import Operator, SessionDep, Viewer, WriteSessionDep
+from dogbo.deps import SessionDep, WriteSessionDep
 
 router = APIRouter(tags=["auth"])
 

@@ -3,9 +3,10 @@ from __future__ import annotations
 from fastapi import APIRouter, Query, Request
 from sqlalchemy import select
 
+from dogbo.auth.deps import Operator, Viewer
 from dogbo.core.bounds import IdPath
 from dogbo.core.errors import invalid
-from dogbo.deps import Operator, SessionDep, SettingsDep, Viewer
+from dogbo.deps import SessionDep, SettingsDep
 from dogbo.grids import service
 from dogbo.grids.models import Grid
 from dogbo.grids.schemas import GridCreate, GridOut, GridPoints, PoolState

@@ -4,9 +4,10 @@ from fastapi import APIRouter, Query, Request
 from pydantic import BaseModel
 from sqlalchemy.orm import Session
 
+from dogbo.auth.deps import Operator, Viewer
 from dogbo.core.bounds import IdPath
 from dogbo.core.config import Settings
-from dogbo.deps import Operator, ReadSessionDep, SessionDep, SettingsDep, Viewer
+from dogbo.deps import ReadSessionDep, SessionDep, SettingsDep
 from dogbo.studies import diagnostics, service
 from dogbo.studies.diagnostics_schemas import StudyModel
 from dogbo.studies.schemas import StudyCopy, StudyCreate, StudyOut, StudyStatusChange

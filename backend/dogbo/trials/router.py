@@ -8,9 +8,10 @@ from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from pydantic import BaseModel, Field
 from sqlalchemy import select
 
+from dogbo.auth.deps import Operator, Runner, Viewer
 from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError, not_found
-from dogbo.deps import Operator, ReadSessionDep, Runner, SessionDep, SettingsDep, Viewer
+from dogbo.deps import ReadSessionDep, SessionDep, SettingsDep
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.trials import export, log_results, service

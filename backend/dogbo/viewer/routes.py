@@ -25,9 +25,9 @@ from starlette.datastructures import Headers
 from websockets.asyncio.client import ClientConnection, connect
 from websockets.typing import Subprotocol
 
+from dogbo.auth.deps import authorize
 from dogbo.auth.security import SESSION_COOKIE
 from dogbo.core.errors import ServiceError
-from dogbo.deps import authorize
 from dogbo.trials.replays import ReplaySource, replay_of
 
 router = APIRouter(include_in_schema=False)
