@@ -59,6 +59,10 @@ FOLLOW_KP = 0.6
 FOLLOW_KD = 1.0
 SWITCH_STEPS = 10  # start-up steps before the VNMC takes over
 MAX_STARTUP_SECONDS = 10.0  # a start-up that has not reached the switch by then has failed
+LEG_JOINTS = ([3, 4], [5, 6])  # each leg's hip and knee
+# The constants the tick's helpers read, as C values (simulation.pxd; Python objects otherwise when compiled).
+_FOOT_LINK_0, _FOOT_LINK_1, _TRUNK_LINK = FOOT_LINKS[0], FOOT_LINKS[1], TRUNK_LINK
+_FALL_HIP_HEIGHT, _FALL_PITCH, _FOLLOW_KP, _FOLLOW_KD = FALL_HIP_HEIGHT, FALL_PITCH, FOLLOW_KP, FOLLOW_KD
 
 
 @dataclass
@@ -110,6 +114,135 @@ def _motor_space(q, qd, angle, rate):
     trunk)."""
     angle[0], angle[1], angle[2], angle[3] = q[3], q[3] + q[4], q[5], q[5] + q[6]
     rate[0], rate[1], rate[2], rate[3] = qd[3], qd[3] + qd[4], qd[5], qd[5] + qd[6]
+
+
+@cython.cfunc
+@cython.inline
+@cython.locals(world=World, robot=cython.int, plane=cython.int, qa=cython.p_double, qda=cython.p_double,
+               loads=cython.p_double, k=cython.int, link=cython.int, trunk_hit=cython.bint)
+@cython.returns(cython.bint)
+def _sense(world, robot, plane, qa, qda, loads):
+    """This tick's joint states into ``qa`` and ``qda``, each foot's normal load into ``loads``; whether the
+    trunk touches the ground."""
+    contacts = cython.declare(ContactInformation)
+    world.read_joints(robot, 7, qa, qda)
+    loads[0] = loads[1] = 0.0
+    trunk_hit = False
+    world.contacts(robot, plane, cython.address(contacts))
+    for k in range(contacts.count):
+        link = contacts.points[k].link_a
+        if link == _FOOT_LINK_0:
+            loads[0] += contacts.points[k].normal_force
+        elif link == _FOOT_LINK_1:
+            loads[1] += contacts.points[k].normal_force
+        elif link == _TRUNK_LINK:
+            trunk_hit = True
+    return trunk_hit
+
+
+@cython.cfunc
+@cython.inline
+@cython.locals(log_t=list, log_com_x=list, log_com_z=list, log_pitch=list, log_foot_z=tuple, log_contact=tuple,
+               t=cython.double, qa=cython.p_double, true_com=cython.double, stance=cython.int, leg=cython.int,
+               th=cython.double, xc=cython.double, zc=cython.double, a=cython.double)
+@cython.returns(cython.double)
+def _log_tick(log_t, log_com_x, log_com_z, log_pitch, log_foot_z, log_contact, t, qa, true_com, stance):
+    """Appends this tick's row of the true state to the log's columns; returns the CoM's x."""
+    th = qa[2]
+    xc = qa[0] + true_com * sin(th)
+    zc = qa[1] + true_com * cos(th)
+    log_t.append(t)
+    log_com_x.append(xc)
+    log_com_z.append(zc)
+    log_pitch.append(th)
+    for leg in range(2):
+        a = qa[3 + 2 * leg] - th
+        log_foot_z[leg].append(qa[1] - 0.5 * (cos(a) + cos(a + qa[4 + 2 * leg])))
+        log_contact[leg].append(1 if stance == leg else 0)
+    return xc
+
+
+@cython.cfunc
+@cython.inline
+@cython.locals(trunk_hit=cython.bint, hip_z=cython.double, pitch=cython.double, t=cython.double)
+def _fall_reason(trunk_hit, hip_z, pitch, counter: StepCounter, t):
+    """Why the run falls at this tick, or None."""
+    if trunk_hit:
+        return "trunk touched the ground"
+    if hip_z < _FALL_HIP_HEIGHT:
+        return "hip dropped below 0.45 m"
+    if fabs(pitch) > _FALL_PITCH:
+        return "trunk pitched past 1 rad"
+    if counter.stalled(t):
+        return "no step for 2 s"
+    return None
+
+
+@cython.cfunc
+@cython.locals(log_contact=tuple, stance=cython.int)
+@cython.returns(cython.void)
+def _mark_stance(log_contact, stance):
+    """Marks a switch of legs in this tick's log row, so segmentation sees the touch-down now."""
+    log_contact[0][-1] = 1 if stance == 0 else 0
+    log_contact[1][-1] = 1 if stance == 1 else 0
+
+
+@cython.cfunc
+@cython.locals(world=World, robot=cython.int, act=Actuators, qa=cython.p_double, qda=cython.p_double,
+               m_angle=cython.p_double, m_rate=cython.p_double, swing=cython.int)
+@cython.returns(cython.void)
+def _torque_control_both_legs(world, robot, act, qa, qda, m_angle, m_rate, swing):
+    """The VNMC's handover: both legs leave position control, the swing leg joins the torque loop (in motor
+    space, from the true state)."""
+    act.all_torque = True
+    for joints in LEG_JOINTS:
+        world.disable_motors(robot, joints)
+    _motor_space(qa, qda, m_angle, m_rate)
+    act.start_stance(swing, m_angle, m_rate)
+
+
+@cython.cfunc
+@cython.locals(world=World, robot=cython.int, act=Actuators, stance=cython.int, m_angle=cython.p_double,
+               m_rate=cython.p_double)
+@cython.returns(cython.void)
+def _switch_legs(world, robot, act, stance, m_angle, m_rate):
+    """The reactive controller's touch-down: the old stance leg swings, following its rotors; the new stance leg
+    leaves position control for torque control."""
+    act.start_swing(1 - stance, m_angle, m_rate)
+    act.start_stance(stance, m_angle, m_rate)
+    world.disable_motors(robot, LEG_JOINTS[stance])
+
+
+@cython.cfunc
+@cython.inline
+@cython.locals(act=Actuators, dt=cython.double, effort=cython.p_double, tau0=cython.double, tau1=cython.double,
+               tau2=cython.double, tau3=cython.double)
+@cython.returns(cython.void)
+@cython.exceptval(check=False)
+def _add_effort(act, dt, effort):
+    """Adds this tick's integrals of tau^2 and |tau| over the motors to ``effort``."""
+    tau0, tau1, tau2, tau3 = act.torque[0], act.torque[1], act.torque[2], act.torque[3]
+    effort[0] += (tau0 * tau0 + tau1 * tau1 + tau2 * tau2 + tau3 * tau3) * dt
+    effort[1] += (fabs(tau0) + fabs(tau1) + fabs(tau2) + fabs(tau3)) * dt
+
+
+@cython.cfunc
+@cython.inline
+@cython.locals(world=World, robot=cython.int, act=Actuators, stance=cython.int, follow_force=cython.double,
+               i=cython.int, j=cython.int)
+@cython.returns(cython.void)
+def _drive_joints(world, robot, act, stance, follow_force):
+    """The motors' torques onto the joints (tau_hip = tau_a + tau_b, tau_knee = tau_b): both legs' for the VNMC,
+    else the stance leg's, with the swing leg following its rotors."""
+    if act.all_torque:
+        world.torques(robot, 3, 4, act.torque[0] + act.torque[1], act.torque[1])
+        world.torques(robot, 5, 6, act.torque[2] + act.torque[3], act.torque[3])
+    else:
+        i = 2 * stance
+        world.torques(robot, 3 + i, 4 + i, act.torque[i] + act.torque[i + 1], act.torque[i + 1])
+        j = 2 * (1 - stance)
+        world.position_targets(robot, 3 + j, 4 + j, act.rotor[j], act.rotor[j + 1] - act.rotor[j], act.rotor_rate[j],
+                               act.rotor_rate[j + 1] - act.rotor_rate[j], follow_force, _FOLLOW_KP, _FOLLOW_KD)
 
 
 def _vnmc_controller(gains: VnmcGains, handover: tuple[float, list[float], list[float], int]) -> VnmcController:
@@ -196,17 +329,37 @@ class Simulator:
             rate = off.forward_speed if j == 0 else 0.0
             self.world.reset_joint(robot, j, value, rate)
 
+    def _resume_startup(self, saved: _StartUp, vnmc: VnmcGains) -> tuple:
+        """The saved start-up put back, with the VNMC taking over: the robot, the controller, and copies of the
+        run's state at the tick after the switch (log, actuators, step counter, delayed commands, noise)."""
+        robot = saved.robot
+        self.world.restore_state(saved.state_id)
+        for joints in LEG_JOINTS:  # both legs torque-controlled, as at the switch
+            self.world.disable_motors(robot, joints)
+        log, act, counter = copy.deepcopy((saved.log, saved.act, saved.counter))
+        pending, rng = copy.deepcopy(saved.pending), copy.deepcopy(saved.rng)
+        ctrl = _vnmc_controller(vnmc, saved.handover)
+        ctrl.target_speed = counter.target
+        return robot, ctrl, log, act, counter, pending, rng
+
+    def _start_fresh(self, params: RobotParams, gains: RaibertGains, variant: ModelVariant, frame_every: int) -> tuple:
+        """The robot standing at the start, under the reactive controller, and the run's fresh state (log,
+        actuators, no step counter yet, delayed commands, noise)."""
+        robot = self._build(params)
+        self._reset_state(robot, params, gains, variant)
+        # Looked up on the module, so a test may put a subclass there.
+        ctrl = reactive_controller.ReactiveController(gains, DT, initial_stance=1)
+        act = Actuators(params, DT)
+        pending = [[0.0] * 4 for _ in range(variant.control_delay_ms)]
+        rng = np.random.default_rng(variant.noise_seed) if variant.sensor_noise_std > 0 else None
+        log = RunLog(frames_hz=1.0 / (frame_every * DT) if frame_every else None)
+        return robot, ctrl, log, act, None, pending, rng
+
     @cython.locals(tick=cython.int, first_tick=cython.int, n_ticks=cython.int, frame_every=cython.int,
-                   delay=cython.int, last_stance=cython.int, stance=cython.int, leg=cython.int, link=cython.int,
-                   i=cython.int, j=cython.int, t=cython.double, th=cython.double, xc=cython.double,
-                   zc=cython.double, a=cython.double, load0=cython.double, load1=cython.double,
-                   trunk_hit=cython.bint, starting=cython.bint, noise_std=cython.double, ground_z=cython.double,
-                   true_com=cython.double, follow_force=cython.double, tau0=cython.double, tau1=cython.double,
-                   tau2=cython.double, tau3=cython.double, act=Actuators, world=World, k=cython.int,
-                   rc=ReactiveController, dt=cython.double,
-                   fall_hip=cython.double, fall_pitch=cython.double, startup_limit=cython.double, foot0=cython.int,
-                   foot1=cython.int, trunk=cython.int, kp=cython.double, kd=cython.double,
-                   effort_sq=cython.double, effort_abs=cython.double)
+                   delay=cython.int, last_stance=cython.int, stance=cython.int, t=cython.double, th=cython.double,
+                   xc=cython.double, trunk_hit=cython.bint, starting=cython.bint, noise_std=cython.double,
+                   ground_z=cython.double, true_com=cython.double, follow_force=cython.double, act=Actuators,
+                   world=World, rc=ReactiveController, dt=cython.double, startup_limit=cython.double)
     def run(
         self,
         gains: RaibertGains,
@@ -221,110 +374,61 @@ class Simulator:
         params = RobotParams.from_variant(variant)
         startup_key = (variant.model_dump_json(), repr(profile), gains, switch_steps, record_frames_hz)
         saved = self._startup if vnmc is not None and self._startup and self._startup.key == startup_key else None
+        frame_every = round(1.0 / (record_frames_hz * DT)) if record_frames_hz else 0
+        if saved is not None:
+            robot, ctrl, log, act, counter, pending, rng = self._resume_startup(saved, vnmc)  # type: ignore[arg-type]
+            rc, starting, last_stance, first_tick = None, False, saved.last_stance, saved.tick
+            n_ticks = first_tick - 1 + round(seconds / DT)
+        else:
+            robot, ctrl, log, act, counter, pending, rng = self._start_fresh(params, gains, variant, frame_every)
+            # ``rc`` calls the reactive controller without Python's method-call overhead while it is in charge.
+            rc, starting, last_stance, first_tick = ctrl, vnmc is not None, -1, 0
+            n_ticks = round(seconds / DT)
+            if starting:  # the start-up's time comes on top, up to the switch
+                n_ticks += round(MAX_STARTUP_SECONDS / DT)
         save_at: int | None = None  # the tick at whose start the start-up is saved
         handover_state: tuple[float, list[float], list[float], int] | None = None
-        stance_joints = ([3, 4], [5, 6])
         total_steps = profile.total_steps
         follow_force = 2 * params.torque_limit
         delay = variant.control_delay_ms
         noise_std = variant.sensor_noise_std
         ground_z = FOOT_RADIUS
-        frame_every = round(1.0 / (record_frames_hz * DT)) if record_frames_hz else 0
-        first_tick = 0
-        if saved is not None:
-            robot = saved.robot
-            self.world.restore_state(saved.state_id)
-            for sj in stance_joints:  # both legs torque-controlled, as at the switch
-                self.world.disable_motors(robot, sj)
-            log, act, counter = copy.deepcopy((saved.log, saved.act, saved.counter))
-            pending, rng, last_stance = copy.deepcopy(saved.pending), copy.deepcopy(saved.rng), saved.last_stance
-            ctrl = _vnmc_controller(vnmc, saved.handover)  # type: ignore[arg-type]
-            rc = None
-            ctrl.target_speed = counter.target
-            starting = False
-            first_tick = saved.tick
-            n_ticks = first_tick - 1 + round(seconds / DT)
-        else:
-            robot = self._build(params)
-            self._reset_state(robot, params, gains, variant)
-            # Looked up on the module, so a test may put a subclass there; ``rc`` calls it without Python's
-            # method-call overhead while the reactive controller is in charge.
-            ctrl = rc = reactive_controller.ReactiveController(gains, DT, initial_stance=1)
-            starting = vnmc is not None  # still in the start-up
-            counter = None
-            act = Actuators(params, DT)
-            last_stance = -1
-            pending = [[0.0] * 4 for _ in range(delay)]
-            rng = np.random.default_rng(variant.noise_seed) if variant.sensor_noise_std > 0 else None
-            log = RunLog(frames_hz=1.0 / (frame_every * DT) if frame_every else None)
-            n_ticks = round(seconds / DT)
-            if starting:  # the start-up's time comes on top, up to the switch
-                n_ticks += round(MAX_STARTUP_SECONDS / DT)
-        world: World = self.world
-        # The tick's joint states, contacts and motor-space state, as C arrays and a C struct.
+        world = self.world
+        # The tick's joint states, foot loads, motor-space state and effort integrals, as C arrays.
         qa = cython.declare(cython.double[7])
         qda = cython.declare(cython.double[7])
+        loads = cython.declare(cython.double[2])
         m_angle = cython.declare(cython.double[4])
         m_rate = cython.declare(cython.double[4])
-        contacts = cython.declare(ContactInformation)
+        effort = cython.declare(cython.double[2])  # written back to log below
         plane = self.plane
         true_com = params.true_com_above_hip
-        # The module's constants as C values for the loop (Python objects otherwise, in the compiled build).
-        dt, fall_hip, fall_pitch, startup_limit = DT, FALL_HIP_HEIGHT, FALL_PITCH, MAX_STARTUP_SECONDS
-        foot0, foot1, trunk, kp, kd = FOOT_LINKS[0], FOOT_LINKS[1], TRUNK_LINK, FOLLOW_KP, FOLLOW_KD
-        effort_sq, effort_abs = log.torque_sq_integral, log.torque_abs_integral  # written back to log below
+        dt, startup_limit = DT, MAX_STARTUP_SECONDS  # as C values for the loop
+        effort[0], effort[1] = log.torque_sq_integral, log.torque_abs_integral
         t = 0.0
         log_t, log_com_x, log_com_z, log_pitch = log.t, log.com_x, log.com_z, log.pitch
         log_foot_z, log_contact = log.foot_z, log.contact
         for tick in range(first_tick, n_ticks + 1):
             if tick == save_at:
-                log.torque_sq_integral, log.torque_abs_integral = effort_sq, effort_abs
+                log.torque_sq_integral, log.torque_abs_integral = effort[0], effort[1]
                 self._startup = _StartUp(startup_key, world.save_state(), robot, tick,
                                          handover_state,  # type: ignore[arg-type]
                                          *copy.deepcopy((log, act, counter, pending, rng)), last_stance)
             t = tick * dt
-            world.read_joints(robot, 7, qa, qda)
+            trunk_hit = _sense(world, robot, plane, qa, qda, loads)
             q = [qa[0], qa[1], qa[2], qa[3], qa[4], qa[5], qa[6]]
             qd = [qda[0], qda[1], qda[2], qda[3], qda[4], qda[5], qda[6]]
-            load0 = load1 = 0.0
-            trunk_hit = False
-            world.contacts(robot, plane, cython.address(contacts))
-            for k in range(contacts.count):
-                link = contacts.points[k].link_a
-                if link == foot0:
-                    load0 += contacts.points[k].normal_force
-                elif link == foot1:
-                    load1 += contacts.points[k].normal_force
-                elif link == trunk:
-                    trunk_hit = True
             # Log the true state; the controller sees the noisy one.
             th = qa[2]
-            xc = qa[0] + true_com * sin(th)
-            zc = qa[1] + true_com * cos(th)
-            log_t.append(t)
-            log_com_x.append(xc)
-            log_com_z.append(zc)
-            log_pitch.append(th)
-            stance = ctrl.stance
-            for leg in range(2):
-                a = qa[3 + 2 * leg] - th
-                log_foot_z[leg].append(qa[1] - 0.5 * (cos(a) + cos(a + qa[4 + 2 * leg])))
-                log_contact[leg].append(1 if stance == leg else 0)
+            xc = _log_tick(log_t, log_com_x, log_com_z, log_pitch, log_foot_z, log_contact, t, qa, true_com,
+                           ctrl.stance)
             if counter is None:
                 counter = StepCounter(profile, t, xc)
                 ctrl.target_speed = counter.target
             if frame_every and tick % frame_every == 0:
                 log.frames.append([t, q[0], q[1], th, q[3], q[4], q[5], q[6]])
 
-            fall = None
-            if trunk_hit:
-                fall = "trunk touched the ground"
-            elif qa[1] < fall_hip:
-                fall = "hip dropped below 0.45 m"
-            elif fabs(th) > fall_pitch:
-                fall = "trunk pitched past 1 rad"
-            elif counter.stalled(t):
-                fall = "no step for 2 s"
+            fall = _fall_reason(trunk_hit, qa[1], th, counter, t)
             if fall:
                 log.fell, log.fall_reason, log.end_reason = True, fall, "fall"
                 break
@@ -338,13 +442,11 @@ class Simulator:
                 noise = rng.normal(0.0, noise_std, 7)
                 q = [qi + float(ni) for qi, ni in zip(q, noise, strict=True)]
             if rc is not None:
-                cmd, touchdown = rc.control(t, q, qd, (load0, load1), ground_z)
+                cmd, touchdown = rc.control(t, q, qd, (loads[0], loads[1]), ground_z)
             else:
-                cmd, touchdown = ctrl.control(t, q, qd, (load0, load1), ground_z)
+                cmd, touchdown = ctrl.control(t, q, qd, (loads[0], loads[1]), ground_z)
             if touchdown:
-                # Mark the switch in this tick's log row so segmentation sees the touch-down now.
-                log_contact[0][-1] = 1 if ctrl.stance == 0 else 0
-                log_contact[1][-1] = 1 if ctrl.stance == 1 else 0
+                _mark_stance(log_contact, ctrl.stance)
                 if counter.touchdown(t, xc):
                     if starting and counter.steps >= switch_steps:
                         handover_state = (t, list(q_true), list(qd), ctrl.stance)
@@ -353,15 +455,10 @@ class Simulator:
                         rc = None
                         starting = False
                         log.switch_time = t
-                        effort_sq = effort_abs = 0.0  # the VNMC's effort only
+                        effort[0] = effort[1] = 0.0  # the VNMC's effort only
                         n_ticks = tick + round(seconds / DT)
                         counter = StepCounter(profile, t, xc)
-                        act.all_torque = True
-                        for sj in stance_joints:
-                            world.disable_motors(robot, sj)
-                        # the swing leg joins the torque loop (in motor space, from the true state)
-                        _motor_space(qa, qda, m_angle, m_rate)
-                        act.start_stance(1 - ctrl.stance, m_angle, m_rate)
+                        _torque_control_both_legs(world, robot, act, qa, qda, m_angle, m_rate, 1 - ctrl.stance)
                     elif not starting and total_steps is not None and counter.steps >= total_steps:
                         log.end_reason = "profile complete"
                         break
@@ -372,27 +469,12 @@ class Simulator:
             _motor_space(qa, qda, m_angle, m_rate)
             stance = ctrl.stance
             if stance != last_stance and not act.all_torque:
-                act.start_swing(1 - stance, m_angle, m_rate)
-                act.start_stance(stance, m_angle, m_rate)
-                # The new stance leg leaves position control for torque control.
-                world.disable_motors(robot, stance_joints[stance])
+                _switch_legs(world, robot, act, stance, m_angle, m_rate)
                 last_stance = stance
             act.step(cmd, stance, m_angle, m_rate)
-            tau0, tau1, tau2, tau3 = act.torque[0], act.torque[1], act.torque[2], act.torque[3]
-            effort_sq += (tau0 * tau0 + tau1 * tau1 + tau2 * tau2 + tau3 * tau3) * dt
-            effort_abs += (fabs(tau0) + fabs(tau1) + fabs(tau2) + fabs(tau3)) * dt
-            # Joint torques from motor torques: tau_hip = tau_a + tau_b, tau_knee = tau_b.
-            if act.all_torque:  # the VNMC: both legs
-                world.torques(robot, 3, 4, tau0 + tau1, tau1)
-                world.torques(robot, 5, 6, tau2 + tau3, tau3)
-            else:
-                i = 2 * stance
-                world.torques(robot, 3 + i, 4 + i, act.torque[i] + act.torque[i + 1], act.torque[i + 1])
-                j = 2 * (1 - stance)
-                r, rd = act.rotor, act.rotor_rate
-                world.position_targets(robot, 3 + j, 4 + j, r[j], r[j + 1] - r[j], rd[j], rd[j + 1] - rd[j],
-                                       follow_force, kp, kd)
+            _add_effort(act, dt, effort)
+            _drive_joints(world, robot, act, stance, follow_force)
             world.step()
-        log.torque_sq_integral, log.torque_abs_integral = effort_sq, effort_abs
+        log.torque_sq_integral, log.torque_abs_integral = effort[0], effort[1]
         log.duration = t
         return log
