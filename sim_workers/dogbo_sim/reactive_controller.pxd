@@ -28,14 +28,28 @@ cdef class ReactiveController:
     cdef double _xp
 
     @cython.locals(x=double, z=double, th=double, xd=double, zd=double, thd=double, s_th=double, c_th=double,
-                   xc=double, zc=double, zcd=double, i=int, old=double, v=double, leg=int, a=double, b=double,
-                   ad=double, bd=double, sw=int, touchdown=bint, elapsed=double, swing_time=double,
-                   fx_rel=double, fz_rel=double, h=double, d=double, fz=double, fx=double, j11=double, j12=double,
-                   j21=double, j22=double, tau_a_abs=double, tau_b_abs=double, t_ff=double, xp=double, px=double,
-                   pvx=double, apex=double, half=double, lift_z=double, u=double, du=double, fz_world=double,
-                   fz_rate=double, end=double, pz=double, pvz=double, a_des=double, b_des=double, ad_des=double,
-                   bd_des=double, tau_a=double, tau_b=double)
+                   xc=double, zc=double, zcd=double, v=double, sw=int, touchdown=bint, elapsed=double,
+                   swing_time=double, tau_a=double, tau_b=double, d=double, xp=double)
     cpdef tuple control(self, double t, list q, list qd, tuple foot_loads, double ground_z)
+    # The tick's parts (control calls them at C speed).
+    @cython.locals(i=int, old=double)
+    cdef double _forward_speed(self, double xc, double xd, double c_th, double thd) noexcept
+    @cython.locals(leg=int, a=double, ad=double)
+    cdef void _read_legs(self, list q, list qd, double th, double thd) except *
+    @cython.locals(touchdown=bint)
+    cdef bint _switch_at_touchdown(self, double t, double swing_load, double v, double elapsed,
+                                   double swing_time) noexcept
+    @cython.locals(a=double, b=double, fx_rel=double, fz_rel=double, h=double, d=double, fz=double, fx=double,
+                   j11=double, j12=double, j21=double, j22=double, tau_a_abs=double, tau_b_abs=double)
+    cdef (double, double, double) _stance_torques(self, double x, double z, double th, double thd, double xc,
+                                                  double zc, double zcd)
+    @cython.locals(t_ff=double, xp=double)
+    cdef double _foot_placement(self, double v, double d, double elapsed, double swing_time) noexcept
+    @cython.locals(a=double, b=double, ad=double, bd=double, px=double, pvx=double, apex=double, half=double,
+                   lift_z=double, u=double, du=double, fz_world=double, fz_rate=double, end=double, pz=double,
+                   pvz=double, a_des=double, b_des=double, ad_des=double, bd_des=double, tau_a=double, tau_b=double)
+    cdef (double, double) _swing_torques(self, int sw, double xp, double v, double z, double zd, double elapsed,
+                                         double swing_time, double ground_z)
     @cython.locals(a=double, b=double, ad=double, bd=double, px=double, pz=double, j11=double, j12=double,
                    j21=double, j22=double)
     cdef void _start_swing(self, double t, int leg, double v) noexcept

@@ -132,8 +132,31 @@ class ReactiveController:
         xc = x + self.com_offset * s_th
         zc = z + self.com_offset * c_th
         zcd = zd - self.com_offset * s_th * thd
+        v = self._forward_speed(xc, xd, c_th, thd)
+        self._read_legs(q, qd, th, thd)
 
-        # Forward speed, averaged over the last 30 ms of CoM positions.
+        elapsed = t - self.swing_start_time
+        swing_time = self.T * (0.5 if self.first_step else 1.0)
+        touchdown = self._switch_at_touchdown(t, foot_loads[1 - self.stance], v, elapsed, swing_time)
+        if touchdown:
+            elapsed = 0.0
+            swing_time = self.T
+        sw = 1 - self.stance
+
+        torques = [0.0, 0.0, 0.0, 0.0]
+        tau_a, tau_b, d = self._stance_torques(x, z, th, thd, xc, zc, zcd)
+        torques[2 * self.stance] = tau_a
+        torques[2 * self.stance + 1] = tau_b
+        xp = self._foot_placement(v, d, elapsed, swing_time)
+        xp += self.com_offset * s_th  # placement is relative to the CoM; the legs hang from the hip
+        tau_a, tau_b = self._swing_torques(sw, xp, v, z, zd, elapsed, swing_time, ground_z)
+        torques[2 * sw] = tau_a
+        torques[2 * sw + 1] = tau_b
+        return torques, touchdown
+
+    def _forward_speed(self, xc: float, xd: float, c_th: float, thd: float) -> float:
+        """Forward speed, averaged over the last 30 ms of CoM positions (the CoM's own speed until 30 ms are
+        in)."""
         i = self._hist_i
         old = self._x_hist[i]
         self._x_hist[i] = xc
@@ -141,10 +164,11 @@ class ReactiveController:
         if not self._hist_filled:
             if self._hist_i == 0:
                 self._hist_filled = True
-            v = xd + self.com_offset * c_th * thd
-        else:
-            v = (xc - old) / (VELOCITY_WINDOW_TICKS * self.dt)
+            return xd + self.com_offset * c_th * thd
+        return (xc - old) / (VELOCITY_WINDOW_TICKS * self.dt)
 
+    def _read_legs(self, q: list[float], qd: list[float], th: float, thd: float) -> None:
+        """This tick's absolute leg angles and their rates, per leg (see leg_kinematics)."""
         for leg in range(2):
             a = q[3 + 2 * leg] - th
             self._a[leg] = a
@@ -153,29 +177,30 @@ class ReactiveController:
             self._ad[leg] = ad
             self._bd[leg] = ad + qd[4 + 2 * leg]
 
-        sw = 1 - self.stance
+    def _switch_at_touchdown(self, t: float, swing_load: float, v: float, elapsed: float, swing_time: float) -> bool:
+        """The swing leg's lift-off (the first tick's) and touch-down: at a touch-down the legs switch and the
+        other leg lifts at once. Returns whether one happened."""
         touchdown = False
-        elapsed = t - self.swing_start_time
-        swing_time = self.T * (0.5 if self.first_step else 1.0)
         if self._pending_liftoff:
-            self._start_swing(t, sw, v)
-        elif foot_loads[sw] <= 0.0:
+            self._start_swing(t, 1 - self.stance, v)
+        elif swing_load <= 0.0:
             self.swing_lifted = True
         if (
             not self._pending_liftoff
-            and foot_loads[sw] > TOUCHDOWN_LOAD * self.weight
+            and swing_load > TOUCHDOWN_LOAD * self.weight
             and (self.swing_lifted or elapsed > swing_time)
         ):
             touchdown = True
-            self.stance, sw = sw, self.stance
+            self.stance = 1 - self.stance
             self.first_step = False
-            self._start_swing(t, sw, v)
-            elapsed = 0.0
-            swing_time = self.T
+            self._start_swing(t, 1 - self.stance, v)
         self._pending_liftoff = False
+        return touchdown
 
-        torques = [0.0, 0.0, 0.0, 0.0]
-        # Stance leg: desired GRFs through the Jacobian transpose.
+    def _stance_torques(self, x: float, z: float, th: float, thd: float, xc: float, zc: float,
+                        zcd: float) -> tuple[float, float, float]:
+        """The stance leg's motor torques (a, b) for the desired ground reaction forces, through the Jacobian
+        transpose, and d, the CoM's lead over the stance foot."""
         a, b = self._a[self.stance], self._b[self.stance]
         fx_rel, fz_rel = kin.foot_position(a, b)
         h = zc - (z + fz_rel)
@@ -185,23 +210,27 @@ class ReactiveController:
         fx = self.K_pt * (self.theta_des - th) - self.K_dt * thd + fz * d / max(h, 0.2)
         fx = min(max(fx, -0.5 * fz), 0.5 * fz)
         j11, j12, j21, j22 = kin.jacobian(a, b)
-        # Joint torques for (a, b); the hip joint moves both absolute angles, the knee only b.
+        # Joint torques for (a, b); the hip joint moves both absolute angles, the knee only b. In motor space,
+        # motor a drives the thigh, motor b the shin link (tau_hip = ta + tb, tau_knee = tb).
         tau_a_abs = -(j11 * fx + j21 * fz)
         tau_b_abs = -(j12 * fx + j22 * fz)
-        # Motor space: motor a drives the thigh, motor b the shin link (tau_hip = ta + tb, tau_knee = tb).
-        torques[2 * self.stance] = tau_a_abs
-        torques[2 * self.stance + 1] = tau_b_abs
+        return tau_a_abs, tau_b_abs, d
 
-        # Swing leg: spline target relative to the hip, IK, motor-space PD.
-        a, b, ad, bd = self._a[sw], self._b[sw], self._ad[sw], self._bd[sw]
+    def _foot_placement(self, v: float, d: float, elapsed: float, swing_time: float) -> float:
+        """x_p relative to the CoM: recomputed for the first XP_FREEZE_FRACTION of the swing, then held."""
         t_ff = max(self.T, MIN_FEEDFORWARD_SWING_TIME)
         if elapsed <= XP_FREEZE_FRACTION * swing_time or not self._has_xp:
             xp = self.k * (v - self.target_speed) + self.C * d + 0.5 * v * t_ff
             xp = min(max(xp, -FOOT_PLACEMENT_LIMIT), FOOT_PLACEMENT_LIMIT)
             self._xp = xp
             self._has_xp = True
-        xp = self._xp
-        xp += self.com_offset * s_th  # placement is relative to the CoM; the legs hang from the hip
+        return self._xp
+
+    def _swing_torques(self, sw: int, xp: float, v: float, z: float, zd: float, elapsed: float, swing_time: float,
+                       ground_z: float) -> tuple[float, float]:
+        """The swing leg's motor torques (a, b): a spline target relative to the hip (a quintic to ``xp`` in x,
+        up to the apex and down below the ground in z), IK, motor-space PD."""
+        a, b, ad, bd = self._a[sw], self._b[sw], self._ad[sw], self._bd[sw]
         px, pvx = _quintic(self.swing_start_x, self.swing_start_vx, xp, -v, swing_time, elapsed)
         apex = FIRST_STEP_APEX if self.first_step else SWING_APEX
         half = swing_time / 2
@@ -222,9 +251,7 @@ class ReactiveController:
         # Motor angles are relative to the trunk: m_a = a + pitch, m_b = b + pitch.
         tau_a = SWING_KP * (a_des - a) + SWING_KD * (ad_des - ad)
         tau_b = SWING_KP * (b_des - b) + SWING_KD * (bd_des - bd)
-        torques[2 * sw] = tau_a
-        torques[2 * sw + 1] = tau_b
-        return torques, touchdown
+        return tau_a, tau_b
 
     def _start_swing(self, t: float, leg: int, v: float) -> None:
         """``leg`` lifts off now: its swing starts from where the foot is, at the foot's velocity."""
