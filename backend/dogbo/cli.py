@@ -13,6 +13,7 @@ import typer
 from pydantic import ValidationError
 from tqdm import tqdm
 
+from dogbo.core.config import Settings
 from dogbo.lab_cli import study_app, trial_app
 
 app = typer.Typer(help="DoG-BO: tune walking controllers with the Determinants-of-Gait kernel.", no_args_is_help=True)
@@ -150,19 +151,25 @@ def landscape(
         typer.echo(f"wrote {out}")
 
 
-def _settings(data_dir: str | None, **overrides: object):  # type: ignore[no-untyped-def]
-    from dogbo.core.config import Settings
-
+def _settings(data_dir: str | None, **overrides: object) -> Settings:
+    """The service's settings: these options where given, else the environment's DOGBO_*, else the defaults."""
     values = {k: v for k, v in overrides.items() if v is not None}
     if data_dir:
         values["data_dir"] = data_dir
     return Settings(**values)
 
 
+def _default(setting: str) -> object:
+    """A setting's default, for the help texts."""
+    return Settings.model_fields[setting].default
+
+
 @app.command()
 def serve(
-    host: Annotated[str | None, typer.Option(help="bind address (default 127.0.0.1, this machine only)")] = None,
-    port: Annotated[int, typer.Option()] = 8000,
+    host: Annotated[str | None, typer.Option(help=f"bind address (default: DOGBO_HOST, else {_default('host')}, "
+                                                  "this machine only)", show_default=False)] = None,
+    port: Annotated[int | None, typer.Option(help=f"port to listen on (default: DOGBO_PORT, else {_default('port')})",
+                                             show_default=False)] = None,
     lan: Annotated[bool, typer.Option(help="serve the lab network: listen on every interface and print links "
                                            "with this machine's LAN address")] = False,
     public_url: Annotated[str | None, typer.Option(help="the address browsers use, for the links printed "
@@ -181,15 +188,19 @@ def serve(
     from dogbo.server import start_demo
     from dogbo.serving import serve_plan
 
+    settings = _settings(data_dir, host=host, port=port, scheduler=scheduler, n_workers=workers)
+    port = settings.port
     try:
-        plan = serve_plan(host, port, lan, public_url, certfile, keyfile)
+        # --lan picks the interfaces itself; an explicit --host with it is refused.
+        plan = serve_plan(host if host is not None or lan else settings.host, port, lan, public_url, certfile,
+                          keyfile)
     except ValueError as exc:
         _fail(str(exc))
         return
+    settings = settings.model_copy(update={"host": plan.host})
     # The port first: a second server on a busy port must stop before it migrates, starts workers or
     # prints a sign-in link and a token for a database nobody can reach. Uvicorn serves this very socket.
     listener = _listen(plan.host, port)
-    settings = _settings(data_dir, host=plan.host, port=port, scheduler=scheduler, n_workers=workers)
     base_url = plan.base_url
 
     def ready(application) -> None:  # type: ignore[no-untyped-def]
@@ -233,23 +244,25 @@ def _listen(host: str, port: int) -> socket.socket:
 @app.command()
 def worker(
     scheduler: Annotated[str, typer.Option(help="tcp:// (loopback) or tls://host:port of the Dask scheduler")],
-    nworkers: Annotated[int, typer.Option(help="worker processes on this machine")] = os.cpu_count() or 1,
-    tls_dir: Annotated[str | None, typer.Option(envvar="DOGBO_TLS_DIR", help="certificates for tls://")] = None,
-    allow_plain: Annotated[bool, typer.Option(envvar="DOGBO_ALLOW_PLAIN_SCHEDULER",
-                                              help="allow tcp:// beyond loopback (private networks only)")] = False,
+    nworkers: Annotated[int | None, typer.Option(help="worker processes on this machine (default: DOGBO_N_WORKERS, "
+                                                      "else one per core)", show_default=False)] = None,
+    tls_dir: Annotated[str | None, typer.Option(help="certificates for tls:// (default: DOGBO_TLS_DIR)")] = None,
+    allow_plain: Annotated[bool, typer.Option(help="allow tcp:// beyond loopback (private networks only; "
+                                                   "or DOGBO_ALLOW_PLAIN_SCHEDULER=1)")] = False,
 ) -> None:
     """Join a simulation worker pool: one single-threaded process per core."""
     import asyncio
-    from pathlib import Path
 
     from distributed import Nanny
 
     from dogbo.core.tls import check_scheduler_address, security
 
+    settings = _settings(None, n_workers=nworkers, tls_dir=tls_dir, allow_plain_scheduler=allow_plain or None)
+    nworkers = settings.n_workers
     try:
-        if not allow_plain:
-            check_scheduler_address(scheduler, Path(tls_dir) if tls_dir else None)
-        sec = security(Path(tls_dir)) if tls_dir else None
+        if not settings.allow_plain_scheduler:
+            check_scheduler_address(scheduler, settings.tls_dir)
+        sec = security(settings.tls_dir) if settings.tls_dir else None
     except (ValueError, FileNotFoundError) as exc:
         _fail(str(exc))
         return

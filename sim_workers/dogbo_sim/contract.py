@@ -9,10 +9,11 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from dogbo_sim.costs import Costs, costs
 from dogbo_sim.dog import DogScore, DogThresholds, dog_score
+from dogbo_sim.fields import ProfileText, SpaceName
 from dogbo_sim.gait import GaitLog, GaitRecord, segment
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.reactive_controller import RaibertGains
@@ -38,26 +39,14 @@ class Trajectory(BaseModel):
 class JobSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    space: str = Field(description="controller parameter space, e.g. raibert5d")
+    space: SpaceName = Field(description="controller parameter space, e.g. raibert5d")
     params: list[float] | Literal["default"] = "default"
-    profile: str = Field("0.5", description="speed profile, e.g. '0.4x15,1.0x15,0.2x15,0x5' or '0.5'")
+    profile: ProfileText = Field("0.5", description="speed profile, e.g. '0.4x15,1.0x15,0.2x15,0x5' or '0.5'")
     seconds: float = Field(5.0, gt=0, le=MAX_SECONDS)
     variant: ModelVariant = Field(default_factory=ModelVariant)
     thresholds: DogThresholds = Field(default_factory=DogThresholds)
     trajectory_hz: float | None = Field(None, ge=1.0, le=200.0, description="keep replay frames at this rate")
     keep_log: bool = Field(False, description="return the 1 kHz run log (the columns a robot log has)")
-
-    @field_validator("space")
-    @classmethod
-    def _known_space(cls, v: str) -> str:
-        get_space(v)
-        return v
-
-    @field_validator("profile")
-    @classmethod
-    def _valid_profile(cls, v: str) -> str:
-        SpeedProfile.parse(v)
-        return v
 
     @model_validator(mode="after")
     def _valid_params(self) -> JobSpec:

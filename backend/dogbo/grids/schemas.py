@@ -2,10 +2,9 @@ from __future__ import annotations
 
 from typing import Literal
 
-from dogbo_sim.profiles import SpeedProfile
-from dogbo_sim.spaces import get_space
+from dogbo_sim.fields import ProfileText, SpaceName
 from dogbo_sim.variants import ModelVariant
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from dogbo.core.bounds import INPUT, Seed, UtcDateTime
 
@@ -15,24 +14,12 @@ MAX_GRID_SIZE = 1_000_000
 class GridCreate(BaseModel):
     model_config = INPUT
 
-    space: str = Field(examples=["raibert9d"])
+    space: SpaceName = Field(examples=["raibert9d"])
     size: int = Field(ge=1, le=MAX_GRID_SIZE)
     seed: Seed = 0
     seconds: float = Field(5.0, gt=0, le=60)
-    profile: str = Field("0.5", description="target speed of the grid runs (the paper: constant 0.5 m/s)")
+    profile: ProfileText = Field("0.5", description="target speed of the grid runs (the paper: constant 0.5 m/s)")
     variant: ModelVariant = Field(default_factory=ModelVariant)
-
-    @field_validator("space")
-    @classmethod
-    def _space(cls, v: str) -> str:
-        get_space(v)
-        return v
-
-    @field_validator("profile")
-    @classmethod
-    def _profile(cls, v: str) -> str:
-        SpeedProfile.parse(v)
-        return v
 
 
 class GridProgress(BaseModel):

@@ -3,8 +3,8 @@ from __future__ import annotations
 import math
 from typing import Literal
 
+from dogbo_sim.fields import ProfileText, SpaceName
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
-from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -39,10 +39,10 @@ class StudyCreate(BaseModel):
     model_config = INPUT
 
     name: str = Field(min_length=1, max_length=200)
-    space: str = Field(examples=["raibert5d"])
+    space: SpaceName = Field(examples=["raibert5d"])
     safe_lower: list[float] | None = Field(None, description="defaults to the space's lower bounds")
     safe_upper: list[float] | None = Field(None, description="defaults to the space's upper bounds")
-    profile: str = Field("paper5d", description="speed profile of the hardware trials")
+    profile: ProfileText = Field("paper5d", description="speed profile of the hardware trials")
     seconds: float = Field(30.0, gt=0, le=120, description="time limit of a trial")
     cost_kind: Literal["hardware", "simulation"] = "hardware"
     kernel: str = Field("dog_cost", description="dog_cost (the default: phi plus the grid's tracking and "
@@ -65,18 +65,6 @@ class StudyCreate(BaseModel):
     grid: GridCreate | None = Field(None, description="or build a new grid for this study")
     robot: HardwareRobot | StandInRobot = Field(default_factory=HardwareRobot, discriminator="kind")
     trial_budget: int = Field(20, ge=1, le=10_000)
-
-    @field_validator("space")
-    @classmethod
-    def _space(cls, v: str) -> str:
-        get_space(v)
-        return v
-
-    @field_validator("profile")
-    @classmethod
-    def _profile(cls, v: str) -> str:
-        SpeedProfile.parse(v)
-        return v
 
     @field_validator("kernel")
     @classmethod
