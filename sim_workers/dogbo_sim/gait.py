@@ -140,6 +140,28 @@ def segment(
     ``fell`` is the simulator's own verdict; for a log without one, a CoM below ``FALL_COM_HEIGHT`` is a
     fall. Either way, a stall (no step for ``STALL_TIME``) or fewer than ``MIN_WALK_STEPS`` steps make
     the run a fall, at the stall or at the run's end."""
+    t, x, z, pitch, feet, contact = _columns(log)
+    opened, stall_at = _step_openings(_touchdowns(contact), t, x, profile)
+    steps = _step_records(opened, t, x, z, pitch, feet, profile)
+    fell, i_fall, reason = _verdict(z, steps, profile, fell, stall_at, end_reason)
+    fall_time = None
+    x_fall = None
+    duration = float(t[-1] - t[0])
+    if fell:
+        fall_time = float(t[i_fall] - t[0])
+        x_fall = float(x[i_fall] - x[0])
+        duration = fall_time
+    return GaitRecord(
+        steps=steps, fell=fell, fall_time=fall_time, x_fall=x_fall, distance=float(x[-1] - x[0]),
+        duration=duration, t_max=t_max, torque_sq_integral=torque_sq_integral,
+        torque_abs_integral=torque_abs_integral,
+        end_reason=reason or ("fall" if fell else "log end"),
+    )
+
+
+def _columns(log: GaitLog) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The log's columns as arrays (t, com_x, com_z, pitch, foot_z, contact), checked: as long as time, finite,
+    time strictly increasing. A log without contact columns gets them from its foot heights."""
     t = np.asarray(log.t, dtype=float)
     n = len(t)
     cols = {"com_x": log.com_x, "com_z": log.com_z, "pitch": log.pitch, "foot_z[0]": log.foot_z[0],
@@ -164,14 +186,25 @@ def segment(
         contact = np.asarray(log.contact, dtype=int)
     else:
         contact = contacts_from_heights(feet)
+    return t, x, z, pitch, feet, contact
 
-    # Touch-downs: rising edges of either foot's contact; the foot in contact at the start opens step 0.
+
+def _touchdowns(contact: np.ndarray) -> list[tuple[int, int]]:
+    """(sample, leg) of every touch-down, in time order: the rising edges of either foot's contact; the foot in
+    contact at the start opens step 0."""
     rises = [(0, int(np.argmax(contact[:, 0])))] if contact[:, 0].any() else []
     for leg in (0, 1):
         edges = np.flatnonzero((contact[leg, 1:] == 1) & (contact[leg, :-1] == 0)) + 1
         rises += [(int(i), leg) for i in edges]
     rises.sort()
-    opened: list[tuple[int, int]] = []  # (sample, leg) of the touch-downs that open a step
+    return rises
+
+
+def _step_openings(rises: list[tuple[int, int]], t: np.ndarray, x: np.ndarray,
+                   profile: SpeedProfile) -> tuple[list[tuple[int, int]], int | None]:
+    """The touch-downs that open a step (the step rule, up to a stall), and the first sample past
+    ``STALL_TIME`` without a step (from the start when nothing touched down), if any."""
+    opened: list[tuple[int, int]] = []  # (sample, leg)
     counter: StepCounter | None = None
     for i, leg in rises:
         if counter is None:
@@ -181,10 +214,13 @@ def segment(
             break
         elif counter.touchdown(t[i], x[i]):
             opened.append((i, leg))
-    # The first sample past STALL_TIME without a step (from the start when nothing touched down).
     late = np.flatnonzero(t - (counter.last_t if counter else t[0]) > STALL_TIME)
-    stall_at = int(late[0]) if len(late) else None
+    return opened, int(late[0]) if len(late) else None
 
+
+def _step_records(opened: list[tuple[int, int]], t: np.ndarray, x: np.ndarray, z: np.ndarray, pitch: np.ndarray,
+                  feet: np.ndarray, profile: SpeedProfile) -> list[StepRecord]:
+    """One record per step, from the touch-down that opens it to the one that opens the next."""
     steps: list[StepRecord] = []
     for k in range(len(opened) - 1):
         i0, leg = opened[k]
@@ -203,7 +239,14 @@ def segment(
                 target_speed=profile.target(len(steps)),
             )
         )
+    return steps
 
+
+def _verdict(z: np.ndarray, steps: list[StepRecord], profile: SpeedProfile, fell: bool | None, stall_at: int | None,
+             end_reason: str | None) -> tuple[bool, int, str | None]:
+    """Whether the run fell, at which sample, and why: the given verdict (else a CoM below
+    ``FALL_COM_HEIGHT``), overruled by an earlier stall, or by fewer than ``MIN_WALK_STEPS`` steps."""
+    n = len(z)
     reason = end_reason
     low = np.flatnonzero(z < FALL_COM_HEIGHT)
     if fell is None:
@@ -213,16 +256,4 @@ def segment(
         fell, i_fall, reason = True, stall_at, "no step for 2 s"
     if not fell and len(steps) < MIN_WALK_STEPS and profile.total_steps != len(steps):
         fell, i_fall, reason = True, n - 1, f"fewer than {MIN_WALK_STEPS} steps"
-    fall_time = None
-    x_fall = None
-    duration = float(t[-1] - t[0])
-    if fell:
-        fall_time = float(t[i_fall] - t[0])
-        x_fall = float(x[i_fall] - x[0])
-        duration = fall_time
-    return GaitRecord(
-        steps=steps, fell=fell, fall_time=fall_time, x_fall=x_fall, distance=float(x[-1] - x[0]),
-        duration=duration, t_max=t_max, torque_sq_integral=torque_sq_integral,
-        torque_abs_integral=torque_abs_integral,
-        end_reason=reason or ("fall" if fell else "log end"),
-    )
+    return fell, i_fall, reason
