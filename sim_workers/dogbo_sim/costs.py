@@ -10,6 +10,8 @@ authors' ``1e-9 * sum tau^2`` over 1 kHz samples.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict
 
@@ -17,6 +19,7 @@ from dogbo_sim.gait import GaitRecord
 
 FALL_BASE = 100.0
 C_TR = 1e-6
+CostKind = Literal["hardware", "simulation"]  # which of the two a study optimizes
 
 
 class Costs(BaseModel):
@@ -27,15 +30,33 @@ class Costs(BaseModel):
     speed_error: float  # ||v_step - v_tgt||
     transport: float  # c_tr (reported whether or not the run walked)
 
+    def of_kind(self, kind: str) -> float:
+        """The cost a study of ``kind`` (a ``CostKind``) optimizes: the one place that picks between the two."""
+        return self.simulation if kind == "simulation" else self.hardware
+
+
+def _norm(speeds: Sequence[float], targets: Sequence[float]) -> float:
+    return math.sqrt(sum((v - t) ** 2 for v, t in zip(speeds, targets, strict=True)))
+
 
 def speed_error(record: GaitRecord) -> float:
-    return math.sqrt(sum((s.speed - s.target_speed) ** 2 for s in record.steps))
+    return _norm([s.speed for s in record.steps], [s.target_speed for s in record.steps])
+
+
+def hardware_cost(fell: bool, x_fall: float | None, step_speeds: Sequence[float] = (),
+                  target_speeds: Sequence[float] = ()) -> float:
+    """Eq. 1 from a run's outcome, whether a gait record's or a summary's (the robot side's step speeds
+    against the profile's targets): 100 - x_fall after a fall, else ||v_step - v_tgt||."""
+    if fell:
+        return FALL_BASE - (x_fall or 0.0)
+    return _norm(step_speeds, target_speeds)
 
 
 def costs(record: GaitRecord) -> Costs:
-    err = speed_error(record)
+    speeds, targets = [s.speed for s in record.steps], [s.target_speed for s in record.steps]
+    err = _norm(speeds, targets)
     c_tr = C_TR * record.torque_sq_integral
-    if record.fell:
-        fall = FALL_BASE - (record.x_fall or 0.0)
-        return Costs(hardware=fall, simulation=fall, speed_error=err, transport=c_tr)
-    return Costs(hardware=err, simulation=err + c_tr, speed_error=err, transport=c_tr)
+    hardware = hardware_cost(record.fell, record.x_fall, speeds, targets)
+    # Eq. 2: a fall costs the same in both; a walk adds its cost of transport.
+    return Costs(hardware=hardware, simulation=hardware if record.fell else hardware + c_tr, speed_error=err,
+                 transport=c_tr)

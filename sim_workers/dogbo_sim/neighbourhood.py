@@ -14,12 +14,11 @@ Pure function of the job: the same job gives the same rows.
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from dogbo_sim.contract import JobSpec, iter_batch
+from dogbo_sim.costs import CostKind
 from dogbo_sim.grid_chunk import grid_row
 from dogbo_sim.simulation import Simulator
 
@@ -40,7 +39,7 @@ class NeighbourhoodJob(BaseModel):
     evaluations: int = Field(DEFAULT_EVALUATIONS, ge=1, le=2000)
     sigma: float = Field(DEFAULT_SIGMA, gt=0.0, le=0.5)
     seed: int = Field(0, ge=0, lt=2**31)
-    cost_kind: Literal["simulation", "hardware"] = "simulation"
+    cost_kind: CostKind = "simulation"
 
     @model_validator(mode="after")
     def _same_dimension(self) -> NeighbourhoodJob:
@@ -73,8 +72,7 @@ def search(job: NeighbourhoodJob) -> list[NeighbourRow]:
             row = None
             if job.grid_window is not None:
                 row = {k: (None if np.isnan(v) else v) for k, v in grid_row(results[1]).items()}
-            c = results[0].costs
-            cost = c.simulation if job.cost_kind == "simulation" else c.hardware
+            cost = results[0].costs.of_kind(job.cost_kind)
             rows.append(NeighbourRow(params=params, sim_cost=cost, fell=results[0].record.fell, grid_row=row))
             return cost
 

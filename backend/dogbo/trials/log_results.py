@@ -103,7 +103,7 @@ def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: Binar
         replay_tmp.write_text(frames.model_dump_json())
         replay_path = folder / f"{stem}_replay.json"
         scored.staged.append((replay_tmp, replay_path))
-    cost = costs.simulation if study.cost_kind == "simulation" else costs.hardware
+    cost = costs.of_kind(study.cost_kind)
     scored.values = {"fell": rec.fell, "x_fall": rec.x_fall, "step_speeds": [s.speed for s in rec.steps],
                      "cost": cost, "phi_hw": dog.phi, "phi_hw_window": phi_window, "result_source": "log",
                      "log_path": str(folder / f"{stem}.csv"),

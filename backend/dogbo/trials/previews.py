@@ -58,7 +58,7 @@ def summary(result: JobResult, cost_kind: str) -> dict:
         "step_speeds": [s.speed for s in rec.steps],
         "target_speeds": [s.target_speed for s in rec.steps],
         "phi": result.dog.phi,
-        "cost": result.costs.simulation if cost_kind == "simulation" else result.costs.hardware,
+        "cost": result.costs.of_kind(cost_kind),
     }
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -12,7 +11,7 @@ from typing import Any
 
 import numpy as np
 from dogbo_sim.contract import JobSpec
-from dogbo_sim.costs import FALL_BASE
+from dogbo_sim.costs import hardware_cost
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.spaces import ParameterError, get_space
 from pydantic_core import from_json, to_json
@@ -336,7 +335,7 @@ def retry(session: Session, trial: Trial, version: int, actor: str) -> Trial:
 def abort(session: Session, ctx: TrialContext, trial: Trial, body: AbortAction, actor: str) -> Trial:
     values: dict[str, Any] = {"reason": body.reason, "abort_outcome": body.outcome, "completed_at": utcnow()}
     if body.outcome == "fall":
-        values.update(fell=True, x_fall=body.x_fall, cost=FALL_BASE - body.x_fall, result_source="abort")
+        values.update(fell=True, x_fall=body.x_fall, cost=hardware_cost(True, body.x_fall), result_source="abort")
     trial = transition(session, trial, "abort", body.version, actor, **values)
     maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
@@ -346,15 +345,18 @@ def study_spec(study: Study, trial: Trial) -> JobSpec:
     return JobSpec(space=study.space, params=trial.params, profile=study.profile, seconds=study.seconds)
 
 
+def summary_cost(study: Study, body: ResultSummary) -> float:
+    """A summary carries no torques: its cost is eq. 1 (each step's speed against the profile's target), whatever
+    the study's cost kind."""
+    profile = SpeedProfile.parse(study.profile)
+    targets = [profile.target(i) for i in range(len(body.step_speeds))]
+    return hardware_cost(body.fell, body.x_fall, body.step_speeds, targets)
+
+
 def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: ResultSummary, actor: str) -> Trial:
     study = session.get(Study, trial.study_id)
-    profile = SpeedProfile.parse(study.profile)
-    if body.fell:
-        cost = FALL_BASE - body.x_fall
-    else:
-        cost = math.sqrt(sum((v - profile.target(i)) ** 2 for i, v in enumerate(body.step_speeds)))
     values: dict[str, Any] = {"fell": body.fell, "x_fall": body.x_fall if body.fell else None,
-                              "step_speeds": body.step_speeds, "cost": cost, "phi_hw": None,
+                              "step_speeds": body.step_speeds, "cost": summary_cost(study, body), "phi_hw": None,
                               "phi_hw_window": None,
                               "result_source": "summary", "log_path": None, "replay_path": None,
                               "completed_at": utcnow()}
