@@ -6,14 +6,14 @@ from __future__ import annotations
 import logging
 import time
 
-from dogbo_sim.contract import JobSpec, evaluate
+from dogbo_sim.contract import evaluate
 from dogbo_sim.variants import ModelVariant
 
 from dogbo.client import ApiError, DogboClient
 from dogbo.trials.robot_logs import write_robot_log
+from dogbo.trials.specs import REPLAY_HZ, trial_spec
 
 log = logging.getLogger(__name__)
-REPLAY_HZ = 50.0  # the run's replay frames for the 3-D view, as the previews keep them
 
 
 def run_one(api: DogboClient, study_id: int) -> int | None:
@@ -29,9 +29,7 @@ def run_one(api: DogboClient, study_id: int) -> int | None:
             if exc.status == 409:  # another runner claimed it first
                 continue
             raise
-        spec = JobSpec(space=study.space, params=running.params, profile=study.profile, seconds=study.seconds,
-                       variant=variant, keep_log=True, trajectory_hz=REPLAY_HZ)
-        result = evaluate(spec)
+        result = evaluate(trial_spec(study, running.params, variant=variant, keep_log=True, trajectory_hz=REPLAY_HZ))
         replay = result.trajectory.model_dump_json() if result.trajectory else None
         api.post_log(running.id, running.version, write_robot_log(result.log), fell=result.record.fell,
                      replay_json=replay)

@@ -28,6 +28,7 @@ from dogbo.studies.models import Study
 from dogbo.trials import lifecycle, service
 from dogbo.trials.models import Trial
 from dogbo.trials.robot_logs import parse_robot_log
+from dogbo.trials.specs import trial_spec
 
 # A runner may log a little before and after the run; more than this past the trial's length is not one run.
 SLACK_SECONDS = 60.0
@@ -75,7 +76,7 @@ def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: Binar
         raise conflict(f"trial {trial.id} is at version {trial.version}, not {version}: someone changed it "
                        f"(it is {trial.status}); reload and retry", status=trial.status, version=trial.version)
     study = session.get(Study, trial.study_id)
-    spec = service.study_spec(study, trial)
+    spec = trial_spec(study, trial.params)
     robot_log = parse_robot_log(log_file, max_seconds=spec.seconds + SLACK_SECONDS)
     frames = None
     if replay is not None:

@@ -8,9 +8,7 @@ import json
 import logging
 from pathlib import Path
 
-from dogbo_sim.contract import JobSpec
 from dogbo_sim.neighbourhood import NeighbourhoodJob, NeighbourRow
-from dogbo_sim.variants import ModelVariant
 from pydantic import TypeAdapter
 from sqlalchemy import Select, select
 from sqlalchemy.orm import Session
@@ -22,6 +20,7 @@ from dogbo.jobs.models import SimJob
 from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
+from dogbo.trials.specs import grid_window_spec, trial_spec
 
 log = logging.getLogger(__name__)
 KIND = "neighbourhood"
@@ -33,16 +32,11 @@ def path(data_dir: Path, trial_id: int) -> Path:
 
 
 def job_spec(session: Session, study: Study, trial: Trial) -> NeighbourhoodJob:
-    window = None
-    if study.grid_id is not None:
-        grid = session.get(Grid, study.grid_id)
-        window = JobSpec(space=study.space, profile=grid.profile, seconds=grid.seconds,
-                         variant=ModelVariant.model_validate(grid.variant or {}))
-    return NeighbourhoodJob(centre=trial.params, trial=JobSpec(space=study.space, profile=study.profile,
-                                                               seconds=study.seconds),
-                            grid_window=window, lower=study.safe_lower, upper=study.safe_upper,
-                            evaluations=study.neighbourhood, seed=(study.seed + trial.number) % 2**31,
-                            cost_kind=study.cost_kind)  # type: ignore[arg-type]
+    window = grid_window_spec(study, session.get(Grid, study.grid_id)) if study.grid_id is not None else None
+    # The search replaces the specs' parameters with each point's.
+    return NeighbourhoodJob(centre=trial.params, trial=trial_spec(study, "default"), grid_window=window,
+                            lower=study.safe_lower, upper=study.safe_upper, evaluations=study.neighbourhood,
+                            seed=(study.seed + trial.number) % 2**31, cost_kind=study.cost_kind)  # type: ignore[arg-type]
 
 
 def _note(trial: Trial, **values: object) -> None:

@@ -5,9 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dogbo_sim.contract import JobResult, JobSpec
+from dogbo_sim.contract import JobResult
 from dogbo_sim.grid_chunk import PreviewJob, PreviewOutcome
-from dogbo_sim.variants import ModelVariant
 from sqlalchemy.orm import Session
 
 from dogbo.core.db import utcnow
@@ -16,22 +15,14 @@ from dogbo.jobs.models import SimJob
 from dogbo.studies.models import Study
 from dogbo.trials import neighbourhoods
 from dogbo.trials.models import Trial
-
-PREVIEW_HZ = 50.0
-
-
-def preview_spec(study: Study, params: list[float]) -> JobSpec:
-    return JobSpec(space=study.space, params=params, profile=study.profile, seconds=study.seconds,
-                   trajectory_hz=PREVIEW_HZ)
+from dogbo.trials.specs import REPLAY_HZ, grid_window_spec, trial_spec
 
 
 def preview_job(session: Session, study: Study, trial: Trial) -> PreviewJob:
     window = None
     if trial.grid_index is None and trial.grid_row is None and study.grid_id is not None:
-        grid = session.get(Grid, study.grid_id)
-        window = JobSpec(space=study.space, params=trial.params, profile=grid.profile, seconds=grid.seconds,
-                         variant=ModelVariant.model_validate(grid.variant or {}))
-    return PreviewJob(preview=preview_spec(study, trial.params), grid_window=window)
+        window = grid_window_spec(study, session.get(Grid, study.grid_id), trial.params)
+    return PreviewJob(preview=trial_spec(study, trial.params, trajectory_hz=REPLAY_HZ), grid_window=window)
 
 
 def spec_json_for_job(session: Session, job_id: int) -> str:

@@ -10,7 +10,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from dogbo_sim.contract import JobSpec
 from dogbo_sim.costs import hardware_cost
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.spaces import ParameterError, get_space
@@ -339,10 +338,6 @@ def abort(session: Session, ctx: TrialContext, trial: Trial, body: AbortAction, 
     trial = transition(session, trial, "abort", body.version, actor, **values)
     maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
-
-
-def study_spec(study: Study, trial: Trial) -> JobSpec:
-    return JobSpec(space=study.space, params=trial.params, profile=study.profile, seconds=study.seconds)
 
 
 def summary_cost(study: Study, body: ResultSummary) -> float:
