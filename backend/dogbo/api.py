@@ -23,9 +23,9 @@ from dogbo.jobs.service import Jobs
 from dogbo.proposers.registry import KERNELS
 from dogbo.studies.router import router as studies_router
 from dogbo.trials import neighbourhoods
+from dogbo.trials.proposing import TrialContext, after_job
 from dogbo.trials.replays import replay_of
 from dogbo.trials.router import router as trials_router
-from dogbo.trials.service import TrialContext, after_job
 from dogbo.viewer.routes import router as viewer_router
 from dogbo.viewer.scenes import SceneServerHolder
 from dogbo.web import mount_frontend

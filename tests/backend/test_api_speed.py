@@ -15,8 +15,8 @@ from dogbo.studies.service import _REVISION
 from dogbo.testing import RunningServer
 from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
+from dogbo.trials.queries import trial_out
 from dogbo.trials.schemas import TrialPage
-from dogbo.trials.service import trial_out
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 from sqlalchemy import func, or_, select

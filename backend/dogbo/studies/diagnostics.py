@@ -20,7 +20,7 @@ from dogbo.proposers.bo_proposer import BOProposer
 from dogbo.proposers.registry import get_proposer
 from dogbo.studies import diagnostics_schemas as out
 from dogbo.studies.models import Study
-from dogbo.trials import service as trials
+from dogbo.trials import queries
 from dogbo.trials.models import Trial
 
 MIN_OBSERVATIONS = 2
@@ -67,15 +67,15 @@ def study_model(session: Session, study: Study, x: str | None = None, y: str | N
         raise invalid(f"the map needs two different parameters; both are {x!r}")
     if study.kernel == "random":
         raise conflict(f"study {study.id} proposes at random (kernel random): it has no model to show", status="random")
-    scored = trials.scored_trials(session, study)
+    scored = queries.scored_trials(session, study)
     if len(scored) < MIN_OBSERVATIONS:
         raise conflict(f"the model needs {MIN_OBSERVATIONS} scored trials; study {study.id} has {len(scored)}",
                        status="no model yet", observations=len(scored))
-    grid_row, table = trials.grid_table(session, study)  # 409 while the grid builds, or without one
-    rows = trials.candidates(session, study, table)
+    grid_row, table = queries.grid_table(session, study)  # 409 while the grid builds, or without one
+    rows = queries.candidates(session, study, table)
     if not len(rows):  # the safe box is used up: show the model over all of it
         rows = np.flatnonzero(np.all((table.points >= table.lower) & (table.points <= table.upper), axis=1))
-    return describe(study, table, rows, scored, trials.observations(session, study, grid_row), x, y, map_bins)
+    return describe(study, table, rows, scored, queries.observations(session, study, grid_row), x, y, map_bins)
 
 
 def describe(study: Study, table: GridTable, rows: np.ndarray, scored: list[Trial], observations: list[Observation],

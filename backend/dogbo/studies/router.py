@@ -11,7 +11,7 @@ from dogbo.deps import ReadSessionDep, SessionDep, SettingsDep
 from dogbo.studies import diagnostics, service
 from dogbo.studies.diagnostics_schemas import StudyModel
 from dogbo.studies.schemas import StudyCopy, StudyCreate, StudyOut, StudyStatusChange
-from dogbo.trials import service as trials
+from dogbo.trials import proposing
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 
@@ -25,8 +25,8 @@ def create_study(body: StudyCreate, session: SessionDep, settings: SettingsDep, 
 def _create(body: StudyCreate, session: Session, settings: Settings, actor: str, request: Request) -> StudyOut:
     study = service.create_study(session, settings.data_dir, body, actor, settings.chunk_size)
     if body.baselines:
-        ctx = trials.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
-        trials.create_baselines(session, ctx, study, body.baselines, actor)
+        ctx = proposing.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
+        proposing.create_baselines(session, ctx, study, body.baselines, actor)
     if body.grid is not None:
         request.app.state.jobs.dispatch_grid_after_commit(session, study.grid_id)
     return service.study_out(session, study)

@@ -22,11 +22,12 @@ from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
 from dogbo.core.db import utcnow
-from dogbo.core.errors import conflict, invalid
+from dogbo.core.errors import invalid
 from dogbo.grids.models import Grid
 from dogbo.studies.models import Study
-from dogbo.trials import lifecycle, service
+from dogbo.trials import queries, transitions
 from dogbo.trials.models import Trial
+from dogbo.trials.proposing import TrialContext, maybe_auto_propose
 from dogbo.trials.robot_logs import parse_robot_log
 from dogbo.trials.specs import trial_spec
 
@@ -71,10 +72,7 @@ def check_covers(log: GaitLog, record: GaitRecord, spec: JobSpec) -> None:
 
 def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: BinaryIO, version: int,
                  fell: bool | None, replay: bytes | None) -> ScoredLog:
-    lifecycle.check_move("complete", trial.status)
-    if trial.version != version:  # checked before any file is staged: a stale upload stages nothing
-        raise conflict(f"trial {trial.id} is at version {trial.version}, not {version}: someone changed it "
-                       f"(it is {trial.status}); reload and retry", status=trial.status, version=trial.version)
+    transitions.check(trial, "complete", version)  # before any file is staged: a stale upload stages nothing
     study = session.get(Study, trial.study_id)
     spec = trial_spec(study, trial.params)
     robot_log = parse_robot_log(log_file, max_seconds=spec.seconds + SLACK_SECONDS)
@@ -112,13 +110,13 @@ def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: Binar
     return scored
 
 
-def complete_with_log(session: Session, ctx: service.TrialContext, scored: ScoredLog, actor: str) -> Trial:
+def complete_with_log(session: Session, ctx: TrialContext, scored: ScoredLog, actor: str) -> Trial:
     try:
-        trial = service.transition(session, service.get_trial(session, scored.trial_id), "complete",
-                                   scored.version, actor, **scored.values)
+        trial = transitions.transition(session, queries.get_trial(session, scored.trial_id), "complete",
+                                       scored.version, actor, **scored.values)
     except BaseException:
         scored.discard()
         raise
     scored.place()
-    service.maybe_auto_propose(session, ctx, trial.study_id, actor)
+    maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial

@@ -9,14 +9,14 @@ from dogbo_sim.contract import JobResult, Trajectory
 from sqlalchemy.orm import Session
 
 from dogbo.core.errors import ServiceError
-from dogbo.trials import service
+from dogbo.trials import queries
 
 ReplaySource = Literal["preview", "robot"]
 
 
 def replay_of(session: Session, trial_id: int, source: ReplaySource) -> tuple[str, Trajectory]:
     """The trial's replay and its label, or a 409 that says why it has none yet."""
-    trial = service.get_trial(session, trial_id)
+    trial = queries.get_trial(session, trial_id)
     if source == "robot":
         if not trial.replay_path:
             raise ServiceError(409, f"trial {trial_id} has no replay frames of its robot run (a runner uploads "

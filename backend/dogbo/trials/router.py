@@ -14,7 +14,7 @@ from dogbo.core.errors import ServiceError, not_found
 from dogbo.deps import ReadSessionDep, SessionDep, SettingsDep
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
-from dogbo.trials import export, log_results, service
+from dogbo.trials import export, log_results, proposing, queries, results, transitions
 from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
@@ -35,8 +35,8 @@ REPLAY_DOC = ("optional: replay frames of the run for the 3-D view, JSON {hz, co
               "t, x, z, pitch, hip_0, knee_0, hip_1, knee_1 (base pose and joint angles)")
 
 
-def _ctx(request: Request, settings: SettingsDep) -> service.TrialContext:
-    return service.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
+def _ctx(request: Request, settings: SettingsDep) -> proposing.TrialContext:
+    return proposing.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
 
 
 @router.get("/studies/{study_id}/trials", response_model=TrialPage)
@@ -53,7 +53,7 @@ def list_trials(study_id: IdPath, session: ReadSessionDep, _: Viewer,
         raise not_found("study", study_id)
     # Built straight from the rows (byte-identical to TrialPage's JSON): the list is what browsers and
     # scripts poll.
-    return Response(service.list_trials_json(session, study_id, status, limit, offset, order, changed_since,
+    return Response(queries.list_trials_json(session, study_id, status, limit, offset, order, changed_since,
                                              _ids(ids)), media_type="application/json")
 
 
@@ -79,7 +79,7 @@ def export_trials(study_id: IdPath, session: SessionDep, _: Viewer,
     headers = {"Content-Disposition": f'attachment; filename="{name}"'}
     if format == "csv":
         return Response(export.as_csv(session, study), media_type="text/csv", headers=headers)
-    return Response(export.as_json(session, study, service.trial_out), media_type="application/json",
+    return Response(export.as_json(session, study, queries.trial_out), media_type="application/json",
                     headers=headers)
 
 
@@ -103,26 +103,26 @@ def open_viewer(trial_id: IdPath, session: SessionDep, _: Viewer, request: Reque
 @router.post("/studies/{study_id}/proposals", status_code=201)
 def propose(study_id: IdPath, body: ProposeRequest, session: SessionDep, who: Operator, request: Request,
             settings: SettingsDep) -> list[TrialOut]:
-    trials = service.propose(session, _ctx(request, settings), get_study(session, study_id), body.count, who.name)
-    return [service.trial_out(session, t) for t in trials]
+    trials = proposing.propose(session, _ctx(request, settings), get_study(session, study_id), body.count, who.name)
+    return [queries.trial_out(session, t) for t in trials]
 
 
 @router.post("/studies/{study_id}/trials", status_code=201)
 def create_manual(study_id: IdPath, body: ManualTrialCreate, session: SessionDep, who: Operator, request: Request,
                   settings: SettingsDep) -> TrialOut:
-    trial = service.create_manual(session, _ctx(request, settings), get_study(session, study_id), body, who.name)
-    return service.trial_out(session, trial)
+    trial = proposing.create_manual(session, _ctx(request, settings), get_study(session, study_id), body, who.name)
+    return queries.trial_out(session, trial)
 
 
 @router.get("/trials/{trial_id}")
 def get_trial(trial_id: IdPath, session: SessionDep, _: Viewer) -> TrialOut:
-    return service.trial_out(session, service.get_trial(session, trial_id))
+    return queries.trial_out(session, queries.get_trial(session, trial_id))
 
 
 @router.get("/trials/{trial_id}/preview")
 def get_preview(trial_id: IdPath, session: SessionDep, _: Viewer) -> dict:
     """The full preview simulation: gait record, DoG, costs and the replay trajectory."""
-    trial = service.get_trial(session, trial_id)
+    trial = queries.get_trial(session, trial_id)
     if trial.preview_status != "done" or not trial.preview_path:
         raise ServiceError(409, f"the preview of trial {trial_id} is {trial.preview_status}",
                            status=trial.preview_status)
@@ -131,40 +131,40 @@ def get_preview(trial_id: IdPath, session: SessionDep, _: Viewer) -> dict:
 
 @router.post("/trials/{trial_id}/approve")
 def approve(trial_id: IdPath, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
-    return service.trial_out(session, service.approve(session, service.get_trial(session, trial_id), body.version,
-                                                      who.name))
+    trial = transitions.approve(session, queries.get_trial(session, trial_id), body.version, who.name)
+    return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/reject")
 def reject(trial_id: IdPath, body: ReasonAction, session: SessionDep, who: Operator) -> TrialOut:
-    trial = service.reject(session, service.get_trial(session, trial_id), body.version, body.reason, who.name)
-    return service.trial_out(session, trial)
+    trial = transitions.reject(session, queries.get_trial(session, trial_id), body.version, body.reason, who.name)
+    return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/start")
 def start(trial_id: IdPath, body: Versioned, session: SessionDep, who: Runner) -> TrialOut:
     """Claim an approved trial for the robot (it becomes running)."""
-    return service.trial_out(session, service.start(session, service.get_trial(session, trial_id), body.version,
-                                                    who.name))
+    trial = transitions.start(session, queries.get_trial(session, trial_id), body.version, who.name)
+    return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/abort")
 def abort(trial_id: IdPath, body: AbortAction, session: SessionDep, who: Runner, request: Request,
           settings: SettingsDep) -> TrialOut:
-    trial = service.abort(session, _ctx(request, settings), service.get_trial(session, trial_id), body, who.name)
-    return service.trial_out(session, trial)
+    trial = results.abort(session, _ctx(request, settings), queries.get_trial(session, trial_id), body, who.name)
+    return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/fail")
 def fail(trial_id: IdPath, body: ReasonAction, session: SessionDep, who: Runner) -> TrialOut:
-    trial = service.fail(session, service.get_trial(session, trial_id), body.version, body.reason, who.name)
-    return service.trial_out(session, trial)
+    trial = transitions.fail(session, queries.get_trial(session, trial_id), body.version, body.reason, who.name)
+    return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/retry")
 def retry(trial_id: IdPath, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
-    return service.trial_out(session, service.retry(session, service.get_trial(session, trial_id), body.version,
-                                                    who.name))
+    trial = transitions.retry(session, queries.get_trial(session, trial_id), body.version, who.name)
+    return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/result")
@@ -172,9 +172,9 @@ def post_result(trial_id: IdPath, body: ResultSummary, session: SessionDep, who:
                 settings: SettingsDep) -> TrialOut:
     """Score a running trial from a summary (or correct a completed one; the old result stays in the audit
     log)."""
-    trial = service.post_summary(session, _ctx(request, settings), service.get_trial(session, trial_id), body,
+    trial = results.post_summary(session, _ctx(request, settings), queries.get_trial(session, trial_id), body,
                                  who.name)
-    return service.trial_out(session, trial)
+    return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC)
@@ -184,15 +184,15 @@ def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, request: Re
              fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
              replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> TrialOut:
     # Parsed and scored on a read session; only the last, short step writes (trials.log_results).
-    scored = log_results.score_upload(session, settings.data_dir, service.get_trial(session, trial_id), file.file,
+    scored = log_results.score_upload(session, settings.data_dir, queries.get_trial(session, trial_id), file.file,
                                       version, fell, replay.file.read() if replay is not None else None)
     with request.app.state.db.session() as write:
         trial = log_results.complete_with_log(write, _ctx(request, settings), scored, who.name)
-        return service.trial_out(write, trial)
+        return queries.trial_out(write, trial)
 
 
 @router.patch("/trials/{trial_id}/notes")
 def update_notes(trial_id: IdPath, body: NotesUpdate, session: SessionDep, who: Operator) -> TrialOut:
-    trial = service.update_notes(session, service.get_trial(session, trial_id), body.notes, body.notes_version,
-                                 who.name)
-    return service.trial_out(session, trial)
+    trial = transitions.update_notes(session, queries.get_trial(session, trial_id), body.notes, body.notes_version,
+                                     who.name)
+    return queries.trial_out(session, trial)

@@ -1,0 +1,88 @@
+"""A trial's moves through the state machine (``lifecycle``), each versioned and audited, and its notes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlalchemy import update
+from sqlalchemy.orm import Session
+
+from dogbo.audit.service import record
+from dogbo.core.db import utcnow
+from dogbo.core.errors import conflict
+from dogbo.trials import lifecycle
+from dogbo.trials.models import Trial
+
+RESULT_FIELDS = ("fell", "x_fall", "step_speeds", "cost", "phi_hw", "phi_hw_window", "result_source", "log_path",
+                 "replay_path", "notes")
+
+
+def _snapshot(trial: Trial) -> dict[str, Any]:
+    return {"status": trial.status, "version": trial.version, **{f: getattr(trial, f) for f in RESULT_FIELDS}}
+
+
+def check(trial: Trial, action: str, version: int) -> str:
+    """The state ``action`` moves the trial to, if the state machine allows it from where the trial is and the
+    caller saw its current ``version``; else the 409 that says which."""
+    target = lifecycle.check_move(action, trial.status)
+    if trial.version != version:
+        raise conflict(f"trial {trial.id} is at version {trial.version}, not {version}: someone changed it "
+                       f"(it is {trial.status}); reload and retry", status=trial.status, version=trial.version)
+    return target
+
+
+def transition(session: Session, trial: Trial, action: str, version: int, actor: str, **values: Any) -> Trial:
+    """Move a trial through the state machine with optimistic concurrency: the update applies only if
+    the trial is still at ``version`` and in the state it was read in, so of two clients acting on the
+    same version exactly one wins; the other gets 409."""
+    current = trial.status
+    target = check(trial, action, version)
+    before = _snapshot(trial)
+    result = session.execute(
+        update(Trial).where(Trial.id == trial.id, Trial.version == version, Trial.status == current)
+        .values(status=target, version=version + 1, **values).execution_options(synchronize_session=False)
+    )
+    if result.rowcount != 1:
+        session.expire(trial)
+        raise conflict(f"trial {trial.id} changed while you acted on it (now {trial.status}, version "
+                       f"{trial.version}); reload and retry", status=trial.status, version=trial.version)
+    session.refresh(trial)
+    record(session, actor, "trial", trial.id, action, before=before, after=_snapshot(trial))
+    return trial
+
+
+def approve(session: Session, trial: Trial, version: int, actor: str) -> Trial:
+    return transition(session, trial, "approve", version, actor, approved_by=actor, approved_at=utcnow())
+
+
+def reject(session: Session, trial: Trial, version: int, reason: str, actor: str) -> Trial:
+    return transition(session, trial, "reject", version, actor, reason=reason)
+
+
+def start(session: Session, trial: Trial, version: int, actor: str) -> Trial:
+    return transition(session, trial, "start", version, actor, operator=actor, started_at=utcnow())
+
+
+def fail(session: Session, trial: Trial, version: int, reason: str, actor: str) -> Trial:
+    return transition(session, trial, "fail", version, actor, reason=reason)
+
+
+def retry(session: Session, trial: Trial, version: int, actor: str) -> Trial:
+    return transition(session, trial, "retry", version, actor, reason=None)
+
+
+def update_notes(session: Session, trial: Trial, notes: str, notes_version: int, actor: str) -> Trial:
+    result = session.execute(
+        update(Trial).where(Trial.id == trial.id, Trial.notes_version == notes_version)
+        .values(notes=notes, notes_version=notes_version + 1).execution_options(synchronize_session=False)
+    )
+    if result.rowcount != 1:
+        session.refresh(trial)
+        raise conflict(f"the notes of trial {trial.id} were edited by someone else (now version "
+                       f"{trial.notes_version}, you edited {notes_version}); reload them and reapply your edit",
+                       notes_version=trial.notes_version, notes=trial.notes)
+    before = trial.notes
+    session.refresh(trial)
+    record(session, actor, "trial", trial.id, "notes", before={"notes": before}, after={"notes": notes})
+    return trial
+
