@@ -25,6 +25,7 @@ demo-sim: setup
 test: setup browser
 	$(PYTHON) -m ruff check backend sim_workers tests benchmarks
 	cd frontend && npm run --silent typecheck
+	cd frontend && npm run --silent test
 	$(PYTHON) -m pytest -q
 
 lint:

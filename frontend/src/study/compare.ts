@@ -2,15 +2,12 @@
 // shape for the outcome (a circle walked, a triangle fell).
 
 import type { Trial } from "../api";
+import { scoredTrials as scored } from "./plotData";
 import { frame, legend, marker, path, s, tickText } from "./svgplot";
 
 export interface History { studyId: number; name: string; colour: string; trials: Trial[] }
 
 export const COMPARE_COLOURS = ["#2471a3", "#d35400"];
-
-function scored(trials: Trial[]): Trial[] {
-  return trials.filter((t) => t.status === "completed" && t.cost !== null).sort((a, b) => a.number - b.number);
-}
 
 export function historyComparison(histories: History[]): SVGSVGElement {
   const all = histories.flatMap((hs) => scored(hs.trials));

@@ -9,14 +9,11 @@ import type { GridPoints, Study, Trial } from "../api";
 import { h } from "../ui";
 import { DiagnosticsPanel } from "./diagnostics";
 import { downloadButtons } from "./download";
+import { bestCostLabel, bestSoFar, costPoints, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows, scoredTrials,
+  trialPhiCost } from "./plotData";
 
 echarts.use([LineChart, ScatterChart, ParallelChart, GridComponent, LegendComponent, TooltipComponent, ParallelComponent,
   VisualMapComponent, CanvasRenderer, SVGRenderer]);
-
-/** The trials that walked and those that fell, for a series each (a fall is drawn as a red triangle). */
-function outcomes(trials: Trial[]): [string, Trial[], boolean][] {
-  return [["walked", trials.filter((t) => !t.fell), false], ["fell", trials.filter((t) => t.fell), true]];
-}
 
 /** The chart drawn again by ECharts' SVG renderer (server-side mode, off the page), for a download. */
 function chartSvg(chart: echarts.ECharts): SVGSVGElement {
@@ -57,35 +54,32 @@ export class Plots {
 
   update(study: Study, trials: Trial[], grid: GridPoints | null): void {
     this.diagnostics.update(study, trials);
-    const done = trials.filter((t) => t.status === "completed" && t.cost !== null).sort((a, b) => a.number - b.number);
-    let best = Infinity;
-    const bestLine = done.map((t) => [t.number, (best = Math.min(best, t.cost!))]);
+    const done = scoredTrials(trials);
     const base = { animation: false, tooltip: { trigger: "item" }, legend: { top: 0 } };
     // What each chart shows, readable without the canvas (for tests and screen readers).
     const history = this.element.querySelector<HTMLElement>("#plot-history")!;
     history.dataset.points = String(done.length);
-    history.setAttribute("aria-label", `best cost ${done.length ? Math.min(...done.map((t) => t.cost!)).toFixed(2) : "none"} after ${done.length} trials`);
+    history.setAttribute("aria-label", bestCostLabel(done));
     this.chart("plot-history").setOption({
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "trial", minInterval: 1 }, yAxis: { type: "log", name: "cost" },
       series: [
-        { name: "best so far", type: "line", step: "end", data: bestLine, showSymbol: false },
-        { name: "walked", type: "scatter", data: done.filter((t) => !t.fell).map((t) => [t.number, t.cost]) },
-        { name: "fell", type: "scatter", symbol: "triangle", itemStyle: { color: "#c0392b" }, data: done.filter((t) => t.fell).map((t) => [t.number, t.cost]) },
+        { name: "best so far", type: "line", step: "end", data: bestSoFar(done), showSymbol: false },
+        { name: "walked", type: "scatter", data: costPoints(done, false) },
+        { name: "fell", type: "scatter", symbol: "triangle", itemStyle: { color: "#c0392b" }, data: costPoints(done, true) },
       ],
     }, true);
-    const gridSeries = grid ? [
-      { name: "grid: fell", type: "scatter", symbolSize: 3, itemStyle: { color: "rgba(192,57,43,0.35)" },
-        data: grid.phi.map((p, i) => (grid.fell[i] ? [p, grid.cost[i]] : null)).filter(Boolean) },
-      { name: "grid: walked", type: "scatter", symbolSize: 3, itemStyle: { color: "rgba(41,128,185,0.35)" },
-        data: grid.phi.map((p, i) => (!grid.fell[i] ? [p, grid.cost[i]] : null)).filter(Boolean) },
+    const gridPoints = grid ? gridPhiCost(grid) : null;
+    const gridSeries = gridPoints ? [
+      { name: "grid: fell", type: "scatter", symbolSize: 3, itemStyle: { color: "rgba(192,57,43,0.35)" }, data: gridPoints.fell },
+      { name: "grid: walked", type: "scatter", symbolSize: 3, itemStyle: { color: "rgba(41,128,185,0.35)" }, data: gridPoints.walked },
     ] : [];
     this.chart("plot-phi-cost").setOption({
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "phi (sim)" }, yAxis: { type: "log", name: "cost" },
       series: [...gridSeries, ...outcomes(done).map(([name, some, fell]) => ({ name: `trials: ${name}`, type: "scatter", symbolSize: 10,
         ...(fell ? { symbol: "triangle", itemStyle: { color: "#c0392b" } } : { itemStyle: { color: "#27ae60" } }),
-        data: some.map((t) => [t.proposal.phi_sim ?? null, t.cost, t.number]).filter((d) => d[0] !== null) }))],
+        data: trialPhiCost(some) }))],
     }, true);
     const dims = [...study.parameter_names, "cost"];
     this.chart("plot-parallel").setOption({
@@ -95,18 +89,15 @@ export class Plots {
       parallel: { left: 40, right: 50, top: 30, bottom: 20 },
       visualMap: { show: false, dimension: dims.length - 1, min: 0, max: 100, inRange: { color: ["#27ae60", "#f1c40f", "#c0392b"] } },
       // A fall is a dashed line.
-      series: [{ type: "parallel", lineStyle: { width: 1.5, opacity: 0.7 }, data: done.map((t) => ({ value: [...t.params, Math.max(t.cost!, 1e-3)],
-        ...(t.fell ? { lineStyle: { type: "dashed" } } : {}) })) }],
+      series: [{ type: "parallel", lineStyle: { width: 1.5, opacity: 0.7 }, data: parallelRows(done) }],
     }, true);
-    const scored = done.filter((t) => t.phi_hw_comparable !== null && t.proposal.phi_sim !== undefined);
-    const all = scored.flatMap((t) => [t.proposal.phi_sim as number, t.phi_hw_comparable!]);
-    const lo = Math.floor(Math.min(...all, 0)), hi = Math.ceil(Math.max(...all, 1));
+    const { trials: both, lo, hi } = mismatch(done);
     this.chart("plot-mismatch").setOption({
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "phi sim", min: lo, max: hi }, yAxis: { type: "value", name: "phi robot", min: lo, max: hi },
       series: [
-        ...outcomes(scored).map(([name, some, fell]) => ({ name, type: "scatter", symbolSize: 9, ...(fell ? { symbol: "triangle", itemStyle: { color: "#c0392b" } } : {}),
-          data: some.map((t) => [t.proposal.phi_sim, t.phi_hw_comparable, t.number]) })),
+        ...outcomes(both).map(([name, some, fell]) => ({ name, type: "scatter", symbolSize: 9, ...(fell ? { symbol: "triangle", itemStyle: { color: "#c0392b" } } : {}),
+          data: some.map(mismatchPoint) })),
         { name: "no mismatch", type: "line", showSymbol: false, lineStyle: { type: "dashed" }, data: [[lo, lo], [hi, hi]] },
       ],
     }, true);

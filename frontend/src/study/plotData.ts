@@ -1,0 +1,60 @@
+// The study plots' data, apart from drawing them (plots.ts, compare.ts): the scored trials, best cost so far,
+// phi against cost, and phi simulated against phi on the robot, with walked and fell trials apart.
+
+import type { GridPoints, Trial } from "../api";
+
+/** The completed trials that have a cost, in trial-number order. */
+export function scoredTrials(trials: Trial[]): Trial[] {
+  return trials.filter((t) => t.status === "completed" && t.cost !== null).sort((a, b) => a.number - b.number);
+}
+
+/** The trials that walked and those that fell, for a series each (a fall is drawn as a triangle). */
+export function outcomes(trials: Trial[]): [string, Trial[], boolean][] {
+  return [["walked", trials.filter((t) => !t.fell), false], ["fell", trials.filter((t) => t.fell), true]];
+}
+
+/** [trial number, lowest cost up to it] for each scored trial. */
+export function bestSoFar(scored: Trial[]): [number, number][] {
+  let best = Infinity;
+  return scored.map((t) => [t.number, (best = Math.min(best, t.cost!))]);
+}
+
+/** What the best-cost plot shows, in words (for tests and screen readers). */
+export function bestCostLabel(scored: Trial[]): string {
+  return `best cost ${scored.length ? Math.min(...scored.map((t) => t.cost!)).toFixed(2) : "none"} after ${scored.length} trials`;
+}
+
+/** [trial number, cost] of the scored trials that walked (`fell` false) or fell. */
+export function costPoints(scored: Trial[], fell: boolean): [number, number][] {
+  return scored.filter((t) => Boolean(t.fell) === fell).map((t) => [t.number, t.cost!]);
+}
+
+/** The grid's points as [phi, cost], those that fell and those that walked. */
+export function gridPhiCost(grid: GridPoints): { fell: [number, number][]; walked: [number, number][] } {
+  const pick = (fell: boolean) => grid.phi.flatMap((p, i): [number, number][] => (Boolean(grid.fell[i]) === fell ? [[p, grid.cost[i]]] : []));
+  return { fell: pick(true), walked: pick(false) };
+}
+
+/** [phi_sim, cost, trial number] of the trials whose proposal knew phi_sim. */
+export function trialPhiCost(trials: Trial[]): [number, number, number][] {
+  return trials.map((t) => [t.proposal.phi_sim ?? null, t.cost, t.number] as [number | null, number, number])
+    .filter((d): d is [number, number, number] => d[0] !== null);
+}
+
+/** The parallel-coordinates rows: the parameters then the cost (at least 1e-3, for the log axis); a fall dashed. */
+export function parallelRows(scored: Trial[]): { value: number[]; lineStyle?: { type: "dashed" } }[] {
+  return scored.map((t) => ({ value: [...t.params, Math.max(t.cost!, 1e-3)], ...(t.fell ? { lineStyle: { type: "dashed" as const } } : {}) }));
+}
+
+/** phi simulated against phi on the robot: the scored trials that have both, and the square both axes share
+ * (whole numbers around [0, 1] and every value). */
+export function mismatch(scored: Trial[]): { trials: Trial[]; lo: number; hi: number } {
+  const trials = scored.filter((t) => t.phi_hw_comparable !== null && t.proposal.phi_sim !== undefined);
+  const all = trials.flatMap((t) => [t.proposal.phi_sim as number, t.phi_hw_comparable!]);
+  return { trials, lo: Math.floor(Math.min(...all, 0)), hi: Math.ceil(Math.max(...all, 1)) };
+}
+
+/** [phi_sim, phi_hw_comparable, trial number] of a trial in the mismatch plot. */
+export function mismatchPoint(t: Trial): [number, number, number] {
+  return [t.proposal.phi_sim as number, t.phi_hw_comparable!, t.number];
+}
