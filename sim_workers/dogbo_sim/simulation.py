@@ -256,6 +256,12 @@ def _vnmc_controller(gains: VnmcGains, handover: tuple[float, list[float], list[
     return ctrl
 
 
+def _hand_over(vnmc: VnmcGains, handover: tuple[float, list[float], list[float], int], profile: SpeedProfile,
+               com_x: float) -> tuple[VnmcController, StepCounter]:
+    """The VNMC taking over at ``handover``, and the step count and speed profile started afresh there."""
+    return _vnmc_controller(vnmc, handover), StepCounter(profile, handover[0], com_x)
+
+
 class Simulator:
     """One physics world, reused across runs (a batch of specs shares it).
 
@@ -450,14 +456,10 @@ class Simulator:
                 if counter.touchdown(t, xc):
                     if starting and counter.steps >= switch_steps:
                         handover_state = (t, list(q_true), list(qd), ctrl.stance)
-                        save_at = tick + 1
-                        ctrl = _vnmc_controller(vnmc, handover_state)  # type: ignore[arg-type, assignment]
-                        rc = None
-                        starting = False
-                        log.switch_time = t
+                        ctrl, counter = _hand_over(vnmc, handover_state, profile, xc)  # type: ignore[arg-type]
+                        rc, starting, save_at, log.switch_time = None, False, tick + 1, t
                         effort[0] = effort[1] = 0.0  # the VNMC's effort only
                         n_ticks = tick + round(seconds / DT)
-                        counter = StepCounter(profile, t, xc)
                         _torque_control_both_legs(world, robot, act, qa, qda, m_angle, m_rate, 1 - ctrl.stance)
                     elif not starting and total_steps is not None and counter.steps >= total_steps:
                         log.end_reason = "profile complete"
