@@ -1,30 +1,16 @@
 // The REST API as the UI uses it: typed records and one fetch wrapper that turns errors into messages.
 
-export interface Study {
-  id: number;
-  name: string;
-  space: string;
-  parameter_names: string[];
-  safe_lower: number[];
-  safe_upper: number[];
-  profile: string;
-  seconds: number;
-  cost_kind: string;
-  kernel: string;
-  acquisition: string;
-  hyper_policy: string;
-  hyper_threshold: number;
-  initial_random: number;
-  neighbourhood: number;
-  seed: number;
-  grid_id: number | null;
+import type { GridOut, GridPoints, PoolState, StudyOut, TrialOut } from "./api-types";
+
+// The records are the server's own schemas (api-types.ts, generated from the OpenAPI document), refined only
+// where the server sends an untyped dict.
+export type { GridStatus, PreviewStatus, StudyStatus, TrialAction, TrialStatus } from "./api-types";
+
+export type Study = Omit<StudyOut, "robot" | "trial_counts" | "best_cost"> & {
   robot: { kind: string; variant?: Record<string, unknown> };
-  trial_budget: number;
-  status: string;
-  version: number;
   trial_counts: Record<string, number>;
   best_cost: number | null;
-}
+};
 
 export interface Preview {
   walked?: boolean;
@@ -40,69 +26,19 @@ export interface Preview {
   error?: string;
 }
 
-export interface Trial {
-  id: number;
-  study_id: number;
-  number: number;
-  params: number[];
-  grid_index: number | null;
-  origin: string;
-  status: string;
+export type Trial = Omit<TrialOut, "proposal" | "preview" | "has_replay"> & {
   proposal: Record<string, unknown> & { mean?: number; std?: number; phi_sim?: number; kernel?: string };
-  preview_status: string;
   preview: Preview | null;
-  fell: boolean | null;
-  x_fall: number | null;
-  step_speeds: number[] | null;
-  cost: number | null;
-  phi_hw: number | null;
-  phi_hw_comparable: number | null;
-  result_source: string | null;
   has_replay: boolean;
-  reason: string | null;
-  abort_outcome: string | null;
-  notes: string;
-  notes_version: number;
-  operator: string | null;
-  approved_by: string | null;
-  created_at: string;
-  version: number;
-}
+};
 
 export interface TrialPage {
   total: number;
   items: Trial[];
 }
 
-export interface PoolState {
-  kind: "local" | "scheduler";
-  workers: number;
-  ok: boolean;
-  no_workers_for_s: number | null;
-  restarts: number;
-  message: string | null;
-}
-
-export interface Grid {
-  id: number;
-  space: string;
-  size: number;
-  seconds: number;
-  status: string;
-  progress: {
-    chunks_total: number; chunks_done: number; chunks_failed: number; chunks_cancelled: number; points_done: number; fraction: number;
-  };
-  failures: string[];
-  pool: PoolState | null;
-}
-
-export interface GridPoints {
-  indices: number[];
-  params: number[][];
-  phi: number[];
-  cost: number[];
-  fell: boolean[];
-}
+export type { GridPoints, PoolState };
+export type Grid = Omit<GridOut, "failures" | "pool"> & { failures: string[]; pool: PoolState | null };
 
 export interface SpaceInfo {
   names: string[];

@@ -6,6 +6,7 @@ from sqlalchemy import JSON, Float, ForeignKey, Index, Integer, String, Text, Un
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
 from dogbo.core.db import Base, utcnow
+from dogbo.statuses import ChunkStatus, GridStatus
 
 
 class Grid(Base):
@@ -21,7 +22,7 @@ class Grid(Base):
     profile: Mapped[str] = mapped_column(String(200))
     variant: Mapped[dict] = mapped_column(JSON, default=dict)
     chunk_size: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(16), default="building")  # building | complete | failed | cancelled
+    status: Mapped[str] = mapped_column(String(16), default=GridStatus.BUILDING.value)  # a GridStatus
     path: Mapped[str | None] = mapped_column(String(500), nullable=True)  # assembled .npz when complete
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     completed_at: Mapped[datetime | None] = mapped_column(nullable=True)
@@ -43,7 +44,7 @@ class GridChunk(Base):
     index: Mapped[int] = mapped_column(Integer)
     start: Mapped[int] = mapped_column(Integer)
     stop: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(16), default="pending")  # pending | running | done | failed | cancelled
+    status: Mapped[str] = mapped_column(String(16), default=ChunkStatus.PENDING.value)  # a ChunkStatus
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
     path: Mapped[str | None] = mapped_column(String(500), nullable=True)

@@ -7,6 +7,7 @@ from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field
 
 from dogbo.core.bounds import INPUT, Seed, UtcDateTime
+from dogbo.statuses import GridStatus
 
 MAX_GRID_SIZE = 1_000_000
 
@@ -56,7 +57,7 @@ class GridOut(BaseModel):
     profile: str
     variant: dict
     chunk_size: int
-    status: str
+    status: GridStatus
     created_at: UtcDateTime
     completed_at: UtcDateTime | None
     progress: GridProgress

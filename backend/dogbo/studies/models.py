@@ -6,6 +6,7 @@ from sqlalchemy import JSON, Float, ForeignKey, Integer, String
 from sqlalchemy.orm import Mapped, mapped_column
 
 from dogbo.core.db import Base, utcnow
+from dogbo.statuses import StudyStatus
 
 
 class Study(Base):
@@ -29,6 +30,6 @@ class Study(Base):
     grid_id: Mapped[int | None] = mapped_column(ForeignKey("grids.id"), nullable=True)
     robot: Mapped[dict] = mapped_column(JSON)  # {"kind": "hardware"} | {"kind": "stand-in", "variant": {...}}
     trial_budget: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(16), default="active")  # studies.schemas.StudyStatus
+    status: Mapped[str] = mapped_column(String(16), default=StudyStatus.ACTIVE.value)  # a StudyStatus
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     version: Mapped[int] = mapped_column(Integer, default=1)

@@ -12,6 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from dogbo.core.bounds import INPUT, MAX_INT, Seed, UtcDateTime, Version
 from dogbo.grids.schemas import GridCreate
 from dogbo.proposers.registry import KERNELS
+from dogbo.statuses import StudyStatus
 
 
 class HardwareRobot(BaseModel):
@@ -130,16 +131,11 @@ class StudyOut(BaseModel):
     grid_id: int | None
     robot: dict
     trial_budget: int
-    status: str
+    status: StudyStatus
     created_at: UtcDateTime
     version: int
     trial_counts: dict[str, int] = {}
     best_cost: float | None = None
-
-
-# active: proposes; paused, done: no proposals, no new trials; archived: as done, and left out of the default
-# study list (GET /studies?include_archived=true lists it). Any of them can be set again.
-StudyStatus = Literal["active", "paused", "done", "archived"]
 
 
 class StudyStatusChange(BaseModel):

@@ -13,22 +13,30 @@ A hardware trial never runs unapproved: ``running`` is reachable only from ``app
 from __future__ import annotations
 
 from dogbo.core.errors import conflict
+from dogbo.statuses import TrialAction as A
+from dogbo.statuses import TrialStatus as S
 
-STATUSES = ("proposed", "approved", "rejected", "running", "completed", "aborted", "failed")
-ACTIONS: dict[str, tuple[frozenset[str], str]] = {
-    "approve": (frozenset({"proposed"}), "approved"),
-    "reject": (frozenset({"proposed"}), "rejected"),
-    "start": (frozenset({"approved"}), "running"),
-    "abort": (frozenset({"approved", "running"}), "aborted"),
-    "fail": (frozenset({"running"}), "failed"),
-    "retry": (frozenset({"failed"}), "approved"),
-    "complete": (frozenset({"running", "completed"}), "completed"),
+STATUSES: tuple[S, ...] = tuple(S)
+# action: (the states it is allowed from, the state it leads to)
+ACTIONS: dict[A, tuple[frozenset[S], S]] = {
+    A.APPROVE: (frozenset({S.PROPOSED}), S.APPROVED),
+    A.REJECT: (frozenset({S.PROPOSED}), S.REJECTED),
+    A.START: (frozenset({S.APPROVED}), S.RUNNING),
+    A.ABORT: (frozenset({S.APPROVED, S.RUNNING}), S.ABORTED),
+    A.FAIL: (frozenset({S.RUNNING}), S.FAILED),
+    A.RETRY: (frozenset({S.FAILED}), S.APPROVED),
+    A.COMPLETE: (frozenset({S.RUNNING, S.COMPLETED}), S.COMPLETED),
 }
 # Trials that hold a grid point: it is never proposed again while they stand.
-OCCUPYING = frozenset({"proposed", "approved", "running", "completed", "rejected", "aborted", "failed"})
-PENDING = frozenset({"proposed", "approved", "running"})
+OCCUPYING = frozenset({S.PROPOSED, S.APPROVED, S.RUNNING, S.COMPLETED, S.REJECTED, S.ABORTED, S.FAILED})
+PENDING = frozenset({S.PROPOSED, S.APPROVED, S.RUNNING})
 # Trials with a cost the optimizer learns from: results, and aborts scored as falls.
-SCORED = frozenset({"completed", "aborted"})
+SCORED = frozenset({S.COMPLETED, S.ABORTED})
+
+
+def allowed_actions(current: str) -> list[A]:
+    """The actions the state machine allows from ``current``, in ``TrialAction``'s order (the UI's buttons)."""
+    return [action for action, (allowed, _) in ACTIONS.items() if current in allowed]
 
 
 def check_move(action: str, current: str) -> str:

@@ -109,6 +109,7 @@ def list_trials_json(session: Session, study_id: int, status: str | None, limit:
             value = item[field]
             if value is not None:
                 item[field] = convert(value)
+        item["actions"] = lifecycle.allowed_actions(item["status"])  # TrialOut's computed field, serialized last
         items.append(item)
     return to_json({"total": total, "items": items})
 

@@ -3,9 +3,11 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, computed_field, field_validator, model_validator
 
 from dogbo.core.bounds import INPUT, UtcDateTime, Version
+from dogbo.statuses import PreviewStatus, TrialAction, TrialStatus
+from dogbo.trials.lifecycle import allowed_actions
 
 MAX_STEPS = 10_000
 
@@ -85,9 +87,9 @@ class TrialOut(BaseModel):
     params: list[float]
     grid_index: int | None
     origin: str
-    status: str
+    status: TrialStatus
     proposal: dict
-    preview_status: str
+    preview_status: PreviewStatus
     preview: dict | None
     fell: bool | None
     x_fall: float | None
@@ -112,6 +114,12 @@ class TrialOut(BaseModel):
     started_at: UtcDateTime | None
     completed_at: UtcDateTime | None
     version: int
+
+    @computed_field(description="the actions the trial state machine allows from this status (the UI shows "
+                    "these, within the caller's permissions: GET /me)")
+    @property
+    def actions(self) -> list[TrialAction]:
+        return allowed_actions(self.status)
 
 
 class TrialPage(BaseModel):

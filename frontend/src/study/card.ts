@@ -2,7 +2,7 @@
 // lifecycle's actions for its state, the score form, and the notes editor.
 
 import * as echarts from "echarts/core";
-import { may } from "../access";
+import { may, offeredActions } from "../access";
 import { type Study, type Trial, api } from "../api";
 import { PHI_HELP, costHelp, fmtParam, gridWindowHelp, predictionHelp } from "../numbers";
 import { act, ask, fmt, h, toast } from "../ui";
@@ -40,9 +40,11 @@ export function trialCard(trial: Trial | null, ctx: CardContext): HTMLElement {
   if (warnings.length) card.append(h("ul", { class: "warnings", id: "warnings" }, ...warnings.map((w) => h("li", {}, w))));
   if (pv?.step_speeds?.length) card.append(speedChart(pv.step_speeds, pv.target_speeds ?? [], trial.step_speeds ?? []));
   card.append(actions(trial, ctx));
-  if (trial.status === "running" && may("run")) card.append(scoreForm(trial, ctx, false));
-  if (trial.status === "completed" && may("run")) {
-    card.append(h("details", { id: "correct" }, h("summary", {}, "Correct the result…"), scoreForm(trial, ctx, true)));
+  // "complete": a running trial's score, or a completed one's correction.
+  if (offeredActions(trial.actions).has("complete")) {
+    card.append(trial.status === "completed"
+      ? h("details", { id: "correct" }, h("summary", {}, "Correct the result…"), scoreForm(trial, ctx, true))
+      : scoreForm(trial, ctx, false));
   }
   card.append(may("operate") ? notesEditor(trial, ctx) : notesText(trial));
   return card;
@@ -166,17 +168,17 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
     });
     row.append(b);
   };
-  // Each action only for a caller allowed it (the server's permissions, GET /me): approve, reject and retry
-  // operate; start and abort run (the robot side).
-  if (t.status === "proposed" && may("operate")) {
-    button("Approve", "approve", () => api.approve(t));
+  // The actions the server lists for the trial's state, each only for a caller allowed it (GET /me).
+  const offered = offeredActions(t.actions);
+  if (offered.has("approve")) button("Approve", "approve", () => api.approve(t));
+  if (offered.has("reject")) {
     button("Reject…", "reject", async () => {
       const v = await ask("Reject this proposal", [{ name: "reason", label: "Why (kept with the trial)", type: "textarea", required: true }]);
       if (v) await api.reject(t, v.reason);
     }, "secondary");
   }
-  if (t.status === "approved" && may("run")) button("Start", "start", () => api.start(t));
-  if ((t.status === "approved" || t.status === "running") && may("run")) {
+  if (offered.has("start")) button("Start", "start", () => api.start(t));
+  if (offered.has("abort")) {
     button("Abort…", "abort", async () => {
       const v = await ask("Abort this trial", [
         { name: "reason", label: "Reason", type: "textarea", required: true },
@@ -186,7 +188,7 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
       if (v) await api.abort(t, v.reason, v.outcome, v.outcome === "fall" ? Number(v.x_fall) : null);
     }, "danger");
   }
-  if (t.status === "failed" && may("operate")) button("Retry", "retry", () => api.retry(t));
+  if (offered.has("retry")) button("Retry", "retry", () => api.retry(t));
   if (t.preview_status === "done") {
     const b = h("button", { type: "button", id: "open-3d", class: "secondary" }, "3-D: preview");
     b.addEventListener("click", () => ctx.openViewer(t, "preview"));

@@ -1,10 +1,11 @@
 // The trials table: server-side paging, sorting and status filter, so thousands of trials stay fast.
 
 import { type Trial, api } from "../api";
+import { TrialStatus } from "../api-types";
 import { PHI_HELP } from "../numbers";
 import { fmt, h } from "../ui";
 
-const STATUSES = ["", "proposed", "approved", "running", "completed", "rejected", "aborted", "failed"];
+const STATUSES = ["", ...TrialStatus]; // "": all
 const PAGE = 50;
 
 export interface TableState {

@@ -1,0 +1,121 @@
+"""The UI's TypeScript types, generated from the service's OpenAPI document: every schema of
+``components.schemas`` as an interface or a type, and each enum (the statuses, ``dogbo.statuses``) also as a
+constant array of its values, so the UI never copies a status list.
+
+``python -m dogbo.openapi_ts`` rewrites ``frontend/src/api-types.ts``; ``tests/backend/test_openapi_ts.py``
+fails while the committed file is not what the document gives. (openapi-typescript needs TypeScript 5's
+compiler API, which the TypeScript 7 the UI builds with does not have.)
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+TS_FILE = Path(__file__).resolve().parents[2] / "frontend" / "src" / "api-types.ts"
+HEADER = ("// Generated from the OpenAPI document by `python -m dogbo.openapi_ts`: do not edit.\n"
+          "// tests/backend/test_openapi_ts.py checks that it is current.\n")
+Schema = dict[str, Any]
+
+
+def _literal(value: object) -> str:
+    return json.dumps(value)
+
+
+def _union(parts: list[str]) -> str:
+    unique = list(dict.fromkeys(parts))
+    return " | ".join(unique) if unique else "never"
+
+
+def _name(ref: str) -> str:
+    return ref.rsplit("/", 1)[-1]
+
+
+def ts_type(schema: Schema | bool) -> str:
+    """The TypeScript type of a JSON schema (the subset pydantic and FastAPI emit)."""
+    if schema is True or schema == {}:
+        return "unknown"
+    assert isinstance(schema, dict)
+    if "$ref" in schema:
+        return _name(schema["$ref"])
+    for key in ("anyOf", "oneOf"):
+        if key in schema:
+            return _union([ts_type(s) for s in schema[key]])
+    if "allOf" in schema:
+        return " & ".join(ts_type(s) for s in schema["allOf"])
+    if "const" in schema:
+        return _literal(schema["const"])
+    if "enum" in schema:
+        return _union([_literal(v) for v in schema["enum"]])
+    kind = schema.get("type")
+    if isinstance(kind, list):
+        return _union([ts_type({**schema, "type": k}) for k in kind])
+    if kind in ("integer", "number"):
+        return "number"
+    if kind in ("string", "boolean", "null"):
+        return kind
+    if kind == "array":
+        if "prefixItems" in schema:
+            return "[" + ", ".join(ts_type(s) for s in schema["prefixItems"]) + "]"
+        item = ts_type(schema.get("items", {}))
+        return f"({item})[]" if " " in item else f"{item}[]"
+    if kind == "object" or "properties" in schema:
+        return _object(schema, indent="")
+    return "unknown"
+
+
+def _object(schema: Schema, indent: str) -> str:
+    properties: dict[str, Schema] = schema.get("properties", {})
+    extra = schema.get("additionalProperties")
+    if not properties:
+        return f"Record<string, {ts_type(extra) if isinstance(extra, dict) else 'unknown'}>"
+    required = set(schema.get("required", []))
+    lines = ["{"]
+    for name, prop in properties.items():
+        if "description" in prop:
+            lines.append(f"{indent}  /** {_comment(prop['description'])} */")
+        optional = "" if name in required else "?"
+        lines.append(f"{indent}  {name}{optional}: {ts_type(prop)};")
+    if isinstance(extra, dict):
+        lines.append(f"{indent}  [key: string]: unknown;")
+    lines.append(f"{indent}}}")
+    return "\n".join(lines)
+
+
+def _comment(text: str) -> str:
+    return " ".join(text.replace("*/", "* /").split())
+
+
+def _declaration(name: str, schema: Schema) -> str:
+    doc = f"/** {_comment(schema['description'])} */\n" if "description" in schema else ""
+    if "enum" in schema:
+        values = ", ".join(_literal(v) for v in schema["enum"])
+        return (f"{doc}export const {name} = [{values}] as const;\n"
+                f"export type {name} = (typeof {name})[number];\n")
+    if schema.get("type") == "object" and schema.get("properties"):
+        return f"{doc}export interface {name} {_object(schema, indent='')}\n"
+    return f"{doc}export type {name} = {ts_type(schema)};\n"
+
+
+def render(document: Schema) -> str:
+    """The TypeScript module for an OpenAPI document."""
+    schemas: dict[str, Schema] = document.get("components", {}).get("schemas", {})
+    return HEADER + "".join(f"\n{_declaration(name, schemas[name])}" for name in sorted(schemas))
+
+
+def service_document() -> Schema:
+    from dogbo.api import create_app
+    from dogbo.core.config import Settings
+
+    return create_app(Settings(data_dir=Path("/nonexistent"))).openapi()
+
+
+def main() -> None:
+    TS_FILE.write_text(render(service_document()))
+    print(f"wrote {TS_FILE}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

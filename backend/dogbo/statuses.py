@@ -1,0 +1,63 @@
+"""Every status list of the service, in one place: the database stores these values, the API declares them
+(the UI's types are generated from the OpenAPI document: ``dogbo.openapi_ts``), and the code compares with
+them. Each is a ``StrEnum``, so a member equals its stored string."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+
+class StudyStatus(StrEnum):
+    """active: proposes; paused, done: no proposals, no new trials; archived: as done, and left out of the
+    default study list. Any of them can be set again."""
+
+    ACTIVE = "active"
+    PAUSED = "paused"
+    DONE = "done"
+    ARCHIVED = "archived"
+
+
+class GridStatus(StrEnum):
+    BUILDING = "building"
+    COMPLETE = "complete"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+
+class ChunkStatus(StrEnum):
+    PENDING = "pending"
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+
+class PreviewStatus(StrEnum):
+    NONE = "none"
+    PENDING = "pending"
+    DONE = "done"
+    FAILED = "failed"
+
+
+class TrialStatus(StrEnum):
+    """The states of the trial state machine (``trials.lifecycle``)."""
+
+    PROPOSED = "proposed"
+    APPROVED = "approved"
+    REJECTED = "rejected"
+    RUNNING = "running"
+    COMPLETED = "completed"
+    ABORTED = "aborted"
+    FAILED = "failed"
+
+
+class TrialAction(StrEnum):
+    """The moves of the trial state machine; which ones a state allows is ``trials.lifecycle.ACTIONS``."""
+
+    APPROVE = "approve"
+    REJECT = "reject"
+    START = "start"
+    ABORT = "abort"
+    FAIL = "fail"
+    RETRY = "retry"
+    COMPLETE = "complete"

@@ -1,0 +1,476 @@
+// Generated from the OpenAPI document by `python -m dogbo.openapi_ts`: do not edit.
+// tests/backend/test_openapi_ts.py checks that it is current.
+
+export interface AbortAction {
+  /** the trial version you saw; a stale one gets 409 */
+  version: number;
+  reason: string;
+  /** score it as a fall, or abandon it unscored */
+  outcome: "fall" | "abandoned";
+  /** distance walked before the fall, m (outcome fall) */
+  x_fall?: number | null;
+}
+
+export interface AuditOut {
+  id: number;
+  at: string;
+  actor: string;
+  entity: string;
+  entity_id: number;
+  action: string;
+  before: Record<string, unknown> | null;
+  after: Record<string, unknown> | null;
+}
+
+export interface Body_post_log_api_v1_trials__trial_id__result_log_post {
+  /** the robot log CSV */
+  file: string;
+  version: number;
+  /** override the fall detection */
+  fell?: boolean | null;
+  /** optional: replay frames of the run for the 3-D view, JSON {hz, columns, frames} with columns t, x, z, pitch, hip_0, knee_0, hip_1, knee_1 (base pose and joint angles) */
+  replay?: string | null;
+}
+
+/** Every error answer: what to fix, and for some the state it met (a 409 says the version it found). */
+export interface ErrorOut {
+  /** what went wrong and what to do about it */
+  error: string;
+  /** 422: each field that was refused, and why */
+  problems?: string[] | null;
+}
+
+export interface GridCreate {
+  space: string;
+  size: number;
+  seed?: number;
+  seconds?: number;
+  /** target speed of the grid runs (the paper: constant 0.5 m/s) */
+  profile?: string;
+  variant?: ModelVariant;
+}
+
+export interface GridOut {
+  id: number;
+  space: string;
+  size: number;
+  seed: number;
+  seconds: number;
+  profile: string;
+  variant: Record<string, unknown>;
+  chunk_size: number;
+  status: GridStatus;
+  created_at: string;
+  completed_at: string | null;
+  progress: GridProgress;
+  failures?: string[];
+  /** the simulation workers' state, while the grid builds */
+  pool?: PoolState | null;
+}
+
+/** Grid values for plots: parameters and phi (and cost) of the requested rows. */
+export interface GridPoints {
+  indices: number[];
+  params: number[][];
+  phi: number[];
+  cost: number[];
+  fell: boolean[];
+}
+
+export interface GridProgress {
+  chunks_total: number;
+  chunks_done: number;
+  chunks_failed: number;
+  chunks_cancelled?: number;
+  points_done: number;
+  fraction: number;
+  /** while building: the rate of the last chunks to finish (null until two have) */
+  points_per_s?: number | null;
+  /** while building: seconds left at that rate */
+  eta_s?: number | null;
+}
+
+export const GridStatus = ["building", "complete", "failed", "cancelled"] as const;
+export type GridStatus = (typeof GridStatus)[number];
+
+export interface HardwareRobot {
+  kind?: "hardware";
+}
+
+/** Offsets added to the nominal initial state (metres, radians, m/s). */
+export interface InitialOffsets {
+  hip_height?: number;
+  pitch?: number;
+  forward_speed?: number;
+}
+
+export interface LoginLink {
+  /** who signs in with it, e.g. tablet at the robot */
+  name: string;
+  role?: "operator" | "runner" | "viewer";
+}
+
+export interface LoginLinkIssued {
+  /** open it once in the browser to sign in: /login?token=... */
+  path: string;
+}
+
+export interface LooSummary {
+  /** root mean square of observed - loo_mean, cost units */
+  rmse: number;
+  /** rank correlation of loo_mean with the observed cost (3+ trials) */
+  spearman: number | null;
+}
+
+export interface ManualTrialCreate {
+  /** controller parameters in the study space's order */
+  params: number[];
+  notes?: string;
+}
+
+/** The grid's candidates binned over two parameters: rows along y, columns along x. */
+export interface ModelMap {
+  x: string;
+  y: string;
+  x_index: number;
+  y_index: number;
+  x_edges: number[];
+  y_edges: number[];
+  /** candidates per cell, [y bin][x bin] */
+  count: number[][];
+  /** average predicted cost per cell; null: no grid point there */
+  mean: ((number | null)[])[];
+  /** lowest predicted cost per cell */
+  best: ((number | null)[])[];
+}
+
+/** Scale factors and settings applied on top of the nominal ATRIAS parameters. */
+export interface ModelVariant {
+  torso_mass_scale?: number;
+  leg_mass_scale?: number;
+  boom_mass_scale?: number;
+  torso_inertia_scale?: number;
+  /** N m/rad */
+  sea_stiffness?: number;
+  /** N m at the motor output */
+  torque_limit?: number;
+  /** rad/s at the output */
+  motor_speed_limit?: number;
+  ground_friction?: number;
+  /** rad or m, on measured joints */
+  sensor_noise_std?: number;
+  control_delay_ms?: number;
+  noise_seed?: number;
+  initial?: InitialOffsets;
+}
+
+export interface NotesUpdate {
+  notes: string;
+  /** the notes version you edited; a stale one gets 409 */
+  notes_version: number;
+}
+
+export interface ParameterImportance {
+  parameter: string;
+  /** the parameter's position in the space */
+  index: number;
+  /** share of the variance of the predicted mean over the grid's candidates explained by this parameter alone (0..1) */
+  first_order: number;
+  /** the kernel's length scale of this parameter (normalized by the safe box) where the kernel has one: se and dog_cost; null for the DoG kernels, which compare simulated phi, not parameters */
+  lengthscale?: number | null;
+}
+
+/** The grid's candidates binned by one parameter (equal bins over the safe box). */
+export interface ParameterSlice {
+  parameter: string;
+  index: number;
+  /** bin edges, bins + 1 values */
+  edges: number[];
+  /** candidates in each bin */
+  count: number[];
+  /** average predicted cost of the bin's candidates; null: empty bin */
+  mean: (number | null)[];
+  /** mean less their average posterior standard deviation */
+  lower: (number | null)[];
+  /** mean plus their average posterior standard deviation */
+  upper: (number | null)[];
+  /** lowest predicted cost in the bin */
+  best: (number | null)[];
+}
+
+export interface PointsUsed {
+  /** grid rows inside the safe box that no trial holds */
+  candidates: number;
+  /** rows the plots are computed from */
+  used: number;
+  /** true when over the limit: a seeded random subset (the study's seed) */
+  subsampled: boolean;
+}
+
+/** The simulation workers as the dispatcher's watchdog last saw them. */
+export interface PoolState {
+  /** a LocalCluster in the server, or an external scheduler */
+  kind: "local" | "scheduler";
+  /** workers connected now */
+  workers: number;
+  /** false once there has been no worker for no_worker_timeout seconds */
+  ok: boolean;
+  /** how long there has been no worker; null while some are */
+  no_workers_for_s?: number | null;
+  /** times the watchdog restarted the local pool's workers */
+  restarts?: number;
+  /** what is wrong and what the server does about it */
+  message?: string | null;
+}
+
+export const PreviewStatus = ["none", "pending", "done", "failed"] as const;
+export type PreviewStatus = (typeof PreviewStatus)[number];
+
+export interface ProposeRequest {
+  /** batch size: proposals made together, each seeing the others */
+  count?: number;
+}
+
+export interface ReasonAction {
+  /** the trial version you saw; a stale one gets 409 */
+  version: number;
+  reason: string;
+}
+
+/** A hardware trial's outcome as the robot-side runner or the operator saw it. */
+export interface ResultSummary {
+  /** the trial version you saw; a stale one gets 409 */
+  version: number;
+  fell: boolean;
+  /** distance before the fall, m */
+  x_fall?: number | null;
+  /** mean forward speed of each step, m/s */
+  step_speeds?: number[];
+  notes?: string | null;
+}
+
+export interface Revision {
+  revision: string;
+}
+
+/** The stand-in robot: a simulator variant (e.g. the paper's perturbed masses) plays the robot. */
+export interface StandInRobot {
+  kind?: "stand-in";
+  variant?: ModelVariant | null;
+  /** use ModelVariant.perturbed(seed) instead */
+  perturbed_seed?: number | null;
+}
+
+/** A new study with another study's settings: space, safe box, profile, length, cost, kernel and its settings, seed, grid (the same one, not rebuilt), robot, budget and known controllers; no trials. */
+export interface StudyCopy {
+  /** the new study's name (names are unique) */
+  name: string;
+}
+
+export interface StudyCreate {
+  name: string;
+  space: string;
+  /** defaults to the space's lower bounds */
+  safe_lower?: number[] | null;
+  /** defaults to the space's upper bounds */
+  safe_upper?: number[] | null;
+  /** speed profile of the hardware trials */
+  profile?: string;
+  /** time limit of a trial */
+  seconds?: number;
+  cost_kind?: "hardware" | "simulation";
+  /** dog_cost (the default: phi plus the grid's tracking and transport, and the parameters) | dog | dog_adjusted | dog_ard | se | random */
+  kernel?: string;
+  acquisition?: "log_ei" | "ucb";
+  hyper_policy?: "fixed" | "learned" | "gated";
+  hyper_threshold?: number;
+  /** random first trials; 0: with no known controller the first trial is the grid's best-phi point in the safe box */
+  initial_random?: number;
+  /** known controllers to run first, as trials #1, #2, ...: 'default' (the space's hand-tuned defaults) or a parameter vector; each is approved, run and scored like any trial, and the optimizer's first observations. No proposal is made while one is unscored. */
+  baselines?: ("default" | number[])[];
+  /** simulations of the search around each baseline (CMA-ES from it on the trial's own run, nominal model): the simulator's improvements on a known controller, proposed before the grid while the robot's scores say they pay; 0: none */
+  neighbourhood?: number;
+  seed?: number;
+  /** an existing grid of the same space */
+  grid_id?: number | null;
+  /** or build a new grid for this study */
+  grid?: GridCreate | null;
+  robot?: HardwareRobot | StandInRobot;
+  trial_budget?: number;
+}
+
+export interface StudyModel {
+  study_id: number;
+  kernel: string;
+  /** what the GP models: 'cost' or 'log(1 + cost)' (then bands are asymmetric) */
+  scale: string;
+  observations: number;
+  /** hyperparameters fitted by marginal likelihood (else the defaults: hyper_policy gated before the costs span hyper_threshold, or fixed) */
+  fitted: boolean;
+  fit_error?: string | null;
+  /** length scales (one per feature), outputscale, noise, constant mean */
+  hypers: Record<string, unknown>;
+  /** what each length scale is a length scale of */
+  feature_names: string[];
+  parameters: string[];
+  points: PointsUsed;
+  /** most important first */
+  importance: ParameterImportance[];
+  /** 1 - the sum of the first-order shares: the variance left to interactions between parameters (and binning noise) */
+  interactions: number;
+  /** one per parameter, in the space's order */
+  slices: ParameterSlice[];
+  contour: ModelMap;
+  trials: TrialCheck[];
+  loo: LooSummary;
+}
+
+export interface StudyOut {
+  id: number;
+  name: string;
+  space: string;
+  parameter_names: string[];
+  safe_lower: number[];
+  safe_upper: number[];
+  profile: string;
+  seconds: number;
+  cost_kind: string;
+  kernel: string;
+  acquisition: string;
+  hyper_policy: string;
+  hyper_threshold: number;
+  initial_random: number;
+  neighbourhood: number;
+  seed: number;
+  grid_id: number | null;
+  robot: Record<string, unknown>;
+  trial_budget: number;
+  status: StudyStatus;
+  created_at: string;
+  version: number;
+  trial_counts?: Record<string, number>;
+  best_cost?: number | null;
+}
+
+/** active: proposes; paused, done: no proposals, no new trials; archived: as done, and left out of the default study list. Any of them can be set again. */
+export const StudyStatus = ["active", "paused", "done", "archived"] as const;
+export type StudyStatus = (typeof StudyStatus)[number];
+
+export interface StudyStatusChange {
+  /** active | paused | done | archived (hidden from the default list) */
+  status: StudyStatus;
+  version: number;
+}
+
+export interface TokenCreate {
+  /** who or what holds it, e.g. robot-runner */
+  name: string;
+  role: "operator" | "runner" | "viewer";
+}
+
+export interface TokenInfo {
+  id: number;
+  name: string;
+  role: string;
+  /** api (until revoked), login (one-time sign-in link), session (a browser) */
+  kind: string;
+  created_at: string;
+  expires_at: string | null;
+  /** sessions only, to within a few minutes */
+  last_used_at: string | null;
+  revoked: boolean;
+  /** usable now: not revoked, not expired, not idle too long */
+  live: boolean;
+}
+
+export interface TokenIssued {
+  name: string;
+  role: string;
+  /** shown once; only its hash is stored */
+  token: string;
+}
+
+/** The moves of the trial state machine; which ones a state allows is ``trials.lifecycle.ACTIONS``. */
+export const TrialAction = ["approve", "reject", "start", "abort", "fail", "retry", "complete"] as const;
+export type TrialAction = (typeof TrialAction)[number];
+
+/** A scored trial: what it cost, and what the model predicts for it without it (leave-one-out). */
+export interface TrialCheck {
+  trial_id: number;
+  number: number;
+  status: string;
+  params: number[];
+  cost: number;
+  fell: boolean;
+  /** the cost predicted by the model fitted to the other trials */
+  loo_mean: number;
+  loo_lower: number;
+  /** loo_mean -/+ one predictive standard deviation (noise included) */
+  loo_upper: number;
+}
+
+export interface TrialOut {
+  id: number;
+  study_id: number;
+  number: number;
+  params: number[];
+  grid_index: number | null;
+  origin: string;
+  status: TrialStatus;
+  proposal: Record<string, unknown>;
+  preview_status: PreviewStatus;
+  preview: Record<string, unknown> | null;
+  fell: boolean | null;
+  x_fall: number | null;
+  step_speeds: number[] | null;
+  cost: number | null;
+  /** the robot's DoG score over the whole trial (from its log) */
+  phi_hw: number | null;
+  /** the robot's DoG score on the grid's window (its first grid-seconds, scored as a run of that length): comparable with phi_sim */
+  phi_hw_comparable?: number | null;
+  /** an off-grid trial's (baseline, manual) own simulation on the grid's spec: what the optimizer sees of it */
+  grid_row?: Record<string, unknown> | null;
+  result_source: string | null;
+  has_replay?: boolean;
+  reason: string | null;
+  abort_outcome: string | null;
+  notes: string;
+  notes_version: number;
+  operator: string | null;
+  approved_by: string | null;
+  created_at: string;
+  approved_at: string | null;
+  started_at: string | null;
+  completed_at: string | null;
+  version: number;
+  /** the actions the trial state machine allows from this status (the UI shows these, within the caller's permissions: GET /me) */
+  actions: TrialAction[];
+}
+
+export interface TrialPage {
+  total: number;
+  items: TrialOut[];
+}
+
+/** The states of the trial state machine (``trials.lifecycle``). */
+export const TrialStatus = ["proposed", "approved", "rejected", "running", "completed", "aborted", "failed"] as const;
+export type TrialStatus = (typeof TrialStatus)[number];
+
+export interface Versioned {
+  /** the trial version you saw; a stale one gets 409 */
+  version: number;
+}
+
+export interface ViewerOut {
+  /** the trial's 3-D view on this server (the study page embeds it); the same sign-in as the UI opens it */
+  path: string;
+  /** the same page as a whole address, as this request reached the server */
+  url: string;
+}
+
+export interface WhoAmI {
+  name: string;
+  role: string;
+  /** what this caller may do: read (everything a viewer sees), run (the robot side: start, abort, fail, post and correct results) and operate (everything else: approve, reject, propose, notes, studies, tokens); the UI shows only the actions these allow */
+  permissions: string[];
+}
