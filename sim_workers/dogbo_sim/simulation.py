@@ -1,6 +1,7 @@
 """The pybullet simulation of ATRIAS on a boom, 1 kHz physics and control.
 
-Compiled by Cython (setup.py) with the C types declared in ``Simulator.run``; the physics go through
+Compiled by Cython (setup.py) with the C types declared in ``Simulator.run`` and the tick's helpers (C
+functions: sense, log, actuate), the C constants in ``simulation.pxd``; the physics go through
 ``bullet.World``, Bullet's C API in pybullet's own library, so a tick costs the physics step and little more
 (BENCHMARKS.md, "Simulator speed"). After editing this module, or any module with a ``.pxd`` beside it,
 rebuild: ``pip install -e .`` (``make setup``); tests/conftest.py refuses a stale build.
