@@ -6,6 +6,8 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
 import anyio
+from dogbo_sim.grid_chunk import run_preview_json
+from dogbo_sim.neighbourhood import run_neighbourhood_json
 from dogbo_sim.profiles import NAMED_PROFILES
 from dogbo_sim.spaces import SPACES
 from fastapi import APIRouter, FastAPI
@@ -18,11 +20,12 @@ from dogbo.core.errors import ERROR_RESPONSES, install_handlers
 from dogbo.core.limits import BodyLimit
 from dogbo.grids.router import router as grids_router
 from dogbo.jobs.dispatch import Dispatcher
+from dogbo.jobs.handlers import JobHandler
 from dogbo.jobs.router import router as jobs_router
 from dogbo.jobs.service import Jobs
 from dogbo.proposers.registry import KERNELS
 from dogbo.studies.router import router as studies_router
-from dogbo.trials import neighbourhoods
+from dogbo.trials import neighbourhoods, previews
 from dogbo.trials.proposing import TrialContext, after_job
 from dogbo.trials.replays import replay_of
 from dogbo.trials.router import router as trials_router
@@ -33,6 +36,18 @@ from dogbo.web import mount_frontend
 API_PREFIX = "/api/v1"
 
 
+def register_jobs(dispatcher: Dispatcher, db: Database, ctx: TrialContext) -> None:
+    """Each kind of simulation job: what workers run, and where its results land (in this order on the jobs
+    panel)."""
+    dispatcher.register(previews.KIND, JobHandler(run=run_preview_json, spec=previews.spec_json, store=previews.store,
+                                                  failed=previews.mark_failed, panel="previews"))
+    # A finished neighbourhood search may be what an idle study waits for: propose then.
+    dispatcher.register(neighbourhoods.KIND, JobHandler(
+        run=run_neighbourhood_json, spec=neighbourhoods.spec_json, store=neighbourhoods.store,
+        failed=neighbourhoods.mark_failed, panel="neighbourhood_searches",
+        after=lambda job_id: after_job(db, ctx, job_id)))
+
+
 def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -41,10 +56,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         app.state.db = Database(settings.database_url)
         dispatcher = await anyio.to_thread.run_sync(Dispatcher, settings, app.state.db)
         app.state.jobs = Jobs(dispatcher)
-        # A finished neighbourhood search may be what an idle study waits for: propose then.
-        ctx = TrialContext(settings.data_dir, app.state.jobs.submit_job, settings.auto_propose)
-        dispatcher.listeners.append(
-            lambda kind, ident: kind == neighbourhoods.KIND and after_job(app.state.db, ctx, ident))
+        register_jobs(dispatcher, app.state.db, TrialContext(settings.data_dir, app.state.jobs, settings.auto_propose))
         app.state.resumed = await anyio.to_thread.run_sync(app.state.jobs.resume)
 
         def replay(trial_id: int, source: str):  # type: ignore[no-untyped-def]

@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Query
 from sqlalchemy import select
 
 from dogbo.auth.deps import Operator, Viewer
@@ -9,50 +9,47 @@ from dogbo.core.errors import invalid
 from dogbo.deps import SessionDep, SettingsDep
 from dogbo.grids import service
 from dogbo.grids.models import Grid
-from dogbo.grids.schemas import GridCreate, GridOut, GridPoints, PoolState
+from dogbo.grids.schemas import GridCreate, GridOut, GridPoints
+from dogbo.jobs.deps import JobsDep
 
 router = APIRouter(prefix="/grids", tags=["grids"])
 MAX_POINTS_PER_REQUEST = 100_000
 
 
 @router.post("", status_code=201)
-def create_grid(body: GridCreate, session: SessionDep, settings: SettingsDep, _: Operator, request: Request) -> GridOut:
+def create_grid(body: GridCreate, session: SessionDep, settings: SettingsDep, _: Operator, jobs: JobsDep) -> GridOut:
     """Start a build: the answer comes at once, whatever the size (points and jobs are made after commit)."""
     grid = service.create_grid(session, settings.data_dir, body, settings.chunk_size)
-    request.app.state.jobs.dispatch_grid_after_commit(session, grid.id)
-    return service.grid_out(session, grid, _pool(request))
+    jobs.dispatch_grid_after_commit(session, grid.id)
+    return service.grid_out(session, grid, jobs.pool())
 
 
 @router.get("")
-def list_grids(session: SessionDep, _: Viewer, request: Request) -> list[GridOut]:
-    pool = _pool(request)
+def list_grids(session: SessionDep, _: Viewer, jobs: JobsDep) -> list[GridOut]:
+    pool = jobs.pool()
     return [service.grid_out(session, g, pool) for g in session.scalars(select(Grid).order_by(Grid.id))]
 
 
 @router.get("/{grid_id}")
-def get_grid(grid_id: IdPath, session: SessionDep, _: Viewer, request: Request) -> GridOut:
-    return service.grid_out(session, service.get_grid(session, grid_id), _pool(request))
+def get_grid(grid_id: IdPath, session: SessionDep, _: Viewer, jobs: JobsDep) -> GridOut:
+    return service.grid_out(session, service.get_grid(session, grid_id), jobs.pool())
 
 
 @router.post("/{grid_id}/retry")
-def retry_grid(grid_id: IdPath, session: SessionDep, _: Operator, request: Request) -> GridOut:
+def retry_grid(grid_id: IdPath, session: SessionDep, _: Operator, jobs: JobsDep) -> GridOut:
     grid = service.get_grid(session, grid_id)
     service.retry_failed(session, grid)
-    request.app.state.jobs.dispatch_grid_after_commit(session, grid.id)
-    return service.grid_out(session, grid, _pool(request))
+    jobs.dispatch_grid_after_commit(session, grid.id)
+    return service.grid_out(session, grid, jobs.pool())
 
 
 @router.post("/{grid_id}/cancel")
-def cancel_grid(grid_id: IdPath, session: SessionDep, who: Operator, request: Request) -> GridOut:
+def cancel_grid(grid_id: IdPath, session: SessionDep, who: Operator, jobs: JobsDep) -> GridOut:
     """Stop a build for good: the grid and its open chunks become cancelled and their jobs are dropped from
     the workers; it is never resumed. Cancelling a cancelled grid changes nothing; a complete one is a 409."""
     grid = service.cancel_grid(session, service.get_grid(session, grid_id), who.name)
-    request.app.state.jobs.cancel_grid_after_commit(session, grid.id)
+    jobs.cancel_grid_after_commit(session, grid.id)
     return service.grid_out(session, grid)
-
-
-def _pool(request: Request) -> PoolState:
-    return request.app.state.jobs.pool()
 
 
 @router.get("/{grid_id}/points")

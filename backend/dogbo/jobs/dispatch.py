@@ -1,9 +1,9 @@
 """Simulation jobs on Dask: a LocalCluster by default, or an existing scheduler.
 
-The database is the record of what is done. Jobs are submitted from rows (grid chunks, preview jobs);
-their results come back through one writer thread that stores them and updates the rows, so after a
-crash or restart ``resume`` resubmits exactly the rows that are not done, and a result that arrives
-twice is written once.
+The database is the record of what is done. Jobs are submitted from rows: grid chunks, and ``SimJob`` rows
+of the kinds registered with a ``JobHandler`` (``register``, where the app is wired). Their results come back
+through one writer thread that stores them and updates the rows, so after a crash or restart ``resume``
+resubmits exactly the rows that are not done, and a result that arrives twice is written once.
 
 Grid builds run in their own thread (``submit_grid``): the points file, the chunk rows a request did not
 make, and the claims (rows marked running, a batch per short write transaction) happen there, and the Dask
@@ -21,14 +21,12 @@ import queue
 import signal
 import threading
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from distributed import Client, LocalCluster
 from distributed.core import Status
-from dogbo_sim.grid_chunk import run_grid_chunk, run_preview_json
-from dogbo_sim.neighbourhood import run_neighbourhood_json
+from dogbo_sim.grid_chunk import run_grid_chunk
 from sqlalchemy import select
 
 from dogbo.core.config import Settings
@@ -37,12 +35,10 @@ from dogbo.core.tls import check_scheduler_address, security
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid, GridChunk
 from dogbo.grids.schemas import PoolState
+from dogbo.jobs.handlers import JobHandler
 from dogbo.jobs.models import SimJob
 
 log = logging.getLogger(__name__)
-# What a worker runs for each kind of SimJob: spec JSON in, result JSON out.
-JOB_FUNCTIONS: dict[str, Callable[[str], str]] = {"preview": run_preview_json,
-                                                  "neighbourhood": run_neighbourhood_json}
 
 MIN_WINDOW = 32
 _closing: set[asyncio.Future] = set()  # nannies being closed by the watchdog (kept referenced until done)
@@ -69,11 +65,10 @@ class Dispatcher:
         self._cancelled: set[int] = set()  # grids cancelled while this process runs
         self._queued: set[int] = set()  # grids waiting for the builder thread
         self._rows_complete: set[int] = set()  # grids whose chunk rows all exist
-        self._job_specs: Callable[[int], str] | None = None
+        self.handlers: dict[str, JobHandler] = {}  # SimJob kind -> its handler (``register``)
+        self._resumed = False  # SimJobs are resubmitted only once ``resume`` has run
         self._results: queue.Queue[tuple[str, int, Any] | None] = queue.Queue()
         self._grid_queue: queue.Queue[int | None] = queue.Queue()
-        # (kind, id) after each stored result: "chunk", or the SimJob's kind ("preview", "neighbourhood")
-        self.listeners: list[Callable[[str, int], None]] = []
         # The watchdog's view of the pool.
         self._stop = threading.Event()
         self._pool_workers = settings.n_workers if self.cluster is not None else 0
@@ -86,6 +81,10 @@ class Dispatcher:
                          threading.Thread(target=self._watch_pool, name="dogbo-pool-watchdog", daemon=True)]
         for t in self._threads:
             t.start()
+
+    def register(self, kind: str, handler: JobHandler) -> None:
+        """How SimJobs of ``kind`` run and store their results; before ``resume``."""
+        self.handlers[kind] = handler
 
     # -- submission ---------------------------------------------------------------------------------
     def _track(self, kind: str, ident: int, future: Any, grid_id: int | None = None) -> None:
@@ -183,20 +182,20 @@ class Dispatcher:
             grids.settle_grid(s, self.settings.data_dir, grid.id)
 
     def submit_job(self, job_id: int, spec_json: str) -> None:
-        """Submit a SimJob row (a preview or a neighbourhood search) with its spec JSON."""
+        """Submit a SimJob row with its spec JSON."""
         with self.db.session() as s:
             job = s.get(SimJob, job_id)
             if job is None or job.status == "done":
                 return
             job.attempts += 1
             kind, key = job.kind, f"{job.kind}-job{job_id}-try{job.attempts}"
-        future = self.client.submit(JOB_FUNCTIONS[kind], spec_json, key=key, retries=self.settings.task_retries,
+        future = self.client.submit(self.handlers[kind].run, spec_json, key=key, retries=self.settings.task_retries,
                                     pure=False)
         self._track(kind, job_id, future)
 
-    def resume(self, job_specs: Callable[[int], str]) -> int:
+    def resume(self) -> int:
         """Resubmit every job the database says is not done (grids in the background); returns how many."""
-        self._job_specs = job_specs
+        self._resumed = True
         with self.db.session(write=False) as s:
             building = grids.building_grids(s)
             open_chunks = grids.open_chunk_count(s)
@@ -204,8 +203,13 @@ class Dispatcher:
         for g in building:
             self.submit_grid(g.id)
         for job_id in job_ids:
-            self.submit_job(job_id, job_specs(job_id))
+            self.submit_job(job_id, self._spec_json(job_id))
         return open_chunks + len(job_ids)
+
+    def _spec_json(self, job_id: int) -> str:
+        with self.db.session(write=False) as s:
+            job = s.get(SimJob, job_id)
+            return self.handlers[job.kind].spec(s, job)
 
     def _resubmit_lost(self) -> None:
         """Everything the database says is open and that has no live job (after the pool was restarted)."""
@@ -216,9 +220,9 @@ class Dispatcher:
             self.submit_grid(grid_id)
         with self._lock:
             lost = [j for j in job_ids if j not in self._jobs]
-        if self._job_specs is not None:
+        if self._resumed:
             for job_id in lost:
-                self.submit_job(job_id, self._job_specs(job_id))
+                self.submit_job(job_id, self._spec_json(job_id))
 
     def cancel_grid(self, grid_id: int) -> int:
         """Cancel the grid's jobs (after its rows were marked cancelled): the scheduler drops them, so the
@@ -249,11 +253,6 @@ class Dispatcher:
             return grid_id if left <= self._window() // 2 else None
 
     def _drain(self) -> None:
-        from dogbo.trials import neighbourhoods, previews
-
-        stores = {"preview": previews.store, neighbourhoods.KIND: neighbourhoods.store}
-        failed = {"preview": previews.mark_failed, neighbourhoods.KIND: neighbourhoods.mark_failed}
-
         while True:
             item = self._results.get()
             if item is None:
@@ -268,20 +267,29 @@ class Dispatcher:
                 if kind == "chunk":
                     self._store_chunk(ident, value, error)
                 else:
-                    with self.db.session() as s:
-                        job = s.get(SimJob, ident)
-                        if job is not None and job.status != "done":
-                            if error is None:
-                                stores[job.kind](s, self.settings.data_dir, job, value)
-                            else:
-                                job.status, job.error, job.finished_at = "failed", error, utcnow()
-                                failed[job.kind](s, job, error)
-                for listener in list(self.listeners):
-                    listener(kind, ident)
+                    self._store_job(ident, value, error)
             except Exception:  # a bad result must not stop the writer
                 log.exception("storing the result of %s %s failed", kind, ident)
             if top_up is not None:  # after storing, so the next pass sees this chunk done
                 self.submit_grid(top_up)
+
+    def _store_job(self, job_id: int, value: str | None, error: str | None) -> None:
+        """One short transaction: the handler stores the result (or leaves the failure on its rows) and the job
+        is marked done (or failed); then the handler's ``after``."""
+        with self.db.session() as s:
+            job = s.get(SimJob, job_id)
+            if job is None:
+                return
+            handler = self.handlers[job.kind]
+            if job.status != "done":
+                if error is None:
+                    handler.store(s, self.settings.data_dir, job, value)
+                    job.status, job.finished_at = "done", utcnow()
+                else:
+                    job.status, job.error, job.finished_at = "failed", error, utcnow()
+                    handler.failed(s, job, error)
+        if handler.after is not None:
+            handler.after(job_id)
 
     def _store_chunk(self, chunk_id: int, value: Any, error: str | None) -> None:
         """Files first, outside any write transaction (the chunk's, and the grid's table if this chunk is its

@@ -1,14 +1,15 @@
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 
 from dogbo.auth.deps import Viewer
 from dogbo.deps import SessionDep
+from dogbo.jobs.deps import JobsDep
 
 router = APIRouter(tags=["jobs"])
 
 
 @router.get("/jobs")
-def jobs(request: Request, session: SessionDep, _: Viewer) -> dict:
+def jobs(session: SessionDep, _: Viewer, sim_jobs: JobsDep) -> dict:
     """Workers and simulation jobs: what the jobs panel shows."""
-    return request.app.state.jobs.summary(session)
+    return sim_jobs.summary(session)

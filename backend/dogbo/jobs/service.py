@@ -1,4 +1,4 @@
-"""The service's handle on simulation jobs: dispatch after commit, and what the jobs panel shows."""
+"""The service's handle on simulation jobs: submission after commit, and what the jobs panel shows."""
 
 from __future__ import annotations
 
@@ -10,29 +10,31 @@ from dogbo.grids.models import GridChunk
 from dogbo.grids.schemas import PoolState
 from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.models import SimJob
-from dogbo.trials.previews import spec_json_for_job
 
 
 class Jobs:
+    """Work made in a request starts once the request has committed (and released the write lock)."""
+
     def __init__(self, dispatcher: Dispatcher) -> None:
         self.dispatcher = dispatcher
 
     def dispatch_grid_after_commit(self, session: Session, grid_id: int) -> None:
-        """Once the request has committed (and released the write lock), build the grid in the background."""
+        """Build the grid in the background."""
         after_commit(session, lambda: self.dispatcher.submit_grid(grid_id))
 
     def cancel_grid_after_commit(self, session: Session, grid_id: int) -> None:
         after_commit(session, lambda: self.dispatcher.cancel_grid(grid_id))
 
-    def submit_job(self, job_id: int, spec_json: str) -> None:
-        self.dispatcher.submit_job(job_id, spec_json)
+    def enqueue(self, session: Session, kind: str, trial_id: int, spec_json: str) -> SimJob:
+        """A SimJob row of a registered ``kind`` for the trial, submitted with ``spec_json`` after commit."""
+        job = SimJob(kind=kind, trial_id=trial_id)
+        session.add(job)
+        session.flush()
+        after_commit(session, lambda: self.dispatcher.submit_job(job.id, spec_json))
+        return job
 
     def resume(self) -> int:
-        def spec(job_id: int) -> str:
-            with self.dispatcher.db.session(write=False) as s:
-                return spec_json_for_job(s, job_id)
-
-        return self.dispatcher.resume(spec)
+        return self.dispatcher.resume()
 
     def pool(self) -> PoolState:
         return self.dispatcher.pool_state()
@@ -44,6 +46,6 @@ class Jobs:
             return dict(session.execute(select(SimJob.status, func.count()).where(SimJob.kind == kind)
                                         .group_by(SimJob.status)).all())
 
-        return {"in_flight": self.dispatcher.pending(), "grid_chunks": chunks, "previews": by_status("preview"),
-                "neighbourhood_searches": by_status("neighbourhood"),
+        panels = {h.panel: by_status(kind) for kind, h in self.dispatcher.handlers.items()}
+        return {"in_flight": self.dispatcher.pending(), "grid_chunks": chunks, **panels,
                 "workers": self.dispatcher.workers(), "pool": self.pool().model_dump()}

@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Query
 from pydantic import BaseModel
 from sqlalchemy.orm import Session
 
@@ -12,33 +12,34 @@ from dogbo.studies import diagnostics, service
 from dogbo.studies.diagnostics_schemas import StudyModel
 from dogbo.studies.schemas import StudyCopy, StudyCreate, StudyOut, StudyStatusChange
 from dogbo.trials import proposing
+from dogbo.trials.deps import TrialContextDep
+from dogbo.trials.proposing import TrialContext
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 
 
 @router.post("", status_code=201)
 def create_study(body: StudyCreate, session: SessionDep, settings: SettingsDep, who: Operator,
-                 request: Request) -> StudyOut:
-    return _create(body, session, settings, who.name, request)
+                 ctx: TrialContextDep) -> StudyOut:
+    return _create(body, session, settings, who.name, ctx)
 
 
-def _create(body: StudyCreate, session: Session, settings: Settings, actor: str, request: Request) -> StudyOut:
+def _create(body: StudyCreate, session: Session, settings: Settings, actor: str, ctx: TrialContext) -> StudyOut:
     study = service.create_study(session, settings.data_dir, body, actor, settings.chunk_size)
     if body.baselines:
-        ctx = proposing.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
         proposing.create_baselines(session, ctx, study, body.baselines, actor)
     if body.grid is not None:
-        request.app.state.jobs.dispatch_grid_after_commit(session, study.grid_id)
+        ctx.jobs.dispatch_grid_after_commit(session, study.grid_id)
     return service.study_out(session, study)
 
 
 @router.post("/{study_id}/copy", status_code=201)
 def copy_study(study_id: IdPath, body: StudyCopy, session: SessionDep, settings: SettingsDep, who: Operator,
-               request: Request) -> StudyOut:
+               ctx: TrialContextDep) -> StudyOut:
     """A new study with this one's settings (the same grid, not rebuilt; its known controllers again as
     baselines) and none of its trials."""
     spec = service.copy_spec(session, service.get_study(session, study_id), body.name)
-    return _create(spec, session, settings, who.name, request)
+    return _create(spec, session, settings, who.name, ctx)
 
 
 @router.get("")

@@ -14,7 +14,6 @@ from sqlalchemy import Select, select
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
-from dogbo.core.db import utcnow
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.proposers.neighbourhood import Neighbourhood
@@ -39,6 +38,12 @@ def job_spec(session: Session, study: Study, trial: Trial) -> NeighbourhoodJob:
                             seed=(study.seed + trial.number) % 2**31, cost_kind=study.cost_kind)  # type: ignore[arg-type]
 
 
+def spec_json(session: Session, job: SimJob) -> str:
+    """A search's spec JSON, from its baseline trial."""
+    trial = session.get(Trial, job.trial_id)
+    return job_spec(session, session.get(Study, trial.study_id), trial).model_dump_json()
+
+
 def _note(trial: Trial, **values: object) -> None:
     """What the baseline's card shows of its search (in its proposal record)."""
     trial.proposal = {**trial.proposal, "neighbourhood": {**trial.proposal.get("neighbourhood", {}), **values}}
@@ -55,7 +60,6 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
     tmp = target.with_suffix(".tmp")
     tmp.write_text(json.dumps([r.model_dump() for r in rows]))
     tmp.replace(target)
-    job.status, job.finished_at = "done", utcnow()
     walkers = [r.sim_cost for r in rows[1:] if not r.fell]
     trial = session.get(Trial, job.trial_id)
     _note(trial, status="done", simulations=len(rows), centre_sim_cost=rows[0].sim_cost,

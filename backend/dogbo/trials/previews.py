@@ -9,13 +9,13 @@ from dogbo_sim.contract import JobResult
 from dogbo_sim.grid_chunk import PreviewJob, PreviewOutcome
 from sqlalchemy.orm import Session
 
-from dogbo.core.db import utcnow
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.studies.models import Study
-from dogbo.trials import neighbourhoods
 from dogbo.trials.models import Trial
 from dogbo.trials.specs import REPLAY_HZ, grid_window_spec, trial_spec
+
+KIND = "preview"  # its SimJob kind
 
 
 def preview_job(session: Session, study: Study, trial: Trial) -> PreviewJob:
@@ -25,14 +25,10 @@ def preview_job(session: Session, study: Study, trial: Trial) -> PreviewJob:
     return PreviewJob(preview=trial_spec(study, trial.params, trajectory_hz=REPLAY_HZ), grid_window=window)
 
 
-def spec_json_for_job(session: Session, job_id: int) -> str:
-    """The spec JSON of a SimJob of either kind (a preview, or a baseline's neighbourhood search)."""
-    job = session.get(SimJob, job_id)
+def spec_json(session: Session, job: SimJob) -> str:
+    """A preview job's spec JSON, from its trial."""
     trial = session.get(Trial, job.trial_id)
-    study = session.get(Study, trial.study_id)
-    if job.kind == neighbourhoods.KIND:
-        return neighbourhoods.job_spec(session, study, trial).model_dump_json()
-    return preview_job(session, study, trial).model_dump_json()
+    return preview_job(session, session.get(Study, trial.study_id), trial).model_dump_json()
 
 
 def summary(result: JobResult, cost_kind: str) -> dict:
@@ -68,7 +64,6 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
         trial.grid_row = outcome.grid_row
         trial.proposal = {**trial.proposal, "phi_sim": outcome.grid_row["phi"]}
     trial.preview, trial.preview_path, trial.preview_status = summary(result, study.cost_kind), str(path), "done"
-    job.status, job.finished_at = "done", utcnow()
 
 
 def mark_failed(session: Session, job: SimJob, error: str) -> None:

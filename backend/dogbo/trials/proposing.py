@@ -6,7 +6,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from dogbo_sim.spaces import ParameterError, get_space
@@ -14,7 +14,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
-from dogbo.core.db import Database, after_commit
+from dogbo.core.db import Database
 from dogbo.core.errors import conflict, invalid
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
@@ -25,6 +25,9 @@ from dogbo.trials import lifecycle, neighbourhoods, previews, queries
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import ManualTrialCreate
 
+if TYPE_CHECKING:
+    from dogbo.jobs.service import Jobs
+
 log = logging.getLogger(__name__)
 
 
@@ -33,20 +36,13 @@ class TrialContext:
     """What trial services need beyond the session: where files go and how jobs are dispatched."""
 
     data_dir: Path
-    submit_job: Any  # Callable[[int, str], None]: a SimJob's id and its spec JSON
+    jobs: Jobs
     auto_propose: bool = True
-
-
-def _enqueue(session: Session, ctx: TrialContext, trial: Trial, kind: str, spec_json: str) -> None:
-    job = SimJob(kind=kind, trial_id=trial.id)
-    session.add(job)
-    session.flush()
-    after_commit(session, lambda: ctx.submit_job(job.id, spec_json))
 
 
 def _enqueue_preview(session: Session, ctx: TrialContext, study: Study, trial: Trial) -> None:
     trial.preview_status = "pending"
-    _enqueue(session, ctx, trial, "preview", previews.preview_job(session, study, trial).model_dump_json())
+    ctx.jobs.enqueue(session, previews.KIND, trial.id, previews.preview_job(session, study, trial).model_dump_json())
 
 
 def _require_active(study: Study) -> None:
@@ -118,7 +114,7 @@ def create_baselines(session: Session, ctx: TrialContext, study: Study, baseline
         if study.neighbourhood > 0:
             spec = neighbourhoods.job_spec(session, study, trial)
             neighbourhoods.mark_pending(trial, spec.evaluations)
-            _enqueue(session, ctx, trial, neighbourhoods.KIND, spec.model_dump_json())
+            ctx.jobs.enqueue(session, neighbourhoods.KIND, trial.id, spec.model_dump_json())
         record(session, actor, "trial", trial.id, "create baseline", after={"params": params})
         made.append(trial)
     return made

@@ -11,10 +11,11 @@ from sqlalchemy import select
 from dogbo.auth.deps import Operator, Runner, Viewer
 from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError, not_found
-from dogbo.deps import ReadSessionDep, SessionDep, SettingsDep
+from dogbo.deps import ReadSessionDep, SessionDep
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.trials import export, log_results, proposing, queries, results, transitions
+from dogbo.trials.deps import TrialContextDep
 from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
@@ -33,10 +34,6 @@ from dogbo.viewer.routes import viewer_path
 router = APIRouter(tags=["trials"])
 REPLAY_DOC = ("optional: replay frames of the run for the 3-D view, JSON {hz, columns, frames} with columns "
               "t, x, z, pitch, hip_0, knee_0, hip_1, knee_1 (base pose and joint angles)")
-
-
-def _ctx(request: Request, settings: SettingsDep) -> proposing.TrialContext:
-    return proposing.TrialContext(settings.data_dir, request.app.state.jobs.submit_job, settings.auto_propose)
 
 
 @router.get("/studies/{study_id}/trials", response_model=TrialPage)
@@ -101,16 +98,16 @@ def open_viewer(trial_id: IdPath, session: SessionDep, _: Viewer, request: Reque
 
 
 @router.post("/studies/{study_id}/proposals", status_code=201)
-def propose(study_id: IdPath, body: ProposeRequest, session: SessionDep, who: Operator, request: Request,
-            settings: SettingsDep) -> list[TrialOut]:
-    trials = proposing.propose(session, _ctx(request, settings), get_study(session, study_id), body.count, who.name)
+def propose(study_id: IdPath, body: ProposeRequest, session: SessionDep, who: Operator,
+            ctx: TrialContextDep) -> list[TrialOut]:
+    trials = proposing.propose(session, ctx, get_study(session, study_id), body.count, who.name)
     return [queries.trial_out(session, t) for t in trials]
 
 
 @router.post("/studies/{study_id}/trials", status_code=201)
-def create_manual(study_id: IdPath, body: ManualTrialCreate, session: SessionDep, who: Operator, request: Request,
-                  settings: SettingsDep) -> TrialOut:
-    trial = proposing.create_manual(session, _ctx(request, settings), get_study(session, study_id), body, who.name)
+def create_manual(study_id: IdPath, body: ManualTrialCreate, session: SessionDep, who: Operator,
+                  ctx: TrialContextDep) -> TrialOut:
+    trial = proposing.create_manual(session, ctx, get_study(session, study_id), body, who.name)
     return queries.trial_out(session, trial)
 
 
@@ -149,9 +146,8 @@ def start(trial_id: IdPath, body: Versioned, session: SessionDep, who: Runner) -
 
 
 @router.post("/trials/{trial_id}/abort")
-def abort(trial_id: IdPath, body: AbortAction, session: SessionDep, who: Runner, request: Request,
-          settings: SettingsDep) -> TrialOut:
-    trial = results.abort(session, _ctx(request, settings), queries.get_trial(session, trial_id), body, who.name)
+def abort(trial_id: IdPath, body: AbortAction, session: SessionDep, who: Runner, ctx: TrialContextDep) -> TrialOut:
+    trial = results.abort(session, ctx, queries.get_trial(session, trial_id), body, who.name)
     return queries.trial_out(session, trial)
 
 
@@ -168,26 +164,25 @@ def retry(trial_id: IdPath, body: Versioned, session: SessionDep, who: Operator)
 
 
 @router.post("/trials/{trial_id}/result")
-def post_result(trial_id: IdPath, body: ResultSummary, session: SessionDep, who: Runner, request: Request,
-                settings: SettingsDep) -> TrialOut:
+def post_result(trial_id: IdPath, body: ResultSummary, session: SessionDep, who: Runner,
+                ctx: TrialContextDep) -> TrialOut:
     """Score a running trial from a summary (or correct a completed one; the old result stays in the audit
     log)."""
-    trial = results.post_summary(session, _ctx(request, settings), queries.get_trial(session, trial_id), body,
-                                 who.name)
+    trial = results.post_summary(session, ctx, queries.get_trial(session, trial_id), body, who.name)
     return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC)
-def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, request: Request, settings: SettingsDep,
+def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, request: Request, ctx: TrialContextDep,
              file: Annotated[UploadFile, File(description="the robot log CSV")],
              version: Annotated[Version, Form()],
              fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
              replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> TrialOut:
     # Parsed and scored on a read session; only the last, short step writes (trials.log_results).
-    scored = log_results.score_upload(session, settings.data_dir, queries.get_trial(session, trial_id), file.file,
+    scored = log_results.score_upload(session, ctx.data_dir, queries.get_trial(session, trial_id), file.file,
                                       version, fell, replay.file.read() if replay is not None else None)
     with request.app.state.db.session() as write:
-        trial = log_results.complete_with_log(write, _ctx(request, settings), scored, who.name)
+        trial = log_results.complete_with_log(write, ctx, scored, who.name)
         return queries.trial_out(write, trial)
 
 
