@@ -1,6 +1,10 @@
 from __future__ import annotations
 
+from collections.abc import Iterator
+from pathlib import Path
+
 import pytest
+from dogbo.core.db import Database, upgrade
 from dogbo.testing import RunningServer, start_server
 
 
@@ -25,3 +29,13 @@ def ready_study(server: RunningServer) -> dict:
         grid = api.wait_for_grid(study.grid_id, timeout=300)
         assert grid.status == "complete", grid
     return {"study_id": study.id, "grid_id": study.grid_id}
+
+
+@pytest.fixture
+def db(tmp_path: Path) -> Iterator[Database]:
+    """A fresh, migrated SQLite file of the service's schema, without a server."""
+    url = f"sqlite:///{tmp_path / 'g.sqlite'}"
+    upgrade(url)
+    database = Database(url)
+    yield database
+    database.dispose()

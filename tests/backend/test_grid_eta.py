@@ -6,21 +6,11 @@ from datetime import timedelta
 
 import numpy as np
 import pytest
-from dogbo.core.db import Database, upgrade
 from dogbo.grids import service
 from dogbo.grids.models import GridChunk
 from dogbo.grids.schemas import GridCreate
 from dogbo_sim.grid_chunk import COLUMNS
 from sqlalchemy import update
-
-
-@pytest.fixture
-def db(tmp_path):
-    url = f"sqlite:///{tmp_path / 'g.sqlite'}"
-    upgrade(url)
-    database = Database(url)
-    yield database
-    database.dispose()
 
 
 def test_eta_is_the_points_left_at_the_rate_of_the_last_chunks(db, tmp_path):

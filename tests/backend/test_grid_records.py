@@ -4,20 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import ServiceError
 from dogbo.grids import service
 from dogbo.grids.schemas import GridCreate
 from dogbo_sim.grid_chunk import COLUMNS
-
-
-@pytest.fixture
-def db(tmp_path):
-    url = f"sqlite:///{tmp_path / 'g.sqlite'}"
-    upgrade(url)
-    database = Database(url)
-    yield database
-    database.dispose()
 
 
 def fake_arrays(n: int, offset: float) -> dict:

@@ -44,7 +44,10 @@ def test_the_study_page_fits_a_tablet_and_a_phone(browser, ui_server, scored_stu
     width, height = SIZES[size]
     ctx, page = signed_in(browser, ui_server, f"layout on a {size}", width=width, height=height)
     try:
-        page.goto(f"/#/studies/{scored_study}")
+        # The finished grid's points are fetched once, for the phi-against-cost plot (the grid under the trials).
+        with page.expect_response(lambda r: "/api/v1/grids/" in r.url and "/points" in r.url) as points:
+            page.goto(f"/#/studies/{scored_study}")
+        assert points.value.ok and len(points.value.json()["phi"]) == 48
         expect(page.locator("#trial-card")).to_have_attribute("data-status", "proposed")
         page.locator("#open-3d").click()
         expect(page.frame_locator("#viewer-frame").get_by_text("simulated preview")).to_be_visible(timeout=30_000)

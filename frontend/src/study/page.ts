@@ -63,7 +63,7 @@ class StudyPage {
   private readonly tableState = newTableState();
   private selected: number | null = null;
   private revision = "";
-  private readonly gridPoints: GridPoints | null = null;
+  private gridPoints: GridPoints | null = null; // a sample of the finished grid, for the phi-against-cost plot
   private cardKey = "";
   private batch = 1; // the batch size chosen, kept across header re-renders
   private forceCard = false; // after this browser's own action the card re-renders even if it has edits
@@ -118,6 +118,7 @@ class StudyPage {
     this.study = study;
     if (study.grid_id === null) this.grid = null;
     else if (changes.grid || !this.grid) this.grid = await api.grid(study.grid_id);
+    if (this.grid?.status === "complete" && !this.gridPoints) this.gridPoints = await api.gridPoints(this.grid.id, 3000).catch(() => null);
     if (changes.trials === "all") this.trials = await api.allTrials(this.id);
     else if (changes.trials === "since") {
       const changed = await changedTrials(this.id, changes.since, pendingPreviews(this.trials));
