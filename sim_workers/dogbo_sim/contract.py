@@ -7,7 +7,7 @@ pybullet client for a chunk. The backend imports these types rather than definin
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -17,10 +17,12 @@ from dogbo_sim.fields import ProfileText, SpaceName
 from dogbo_sim.gait import GaitLog, GaitRecord, segment
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.reactive_controller import RaibertGains
-from dogbo_sim.simulation import DT, RunLog, Simulator
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
 from dogbo_sim.vnmc_parameters import VnmcGains
+
+if TYPE_CHECKING:  # the simulator, and pybullet with it, loads with the first run, not with the contract's types
+    from dogbo_sim.simulation import RunLog, Simulator
 
 MAX_SECONDS = 120.0
 
@@ -114,6 +116,8 @@ def window_phi(log: GaitLog, spec: JobSpec, window: float, record: GaitRecord) -
 def _scored_part(spec: JobSpec, run: RunLog) -> GaitLog:
     """What a run is scored on: all of it, or for the VNMC the part after the switch (a run that fell in
     its start-up: its last two samples, a fall with no step)."""
+    from dogbo_sim.simulation import DT
+
     i = 0
     if get_space(spec.space).controller == "vnmc":
         i = round(run.switch_time / DT) if run.switch_time is not None else len(run.t) - 2
@@ -142,6 +146,8 @@ def _run(sim: Simulator, spec: JobSpec) -> JobResult:
 
 def evaluate(spec: JobSpec) -> JobResult:
     """Simulate one controller and score it."""
+    from dogbo_sim.simulation import Simulator
+
     with Simulator() as sim:
         return _run(sim, spec)
 
@@ -153,6 +159,8 @@ def iter_batch(specs: Iterable[JobSpec], sim: Simulator | None = None) -> Iterat
         for spec in specs:
             yield _run(sim, spec)
         return
+    from dogbo_sim.simulation import Simulator
+
     with Simulator() as own:
         yield from iter_batch(specs, own)
 

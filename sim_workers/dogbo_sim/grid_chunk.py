@@ -14,7 +14,6 @@ from pydantic import BaseModel, ConfigDict
 
 from dogbo_sim.contract import JobResult, JobSpec, iter_batch
 from dogbo_sim.dog import DogThresholds
-from dogbo_sim.simulation import Simulator
 from dogbo_sim.variants import ModelVariant
 
 COLUMNS = ("phi", "m1", "m2", "m3", "m4", "cost_sim", "cost_hw", "fell", "x_fall", "distance", "duration", "steps",
@@ -70,6 +69,8 @@ class PreviewOutcome(BaseModel):
 def run_preview_json(job_json: str) -> str:
     """``PreviewJob`` JSON in, ``PreviewOutcome`` JSON out (what workers run for previews)."""
     job = PreviewJob.model_validate_json(job_json)
+    from dogbo_sim.simulation import Simulator  # loads pybullet: only where a run is made
+
     with Simulator() as sim:
         results = list(iter_batch([job.preview] + ([job.grid_window] if job.grid_window else []), sim))
     row = None

@@ -20,7 +20,6 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from dogbo_sim.contract import JobSpec, iter_batch
 from dogbo_sim.costs import CostKind
 from dogbo_sim.grid_chunk import grid_row
-from dogbo_sim.simulation import Simulator
 
 DEFAULT_EVALUATIONS = 120
 DEFAULT_SIGMA = 0.08  # CMA-ES's initial step, a share of each axis of the safe box
@@ -62,6 +61,8 @@ def search(job: NeighbourhoodJob) -> list[NeighbourRow]:
     lo, hi = np.asarray(job.lower, dtype=float), np.asarray(job.upper, dtype=float)
     centre = np.clip((np.asarray(job.centre, dtype=float) - lo) / (hi - lo), 0.0, 1.0)
     rows: list[NeighbourRow] = []
+    from dogbo_sim.simulation import Simulator  # loads pybullet: only where a run is made
+
     with Simulator() as sim:
         def run(unit: np.ndarray, exact: list[float] | None = None) -> float:
             params = exact or [float(v) for v in lo + np.clip(unit, 0.0, 1.0) * (hi - lo)]
