@@ -6,6 +6,7 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
 import anyio
+from dogbo_sim.contract import Trajectory
 from dogbo_sim.grid_chunk import run_preview_json
 from dogbo_sim.neighbourhood import run_neighbourhood_json
 from dogbo_sim.profiles import NAMED_PROFILES
@@ -27,7 +28,7 @@ from dogbo.proposers.registry import KERNELS
 from dogbo.studies.router import router as studies_router
 from dogbo.trials import neighbourhoods, previews
 from dogbo.trials.proposing import TrialContext, after_job
-from dogbo.trials.replays import replay_of
+from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.router import router as trials_router
 from dogbo.viewer.routes import router as viewer_router
 from dogbo.viewer.scenes import SceneServerHolder
@@ -59,9 +60,9 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         register_jobs(dispatcher, app.state.db, TrialContext(settings.data_dir, app.state.jobs, settings.auto_propose))
         app.state.resumed = await anyio.to_thread.run_sync(app.state.jobs.resume)
 
-        def replay(trial_id: int, source: str):  # type: ignore[no-untyped-def]
+        def replay(trial_id: int, source: ReplaySource) -> tuple[str, Trajectory]:
             with app.state.db.session(write=False) as session:
-                return replay_of(session, trial_id, source)  # type: ignore[arg-type]
+                return replay_of(session, trial_id, source)
 
         app.state.viewer = SceneServerHolder(replay, settings.viewer_port)
         if on_ready:

@@ -11,6 +11,7 @@ import pytest
 import viser
 import websockets
 from dogbo.testing import free_port, in_thread
+from dogbo.viewer.routes import RECHECK_S, REFUSED
 from dogbo.viewer.scene import ReplayScene
 from dogbo_sim.contract import JobSpec, evaluate
 from websockets.asyncio.client import connect
@@ -118,6 +119,30 @@ def _login_token(server) -> str:
     r = httpx.post(f"{server.url}/api/v1/login-links", json={"name": "viewer test"},
                    headers={"Authorization": f"Bearer {server.token}"})
     return r.json()["path"].split("token=")[1]
+
+
+def test_an_open_view_closes_once_its_browser_signs_out(server, ready_study):
+    with server.client() as api:
+        (trial,) = api.propose(ready_study["study_id"])
+        api.wait_for_preview(trial.id)
+    login = httpx.get(f"{server.url}/login", params={"token": _login_token(server)}, follow_redirects=False)
+    cookie = login.cookies["dogbo_session"]
+    origin = f"http://127.0.0.1:{server.port}"
+
+    async def watch_then_sign_out() -> int | None:
+        async with connect(f"ws://127.0.0.1:{server.port}/viewer/trials/{trial.id}/preview", origin=origin,
+                           subprotocols=[f"viser-v{viser.__version__}"], open_timeout=30,
+                           additional_headers={"Cookie": f"dogbo_session={cookie}"}) as ws:
+            await asyncio.wait_for(ws.recv(), timeout=30)  # watching
+            out = await asyncio.to_thread(httpx.post, f"{server.url}/api/v1/logout", headers={"Origin": origin},
+                                          cookies={"dogbo_session": cookie})
+            assert out.status_code == 204
+            with pytest.raises(websockets.ConnectionClosed):
+                while True:  # the scene's messages keep coming until the relay sees the sign-in gone
+                    await asyncio.wait_for(ws.recv(), timeout=RECHECK_S * 3)
+            return ws.close_code
+
+    assert in_thread(watch_then_sign_out()) == REFUSED
 
 
 def test_a_stand_in_run_replays_in_the_view(server, ready_study):

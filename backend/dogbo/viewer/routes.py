@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import html
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated
 from urllib.parse import urlsplit
@@ -35,6 +36,7 @@ VISER_PAGE = Path(viser.__file__).parent / "client" / "build" / "index.html"
 TrialId = Annotated[int, PathParam(ge=1)]
 # A websocket close code of the application range: the sign-in or origin was refused.
 REFUSED = 4403
+RECHECK_S = 5.0  # how often an open view checks that its sign-in still holds
 
 
 def viewer_path(trial_id: int, source: ReplaySource) -> str:
@@ -72,12 +74,9 @@ def scene_page(trial_id: TrialId, source: ReplaySource, request: Request) -> Res
 @router.websocket("/viewer/trials/{trial_id}/{source}")
 async def scene_socket(websocket: WebSocket, trial_id: TrialId, source: ReplaySource) -> None:
     token, from_cookie = _token(websocket.headers, websocket.cookies)
-    with websocket.app.state.db.session(write=False) as session:
-        try:
-            authorize(session, token, "read")
-        except ServiceError as exc:
-            await websocket.close(REFUSED, exc.message[:120])
-            return
+    if (refusal := _refusal(websocket, token)) is not None:
+        await websocket.close(REFUSED, refusal)
+        return
     # A page on another site must not open the view with this browser's cookie (cross-site websocket).
     sent = websocket.headers.get("origin")
     if from_cookie and (not sent or urlsplit(sent).netloc != websocket.headers.get("host")):
@@ -89,11 +88,30 @@ async def scene_socket(websocket: WebSocket, trial_id: TrialId, source: ReplaySo
     async with connect(upstream_url, subprotocols=protocols or None, max_size=None, compression=None,
                        open_timeout=20) as upstream:
         await websocket.accept(subprotocol=upstream.subprotocol)
-        await _relay(websocket, upstream)
+        await _relay(websocket, upstream, lambda: _refusal(websocket, token))
 
 
-async def _relay(browser: WebSocket, upstream: ClientConnection) -> None:
-    """Messages both ways until either side closes; then the other is closed too."""
+def _refusal(websocket: WebSocket, token: str | None) -> str | None:
+    """Why this token may not watch (a close reason, within a websocket's 123 bytes), or None."""
+    with websocket.app.state.db.session(write=False) as session:
+        try:
+            authorize(session, token, "read")
+        except ServiceError as exc:
+            return exc.message[:120]
+    return None
+
+
+async def _relay(browser: WebSocket, upstream: ClientConnection, refusal: Callable[[], str | None]) -> None:
+    """Messages both ways until either side closes, or until the sign-in ends (signed out, revoked, lapsed:
+    ``refusal`` is asked again every RECHECK_S); then both are closed."""
+
+    async def signed_in() -> None:
+        while True:
+            await asyncio.sleep(RECHECK_S)
+            if (reason := refusal()) is not None:
+                with contextlib.suppress(RuntimeError):
+                    await browser.close(REFUSED, reason)
+                return
 
     async def to_viser() -> None:
         try:
@@ -116,7 +134,7 @@ async def _relay(browser: WebSocket, upstream: ClientConnection) -> None:
         except (WebSocketDisconnect, websockets.ConnectionClosed, RuntimeError):
             return  # RuntimeError: the browser's side closed while a message was on its way
 
-    tasks = [asyncio.create_task(to_viser()), asyncio.create_task(to_browser())]
+    tasks = [asyncio.create_task(to_viser()), asyncio.create_task(to_browser()), asyncio.create_task(signed_in())]
     _, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
     for task in pending:
         task.cancel()

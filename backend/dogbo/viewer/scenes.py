@@ -16,11 +16,12 @@ import viser
 from dogbo_sim.contract import Trajectory
 
 from dogbo.core.errors import ServiceError
+from dogbo.trials.replays import ReplaySource
 from dogbo.viewer.scene import ReplayScene
 
 SCENE_PATH = re.compile(r"^/trials/(\d+)/(preview|robot)$")
 NO_TRIAL = "Open a trial's 3-D view from its card on the study page."
-Resolve = Callable[[int, str], tuple[str, Trajectory]]
+Resolve = Callable[[int, ReplaySource], tuple[str, Trajectory]]
 
 
 class SceneServer:
@@ -53,7 +54,8 @@ class SceneServer:
             scene.show_message(NO_TRIAL)
         else:
             try:
-                scene.load(*self.resolve(int(match[1]), match[2]))
+                source: ReplaySource = "preview" if match[2] == "preview" else "robot"
+                scene.load(*self.resolve(int(match[1]), source))
             except ServiceError as exc:
                 scene.show_message(exc.message)
         with self._lock:
