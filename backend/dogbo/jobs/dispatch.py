@@ -261,6 +261,9 @@ class Dispatcher:
             top_up = self._forget(kind, ident, future)
             if future.status == "cancelled":
                 continue
+            if future.status == "lost":  # it finished, but its result died with its worker before it was fetched
+                self._run_again(kind, ident)
+                continue
             try:
                 error = None if future.status == "finished" else repr(future.exception())
                 value = future.result() if error is None else None
@@ -272,6 +275,19 @@ class Dispatcher:
                 log.exception("storing the result of %s %s failed", kind, ident)
             if top_up is not None:  # after storing, so the next pass sees this chunk done
                 self.submit_grid(top_up)
+
+    def _run_again(self, kind: str, ident: int) -> None:
+        """Submit a lost chunk or job again: the database still has it open (it is not a failure, and it takes
+        none of its retries)."""
+        log.warning("%s %s: its result was lost with its worker; running it again", kind, ident)
+        if kind != "chunk":
+            self.submit_job(ident, self._spec_json(ident))
+            return
+        with self.db.session(write=False) as s:
+            chunk = s.get(GridChunk, ident)
+            grid_id = chunk.grid_id if chunk is not None and chunk.status in grids.OPEN else None
+        if grid_id is not None:
+            self.submit_grid(grid_id)  # claims the open chunks that have no live job, this one among them
 
     def _store_job(self, job_id: int, value: str | None, error: str | None) -> None:
         """One short transaction: the handler stores the result (or leaves the failure on its rows) and the job
