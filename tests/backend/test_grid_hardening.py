@@ -173,10 +173,7 @@ def test_cancel_frees_the_pool_and_a_restart_does_not_resume_it(tmp_path):
 def test_a_pool_without_workers_is_reported_and_restarted(tmp_path):
     """Two kills in quick succession and restarts that hang in start-up (a LocalCluster left with no
     worker): reported within the timeout, the workers restarted, the grid complete and exact."""
-    # Each kill can take a chunk's attempt with it (on a loaded machine a replacement may get a chunk before it is
-    # killed or stopped): retries enough for all of them, since what is tested here is the report and the restart.
-    srv = start_server(tmp_path / "data", workers=2, chunk_size=5,
-                       extra_env={"DOGBO_NO_WORKER_TIMEOUT": "2", "DOGBO_TASK_RETRIES": "6"})
+    srv = start_server(tmp_path / "data", workers=2, chunk_size=5, extra_env={"DOGBO_NO_WORKER_TIMEOUT": "2"})
     hung: list[psutil.Process] = []
     try:
         with srv.client() as api:
