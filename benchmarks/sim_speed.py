@@ -82,7 +82,7 @@ def main() -> None:
     args = parser.parse_args()
     trees = {"this tree": ROOT}
     if args.baseline:
-        trees[f"`{args.baseline}` (pure Python, pybullet's Python API)"] = checkout(args.baseline)
+        trees[f"`{args.baseline}`"] = checkout(args.baseline)
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
     for i in range(args.repeats):
         for name, tree in trees.items():
