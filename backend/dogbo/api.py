@@ -11,7 +11,8 @@ from dogbo_sim.grid_chunk import run_preview_json
 from dogbo_sim.neighbourhood import run_neighbourhood_json
 from dogbo_sim.profiles import NAMED_PROFILES
 from dogbo_sim.spaces import SPACES
-from fastapi import APIRouter, FastAPI
+from fastapi import APIRouter, FastAPI, Request
+from pydantic import BaseModel, Field
 
 from dogbo.audit.router import router as audit_router
 from dogbo.auth.router import router as auth_router
@@ -19,6 +20,7 @@ from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import ERROR_RESPONSES, install_handlers
 from dogbo.core.limits import BodyLimit
+from dogbo.core.writes import HookThread, WriteQueue
 from dogbo.grids.router import router as grids_router
 from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.handlers import JobHandler
@@ -35,6 +37,13 @@ from dogbo.viewer.scenes import SceneServerHolder
 from dogbo.web import mount_frontend
 
 API_PREFIX = "/api/v1"
+
+
+class Health(BaseModel):
+    status: str = Field(description="ok while the server answers")
+    writes_waiting: int = Field(description="write requests queued for the writer now")
+    write_lock_ms: dict[str, float] = Field(description=(
+        "the write lock's hold times over the last 10,000 write transactions, ms: count, p50, p99, max"))
 
 
 def register_jobs(dispatcher: Dispatcher, db: Database, ctx: TrialContext) -> None:
@@ -55,6 +64,8 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         await anyio.to_thread.run_sync(upgrade, settings.database_url)
         app.state.db = Database(settings.database_url)
+        hooks = app.state.db.run_hooks = HookThread()
+        app.state.writes = WriteQueue(app.state.db)
         dispatcher = await anyio.to_thread.run_sync(Dispatcher, settings, app.state.db)
         app.state.jobs = Jobs(dispatcher)
         register_jobs(dispatcher, app.state.db, TrialContext(settings.data_dir, app.state.jobs, settings.auto_propose))
@@ -71,8 +82,11 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
             yield
         finally:
             await anyio.to_thread.run_sync(app.state.viewer.close)
+            await anyio.to_thread.run_sync(app.state.writes.close)
+            await anyio.to_thread.run_sync(hooks.close)
             await anyio.to_thread.run_sync(dispatcher.close)
             app.state.db.dispose()
+            print("DoG-BO stopped: every answered write is in the database", flush=True)
 
     app = FastAPI(title="DoG-BO", version="0.1.0", lifespan=lifespan, docs_url=None, redoc_url=None,  # web.py: /docs
                   description="Bayesian optimization of walking controllers with the Determinants-of-Gait kernel.")
@@ -82,8 +96,11 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     api = APIRouter(prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @api.get("/health", tags=["meta"])
-    def health() -> dict:
-        return {"status": "ok"}
+    async def health(request: Request) -> Health:
+        """Answered on the event loop (no thread, no database), so it answers under any load: with the writes
+        waiting now and how long the last write transactions held the write lock."""
+        writes = request.app.state.writes
+        return Health(status="ok", writes_waiting=writes.pending, write_lock_ms=writes.db.held_ms())
 
     @api.get("/spaces", tags=["meta"])
     def spaces() -> dict:

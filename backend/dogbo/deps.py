@@ -1,9 +1,9 @@
-"""Request-scoped dependencies: the database session (the request commits) and the app's settings. Who is
-asking: ``dogbo.auth.deps``."""
+"""Request-scoped dependencies: the read session and the app's settings. Writes: ``dogbo.core.writes`` (an
+endpoint's body as one unit of work on the writer thread). Who is asking: ``dogbo.auth.deps``."""
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Iterator
+from collections.abc import AsyncIterator
 from typing import Annotated
 
 from fastapi import Depends, Request
@@ -21,32 +21,11 @@ async def get_read_session(request: Request) -> AsyncIterator[Session]:
         yield session
 
 
-# scope="function": the session commits when the endpoint returns, before the response is sent, so a
-# client that got an answer can read what it wrote.
-# Who is asking is a read: it must not hold the write lock while a slow request (an upload) is parsed.
+# scope="function": the session closes when the endpoint returns, before the response is sent.
 ReadSessionDep = Annotated[Session, Depends(get_read_session, scope="function")]
 
 
-def get_session(request: Request, read: ReadSessionDep) -> Iterator[Session]:
-    """Reads share the request's one read session (the caller's token was looked up in it: one pooled
-    connection a request); anything that may write gets a writer session (BEGIN IMMEDIATE)."""
-    if request.method in READ_METHODS:
-        yield read
-        return
-    with request.app.state.db.session(write=True) as session:
-        yield session
-
-
-def get_write_session(request: Request) -> Iterator[Session]:
-    with request.app.state.db.session(write=True) as session:
-        yield session
-
-
-SessionDep = Annotated[Session, Depends(get_session, scope="function")]
-WriteSessionDep = Annotated[Session, Depends(get_write_session, scope="function")]
-
-
-def get_settings_dep(request: Request) -> Settings:
+async def get_settings_dep(request: Request) -> Settings:
     return request.app.state.settings
 
 

@@ -8,7 +8,7 @@ from pydantic import BaseModel
 from dogbo.audit.service import entries
 from dogbo.auth.deps import Viewer
 from dogbo.core.bounds import MAX_INT
-from dogbo.deps import SessionDep
+from dogbo.deps import ReadSessionDep
 
 router = APIRouter(tags=["audit"])
 
@@ -25,7 +25,7 @@ class AuditOut(BaseModel):
 
 
 @router.get("/audit")
-def audit(session: SessionDep, _: Viewer, entity: str | None = None,
+def audit(session: ReadSessionDep, _: Viewer, entity: str | None = None,
           entity_id: int | None = Query(None, ge=1, le=MAX_INT), limit: int = Query(200, ge=1, le=5000)
           ) -> list[AuditOut]:
     return [AuditOut(id=a.id, at=a.at.isoformat(), actor=a.actor, entity=a.entity, entity_id=a.entity_id,

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import suppress
 from dataclasses import dataclass
 from typing import Annotated
 from urllib.parse import urlsplit
@@ -14,8 +15,8 @@ from sqlalchemy import Row
 from sqlalchemy.orm import Session
 
 from dogbo.auth.security import PERMISSIONS, SESSION_COOKIE, lookup_bearer, needs_touch, touch
-from dogbo.core.db import Database
 from dogbo.core.errors import ServiceError
+from dogbo.core.writes import WriteQueue
 from dogbo.deps import READ_METHODS, ReadSessionDep
 
 
@@ -66,15 +67,15 @@ def require(permission: str) -> Callable[..., Principal]:
         if credentials is None and request.method not in READ_METHODS:
             check_origin(request)
         if needs_touch(row):  # after the response, in its own short write
-            background.add_task(_touch, request.app.state.db, row.id)
+            background.add_task(_touch, request.app.state.writes, row.id)
         return Principal(name=row.name, role=row.role, token_id=row.id)
 
     return dependency
 
 
-def _touch(db: Database, token_id: int) -> None:
-    with db.session() as session:
-        touch(session, token_id)
+async def _touch(writes: WriteQueue, token_id: int) -> None:
+    with suppress(ServiceError):  # the writer is busy: the next request touches it
+        await writes.run(lambda session: touch(session, token_id))
 
 
 Viewer = Annotated[Principal, Depends(require("read"))]

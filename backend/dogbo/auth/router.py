@@ -5,6 +5,7 @@ import html
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.responses import HTMLResponse, RedirectResponse
 from pydantic import BaseModel, Field
+from sqlalchemy.orm import Session
 
 from dogbo.auth import security
 from dogbo.auth.deps import Operator, Viewer
@@ -12,7 +13,8 @@ from dogbo.auth.models import ApiToken
 from dogbo.auth.security import SESSION_COOKIE, SESSION_IDLE, Role, exchange_login, issue_token
 from dogbo.core.bounds import INPUT, IdPath, UtcDateTime
 from dogbo.core.errors import ServiceError
-from dogbo.deps import SessionDep, WriteSessionDep
+from dogbo.core.writes import transaction
+from dogbo.deps import ReadSessionDep
 
 router = APIRouter(tags=["auth"])
 
@@ -39,7 +41,8 @@ class WhoAmI(BaseModel):
 
 
 @router.get("/login", include_in_schema=False)
-def login(request: Request, session: WriteSessionDep, token: str = Query(...)) -> Response:
+@transaction
+def login(request: Request, session: Session, token: str = Query(...)) -> Response:
     """Exchange a one-time sign-in link for a session cookie. A browser whose link is spent or expired gets a
     page that says how to get a new one (a script gets the JSON error)."""
     try:
@@ -86,19 +89,21 @@ def _info(row: ApiToken) -> TokenInfo:
 
 
 @router.get("/api/v1/tokens")
-def list_tokens(session: SessionDep, _: Operator) -> list[TokenInfo]:
+def list_tokens(session: ReadSessionDep, _: Operator) -> list[TokenInfo]:
     """Every token, sign-in link and browser session ever issued (never their secrets)."""
     return [_info(row) for row in security.list_tokens(session)]
 
 
 @router.delete("/api/v1/tokens/{token_id}")
-def revoke_token(token_id: IdPath, session: SessionDep, _: Operator) -> TokenInfo:
+@transaction
+def revoke_token(token_id: IdPath, session: Session, _: Operator) -> TokenInfo:
     """Revoke a token or a browser session at once (idempotent)."""
     return _info(security.revoke(session, token_id))
 
 
 @router.post("/api/v1/logout", status_code=204)
-def logout(session: SessionDep, who: Viewer) -> Response:
+@transaction
+def logout(session: Session, who: Viewer) -> Response:
     """End the caller's own session or token (sign out of a shared tablet)."""
     security.revoke(session, who.token_id)
     response = Response(status_code=204)
@@ -107,7 +112,8 @@ def logout(session: SessionDep, who: Viewer) -> Response:
 
 
 @router.post("/api/v1/tokens", status_code=201)
-def create_token(body: TokenCreate, session: SessionDep, who: Operator) -> TokenIssued:
+@transaction
+def create_token(body: TokenCreate, session: Session, who: Operator) -> TokenIssued:
     return TokenIssued(name=body.name, role=body.role, token=issue_token(session, body.name, body.role))
 
 
@@ -122,7 +128,8 @@ class LoginLinkIssued(BaseModel):
 
 
 @router.post("/api/v1/login-links", status_code=201)
-def create_login_link(body: LoginLink, session: SessionDep, who: Operator) -> LoginLinkIssued:
+@transaction
+def create_login_link(body: LoginLink, session: Session, who: Operator) -> LoginLinkIssued:
     """A one-time sign-in link for another browser (a tablet at the robot, a colleague)."""
     return LoginLinkIssued(path=f"/login?token={issue_token(session, body.name, body.role, kind='login')}")
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import threading
+import time
+from collections import deque
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
@@ -24,6 +26,7 @@ def utcnow() -> datetime:
 
 
 READER_CACHE_KIB = 256
+HELD_SAMPLES = 10_000
 
 
 def make_engine(url: str, writer: bool = False) -> Engine:
@@ -102,8 +105,13 @@ class Database:
         # One server process owns the writes: its writers queue here, in order, rather than in SQLite's
         # busy handler (which polls and can time out under load); BEGIN IMMEDIATE still guards against
         # other processes (e.g. 'dogbo token' run beside a live server).
-        # A plain Lock: FastAPI may enter and exit a request's session in different threads.
+        # Requests write through dogbo.core.writes (one thread); the dispatcher's threads take the lock too.
         self._write_lock = threading.Lock()
+        # How long each of the last write transactions held the lock, in ms (GET /health reports them).
+        self.write_held_ms: deque[float] = deque(maxlen=HELD_SAMPLES)
+        # Where after-commit hooks run (the server sets one thread for them, so that dispatching a job never
+        # delays the next write); by default in the thread that committed.
+        self.run_hooks: Callable[[list[Callable[[], None]]], None] = _run_now
 
     def dispose(self) -> None:
         self.engine.dispose()
@@ -116,6 +124,7 @@ class Database:
         hooks: list[Callable[[], None]] = []
         if write:
             self._write_lock.acquire()
+            held_from = time.perf_counter()
         try:
             with (self.sessions if write else self.read_sessions)() as s:
                 try:
@@ -127,6 +136,20 @@ class Database:
                     raise
         finally:
             if write:
+                self.write_held_ms.append(1000 * (time.perf_counter() - held_from))
                 self._write_lock.release()
-        for fn in hooks:
-            fn()
+        if hooks:
+            self.run_hooks(hooks)
+
+    def held_ms(self) -> dict[str, float | int]:
+        """The write lock's hold times over the last ``HELD_SAMPLES`` write transactions."""
+        held = sorted(self.write_held_ms)
+        if not held:
+            return {"count": 0}
+        at = lambda q: round(held[min(len(held) - 1, int(q * len(held)))], 3)  # noqa: E731
+        return {"count": len(held), "p50": at(0.5), "p99": at(0.99), "max": round(held[-1], 3)}
+
+
+def _run_now(hooks: list[Callable[[], None]]) -> None:
+    for fn in hooks:
+        fn()

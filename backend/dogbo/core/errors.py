@@ -12,10 +12,12 @@ from pydantic import BaseModel, ConfigDict, Field
 class ServiceError(Exception):
     """An error with an HTTP status and a message that says what to fix."""
 
-    def __init__(self, http_status: int, message: str, **detail: object) -> None:
+    def __init__(self, http_status: int, message: str, headers: dict[str, str] | None = None,
+                 **detail: object) -> None:
         super().__init__(message)
         self.http_status = http_status
         self.message = message
+        self.headers = headers
         self.detail = detail
 
 
@@ -33,7 +35,8 @@ ERROR_RESPONSES: dict[int | str, dict] = {
         (400, "a malformed request"), (401, "no valid token"), (403, "the token's role may not do this, or a "
          "browser write from another page"), (404, "no such study, trial, grid or token"),
         (409, "a stale version, or a state that does not allow it"), (413, "a body over its size limit"),
-        (422, "a value that cannot be used; the message names it"))
+        (422, "a value that cannot be used; the message names it"),
+        (503, "too many writes waiting: retry after the Retry-After header's seconds"))
 }
 
 
@@ -52,7 +55,8 @@ def invalid(message: str, **detail: object) -> ServiceError:
 def install_handlers(app: FastAPI) -> None:
     @app.exception_handler(ServiceError)
     async def _service_error(_: Request, exc: ServiceError) -> JSONResponse:
-        return JSONResponse({"error": exc.message, **jsonable_encoder(exc.detail)}, status_code=exc.http_status)
+        return JSONResponse({"error": exc.message, **jsonable_encoder(exc.detail)}, status_code=exc.http_status,
+                            headers=exc.headers)
 
     @app.exception_handler(RequestValidationError)
     async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:

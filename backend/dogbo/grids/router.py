@@ -2,11 +2,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Query
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
 from dogbo.auth.deps import Operator, Viewer
 from dogbo.core.bounds import IdPath
 from dogbo.core.errors import invalid
-from dogbo.deps import SessionDep, SettingsDep
+from dogbo.core.writes import transaction
+from dogbo.deps import ReadSessionDep, SettingsDep
 from dogbo.grids import service
 from dogbo.grids.models import Grid
 from dogbo.grids.schemas import GridCreate, GridOut, GridPoints
@@ -17,7 +19,8 @@ MAX_POINTS_PER_REQUEST = 100_000
 
 
 @router.post("", status_code=201)
-def create_grid(body: GridCreate, session: SessionDep, settings: SettingsDep, _: Operator, jobs: JobsDep) -> GridOut:
+@transaction
+def create_grid(body: GridCreate, session: Session, settings: SettingsDep, _: Operator, jobs: JobsDep) -> GridOut:
     """Start a build: the answer comes at once, whatever the size (points and jobs are made after commit)."""
     grid = service.create_grid(session, settings.data_dir, body, settings.chunk_size)
     jobs.dispatch_grid_after_commit(session, grid.id)
@@ -25,18 +28,19 @@ def create_grid(body: GridCreate, session: SessionDep, settings: SettingsDep, _:
 
 
 @router.get("")
-def list_grids(session: SessionDep, _: Viewer, jobs: JobsDep) -> list[GridOut]:
+def list_grids(session: ReadSessionDep, _: Viewer, jobs: JobsDep) -> list[GridOut]:
     pool = jobs.pool()
     return [service.grid_out(session, g, pool) for g in session.scalars(select(Grid).order_by(Grid.id))]
 
 
 @router.get("/{grid_id}")
-def get_grid(grid_id: IdPath, session: SessionDep, _: Viewer, jobs: JobsDep) -> GridOut:
+def get_grid(grid_id: IdPath, session: ReadSessionDep, _: Viewer, jobs: JobsDep) -> GridOut:
     return service.grid_out(session, service.get_grid(session, grid_id), jobs.pool())
 
 
 @router.post("/{grid_id}/retry")
-def retry_grid(grid_id: IdPath, session: SessionDep, _: Operator, jobs: JobsDep) -> GridOut:
+@transaction
+def retry_grid(grid_id: IdPath, session: Session, _: Operator, jobs: JobsDep) -> GridOut:
     grid = service.get_grid(session, grid_id)
     service.retry_failed(session, grid)
     jobs.dispatch_grid_after_commit(session, grid.id)
@@ -44,7 +48,8 @@ def retry_grid(grid_id: IdPath, session: SessionDep, _: Operator, jobs: JobsDep)
 
 
 @router.post("/{grid_id}/cancel")
-def cancel_grid(grid_id: IdPath, session: SessionDep, who: Operator, jobs: JobsDep) -> GridOut:
+@transaction
+def cancel_grid(grid_id: IdPath, session: Session, who: Operator, jobs: JobsDep) -> GridOut:
     """Stop a build for good: the grid and its open chunks become cancelled and their jobs are dropped from
     the workers; it is never resumed. Cancelling a cancelled grid changes nothing; a complete one is a 409."""
     grid = service.cancel_grid(session, service.get_grid(session, grid_id), who.name)
@@ -53,7 +58,7 @@ def cancel_grid(grid_id: IdPath, session: SessionDep, who: Operator, jobs: JobsD
 
 
 @router.get("/{grid_id}/points")
-def grid_points(grid_id: IdPath, session: SessionDep, _: Viewer,
+def grid_points(grid_id: IdPath, session: ReadSessionDep, _: Viewer,
                 indices: str | None = Query(None, description="comma-separated rows; default: all (sampled)"),
                 limit: int = Query(5000, ge=1, le=MAX_POINTS_PER_REQUEST)) -> GridPoints:
     """Parameters, phi and cost of grid rows: the phi for any point, and the cloud for plots."""

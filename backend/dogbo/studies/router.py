@@ -7,7 +7,8 @@ from sqlalchemy.orm import Session
 from dogbo.auth.deps import Operator, Viewer
 from dogbo.core.bounds import IdPath
 from dogbo.core.config import Settings
-from dogbo.deps import ReadSessionDep, SessionDep, SettingsDep
+from dogbo.core.writes import transaction
+from dogbo.deps import ReadSessionDep, SettingsDep
 from dogbo.studies import diagnostics, service
 from dogbo.studies.diagnostics_schemas import StudyModel
 from dogbo.studies.schemas import StudyCopy, StudyCreate, StudyOut, StudyStatusChange
@@ -19,7 +20,8 @@ router = APIRouter(prefix="/studies", tags=["studies"])
 
 
 @router.post("", status_code=201)
-def create_study(body: StudyCreate, session: SessionDep, settings: SettingsDep, who: Operator,
+@transaction
+def create_study(body: StudyCreate, session: Session, settings: SettingsDep, who: Operator,
                  ctx: TrialContextDep) -> StudyOut:
     return _create(body, session, settings, who.name, ctx)
 
@@ -34,7 +36,8 @@ def _create(body: StudyCreate, session: Session, settings: Settings, actor: str,
 
 
 @router.post("/{study_id}/copy", status_code=201)
-def copy_study(study_id: IdPath, body: StudyCopy, session: SessionDep, settings: SettingsDep, who: Operator,
+@transaction
+def copy_study(study_id: IdPath, body: StudyCopy, session: Session, settings: SettingsDep, who: Operator,
                ctx: TrialContextDep) -> StudyOut:
     """A new study with this one's settings (the same grid, not rebuilt; its known controllers again as
     baselines) and none of its trials."""
@@ -43,24 +46,25 @@ def copy_study(study_id: IdPath, body: StudyCopy, session: SessionDep, settings:
 
 
 @router.get("")
-def list_studies(session: SessionDep, _: Viewer,
+def list_studies(session: ReadSessionDep, _: Viewer,
                  include_archived: bool = Query(False, description="also the archived studies")) -> list[StudyOut]:
     return [service.study_out(session, s) for s in service.list_studies(session, include_archived)]
 
 
 @router.get("/{study_id}")
-def get_study(study_id: IdPath, session: SessionDep, _: Viewer) -> StudyOut:
+def get_study(study_id: IdPath, session: ReadSessionDep, _: Viewer) -> StudyOut:
     return service.study_out(session, service.get_study(session, study_id))
 
 
 @router.post("/{study_id}/status")
-def set_status(study_id: IdPath, body: StudyStatusChange, session: SessionDep, who: Operator) -> StudyOut:
+@transaction
+def set_status(study_id: IdPath, body: StudyStatusChange, session: Session, who: Operator) -> StudyOut:
     study = service.set_status(session, service.get_study(session, study_id), body.status, body.version, who.name)
     return service.study_out(session, study)
 
 
 @router.get("/{study_id}/model")
-def study_model(study_id: IdPath, session: SessionDep, _: Viewer,
+def study_model(study_id: IdPath, session: ReadSessionDep, _: Viewer,
                 x: str | None = Query(None, description="the map's first parameter (default: the most important)"),
                 y: str | None = Query(None, description="its second (default: the next most important)"),
                 bins: int | None = Query(None, ge=2, le=40, description="map bins per axis (default: about four "

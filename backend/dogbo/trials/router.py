@@ -4,14 +4,17 @@ import json
 from pathlib import Path
 from typing import Annotated
 
+import anyio
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from pydantic import BaseModel, Field
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
 from dogbo.auth.deps import Operator, Runner, Viewer
 from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError, not_found
-from dogbo.deps import ReadSessionDep, SessionDep
+from dogbo.core.writes import WritesDep, transaction
+from dogbo.deps import ReadSessionDep
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.trials import export, log_results, proposing, queries, results, transitions
@@ -68,7 +71,7 @@ def _ids(text: str | None) -> list[int] | None:
 
 @router.get("/studies/{study_id}/export", response_class=Response,
             responses={200: {"content": {"text/csv": {}, "application/json": {}}}})
-def export_trials(study_id: IdPath, session: SessionDep, _: Viewer,
+def export_trials(study_id: IdPath, session: ReadSessionDep, _: Viewer,
                   format: str = Query("csv", pattern="^(csv|json)$", description="csv or json")) -> Response:
     """Every trial of the study: CSV (a column per parameter) or JSON (the full records)."""
     study = get_study(session, study_id)
@@ -87,7 +90,7 @@ class ViewerOut(BaseModel):
 
 
 @router.post("/trials/{trial_id}/viewer")
-def open_viewer(trial_id: IdPath, session: SessionDep, _: Viewer, request: Request,
+def open_viewer(trial_id: IdPath, session: ReadSessionDep, _: Viewer, request: Request,
                 source: Annotated[ReplaySource, Query(description="preview (the simulation) or robot (the run's "
                                                                   "replay frames)")] = "preview") -> ViewerOut:
     """Where the trial's simulated preview, or its robot run, replays in 3-D: each browser that opens it gets a
@@ -98,26 +101,28 @@ def open_viewer(trial_id: IdPath, session: SessionDep, _: Viewer, request: Reque
 
 
 @router.post("/studies/{study_id}/proposals", status_code=201)
-def propose(study_id: IdPath, body: ProposeRequest, session: SessionDep, who: Operator,
+@transaction
+def propose(study_id: IdPath, body: ProposeRequest, session: Session, who: Operator,
             ctx: TrialContextDep) -> list[TrialOut]:
     trials = proposing.propose(session, ctx, get_study(session, study_id), body.count, who.name)
     return [queries.trial_out(session, t) for t in trials]
 
 
 @router.post("/studies/{study_id}/trials", status_code=201)
-def create_manual(study_id: IdPath, body: ManualTrialCreate, session: SessionDep, who: Operator,
+@transaction
+def create_manual(study_id: IdPath, body: ManualTrialCreate, session: Session, who: Operator,
                   ctx: TrialContextDep) -> TrialOut:
     trial = proposing.create_manual(session, ctx, get_study(session, study_id), body, who.name)
     return queries.trial_out(session, trial)
 
 
 @router.get("/trials/{trial_id}")
-def get_trial(trial_id: IdPath, session: SessionDep, _: Viewer) -> TrialOut:
+def get_trial(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> TrialOut:
     return queries.trial_out(session, queries.get_trial(session, trial_id))
 
 
 @router.get("/trials/{trial_id}/preview")
-def get_preview(trial_id: IdPath, session: SessionDep, _: Viewer) -> dict:
+def get_preview(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> dict:
     """The full preview simulation: gait record, DoG, costs and the replay trajectory."""
     trial = queries.get_trial(session, trial_id)
     if trial.preview_status != "done" or not trial.preview_path:
@@ -127,44 +132,51 @@ def get_preview(trial_id: IdPath, session: SessionDep, _: Viewer) -> dict:
 
 
 @router.post("/trials/{trial_id}/approve")
-def approve(trial_id: IdPath, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
+@transaction
+def approve(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> TrialOut:
     trial = transitions.approve(session, queries.get_trial(session, trial_id), body.version, who.name)
     return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/reject")
-def reject(trial_id: IdPath, body: ReasonAction, session: SessionDep, who: Operator) -> TrialOut:
+@transaction
+def reject(trial_id: IdPath, body: ReasonAction, session: Session, who: Operator) -> TrialOut:
     trial = transitions.reject(session, queries.get_trial(session, trial_id), body.version, body.reason, who.name)
     return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/start")
-def start(trial_id: IdPath, body: Versioned, session: SessionDep, who: Runner) -> TrialOut:
+@transaction
+def start(trial_id: IdPath, body: Versioned, session: Session, who: Runner) -> TrialOut:
     """Claim an approved trial for the robot (it becomes running)."""
     trial = transitions.start(session, queries.get_trial(session, trial_id), body.version, who.name)
     return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/abort")
-def abort(trial_id: IdPath, body: AbortAction, session: SessionDep, who: Runner, ctx: TrialContextDep) -> TrialOut:
+@transaction
+def abort(trial_id: IdPath, body: AbortAction, session: Session, who: Runner, ctx: TrialContextDep) -> TrialOut:
     trial = results.abort(session, ctx, queries.get_trial(session, trial_id), body, who.name)
     return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/fail")
-def fail(trial_id: IdPath, body: ReasonAction, session: SessionDep, who: Runner) -> TrialOut:
+@transaction
+def fail(trial_id: IdPath, body: ReasonAction, session: Session, who: Runner) -> TrialOut:
     trial = transitions.fail(session, queries.get_trial(session, trial_id), body.version, body.reason, who.name)
     return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/retry")
-def retry(trial_id: IdPath, body: Versioned, session: SessionDep, who: Operator) -> TrialOut:
+@transaction
+def retry(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> TrialOut:
     trial = transitions.retry(session, queries.get_trial(session, trial_id), body.version, who.name)
     return queries.trial_out(session, trial)
 
 
 @router.post("/trials/{trial_id}/result")
-def post_result(trial_id: IdPath, body: ResultSummary, session: SessionDep, who: Runner,
+@transaction
+def post_result(trial_id: IdPath, body: ResultSummary, session: Session, who: Runner,
                 ctx: TrialContextDep) -> TrialOut:
     """Score a running trial from a summary (or correct a completed one; the old result stays in the audit
     log)."""
@@ -173,21 +185,25 @@ def post_result(trial_id: IdPath, body: ResultSummary, session: SessionDep, who:
 
 
 @router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC)
-def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, request: Request, ctx: TrialContextDep,
-             file: Annotated[UploadFile, File(description="the robot log CSV")],
-             version: Annotated[Version, Form()],
-             fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
-             replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> TrialOut:
-    # Parsed and scored on a read session; only the last, short step writes (trials.log_results).
-    scored = log_results.score_upload(session, ctx.data_dir, queries.get_trial(session, trial_id), file.file,
-                                      version, fell, replay.file.read() if replay is not None else None)
-    with request.app.state.db.session() as write:
-        trial = log_results.complete_with_log(write, ctx, scored, who.name)
-        return queries.trial_out(write, trial)
+async def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, writes: WritesDep, ctx: TrialContextDep,
+                   file: Annotated[UploadFile, File(description="the robot log CSV")],
+                   version: Annotated[Version, Form()],
+                   fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
+                   replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> TrialOut:
+    # Parsed and scored on a read session in the thread pool; only the last, short step writes
+    # (trials.log_results).
+    def score() -> log_results.ScoredLog:
+        return log_results.score_upload(session, ctx.data_dir, queries.get_trial(session, trial_id), file.file,
+                                        version, fell, replay.file.read() if replay is not None else None)
+
+    scored = await anyio.to_thread.run_sync(score)
+    return await writes.run(lambda write: queries.trial_out(write, log_results.complete_with_log(write, ctx, scored,
+                                                                                                 who.name)))
 
 
 @router.patch("/trials/{trial_id}/notes")
-def update_notes(trial_id: IdPath, body: NotesUpdate, session: SessionDep, who: Operator) -> TrialOut:
+@transaction
+def update_notes(trial_id: IdPath, body: NotesUpdate, session: Session, who: Operator) -> TrialOut:
     trial = transitions.update_notes(session, queries.get_trial(session, trial_id), body.notes, body.notes_version,
                                      who.name)
     return queries.trial_out(session, trial)

@@ -1,0 +1,122 @@
+"""The server's request writes: each request's one short write transaction, run in turn on one thread of its own.
+
+Why a thread of its own: a write session held by a request (a sync dependency on anyio's 40-thread pool) took the
+process's write lock in one hop and released it in another, so 40 waiting writers could hold every thread while
+the holder waited for one to finish: the server hung for good. Here a write never waits on a lock in a request
+thread and never spans event-loop hops: FastAPI resolves the endpoint's other parameters first (who is asking,
+the body), then the endpoint's body runs as one unit of work on the writer thread (BEGIN IMMEDIATE ... COMMIT),
+and the response is serialized after. Waiting writes wait on the event loop, as futures, and their number is
+bounded: past ``max_pending`` a write is answered at once with 503 and ``Retry-After`` instead of queueing
+without end. Work that must not hold the write lock (parsing an upload, fitting the model, writing files) is
+done before, on a read session or in the thread pool.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import inspect
+import logging
+from collections.abc import Awaitable, Callable
+from concurrent.futures import ThreadPoolExecutor
+from typing import Annotated, Any, TypeVar, get_type_hints
+
+from fastapi import Depends, Request
+from sqlalchemy.orm import Session
+
+from dogbo.core.db import Database
+from dogbo.core.errors import ServiceError
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
+
+# Writes waiting at once before new ones are turned away: at a few ms each, the last waits about a second.
+MAX_PENDING = 256
+RETRY_AFTER_S = 1
+
+
+class WriteQueue:
+    """Units of work on the database, one at a time on the writer thread, in the order they came."""
+
+    def __init__(self, db: Database, max_pending: int = MAX_PENDING) -> None:
+        self.db = db
+        self.max_pending = max_pending
+        self.pending = 0  # touched on the event loop only
+        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="dogbo-writer")
+
+    async def run(self, unit: Callable[[Session], T]) -> T:
+        """``unit(session)`` as one write transaction on the writer thread; 503 (Retry-After) when too many
+        writes wait already. A unit that has started runs to its end even if its client goes away."""
+        if self.pending >= self.max_pending:
+            raise ServiceError(503, f"the server has {self.pending} writes waiting; retry in {RETRY_AFTER_S} s "
+                                    "(a script should honour Retry-After)", headers={"Retry-After": str(RETRY_AFTER_S)})
+        self.pending += 1
+        try:
+            return await asyncio.wrap_future(self._writer.submit(self._unit, unit))
+        finally:
+            self.pending -= 1
+
+    def run_sync(self, unit: Callable[[Session], T]) -> T:
+        """The same from a thread that is not the event loop's (a background thread of the server)."""
+        return self._writer.submit(self._unit, unit).result()
+
+    def _unit(self, unit: Callable[[Session], T]) -> T:
+        with self.db.session() as session:
+            return unit(session)
+
+    def close(self) -> None:
+        self._writer.shutdown(wait=True)
+
+
+async def get_writes(request: Request) -> WriteQueue:
+    return request.app.state.writes
+
+
+WritesDep = Annotated[WriteQueue, Depends(get_writes)]
+
+
+def transaction(endpoint: Callable[..., T]) -> Callable[..., Awaitable[T]]:
+    """A write endpoint: a sync function whose ``session`` parameter is its write session. Its body runs as one
+    unit of work on the writer (``WriteQueue.run``), once FastAPI has resolved its other parameters::
+
+        @router.post("/trials/{trial_id}/approve")
+        @transaction
+        def approve(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> TrialOut: ...
+    """
+    hints = get_type_hints(endpoint, include_extras=True)
+    signature = inspect.signature(endpoint)
+    if "session" not in signature.parameters:
+        raise TypeError(f"{endpoint.__qualname__}: a transaction endpoint takes its write session as 'session'")
+    params = [p.replace(annotation=hints.get(p.name, p.annotation)) for p in signature.parameters.values()
+              if p.name != "session"]
+    params.append(inspect.Parameter("_writes", inspect.Parameter.KEYWORD_ONLY, annotation=WritesDep))
+
+    async def run_endpoint(*, _writes: WriteQueue, **kwargs: Any) -> T:
+        return await _writes.run(lambda session: endpoint(session=session, **kwargs))
+
+    run_endpoint.__signature__ = signature.replace(  # type: ignore[attr-defined]
+        parameters=params, return_annotation=hints.get("return", signature.return_annotation))
+    for name in ("__module__", "__name__", "__qualname__", "__doc__"):
+        setattr(run_endpoint, name, getattr(endpoint, name))
+    return run_endpoint
+
+
+class HookThread:
+    """After-commit hooks (dispatching the jobs a write made) on a thread of their own, in commit order, so that
+    a slow dispatch never delays the next write (``Database.run_hooks``)."""
+
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="dogbo-after-commit")
+
+    def __call__(self, hooks: list[Callable[[], None]]) -> None:
+        self._pool.submit(self._run, hooks)
+
+    @staticmethod
+    def _run(hooks: list[Callable[[], None]]) -> None:
+        for fn in hooks:
+            try:
+                fn()
+            except Exception:  # the database keeps the job open: a restart resumes it
+                log.exception("an after-commit hook failed")
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True)
