@@ -76,8 +76,9 @@ def run_minimal_app(db: str, port: int) -> None:
     uvicorn.run(app, host="127.0.0.1", port=port, log_level="warning")
 
 
-def start_minimal_app(db: Path, port: int) -> tuple[psutil.Popen, int]:
-    proc = psutil.Popen([sys.executable, __file__, "--minimal-app", str(db), "--port", str(port)])
+def start_minimal_app(db: Path, port: int, script: str = __file__) -> tuple[psutil.Popen, int]:
+    """``script --minimal-app DB --port PORT`` (this file's minimal app, or another benchmark's)."""
+    proc = psutil.Popen([sys.executable, script, "--minimal-app", str(db), "--port", str(port)])
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         try:

@@ -46,7 +46,7 @@ class Health(BaseModel):
         "the write lock's hold times over the last 10,000 write transactions, ms: count, p50, p99, max"))
 
 
-def register_jobs(dispatcher: Dispatcher, db: Database, ctx: TrialContext) -> None:
+def register_jobs(dispatcher: Dispatcher, writes: WriteQueue, ctx: TrialContext) -> None:
     """Each kind of simulation job: what workers run, and where its results land (in this order on the jobs
     panel)."""
     dispatcher.register(previews.KIND, JobHandler(run=run_preview_json, spec=previews.spec_json, store=previews.store,
@@ -55,7 +55,7 @@ def register_jobs(dispatcher: Dispatcher, db: Database, ctx: TrialContext) -> No
     dispatcher.register(neighbourhoods.KIND, JobHandler(
         run=run_neighbourhood_json, spec=neighbourhoods.spec_json, store=neighbourhoods.store,
         failed=neighbourhoods.mark_failed, panel="neighbourhood_searches",
-        after=lambda job_id: after_job(db, ctx, job_id)))
+        after=lambda job_id: after_job(writes, ctx, job_id)))
 
 
 def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = None) -> FastAPI:
@@ -68,7 +68,8 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         app.state.writes = WriteQueue(app.state.db)
         dispatcher = await anyio.to_thread.run_sync(Dispatcher, settings, app.state.db)
         app.state.jobs = Jobs(dispatcher)
-        register_jobs(dispatcher, app.state.db, TrialContext(settings.data_dir, app.state.jobs, settings.auto_propose))
+        ctx = TrialContext(settings.data_dir, app.state.jobs, settings.auto_propose)
+        register_jobs(dispatcher, app.state.writes, ctx)
         app.state.resumed = await anyio.to_thread.run_sync(app.state.jobs.resume)
 
         def replay(trial_id: int, source: ReplaySource) -> tuple[str, Trajectory]:

@@ -27,7 +27,6 @@ from dogbo.grids.models import Grid
 from dogbo.studies.models import Study
 from dogbo.trials import queries, transitions
 from dogbo.trials.models import Trial
-from dogbo.trials.proposing import TrialContext, maybe_auto_propose
 from dogbo.trials.robot_logs import parse_robot_log
 from dogbo.trials.specs import trial_spec
 
@@ -110,7 +109,7 @@ def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: Binar
     return scored
 
 
-def complete_with_log(session: Session, ctx: TrialContext, scored: ScoredLog, actor: str) -> Trial:
+def complete_with_log(session: Session, scored: ScoredLog, actor: str) -> Trial:
     try:
         trial = transitions.transition(session, queries.get_trial(session, scored.trial_id), "complete",
                                        scored.version, actor, **scored.values)
@@ -118,5 +117,4 @@ def complete_with_log(session: Session, ctx: TrialContext, scored: ScoredLog, ac
         scored.discard()
         raise
     scored.place()
-    maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial

@@ -14,21 +14,28 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
-from dogbo.core.db import Database
 from dogbo.core.errors import conflict, invalid
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
+from dogbo.proposers.base import Proposal
+from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.studies.models import Study
+from dogbo.studies.service import get_study
+from dogbo.studies.service import revision as study_revision
 from dogbo.trials import lifecycle, neighbourhoods, previews, queries
 from dogbo.trials.models import Trial
-from dogbo.trials.schemas import ManualTrialCreate
+from dogbo.trials.schemas import ManualTrialCreate, TrialOut
 
 if TYPE_CHECKING:
+    from dogbo.core.writes import WriteQueue
     from dogbo.jobs.service import Jobs
 
 log = logging.getLogger(__name__)
+# Plans made on a read session before one is recorded in the same transaction as its fit (the study kept
+# changing under them: notes edits, previews finishing).
+PLAN_TRIES = 3
 
 
 @dataclass
@@ -51,8 +58,21 @@ def _require_active(study: Study) -> None:
                        status=study.status)
 
 
-def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor: str) -> list[Trial]:
+@dataclass(frozen=True)
+class Plan:
+    """The optimizer's next trials for a study as it stood at ``revision`` (``studies.service.revision``)."""
+
+    study_id: int
+    revision: str
+    proposals: list[Proposal]
+    nearby: Neighbourhood | None
+
+
+def plan(session: Session, ctx: TrialContext, study: Study, count: int) -> Plan:
+    """What to propose next, read-only: the checks that may refuse it (409), then the model's pick. Fitting the
+    model takes tens to hundreds of ms: it runs on a read session, outside any write transaction."""
     _require_active(study)
+    revision = study_revision(session, study.id)
     existing = queries.count(session, study.id)
     if existing + count > study.trial_budget:
         raise conflict(f"study {study.id} has used {existing} of its {study.trial_budget} trials; "
@@ -82,10 +102,20 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
     nearby = None if neighbour_pending else neighbourhoods.load(session, ctx.data_dir, study, [t.params for t in held])
     seen = queries.observations(session, study, grid)
     proposals = neighbourhood_propose(proposer, table, cands, seen, pending, count, rng, nearby)
+    return Plan(study.id, revision, proposals, nearby)
+
+
+def record_plan(session: Session, ctx: TrialContext, plan: Plan, actor: str) -> list[Trial] | None:
+    """The plan's trials, each with its preview job; None (nothing written) when the study has changed since
+    the plan was made: then plan again."""
+    if study_revision(session, plan.study_id) != plan.revision:
+        return None
+    study = session.get(Study, plan.study_id)
     number = queries.next_number(session, study.id)
     made = []
-    for offset, p in enumerate(proposals):
+    for offset, p in enumerate(plan.proposals):
         # A neighbour is off the grid and brings its own grid-window row (the preview need not redo it).
+        nearby = plan.nearby
         row = nearby.grid_rows[nearby.index_of(p.params)] if p.grid_index is None and nearby else None
         trial = Trial(study_id=study.id, number=number + offset, params=p.params, grid_index=p.grid_index,
                       origin=p.origin, status="proposed", proposal=p.seen, grid_row=row)
@@ -95,6 +125,30 @@ def propose(session: Session, ctx: TrialContext, study: Study, count: int, actor
         record(session, actor, "trial", trial.id, "propose", after={"params": p.params, "grid_index": p.grid_index})
         made.append(trial)
     return made
+
+
+def propose(writes: WriteQueue, ctx: TrialContext, study_id: int, count: int, actor: str) -> list[TrialOut]:
+    """The next ``count`` trials: planned on a read session, recorded in a short write that checks the study
+    has not changed meanwhile (planned again if it has, up to ``PLAN_TRIES`` times; then planned and recorded
+    in one transaction, which holds the write lock for the fit). From a thread, not the event loop."""
+    for _ in range(PLAN_TRIES):
+        with writes.db.session(write=False) as read:
+            made_plan = plan(read, ctx, get_study(read, study_id), count)
+
+        def write(session: Session, made_plan: Plan = made_plan) -> list[TrialOut] | None:
+            trials = record_plan(session, ctx, made_plan, actor)
+            return None if trials is None else [queries.trial_out(session, t) for t in trials]
+
+        made = writes.run_sync(write)
+        if made is not None:
+            return made
+
+    def plan_and_write(session: Session) -> list[TrialOut]:
+        trials = record_plan(session, ctx, plan(session, ctx, get_study(session, study_id), count), actor)
+        assert trials is not None  # planned in this transaction: nothing changed since
+        return [queries.trial_out(session, t) for t in trials]
+
+    return writes.run_sync(plan_and_write)
 
 
 def create_baselines(session: Session, ctx: TrialContext, study: Study, baselines: list, actor: str) -> list[Trial]:
@@ -143,41 +197,44 @@ def create_manual(session: Session, ctx: TrialContext, study: Study, spec: Manua
     return trial
 
 
-def after_job(db: Database, ctx: TrialContext, job_id: int) -> None:
+def after_job(writes: WriteQueue, ctx: TrialContext, job_id: int) -> None:
     """After a neighbourhood search's result is stored (done or failed): it may be what its study waited for
     before its next proposal (the baseline scored meanwhile)."""
-    with db.session() as session:
+    with writes.db.session(write=False) as session:
         job = session.get(SimJob, job_id)
         if job is None or job.status not in ("done", "failed"):
             return
-        study = session.get(Study, session.get(Trial, job.trial_id).study_id)
-        if queries.unscored_baseline(session, study) is None:
-            maybe_auto_propose(session, ctx, study.id, "the neighbourhood search")
+        study_id = session.get(Trial, job.trial_id).study_id
+        if queries.unscored_baseline(session, session.get(Study, study_id)) is not None:
+            return
+    auto_propose(writes, ctx, study_id, "the neighbourhood search")
 
 
-def maybe_auto_propose(session: Session, ctx: TrialContext, study_id: int, actor: str) -> None:
-    """After a result, propose the next trial if the study is active, within budget, idle, and not waiting
-    for a neighbourhood search."""
+def auto_propose(writes: WriteQueue, ctx: TrialContext, study_id: int, actor: str) -> None:
+    """After a result (committed: it stands whatever happens here), propose the next trial if the study is
+    active, within budget, idle, and not waiting for a neighbourhood search. A proposal that cannot be made (the
+    safe box used up, a failed fit) is recorded in the audit log instead. From a thread, not the event loop."""
     if not ctx.auto_propose:
         return
+    with writes.db.session(write=False) as session:
+        if not _wants_proposal(session, study_id):
+            return
+    who = f"auto (after {actor})"
+    try:
+        propose(writes, ctx, study_id, 1, who)
+    except Exception as exc:
+        log.warning("study %s: no automatic proposal after %s: %s", study_id, actor, exc)
+        error = getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"
+        writes.run_sync(lambda session: record(session, who, "study", study_id, "auto-propose failed",
+                                               after={"error": error}))
+
+
+def _wants_proposal(session: Session, study_id: int) -> bool:
     study = session.get(Study, study_id)
     if study.status != "active" or study.grid_id is None or neighbourhoods.waiting_for(session, study):
-        return
+        return False
     total = queries.count(session, study.id)
     busy = session.scalar(select(func.count()).where(Trial.study_id == study.id,
                                                      Trial.status.in_(lifecycle.PENDING))) or 0
     grid = session.get(Grid, study.grid_id)
-    if total < study.trial_budget and busy == 0 and grid.status == "complete":
-        # The result must stand even if no next proposal can be made (the safe box used up, a failed
-        # fit): propose inside a savepoint, and record why it failed instead.
-        hooks = session.info.setdefault("after_commit", [])
-        kept = len(hooks)
-        try:
-            with session.begin_nested():
-                propose(session, ctx, study, 1, f"auto (after {actor})")
-        except Exception as exc:
-            del hooks[kept:]  # the rolled-back trials' preview dispatches
-            log.warning("study %s: no automatic proposal after %s: %s", study.id, actor, exc)
-            record(session, f"auto (after {actor})", "study", study.id, "auto-propose failed",
-                   after={"error": getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"})
-
+    return total < study.trial_budget and busy == 0 and grid.status == "complete"

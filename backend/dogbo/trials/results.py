@@ -12,17 +12,15 @@ from sqlalchemy.orm import Session
 from dogbo.core.db import utcnow
 from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
-from dogbo.trials.proposing import TrialContext, maybe_auto_propose
 from dogbo.trials.schemas import AbortAction, ResultSummary
 from dogbo.trials.transitions import transition
 
 
-def abort(session: Session, ctx: TrialContext, trial: Trial, body: AbortAction, actor: str) -> Trial:
+def abort(session: Session, trial: Trial, body: AbortAction, actor: str) -> Trial:
     values: dict[str, Any] = {"reason": body.reason, "abort_outcome": body.outcome, "completed_at": utcnow()}
     if body.outcome == "fall":
         values.update(fell=True, x_fall=body.x_fall, cost=hardware_cost(True, body.x_fall), result_source="abort")
     trial = transition(session, trial, "abort", body.version, actor, **values)
-    maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
 
 
@@ -34,7 +32,7 @@ def summary_cost(study: Study, body: ResultSummary) -> float:
     return hardware_cost(body.fell, body.x_fall, body.step_speeds, targets)
 
 
-def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: ResultSummary, actor: str) -> Trial:
+def post_summary(session: Session, trial: Trial, body: ResultSummary, actor: str) -> Trial:
     study = session.get(Study, trial.study_id)
     values: dict[str, Any] = {"fell": body.fell, "x_fall": body.x_fall if body.fell else None,
                               "step_speeds": body.step_speeds, "cost": summary_cost(study, body), "phi_hw": None,
@@ -44,6 +42,5 @@ def post_summary(session: Session, ctx: TrialContext, trial: Trial, body: Result
     if body.notes is not None:
         values["notes"] = body.notes
     trial = transition(session, trial, "complete", body.version, actor, **values)
-    maybe_auto_propose(session, ctx, trial.study_id, actor)
     return trial
 

@@ -13,12 +13,13 @@ from sqlalchemy.orm import Session
 from dogbo.auth.deps import Operator, Runner, Viewer
 from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError, not_found
-from dogbo.core.writes import WritesDep, transaction
+from dogbo.core.writes import WriteQueue, WritesDep, transaction
 from dogbo.deps import ReadSessionDep
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.trials import export, log_results, proposing, queries, results, transitions
 from dogbo.trials.deps import TrialContextDep
+from dogbo.trials.proposing import TrialContext
 from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
@@ -101,11 +102,10 @@ def open_viewer(trial_id: IdPath, session: ReadSessionDep, _: Viewer, request: R
 
 
 @router.post("/studies/{study_id}/proposals", status_code=201)
-@transaction
-def propose(study_id: IdPath, body: ProposeRequest, session: Session, who: Operator,
-            ctx: TrialContextDep) -> list[TrialOut]:
-    trials = proposing.propose(session, ctx, get_study(session, study_id), body.count, who.name)
-    return [queries.trial_out(session, t) for t in trials]
+async def propose(study_id: IdPath, body: ProposeRequest, who: Operator, writes: WritesDep,
+                  ctx: TrialContextDep) -> list[TrialOut]:
+    # The model is fitted in the thread pool on a read session; only recording the trials writes.
+    return await anyio.to_thread.run_sync(proposing.propose, writes, ctx, study_id, body.count, who.name)
 
 
 @router.post("/studies/{study_id}/trials", status_code=201)
@@ -154,10 +154,10 @@ def start(trial_id: IdPath, body: Versioned, session: Session, who: Runner) -> T
 
 
 @router.post("/trials/{trial_id}/abort")
-@transaction
-def abort(trial_id: IdPath, body: AbortAction, session: Session, who: Runner, ctx: TrialContextDep) -> TrialOut:
-    trial = results.abort(session, ctx, queries.get_trial(session, trial_id), body, who.name)
-    return queries.trial_out(session, trial)
+async def abort(trial_id: IdPath, body: AbortAction, who: Runner, writes: WritesDep, ctx: TrialContextDep) -> TrialOut:
+    trial = await writes.run(lambda s: queries.trial_out(s, results.abort(s, queries.get_trial(s, trial_id), body,
+                                                                          who.name)))
+    return await _then_propose(writes, ctx, trial, who.name)
 
 
 @router.post("/trials/{trial_id}/fail")
@@ -175,13 +175,20 @@ def retry(trial_id: IdPath, body: Versioned, session: Session, who: Operator) ->
 
 
 @router.post("/trials/{trial_id}/result")
-@transaction
-def post_result(trial_id: IdPath, body: ResultSummary, session: Session, who: Runner,
-                ctx: TrialContextDep) -> TrialOut:
+async def post_result(trial_id: IdPath, body: ResultSummary, who: Runner, writes: WritesDep,
+                      ctx: TrialContextDep) -> TrialOut:
     """Score a running trial from a summary (or correct a completed one; the old result stays in the audit
     log)."""
-    trial = results.post_summary(session, ctx, queries.get_trial(session, trial_id), body, who.name)
-    return queries.trial_out(session, trial)
+    trial = await writes.run(lambda s: queries.trial_out(s, results.post_summary(s, queries.get_trial(s, trial_id),
+                                                                                 body, who.name)))
+    return await _then_propose(writes, ctx, trial, who.name)
+
+
+async def _then_propose(writes: WriteQueue, ctx: TrialContext, scored: TrialOut, actor: str) -> TrialOut:
+    """After a result has committed, the study's next proposal (``proposing.auto_propose``), before the answer:
+    a runner that asks next finds it."""
+    await anyio.to_thread.run_sync(proposing.auto_propose, writes, ctx, scored.study_id, actor)
+    return scored
 
 
 @router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC)
@@ -197,8 +204,9 @@ async def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, write
                                         version, fell, replay.file.read() if replay is not None else None)
 
     scored = await anyio.to_thread.run_sync(score)
-    return await writes.run(lambda write: queries.trial_out(write, log_results.complete_with_log(write, ctx, scored,
-                                                                                                 who.name)))
+    trial = await writes.run(lambda write: queries.trial_out(write, log_results.complete_with_log(write, scored,
+                                                                                                  who.name)))
+    return await _then_propose(writes, ctx, trial, who.name)
 
 
 @router.patch("/trials/{trial_id}/notes")
