@@ -26,6 +26,7 @@ from pathlib import Path
 import httpx
 from api_speed import cpu_seconds, percentile, start_minimal_app
 from dogbo.testing import free_port, start_server
+from pydantic import BaseModel
 from tqdm import tqdm
 
 PARAMS = [0.15, 0.3, 0.0, -1000, -150]
@@ -35,10 +36,14 @@ PROCESSES = 4
 
 # --- the minimal app: one sqlite3 connection a thread, the same edit -------------------------------------
 
+class Notes(BaseModel):
+    notes: str
+    notes_version: int
+
+
 def run_minimal_writer(db: str, port: int) -> None:
     import uvicorn
     from fastapi import FastAPI, HTTPException
-    from pydantic import BaseModel
 
     app = FastAPI()
     local = threading.local()
@@ -52,10 +57,6 @@ def run_minimal_writer(db: str, port: int) -> None:
             c.execute("PRAGMA synchronous=NORMAL")
             c.row_factory = sqlite3.Row
         return c
-
-    class Notes(BaseModel):
-        notes: str
-        notes_version: int
 
     @app.patch("/trials/{trial_id}/notes")
     def notes(trial_id: int, body: Notes) -> dict:
@@ -196,7 +197,7 @@ async def make_rows(url: str, token: str, running_n: int) -> tuple[int, list[int
     headers = {"Authorization": f"Bearer {token}"}
     async with httpx.AsyncClient(base_url=f"{url}/api/v1", headers=headers, timeout=60) as api:
         study = (await api.post("/studies", json={"name": "writes", "space": "raibert5d", "profile": "0.4x10",
-                                                  "seconds": 1, "trial_budget": 100_000})).json()["id"]
+                                                  "seconds": 1, "trial_budget": 10_000})).json()["id"]
         proposed, running = [], []
         sem = asyncio.Semaphore(8)
 
@@ -211,7 +212,13 @@ async def make_rows(url: str, token: str, running_n: int) -> tuple[int, list[int
                 running.append((t["id"], t["version"]))
 
         await asyncio.gather(*(make(i % 2 == 1) for i in range(2 * running_n)))
-        return study, proposed, running
+        deadline = time.monotonic() + 900
+        while time.monotonic() < deadline:  # the previews simulate on the worker: wait until it is idle
+            items = (await api.get(f"/studies/{study}/trials", params={"limit": 10_000})).json()["items"]
+            if all(t["preview_status"] in ("done", "failed") for t in items):
+                return study, proposed, running
+            await asyncio.sleep(1)
+        raise RuntimeError("the previews did not finish")
 
 
 async def sigterm_under_burst(srv, n: int, study: int) -> float:  # type: ignore[no-untyped-def]

@@ -20,7 +20,7 @@ from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import ERROR_RESPONSES, install_handlers
 from dogbo.core.limits import BodyLimit
-from dogbo.core.writes import HookThread, WriteQueue
+from dogbo.core.writes import HookThread, WriteAdmission, WriteQueue
 from dogbo.grids.router import router as grids_router
 from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.handlers import JobHandler
@@ -93,6 +93,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
                   description="Bayesian optimization of walking controllers with the Determinants-of-Gait kernel.")
     app.state.settings = settings
     app.add_middleware(BodyLimit)
+    app.add_middleware(WriteAdmission)  # outermost: a write over the limit costs nothing more
     install_handlers(app)
     api = APIRouter(prefix=API_PREFIX, responses=ERROR_RESPONSES)
 

@@ -6,9 +6,10 @@ the holder waited for one to finish: the server hung for good. Here a write neve
 thread and never spans event-loop hops: FastAPI resolves the endpoint's other parameters first (who is asking,
 the body), then the endpoint's body runs as one unit of work on the writer thread (BEGIN IMMEDIATE ... COMMIT),
 and the response is serialized after. Waiting writes wait on the event loop, as futures, and their number is
-bounded: past ``max_pending`` a write is answered at once with 503 and ``Retry-After`` instead of queueing
-without end. Work that must not hold the write lock (parsing an upload, fitting the model, writing files) is
-done before, on a read session or in the thread pool.
+bounded twice: at most ``MAX_IN_FLIGHT`` write requests are inside the app at once (``WriteAdmission``; the next
+is answered 503 with ``Retry-After`` before any work is spent on it), and at most ``MAX_PENDING`` units wait for
+the writer. Work that must not hold the write lock (parsing an upload, fitting the model, writing files) is done
+before, on a read session or in the thread pool.
 """
 
 from __future__ import annotations
@@ -21,15 +22,22 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Annotated, Any, TypeVar, get_type_hints
 
 from fastapi import Depends, Request
+from fastapi.responses import JSONResponse
 from sqlalchemy.orm import Session
+from starlette.types import ASGIApp, Receive, Scope, Send
 
 from dogbo.core.db import Database
 from dogbo.core.errors import ServiceError
+from dogbo.deps import READ_METHODS
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
 
-# Writes waiting at once before new ones are turned away: at a few ms each, the last waits about a second.
+# Write requests inside the app at once (parsing, who is asking, waiting for the writer); past it a write is
+# answered 503 before any work, so a burst of a thousand costs the event loop little and /health stays quick.
+MAX_IN_FLIGHT = 64
+# Units waiting for the writer (requests and the server's own background writes): at a few ms each, the last
+# waits about a second.
 MAX_PENDING = 256
 RETRY_AFTER_S = 1
 
@@ -47,8 +55,7 @@ class WriteQueue:
         """``unit(session)`` as one write transaction on the writer thread; 503 (Retry-After) when too many
         writes wait already. A unit that has started runs to its end even if its client goes away."""
         if self.pending >= self.max_pending:
-            raise ServiceError(503, f"the server has {self.pending} writes waiting; retry in {RETRY_AFTER_S} s "
-                                    "(a script should honour Retry-After)", headers={"Retry-After": str(RETRY_AFTER_S)})
+            raise busy(f"the server has {self.pending} writes waiting")
         self.pending += 1
         try:
             return await asyncio.wrap_future(self._writer.submit(self._unit, unit))
@@ -65,6 +72,35 @@ class WriteQueue:
 
     def close(self) -> None:
         self._writer.shutdown(wait=True)
+
+
+def busy(message: str) -> ServiceError:
+    return ServiceError(503, f"{message}; retry in {RETRY_AFTER_S} s (a script should honour Retry-After)",
+                        headers={"Retry-After": str(RETRY_AFTER_S)})
+
+
+class WriteAdmission:
+    """ASGI middleware: at most ``limit`` write requests (any method but GET, HEAD, OPTIONS) inside the app at
+    once; the next is answered 503 with Retry-After before its body is read or its token looked up."""
+
+    def __init__(self, app: ASGIApp, limit: int = MAX_IN_FLIGHT) -> None:
+        self.app = app
+        self.limit = limit
+        self.in_flight = 0  # touched on the event loop only
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["method"] in READ_METHODS:
+            await self.app(scope, receive, send)
+            return
+        if self.in_flight >= self.limit:
+            exc = busy(f"the server is handling {self.in_flight} writes")
+            await JSONResponse({"error": exc.message}, status_code=503, headers=exc.headers)(scope, receive, send)
+            return
+        self.in_flight += 1
+        try:
+            await self.app(scope, receive, send)
+        finally:
+            self.in_flight -= 1
 
 
 async def get_writes(request: Request) -> WriteQueue:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import update
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
@@ -32,21 +31,13 @@ def check(trial: Trial, action: str, version: int) -> str:
 
 
 def transition(session: Session, trial: Trial, action: str, version: int, actor: str, **values: Any) -> Trial:
-    """Move a trial through the state machine with optimistic concurrency: the update applies only if
-    the trial is still at ``version`` and in the state it was read in, so of two clients acting on the
-    same version exactly one wins; the other gets 409."""
-    current = trial.status
+    """Move a trial through the state machine if the caller saw its current ``version``: of two clients acting
+    on the same version exactly one wins; the other gets 409. The trial was read in this write transaction
+    (BEGIN IMMEDIATE: no other writer runs until it commits), so the check and the change are one step."""
     target = check(trial, action, version)
     before = _snapshot(trial)
-    result = session.execute(
-        update(Trial).where(Trial.id == trial.id, Trial.version == version, Trial.status == current)
-        .values(status=target, version=version + 1, **values).execution_options(synchronize_session=False)
-    )
-    if result.rowcount != 1:
-        session.expire(trial)
-        raise conflict(f"trial {trial.id} changed while you acted on it (now {trial.status}, version "
-                       f"{trial.version}); reload and retry", status=trial.status, version=trial.version)
-    session.refresh(trial)
+    for name, value in {"status": target, "version": version + 1, **values}.items():
+        setattr(trial, name, value)
     record(session, actor, "trial", trial.id, action, before=before, after=_snapshot(trial))
     return trial
 
@@ -72,17 +63,12 @@ def retry(session: Session, trial: Trial, version: int, actor: str) -> Trial:
 
 
 def update_notes(session: Session, trial: Trial, notes: str, notes_version: int, actor: str) -> Trial:
-    result = session.execute(
-        update(Trial).where(Trial.id == trial.id, Trial.notes_version == notes_version)
-        .values(notes=notes, notes_version=notes_version + 1).execution_options(synchronize_session=False)
-    )
-    if result.rowcount != 1:
-        session.refresh(trial)
+    """Replace the notes if the caller edited the current ``notes_version`` (read in this write transaction, as
+    in ``transition``); a stale edit is refused with the notes as they are now, never overwritten."""
+    if trial.notes_version != notes_version:
         raise conflict(f"the notes of trial {trial.id} were edited by someone else (now version "
                        f"{trial.notes_version}, you edited {notes_version}); reload them and reapply your edit",
                        notes_version=trial.notes_version, notes=trial.notes)
-    before = trial.notes
-    session.refresh(trial)
-    record(session, actor, "trial", trial.id, "notes", before={"notes": before}, after={"notes": notes})
+    record(session, actor, "trial", trial.id, "notes", before={"notes": trial.notes}, after={"notes": notes})
+    trial.notes, trial.notes_version = notes, notes_version + 1
     return trial
-
