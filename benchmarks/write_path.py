@@ -144,22 +144,32 @@ def edit_run(port: int, pid: int, prefix: str, headers: dict[str, str], trials: 
 
 # --- the burst ---------------------------------------------------------------------------------------------
 
-async def burst(url: str, token: str, n: int, study: int, proposed: list[int], running: list[tuple[int, int]]) -> dict:
+def _probe_health(port: int, stop, out) -> None:  # type: ignore[no-untyped-def]
+    """In a process of its own (the burst's clients cannot starve it): GET /health every 50 ms until ``stop``."""
+    lat = []
+    while not stop.is_set():
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+        t0 = time.perf_counter()
+        conn.request("GET", "/api/v1/health")
+        conn.getresponse().read()
+        lat.append(time.perf_counter() - t0)
+        conn.close()
+        time.sleep(0.05)
+    out.put(lat)
+
+
+def _burst_process(url: str, token: str, indices: list[int], study: int, proposed: list[int],
+                   running: list[tuple[int, int]], start_at: float) -> tuple[dict[str, int], int]:
+    return asyncio.run(_burst(url, token, indices, study, proposed, running, start_at))
+
+
+async def _burst(url: str, token: str, indices: list[int], study: int, proposed: list[int],
+                 running: list[tuple[int, int]], start_at: float) -> tuple[dict[str, int], int]:
     headers = {"Authorization": f"Bearer {token}"}
-    limits = httpx.Limits(max_connections=n + 10, max_keepalive_connections=n + 10)
-    health: list[float] = []
+    limits = httpx.Limits(max_connections=len(indices) + 10, max_keepalive_connections=len(indices) + 10)
     statuses: dict[str, int] = {}
     retry_after_missing = 0
-    done = asyncio.Event()
     async with httpx.AsyncClient(base_url=f"{url}/api/v1", headers=headers, limits=limits, timeout=60) as api:
-        async def probe() -> None:
-            async with httpx.AsyncClient(base_url=f"{url}/api/v1", timeout=60) as c:
-                while not done.is_set():
-                    t0 = time.perf_counter()
-                    await c.get("/health")
-                    health.append(time.perf_counter() - t0)
-                    await asyncio.sleep(0.05)
-
         async def one(i: int) -> None:
             nonlocal retry_after_missing
             kind = i % 3
@@ -182,15 +192,34 @@ async def burst(url: str, token: str, n: int, study: int, proposed: list[int], r
                 key = type(exc).__name__
             statuses[key] = statuses.get(key, 0) + 1
 
-        watcher = asyncio.create_task(probe())
-        t0 = time.perf_counter()
-        await asyncio.gather(*(one(i) for i in range(n)))
-        elapsed = time.perf_counter() - t0
-        await asyncio.sleep(1.0)  # and after
-        done.set()
-        await watcher
+        await asyncio.sleep(max(0.0, start_at - time.time()))
+        await asyncio.gather(*(one(i) for i in indices))
+    return statuses, retry_after_missing
+
+
+def burst(url: str, port: int, token: str, n: int, study: int, proposed: list[int],
+          running: list[tuple[int, int]]) -> dict:
+    """``n`` concurrent writes from ``PROCESSES`` processes, /health probed from another throughout and 1 s after."""
+    ctx = mp.get_context("spawn")
+    stop, out = ctx.Event(), ctx.Queue()
+    prober = ctx.Process(target=_probe_health, args=(port, stop, out))
+    prober.start()
+    with ctx.Pool(PROCESSES) as pool:
+        start_at = time.time() + 3.0
+        jobs = [pool.apply_async(_burst_process, (url, token, list(range(k, n, PROCESSES)), study, proposed, running,
+                                                  start_at)) for k in range(PROCESSES)]
+        results = [j.get() for j in jobs]
+        elapsed = time.time() - start_at
+    time.sleep(1.0)
+    stop.set()
+    health = out.get()
+    prober.join()
+    statuses: dict[str, int] = {}
+    for st, _ in results:
+        for k, v in st.items():
+            statuses[k] = statuses.get(k, 0) + v
     return {"statuses": statuses, "elapsed": elapsed, "health_max": max(health), "health_p50": percentile(health, .5),
-            "health_n": len(health), "retry_after_missing": retry_after_missing}
+            "health_n": len(health), "retry_after_missing": sum(m for _, m in results)}
 
 
 async def make_rows(url: str, token: str, running_n: int) -> tuple[int, list[int], list[tuple[int, int]]]:
@@ -280,7 +309,7 @@ def main() -> None:
             minimal.wait(10)
             minimal = None
             print(f"burst of {args.burst} writes ...", flush=True)
-            burst_result = asyncio.run(burst(srv.url, srv.token, args.burst, study, proposed, running))
+            burst_result = burst(srv.url, srv.port, srv.token, args.burst, study, proposed, running)
             after = httpx.get(f"{srv.url}/api/v1/health", timeout=5).json()
             stop_s = asyncio.run(sigterm_under_burst(srv, args.burst, study))
         finally:
@@ -320,7 +349,8 @@ each run (`GET /api/v1/health`: `write_lock_ms`):
 {chr(10).join(held_rows)}
 
 A burst of {args.burst:,} concurrent authenticated writes (a third each: notes edits, manual trials, results),
-one connection each, `/health` probed every 50 ms during it and for 1 s after: answers {statuses}
+one connection each, from {PROCESSES} processes; `/health` probed every 50 ms from another process during it and
+for 1 s after: answers {statuses}
 (timeouts: **{timeouts}**; 503 without Retry-After: {burst_result['retry_after_missing']}); all answered in
 {burst_result['elapsed']:.1f} s; `/health` p50 {1000 * burst_result['health_p50']:.1f} ms, max
 **{1000 * burst_result['health_max']:.0f} ms** over {burst_result['health_n']} probes; after it

@@ -16,6 +16,8 @@ from pydantic import BaseModel, Field
 
 from dogbo.audit.router import router as audit_router
 from dogbo.auth.router import router as auth_router
+from dogbo.core import files
+from dogbo.core.bounds import document_integer_bounds_as_ints
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import ERROR_RESPONSES, install_handlers
@@ -62,6 +64,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
+        files.remove_temporaries(settings.data_dir)  # what a crash (or a full disk, before) left half-written
         await anyio.to_thread.run_sync(upgrade, settings.database_url)
         app.state.db = Database(settings.database_url)
         hooks = app.state.db.run_hooks = HookThread()
@@ -95,6 +98,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     app.add_middleware(BodyLimit)
     app.add_middleware(WriteAdmission)  # outermost: a write over the limit costs nothing more
     install_handlers(app)
+    document_integer_bounds_as_ints(app)
     api = APIRouter(prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @api.get("/health", tags=["meta"])

@@ -6,6 +6,7 @@ import errno
 import json
 import os
 import socket
+import sys
 from typing import Annotated
 
 import numpy as np
@@ -219,8 +220,12 @@ def serve(
         if demo:
             start_demo(application, settings, plan.local_url, verify=certfile is None)
 
+    # The writer thread holds the write lock across each SQLite call and must win the GIL back after it: at
+    # CPython's default 5 ms switch interval a busy event loop kept it waiting that long per call (the lock's p99
+    # was 15 ms under 32 clients). SIGTERM: requests still open after 8 s are cut, so the server stops in 10 s.
+    sys.setswitchinterval(0.0005)
     config = uvicorn.Config(create_app(settings, on_ready=ready), host=plan.host, port=port, log_level="warning",
-                            ssl_certfile=certfile, ssl_keyfile=keyfile)
+                            ssl_certfile=certfile, ssl_keyfile=keyfile, timeout_graceful_shutdown=8)
     uvicorn.Server(config).run(sockets=[listener])
 
 
@@ -343,6 +348,53 @@ def token(
             typer.echo(issue(settings, name, role, kind="login" if login else "api"))
     except ServiceError as exc:
         _fail(exc.message)
+
+
+@app.command()
+def backup(
+    archive: Annotated[str, typer.Argument(help="the archive to write (.tar, or .tar.gz to compress it)")],
+    data_dir: Annotated[str | None, typer.Option(
+        help="the service's data directory (default: ./data, or DOGBO_DATA_DIR)", show_default=False)] = None,
+    quiet: Annotated[bool, typer.Option(help="no progress bar")] = False,
+) -> None:
+    """Copy the data directory (the database, through SQLite's online backup, and its files) into one archive;
+    safe while the server runs."""
+    from pathlib import Path
+
+    from dogbo.backup import BackupError
+    from dogbo.backup import backup as make_backup
+
+    settings = _settings(data_dir)
+    try:
+        done = make_backup(settings.data_dir, Path(archive), progress=not quiet)
+    except (BackupError, OSError) as exc:
+        _fail(str(exc))
+        return
+    typer.echo(f"wrote {archive}: the database and {done.files} files, {done.bytes / 1e6:.1f} MB "
+               f"({done.archive_bytes / 1e6:.1f} MB archived) in {done.seconds:.1f} s")
+
+
+@app.command()
+def restore(
+    archive: Annotated[str, typer.Argument(help="an archive of 'dogbo backup'")],
+    data_dir: Annotated[str, typer.Option(help="the data directory to restore into (new or empty)")],
+    force: Annotated[bool, typer.Option(help="replace the contents of a non-empty data directory (stop its "
+                                             "server first)")] = False,
+    quiet: Annotated[bool, typer.Option(help="no progress bar")] = False,
+) -> None:
+    """Unpack a backup into a data directory; 'dogbo serve --data-dir DIR' serves it, from any folder."""
+    from pathlib import Path
+
+    from dogbo.backup import BackupError
+    from dogbo.backup import restore as unpack
+
+    try:
+        done = unpack(Path(archive), Path(data_dir), force=force, progress=not quiet)
+    except (BackupError, OSError) as exc:
+        _fail(str(exc))
+        return
+    typer.echo(f"restored {archive} into {data_dir}: the database and {done.files} files, "
+               f"{done.bytes / 1e6:.1f} MB in {done.seconds:.1f} s")
 
 
 @app.command("login-url")

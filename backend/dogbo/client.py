@@ -203,6 +203,10 @@ class DogboClient:
             files["replay"] = ("replay.json", replay_json.encode(), "application/json")
         return TrialOut.model_validate(self._call("POST", f"/trials/{trial_id}/result/log", data=data, files=files))
 
+    def set_exclusion(self, trial_id: int, version: int, excluded: bool, reason: str) -> TrialOut:
+        """Exclude a scored trial from the model (or include it again: how a flagged result is accepted)."""
+        return self._act(trial_id, "exclusion", version=version, excluded=excluded, reason=reason)
+
     def update_notes(self, trial_id: int, notes: str, notes_version: int) -> TrialOut:
         return TrialOut.model_validate(self._call("PATCH", f"/trials/{trial_id}/notes",
                                                   json={"notes": notes, "notes_version": notes_version}))

@@ -40,10 +40,20 @@ export interface ErrorOut {
   problems?: string[] | null;
 }
 
+/** Exclude a scored trial from the model (and the best cost) without deleting it, or include it again. */
+export interface ExclusionUpdate {
+  /** the trial version you saw; a stale one gets 409 */
+  version: number;
+  reason: string;
+  /** true: the optimizer no longer learns from it; false: it counts again (a flagged result counts from then on) */
+  excluded: boolean;
+}
+
 export interface GridCreate {
   space: string;
   size: number;
   seed?: number;
+  /** simulated seconds, at least 0.001 (one control tick) */
   seconds?: number;
   /** target speed of the grid runs (the paper: constant 0.5 m/s) */
   profile?: string;
@@ -95,6 +105,15 @@ export type GridStatus = (typeof GridStatus)[number];
 
 export interface HardwareRobot {
   kind?: "hardware";
+}
+
+export interface Health {
+  /** ok while the server answers */
+  status: string;
+  /** write requests queued for the writer now */
+  writes_waiting: number;
+  /** the write lock's hold times over the last 10,000 write transactions, ms: count, p50, p99, max */
+  write_lock_ms: Record<string, number>;
 }
 
 /** Offsets added to the nominal initial state (metres, radians, m/s). */
@@ -276,7 +295,7 @@ export interface StudyCreate {
   safe_upper?: number[] | null;
   /** speed profile of the hardware trials */
   profile?: string;
-  /** time limit of a trial */
+  /** time limit of a trial (at least one control tick) */
   seconds?: number;
   cost_kind?: "hardware" | "simulation";
   /** dog_cost (the default: phi plus the grid's tracking and transport, and the parameters) | dog | dog_adjusted | dog_ard | se | random */
@@ -409,6 +428,13 @@ export interface TrialCheck {
   loo_upper: number;
 }
 
+/** Why a result that passed the physical rules looks unlike any simulated gait (``trials.plausibility``). */
+export interface TrialFlag {
+  /** which check: speed_tracking, identical_step_speeds, steady_com_height, steady_pitch, steady_com_speed or far_fall */
+  rule: string;
+  message: string;
+}
+
 export interface TrialOut {
   id: number;
   study_id: number;
@@ -434,6 +460,14 @@ export interface TrialOut {
   has_replay?: boolean;
   reason: string | null;
   abort_outcome: string | null;
+  /** what about the result looks unlike any simulated gait; a flagged result is excluded until an operator includes it */
+  flags?: TrialFlag[];
+  /** left out of the model (the optimizer's observations) and of the best cost, the trial kept */
+  excluded?: boolean;
+  /** why it is excluded, or why an operator included it */
+  exclusion_reason?: string | null;
+  /** the operator who last set the exclusion; null: the server (a flagged result held out) */
+  exclusion_by?: string | null;
   notes: string;
   notes_version: number;
   operator: string | null;

@@ -142,6 +142,8 @@ export const api = {
     form.set("file", file);
     return request<Trial>("POST", `/trials/${t.id}/result/log`, form);
   },
+  setExclusion: (t: Trial, excluded: boolean, reason: string) =>
+    request<Trial>("POST", `/trials/${t.id}/exclusion`, { version: t.version, excluded, reason }),
   notes: (t: Trial, notes: string, notesVersion: number) =>
     request<Trial>("PATCH", `/trials/${t.id}/notes`, { notes, notes_version: notesVersion }),
   grid: (id: number) => request<Grid>("GET", `/grids/${id}`),

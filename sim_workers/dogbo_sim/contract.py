@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from dogbo_sim.costs import Costs, costs
 from dogbo_sim.dog import DogScore, DogThresholds, dog_score
-from dogbo_sim.fields import ProfileText, SpaceName
+from dogbo_sim.fields import ProfileText, Seconds, SpaceName
 from dogbo_sim.gait import GaitLog, GaitRecord, segment
 from dogbo_sim.profiles import SpeedProfile
 from dogbo_sim.reactive_controller import RaibertGains
@@ -44,7 +44,7 @@ class JobSpec(BaseModel):
     space: SpaceName = Field(description="controller parameter space, e.g. raibert5d")
     params: list[float] | Literal["default"] = "default"
     profile: ProfileText = Field("0.5", description="speed profile, e.g. '0.4x15,1.0x15,0.2x15,0x5' or '0.5'")
-    seconds: float = Field(5.0, gt=0, le=MAX_SECONDS)
+    seconds: Seconds = Field(5.0, le=MAX_SECONDS)
     variant: ModelVariant = Field(default_factory=ModelVariant)
     thresholds: DogThresholds = Field(default_factory=DogThresholds)
     trajectory_hz: float | None = Field(None, ge=1.0, le=200.0, description="keep replay frames at this rate")

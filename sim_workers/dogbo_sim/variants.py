@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from dogbo_sim.fields import MAX_JSON_INT
+
 
 class InitialOffsets(BaseModel):
     """Offsets added to the nominal initial state (metres, radians, m/s)."""
@@ -36,7 +38,7 @@ class ModelVariant(BaseModel):
     ground_friction: float = Field(0.85, gt=0.05, lt=3.0)
     sensor_noise_std: float = Field(0.0, ge=0.0, lt=0.05, description="rad or m, on measured joints")
     control_delay_ms: int = Field(0, ge=0, le=50)
-    noise_seed: int = Field(0, ge=0)
+    noise_seed: int = Field(0, ge=0, le=MAX_JSON_INT)
     initial: InitialOffsets = Field(default_factory=InitialOffsets)
 
     @classmethod

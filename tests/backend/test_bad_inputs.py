@@ -6,6 +6,7 @@ import sqlite3
 
 import httpx
 import pytest
+from dogbo.core.errors import ErrorOut
 
 TABLES = ("studies", "trials", "grids", "grid_chunks", "sim_jobs", "audit_log")
 
@@ -41,6 +42,8 @@ GRID = {"space": "raibert5d", "size": 16}
     ({**STUDY, "robot": {"kind": "stand-in", "variant": {"torso_mass_scale": 9}}}, "torso_mass_scale"),
     ({**STUDY, "grid_id": 999}, "grid_id 999 does not exist"),
     ({**STUDY, "trial_budget": 0}, "trial_budget"),
+    ({**STUDY, "seconds": 1e-300}, "seconds: Input should be greater than or equal to 0.001"),
+    ({**STUDY, "grid": {**GRID, "seconds": 1e-300}}, "grid.seconds: Input should be greater than or equal to 0.001"),
     ({"space": "raibert5d"}, "name"),
 ])
 def test_bad_study_is_refused_and_nothing_is_written(server, body, message):
@@ -132,3 +135,62 @@ def test_bad_result_summary_is_refused(server, ready_study, body, message):
     r = post(server, f"/trials/{t.id}/result", json={"version": t.version, **body})
     assert r.status_code == 422 and message in r.json()["error"], r.text
     assert snapshot(server) == before
+
+
+def test_a_grid_shorter_than_one_control_tick_is_refused(server):
+    """A run of less than one tick (1 ms) has no result: refused at the edge, not failed on every worker."""
+    before = snapshot(server)
+    r = post(server, "/grids", json={**GRID, "seconds": 1e-300})
+    assert r.status_code == 422
+    assert r.json()["problems"] == ["seconds: Input should be greater than or equal to 0.001"]
+    assert snapshot(server) == before
+
+
+def error_body(r: httpx.Response) -> ErrorOut:
+    """The answer's body as the document declares every error: ``{"error": ...}``, never FastAPI's
+    ``{"detail": ...}``."""
+    assert r.headers["content-type"] == "application/json"
+    assert "detail" not in r.json(), r.text
+    return ErrorOut.model_validate(r.json())
+
+
+@pytest.mark.parametrize(("content", "content_type", "message"), [
+    (b'{"name": "x", "space": ', "application/json", "the body is not valid JSON: Expecting value at character 23"),
+    (b"{name: x}", "application/json", "the body is not valid JSON: Expecting property name enclosed in double "
+     "quotes at character 1"),
+    (b"\xff\xfe", "application/json", "the body is not valid JSON"),
+    (b'{"name": "x", "space": "raibert5d"}', "text/plain",
+     "the body must be JSON sent with 'Content-Type: application/json' (its Content-Type: text/plain)"),
+    (b"name=x&space=raibert5d", "application/x-www-form-urlencoded", "the body must be JSON sent with"),
+])
+def test_a_body_that_is_not_json_gets_a_400_that_says_so(server, content, content_type, message):
+    before = snapshot(server)
+    r = httpx.post(f"{server.url}/api/v1/studies", content=content,
+                   headers={"Authorization": f"Bearer {server.token}", "content-type": content_type})
+    assert r.status_code == 400, r.text
+    assert message in error_body(r).error
+    assert snapshot(server) == before
+
+
+def test_a_malformed_upload_gets_a_400_error_body(server, ready_study):
+    headers = {"Authorization": f"Bearer {server.token}"}
+    url = f"{server.url}/api/v1/trials/1/result/log"
+    for content_type, message in (("multipart/form-data; boundary=xyz", "Invalid multipart data"),
+                                  ("multipart/form-data", "Missing boundary in multipart")):
+        r = httpx.post(url, content=b"garbage", headers={**headers, "content-type": content_type})
+        assert r.status_code == 400
+        assert error_body(r).error == f"the request's body could not be read: {message}."
+
+
+def test_unknown_routes_and_methods_get_the_error_body(server):
+    headers = {"Authorization": f"Bearer {server.token}"}
+    r = httpx.get(f"{server.url}/api/v1/no-such-thing", headers=headers)
+    assert r.status_code == 404
+    assert error_body(r).error == "there is nothing at /api/v1/no-such-thing; the API's routes are listed at /docs"
+    r = httpx.put(f"{server.url}/api/v1/health", headers=headers)
+    assert r.status_code == 405 and r.headers["allow"] == "GET"
+    assert error_body(r).error == "PUT is not allowed on /api/v1/health; its methods are listed at /docs"
+    assert error_body(httpx.delete(f"{server.url}/api/v1/studies", headers=headers)).error.startswith("DELETE is not")
+    r = httpx.get(f"{server.url}/assets/no-such-file.js")
+    assert r.status_code == 404 and error_body(r).error.startswith("there is nothing at /assets/no-such-file.js")
+

@@ -34,6 +34,6 @@ def test_eta_is_the_points_left_at_the_rate_of_the_last_chunks(db, tmp_path):
         assert progress.points_per_s == pytest.approx(5.0)
         assert progress.eta_s == pytest.approx(60 / 5.0)
     with db.session() as s:  # a grid no longer building has no ETA
-        service.cancel_grid(s, service.get_grid(s, gid), "test")
+        service.cancel_grid(s, tmp_path, service.get_grid(s, gid), "test")
     with db.session() as s:
         assert service.progress(s, service.get_grid(s, gid)).eta_s is None

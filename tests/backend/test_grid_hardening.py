@@ -126,6 +126,8 @@ def test_cancel_frees_the_pool_and_a_restart_does_not_resume_it(tmp_path):
             study = api.create_study({"name": "on a grid that gets cancelled", "space": "raibert5d",
                                       "grid_id": grid.id, "seconds": 2.0})
             wait_until("two chunks done", lambda: api.grid(grid.id).progress.chunks_done >= 2, timeout=120)
+            folder = data / "grids" / str(grid.id)
+            assert (folder / "points.npy").is_file() and len(list(folder.glob("chunk_*.npz"))) >= 2
             out = api._call("POST", f"/grids/{grid.id}/cancel")
             assert out["status"] == "cancelled"
             # Idempotent: the same answer again, nothing changes.
@@ -142,6 +144,10 @@ def test_cancel_frees_the_pool_and_a_restart_does_not_resume_it(tmp_path):
             assert sum(statuses.values()) == 80
             time.sleep(3.0)  # no chunk of it still runs: nothing more is stored
             assert chunk_statuses(data, grid.id) == statuses
+            # Its files are gone (points, the chunks that were done); the complete grid keeps its own.
+            assert not folder.exists()
+            assert (data / "grids" / str(small.id) / "grid.npz").is_file()
+            assert api.grid_points(small.id, [0, 9]).indices == [0, 9]
             assert api.grid(grid.id).progress.chunks_cancelled == statuses["cancelled"]
 
             with pytest.raises(ApiError, match="cancelled") as no_grid:

@@ -14,11 +14,12 @@ from pathlib import Path
 
 import httpx
 import pytest
+from dogbo.core.bounds import MAX_INT
 from dogbo.testing import start_server
 from dogbo.trials.robot_logs import write_robot_log
 from dogbo_sim.contract import JobSpec, evaluate
 
-BIG = 2**63  # one above SQLite's largest integer
+BIG = 2**63  # one above SQLite's largest integer (far above the API's MAX_INT, 2**53 - 1)
 STUDY = {"name": "hardening probe", "space": "raibert5d"}
 SAFE = [0.5, 0.3, 0.0, -1000, -150]
 
@@ -70,7 +71,7 @@ def run():
 def test_integers_beyond_64_bits_get_422(server, method, path, body):
     r = httpx.request(method, f"{server.url}/api/v1{path}", json=body, headers=bearer(server))
     assert r.status_code == 422, r.text
-    assert "less than or equal to 9223372036854775807" in r.json()["error"]
+    assert "less than or equal to 9007199254740991" in r.json()["error"]
 
 
 def test_non_finite_numbers_are_refused(server):
@@ -258,7 +259,7 @@ def test_tokens_are_listed_and_revoked(server):
     r = httpx.delete(f"{server.url}/api/v1/tokens/{row['id']}", headers=bearer(server))
     assert r.status_code == 200 and r.json()["revoked"] and not r.json()["live"]
     assert httpx.get(f"{server.url}/api/v1/me", headers=script).status_code == 401
-    assert httpx.delete(f"{server.url}/api/v1/tokens/{BIG - 1}", headers=bearer(server)).status_code == 404
+    assert httpx.delete(f"{server.url}/api/v1/tokens/{MAX_INT}", headers=bearer(server)).status_code == 404
 
 
 def test_sign_out_ends_the_session(server):
@@ -296,5 +297,6 @@ def test_cookie_writes_must_come_from_the_servers_own_page(server, ready_study):
         assert foreign.status_code == 403 and "own page" in foreign.json()["error"]
         assert edit({}).status_code == 403  # neither Origin nor Referer
         assert edit({"Referer": "http://evil.example/page"}).status_code == 403
+        assert edit({"Origin": server.url.replace("http://", "https://", 1)}).status_code == 403  # the scheme too
         assert edit({"Origin": server.url}).status_code == 200
         assert edit({"Referer": f"{server.url}/#/studies/1"}).status_code == 200

@@ -9,7 +9,10 @@ import pytest
 from dogbo.proposers import gp as gps
 from scipy.stats import qmc
 
-PROFILE_TARGET = 0.4  # the shared study's profile "0.4x10": a one-step walk at 0.4 + c costs c
+PROFILE_TARGET = 0.4  # the shared study's profile "0.4x10"
+# A walk of three steps at 0.4 + c w (w of norm 1, its entries apart) costs c. Three steps cover the 6 s trial (a
+# one-step walk is refused: trials.plausibility), and differing steps raise no flag.
+STEP_SHARES = np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0)
 
 
 def known_cost(u: np.ndarray) -> float:
@@ -21,7 +24,7 @@ def run_manual(api, study_id: int, params: list[float], cost: float) -> None:
     t = api.add_manual_trial(study_id, params)
     t = api.approve(t.id, t.version)
     t = api.start(t.id, t.version)
-    api.post_result(t.id, t.version, fell=False, step_speeds=[PROFILE_TARGET + cost])
+    api.post_result(t.id, t.version, fell=False, step_speeds=[float(v) for v in PROFILE_TARGET + cost * STEP_SHARES])
 
 
 def get_model(server, study_id: int, token: str | None = None, **params) -> httpx.Response:

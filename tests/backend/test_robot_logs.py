@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+
 import pytest
 from dogbo.client import ApiError
 from dogbo.core.errors import ServiceError
@@ -38,6 +40,17 @@ def test_columns_in_any_order(run):
     order = [5, 4, 3, 2, 1, 0, 6, 7]
     shuffled = "\n".join(",".join(r[i] for i in order) for r in rows).encode()
     assert parse_robot_log(shuffled).com_x == parse_robot_log(write_robot_log(run.log)).com_x
+
+
+def test_a_byte_order_mark_from_excel_is_read_past(run):
+    """Excel's "CSV UTF-8" starts the file with a UTF-8 byte order mark and ends lines with CRLF."""
+    plain = write_robot_log(run.log)
+    excel = b"\xef\xbb\xbf" + plain.replace(b"\n", b"\r\n")
+    assert excel.startswith(b"\xef\xbb\xbft,")
+    expected = parse_robot_log(plain)
+    for upload in (excel, io.BytesIO(excel)):  # as bytes, and as the spooled file of an upload
+        parsed = parse_robot_log(upload)
+        assert parsed.t == expected.t and parsed.com_x == expected.com_x and parsed.contact == expected.contact
 
 
 def test_nan_is_refused():

@@ -103,3 +103,23 @@ def test_https_serves_the_api_the_sign_in_and_the_3d_view(tls_server):
             return await asyncio.wait_for(ws.recv(), timeout=30)
 
     assert len(in_thread(first_message())) > 0
+
+
+def test_a_cookie_write_to_https_from_an_http_page_is_refused(tls_server):
+    """The Origin check compares scheme, host and port: a page served over plain http on the same host and
+    port (another program's, or a downgraded one) may not write with the https server's sign-in cookie."""
+    ca = ssl.create_default_context(cafile=str(tls_server.ca))
+    link = httpx.post(f"{tls_server.url}/api/v1/login-links", json={"name": "scheme probe", "role": "operator"},
+                      headers={"Authorization": f"Bearer {tls_server.token}"}, verify=ca)
+    assert link.status_code == 201
+    with httpx.Client(base_url=tls_server.url, verify=ca) as browser:
+        signed_in = browser.get(link.json()["path"], follow_redirects=False)
+        assert signed_in.status_code == 303 and "dogbo_session" in browser.cookies
+        host = f"127.0.0.1:{tls_server.port}"
+        for page in (f"http://{host}", f"http://{host}/#/studies/1", f"https://{host}.evil.example"):
+            r = browser.post("/api/v1/logout", headers={"Origin": page})
+            assert r.status_code == 403, page
+            assert f"Origin {page!r} is not 'https://{host}'" in r.json()["error"]
+        assert browser.get("/api/v1/me").status_code == 200  # still signed in: nothing was written
+        assert browser.post("/api/v1/logout", headers={"Referer": f"http://{host}/"}).status_code == 403
+        assert browser.post("/api/v1/logout", headers={"Origin": f"https://{host}"}).status_code == 204

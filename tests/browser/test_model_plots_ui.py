@@ -12,7 +12,9 @@ import pytest
 from browser_helpers import screenshot, signed_in
 from playwright.sync_api import expect
 
-# (walked?, cost or distance before the fall): the profile "0.4x10" makes a one-step walk at 0.4 + c cost c.
+# (walked?, cost or distance before the fall): on the profile "0.4x10" a three-step walk at 0.4 + c w costs c (w of
+# norm 1, its steps apart: a one-step walk does not cover the trial, trials.plausibility).
+STEP_SHARES = [1 / 14 ** 0.5, 2 / 14 ** 0.5, 3 / 14 ** 0.5]
 RESULTS = [(True, 2.0), (True, 0.6), (False, 3.0), (True, 1.2)]
 
 
@@ -27,7 +29,7 @@ def scored_study(api, name: str, grid_id: int | None, results: list[tuple[bool, 
         t = api.add_manual_trial(study.id, [0.25 + 0.3 * u, 0.3, 0.05 * u, -1000.0 + 300 * u, -150.0])
         t = api.start(t.id, api.approve(t.id, t.version).version)
         if walked:
-            api.post_result(t.id, t.version, fell=False, step_speeds=[0.4 + value])
+            api.post_result(t.id, t.version, fell=False, step_speeds=[0.4 + value * w for w in STEP_SHARES])
         else:
             api.post_result(t.id, t.version, fell=True, x_fall=value)
     return study.id

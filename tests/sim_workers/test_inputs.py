@@ -8,6 +8,7 @@ import math
 import pytest
 from dogbo_sim.contract import JobSpec
 from dogbo_sim.dog import DogThresholds
+from dogbo_sim.fields import TICK_SECONDS
 from dogbo_sim.profiles import NAMED_PROFILES, ProfileError, SpeedProfile
 from dogbo_sim.spaces import RAIBERT_PARAMETERS, ParameterError, get_space
 from dogbo_sim.variants import InitialOffsets, ModelVariant
@@ -170,7 +171,9 @@ def test_jobspec_defaults():
         ({"profile": ""}, "speed profile is empty"),
         ({"profile": "0.4x0"}, "has zero steps"),
         ({"profile": "9x3"}, "speed 9.0 is outside"),
-        ({"seconds": 0}, "greater than 0"),
+        ({"seconds": 0}, "greater than or equal to 0.001"),
+        ({"seconds": 1e-300}, "greater than or equal to 0.001"),
+        ({"seconds": 0.0009}, "greater than or equal to 0.001"),
         ({"seconds": 121}, "less than or equal to 120"),
         ({"trajectory_hz": 0.5}, "greater than or equal to 1"),
         ({"trajectory_hz": 500}, "less than or equal to 200"),
@@ -185,6 +188,19 @@ def test_bad_jobspecs(fields, message):
     with pytest.raises(ValidationError) as err:
         JobSpec(**{"space": "raibert5d", **fields})
     assert message in str(err.value)
+
+
+def test_the_shortest_run_is_one_control_tick():
+    """``seconds`` is at least one tick of the simulator: that run has a result (a two-sample log, scored),
+    while a shorter one would run no tick and leave a log nothing can score."""
+    from dogbo_sim.contract import evaluate
+    from dogbo_sim.simulation import DT
+
+    assert TICK_SECONDS == DT
+    for space in ("raibert5d", "vnmc50"):
+        result = evaluate(JobSpec(space=space, profile="0.4x10", seconds=TICK_SECONDS, keep_log=True))
+        assert len(result.log.t) >= 2 and math.isfinite(result.dog.phi) and math.isfinite(result.costs.hardware)
+    assert JobSpec.model_json_schema()["properties"]["seconds"]["minimum"] == TICK_SECONDS
 
 
 def test_jobspec_9d_bounds_checked():
@@ -265,6 +281,7 @@ def test_unknown_variant_keyword_rejected():
         ({"control_delay_ms": 51}, "less than or equal to 50"),
         ({"sensor_noise_std": -0.1}, "greater than or equal to 0"),
         ({"initial": {"pitch": 0.5}}, "less than or equal to 0.3"),
+        ({"noise_seed": 2**53}, "less than or equal to 9007199254740991"),
     ],
 )
 def test_out_of_range_variants(fields, message):

@@ -32,16 +32,33 @@ class Principal:
 bearer = HTTPBearer(auto_error=False, description="a token from 'dogbo serve' or 'dogbo token'")
 
 
+DEFAULT_PORTS = {"http": 80, "https": 443}
+
+
+def _origin(url: str) -> tuple[str, str, int | None] | None:
+    """A URL's origin as scheme, host and port (the default port of its scheme when none is written)."""
+    parts = urlsplit(url)
+    scheme = parts.scheme.lower()
+    try:
+        port = parts.port
+    except ValueError:  # not a number, or out of range
+        return None
+    if scheme not in DEFAULT_PORTS or not parts.hostname:
+        return None
+    return scheme, parts.hostname.lower(), port if port is not None else DEFAULT_PORTS[scheme]
+
+
 def check_origin(request: Request) -> None:
     """A write made with the browser's cookie must come from this server's own pages: SameSite alone lets
-    any page on another port of the same host write (it is the same site). Bearer tokens are not sent by
+    any page on another port of the same host write (it is the same site). The page's origin (its Origin, or
+    its Referer) must be this request's own: the same scheme (https under ``--certfile``, or behind a proxy
+    uvicorn trusts, which says so in X-Forwarded-Proto), host and port. Bearer tokens are not sent by
     browsers on their own, so they need no such check."""
     sent = request.headers.get("origin") or request.headers.get("referer")
-    host = request.headers.get("host", "")
-    origin = urlsplit(sent).netloc if sent and sent != "null" else None
-    if origin != host:
+    own = f"{request.url.scheme}://{request.headers.get('host', '')}"
+    if not sent or sent == "null" or _origin(sent) is None or _origin(sent) != _origin(own):
         raise ServiceError(403, f"a browser write must come from this server's own page (Origin {sent!r} is not "
-                                f"{host!r}); scripts send 'Authorization: Bearer <token>' instead")
+                                f"{own!r}); scripts send 'Authorization: Bearer <token>' instead")
 
 
 def authorize(session: Session, token: str | None, permission: str) -> Row:

@@ -8,6 +8,8 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+DATABASE_FILE = "dogbo.sqlite"  # in the data directory, beside the files its rows name (dogbo.core.files)
+
 
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="DOGBO_", extra="ignore")
@@ -31,7 +33,7 @@ class Settings(BaseSettings):
 
     @property
     def database_path(self) -> Path:
-        return self.data_dir / "dogbo.sqlite"
+        return self.data_dir / DATABASE_FILE
 
     @property
     def database_url(self) -> str:

@@ -24,6 +24,8 @@ class Grid(Base):
     chunk_size: Mapped[int] = mapped_column(Integer)
     status: Mapped[str] = mapped_column(String(16), default=GridStatus.BUILDING.value)  # a GridStatus
     path: Mapped[str | None] = mapped_column(String(500), nullable=True)  # assembled .npz when complete
+    # Why it failed when its own files (points, table) could not be written; its chunks' reasons are theirs.
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     completed_at: Mapped[datetime | None] = mapped_column(nullable=True)
 

@@ -49,10 +49,11 @@ def retry_grid(grid_id: IdPath, session: Session, _: Operator, jobs: JobsDep) ->
 
 @router.post("/{grid_id}/cancel")
 @transaction
-def cancel_grid(grid_id: IdPath, session: Session, who: Operator, jobs: JobsDep) -> GridOut:
+def cancel_grid(grid_id: IdPath, session: Session, settings: SettingsDep, who: Operator, jobs: JobsDep) -> GridOut:
     """Stop a build for good: the grid and its open chunks become cancelled and their jobs are dropped from
-    the workers; it is never resumed. Cancelling a cancelled grid changes nothing; a complete one is a 409."""
-    grid = service.cancel_grid(session, service.get_grid(session, grid_id), who.name)
+    the workers; it is never resumed, and its files are deleted. Cancelling a cancelled grid changes nothing;
+    a complete one is a 409."""
+    grid = service.cancel_grid(session, settings.data_dir, service.get_grid(session, grid_id), who.name)
     jobs.cancel_grid_after_commit(session, grid.id)
     return service.grid_out(session, grid)
 

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from dogbo_sim.fields import ProfileText, SpaceName
+from dogbo_sim.fields import ProfileText, Seconds, SpaceName
 from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -18,7 +18,7 @@ class GridCreate(BaseModel):
     space: SpaceName = Field(examples=["raibert9d"])
     size: int = Field(ge=1, le=MAX_GRID_SIZE)
     seed: Seed = 0
-    seconds: float = Field(5.0, gt=0, le=60)
+    seconds: Seconds = Field(5.0, le=60)
     profile: ProfileText = Field("0.5", description="target speed of the grid runs (the paper: constant 0.5 m/s)")
     variant: ModelVariant = Field(default_factory=ModelVariant)
 

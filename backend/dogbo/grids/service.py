@@ -8,8 +8,7 @@ name and are moved into place, so a crash leaves either the whole file or none).
 
 from __future__ import annotations
 
-import os
-import threading
+import shutil
 from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
@@ -18,10 +17,11 @@ import numpy as np
 from dogbo_sim.grid_chunk import COLUMNS
 from dogbo_sim.landscape import sobol_points
 from sqlalchemy import func, insert, select, update
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, object_session
 
 from dogbo.audit.service import record
-from dogbo.core.db import utcnow
+from dogbo.core import files
+from dogbo.core.db import after_commit, utcnow
 from dogbo.core.errors import conflict, not_found
 from dogbo.grids.models import Grid, GridChunk
 from dogbo.grids.schemas import GridCreate, GridOut, GridProgress, PoolState
@@ -108,6 +108,8 @@ def build_rate(session: Session, grid_id: int) -> float | None:
 
 
 def failures(session: Session, grid: Grid) -> list[str]:
+    """Why the build failed: the grid's own reason (a file of it that could not be written), then its chunks'."""
+    own = [grid.error] if grid.error else []
     rows = session.execute(select(GridChunk.index, GridChunk.error).where(
         GridChunk.grid_id == grid.id, GridChunk.status == "failed").order_by(GridChunk.index)
         .limit(MAX_FAILURES_SHOWN + 1)).all()
@@ -116,7 +118,7 @@ def failures(session: Session, grid: Grid) -> list[str]:
         more = (session.scalar(select(func.count()).where(GridChunk.grid_id == grid.id, GridChunk.status == "failed"))
                 or 0) - MAX_FAILURES_SHOWN
         shown.append(f"... and {more} more failed chunks")
-    return shown
+    return own + shown
 
 
 def grid_out(session: Session, grid: Grid, pool: PoolState | None = None) -> GridOut:
@@ -139,19 +141,12 @@ def table_path(data_dir: Path, grid_id: int) -> Path:
     return grid_dir(data_dir, grid_id) / "grid.npz"
 
 
-def _tmp(path: Path) -> Path:
-    # Unique per writer, so two writers of the same (deterministic) file never share a temporary.
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path.with_name(f"{path.stem}.{os.getpid()}.{threading.get_ident()}.tmp{path.suffix}")
-
-
 def ensure_points(data_dir: Path, grid: Grid) -> Path:
     """The grid's Sobol points file, made once: a pure function of (space, size, seed)."""
     path = points_path(data_dir, grid.id)
     if not path.exists():
-        tmp = _tmp(path)
-        np.save(tmp, sobol_points(grid.space, grid.size, grid.seed))
-        tmp.replace(path)
+        with files.written_whole(path) as tmp:
+            np.save(tmp, sobol_points(grid.space, grid.size, grid.seed))
     return path
 
 
@@ -159,9 +154,8 @@ def write_chunk_file(data_dir: Path, grid_id: int, index: int, rows: int, arrays
     if any(len(arrays[c]) != rows for c in COLUMNS):
         raise ValueError(f"chunk {index} returned the wrong number of rows")
     path = chunk_path(data_dir, grid_id, index)
-    tmp = _tmp(path)
-    np.savez(tmp, **{c: arrays[c] for c in COLUMNS})
-    tmp.replace(path)
+    with files.written_whole(path) as tmp:
+        np.savez(tmp, **{c: arrays[c] for c in COLUMNS})
     return path
 
 
@@ -176,9 +170,8 @@ def write_table(data_dir: Path, grid: Grid) -> Path:
     if any(len(v) != grid.size for v in table.values()) or len(points) != grid.size:
         raise ValueError(f"grid {grid.id} assembled with the wrong number of rows")
     path = table_path(data_dir, grid.id)
-    tmp = _tmp(path)
-    np.savez(tmp, points=points, **table)
-    tmp.replace(path)
+    with files.written_whole(path) as tmp:
+        np.savez(tmp, points=points, **table)
     return path
 
 
@@ -188,12 +181,14 @@ def store_chunk_result(session: Session, data_dir: Path, chunk_id: int, arrays: 
     cancelled one is ignored). Returns the grid when this chunk completed it. A chunk's file is a pure
     function of its points, so one already there (written before this transaction) is kept."""
     chunk = session.get(GridChunk, chunk_id)
+    if chunk is not None and chunk.grid.status == "cancelled":  # its file, written just before, goes too
+        remove_files_after_commit(session, data_dir, chunk.grid_id)
     if chunk is None or chunk.status in ("done", "cancelled") or chunk.grid.status == "cancelled":
         return None
     path = chunk_path(data_dir, chunk.grid_id, chunk.index)
     if not path.exists():
         write_chunk_file(data_dir, chunk.grid_id, chunk.index, chunk.stop - chunk.start, arrays)
-    chunk.status, chunk.path, chunk.error = "done", str(path), None
+    chunk.status, chunk.path, chunk.error = "done", files.stored(data_dir, path), None
     session.flush()
     return _settle(session, data_dir, chunk.grid)
 
@@ -221,6 +216,8 @@ def completes_grid(session: Session, chunk_id: int) -> Grid | None:
 def _settle(session: Session, data_dir: Path, grid: Grid) -> Grid | None:
     """Once every chunk row exists and none is open: complete if all are done, else failed. Returns the grid
     when it just completed."""
+    if grid.status == "failed" and grid.error:  # its files could not be written: it waits for a retry
+        return None
     counts = {status: n for status, (n, _) in _status_counts(session, grid.id).items()}
     if counts.get("pending", 0) or counts.get("running", 0) or sum(counts.values()) < chunk_count(grid):
         return None
@@ -237,7 +234,15 @@ def assemble(data_dir: Path, grid: Grid) -> None:
     path = table_path(data_dir, grid.id)
     if not path.exists():
         write_table(data_dir, grid)
-    grid.path, grid.status, grid.completed_at = str(path), "complete", utcnow()
+    grid.path, grid.status, grid.completed_at = files.stored(data_dir, path), "complete", utcnow()
+
+
+def fail_grid(session: Session, grid_id: int, reason: str) -> None:
+    """A building grid whose own files (its points, its table) could not be written: failed with the reason,
+    its chunks as they are (what is done stays done); a retry builds the rest."""
+    grid = session.get(Grid, grid_id)
+    if grid is not None and grid.status == "building":
+        grid.status, grid.error = "failed", reason
 
 
 def settle_grid(session: Session, data_dir: Path, grid_id: int) -> Grid | None:
@@ -300,20 +305,32 @@ def retry_failed(session: Session, grid: Grid) -> list[GridChunk]:
                        status=grid.status)
     failed = list(session.scalars(select(GridChunk).where(GridChunk.grid_id == grid.id, GridChunk.status == "failed")
                                   .order_by(GridChunk.index)))
-    if not failed:
+    if not failed and not (grid.status == "failed" and grid.error):
         raise conflict(f"grid {grid.id} has no failed chunks to retry (status {grid.status})", status=grid.status)
     for c in failed:
         c.status, c.error = "pending", None
-    grid.status = "building"
+    grid.status, grid.error = "building", None
     session.flush()
     return failed
 
 
-def cancel_grid(session: Session, grid: Grid, actor: str) -> Grid:
+def remove_files(data_dir: Path, grid_id: int) -> None:
+    """Delete a grid's folder (its points, chunk results and any table). Only for a cancelled grid: nothing
+    reads one's files again (no study proposes from it, a copy refuses it, it is never built again)."""
+    shutil.rmtree(grid_dir(data_dir, grid_id), ignore_errors=True)
+
+
+def remove_files_after_commit(session: Session, data_dir: Path, grid_id: int) -> None:
+    after_commit(session, lambda: remove_files(data_dir, grid_id))
+
+
+def cancel_grid(session: Session, data_dir: Path, grid: Grid, actor: str) -> Grid:
     """Stop a build for good: the grid and its open chunks become cancelled (idempotent). The dispatcher
-    cancels their jobs after commit; a cancelled grid is never resumed."""
+    cancels their jobs after commit; a cancelled grid is never resumed, so its files are deleted after commit
+    (again on a repeated cancel, and whenever a result that was under way when it was cancelled comes in)."""
     if grid.status == "complete":
         raise conflict(f"grid {grid.id} is complete: there is no build to cancel", status=grid.status)
+    remove_files_after_commit(session, data_dir, grid.id)
     if grid.status == "cancelled":
         return grid
     before = grid.status
@@ -340,4 +357,4 @@ def load_table(grid: Grid) -> dict[str, np.ndarray]:
                        "create a study with a new grid (or an existing complete one)", status=grid.status)
     if grid.status != "complete" or not grid.path:
         raise conflict(f"grid {grid.id} is not complete yet (status {grid.status})", status=grid.status)
-    return _load_table(grid.path)
+    return _load_table(str(files.resolve_in(object_session(grid), grid.path)))

@@ -21,6 +21,7 @@ import queue
 import signal
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,9 @@ from distributed import Client, LocalCluster
 from distributed.core import Status
 from dogbo_sim.grid_chunk import run_grid_chunk
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
+from dogbo.core import files
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, utcnow
 from dogbo.core.tls import check_scheduler_address, security
@@ -76,6 +79,8 @@ class Dispatcher:
         self._last_restart = 0.0
         self._restarts = 0
         self._pool_error: str | None = None
+        # Outcomes a full disk kept from the database: written again each watchdog round until they are (``_write``).
+        self._unrecorded: list[tuple[Callable[[Session], None], str, Callable[[], None] | None]] = []
         self._threads = [threading.Thread(target=self._drain, name="dogbo-results", daemon=True),
                          threading.Thread(target=self._build_grids, name="dogbo-grids", daemon=True),
                          threading.Thread(target=self._watch_pool, name="dogbo-pool-watchdog", daemon=True)]
@@ -134,7 +139,11 @@ class Dispatcher:
                 return
             spec = (grid.space, grid.profile, grid.seconds, grid.variant)
             rows_missing = grid_id not in self._rows_complete and grids.missing_chunk_rows(s, grid) > 0
-        points = np.load(grids.ensure_points(self.settings.data_dir, grid), mmap_mode="r")
+        try:
+            points = np.load(grids.ensure_points(self.settings.data_dir, grid), mmap_mode="r")
+        except OSError as exc:  # a full disk: the grid fails with the reason, and a retry builds it
+            self._fail_grid(grid_id, files.failure_reason(exc, f"grid {grid_id}'s points file"))
+            return
         while rows_missing:  # the chunk rows the creating request left to us, a batch per transaction
             with self.db.session() as s:
                 current = s.get(Grid, grid_id)
@@ -177,9 +186,51 @@ class Dispatcher:
         if p.chunks_done + p.chunks_failed + p.chunks_cancelled < p.chunks_total:
             return
         if p.chunks_done == p.chunks_total:
-            grids.write_table(self.settings.data_dir, grid)
-        with self.db.session() as s:
-            grids.settle_grid(s, self.settings.data_dir, grid.id)
+            try:
+                grids.write_table(self.settings.data_dir, grid)
+            except OSError as exc:
+                self._fail_grid(grid.id, files.failure_reason(exc, f"grid {grid.id}'s table"))
+                return
+        self._write(lambda s: grids.settle_grid(s, self.settings.data_dir, grid.id), f"grid {grid.id}'s end")
+
+    def _fail_grid(self, grid_id: int, reason: str) -> None:
+        log.error("grid %s failed: %s", grid_id, reason)
+        self._write(lambda s: grids.fail_grid(s, grid_id, reason), f"grid {grid_id}'s failure")
+
+    def _write(self, unit: Callable[[Session], None], what: str, then: Callable[[], None] | None = None) -> None:
+        """One short write transaction of a job's outcome, then ``then``. On a full disk (the database cannot
+        grow) it is kept and written again each watchdog round until it is: once space is freed, what happened
+        shows; were the server stopped first, the database still has the work open and ``resume`` runs it."""
+        try:
+            with self.db.session() as s:
+                unit(s)
+        except Exception as exc:
+            if not files.is_disk_full(exc):
+                raise
+            log.error("%s could not be recorded (the disk of the data directory is full); trying again", what)
+            with self._lock:
+                self._unrecorded.append((unit, what, then))
+            return
+        if then is not None:
+            then()
+
+    def _write_unrecorded(self) -> None:
+        with self._lock:
+            waiting, self._unrecorded = self._unrecorded, []
+        for i, (unit, what, then) in enumerate(waiting):
+            try:
+                with self.db.session() as s:
+                    unit(s)
+            except Exception as exc:
+                if not files.is_disk_full(exc):
+                    log.exception("%s could not be recorded", what)
+                    continue
+                with self._lock:  # still full: these wait, in their order, before any that came since
+                    self._unrecorded[:0] = waiting[i:]
+                return
+            log.warning("%s recorded once the disk had room again", what)
+            if then is not None:
+                then()
 
     def submit_job(self, job_id: int, spec_json: str) -> None:
         """Submit a SimJob row with its spec JSON."""
@@ -291,21 +342,28 @@ class Dispatcher:
 
     def _store_job(self, job_id: int, value: str | None, error: str | None) -> None:
         """One short transaction: the handler stores the result (or leaves the failure on its rows) and the job
-        is marked done (or failed); then the handler's ``after``."""
-        with self.db.session() as s:
+        is marked done (or failed); then the handler's ``after``. On a full disk it waits, in memory, until there
+        is room (``_write``)."""
+        with self.db.session(write=False) as s:
             job = s.get(SimJob, job_id)
             if job is None:
                 return
             handler = self.handlers[job.kind]
-            if job.status != "done":
-                if error is None:
-                    handler.store(s, self.settings.data_dir, job, value)
-                    job.status, job.finished_at = "done", utcnow()
-                else:
-                    job.status, job.error, job.finished_at = "failed", error, utcnow()
-                    handler.failed(s, job, error)
-        if handler.after is not None:
-            handler.after(job_id)
+
+        def unit(s: Session) -> None:
+            job = s.get(SimJob, job_id)
+            if job is None or job.status == "done":
+                return
+            if error is None:
+                handler.store(s, self.settings.data_dir, job, value)
+                job.status, job.finished_at = "done", utcnow()
+            else:
+                job.status, job.error, job.finished_at = "failed", error, utcnow()
+                handler.failed(s, job, error)
+
+        after = handler.after
+        self._write(unit, f"the result of {handler.panel} job {job_id}",
+                    then=(lambda: after(job_id)) if after is not None else None)
 
     def _store_chunk(self, chunk_id: int, value: Any, error: str | None) -> None:
         """Files first, outside any write transaction (the chunk's, and the grid's table if this chunk is its
@@ -323,14 +381,25 @@ class Dispatcher:
                 grids.write_chunk_file(data, grid_id, index, rows, value)
             except ValueError as exc:
                 reason = f"a result that cannot be stored: {exc}"
+            except OSError as exc:  # a full disk: the chunk fails with the reason, and a retry runs it again
+                reason = files.failure_reason(exc, "its results")
             else:
+                table_error = None
                 if last is not None:
-                    grids.write_table(data, last)
-                with self.db.session() as s:
+                    try:
+                        grids.write_table(data, last)
+                    except OSError as exc:
+                        table_error = files.failure_reason(exc, f"grid {grid_id}'s table")
+                        log.error("grid %s failed: %s", grid_id, table_error)
+
+                def done(s: Session) -> None:
+                    if table_error is not None:  # the chunk is done; the grid waits for a retry to write its table
+                        grids.fail_grid(s, grid_id, table_error)
                     grids.store_chunk_result(s, data, chunk_id, value)
+
+                self._write(done, f"chunk {chunk_id}'s result")
                 return
-        with self.db.session() as s:
-            grids.mark_chunk_failed(s, data, chunk_id, reason)
+        self._write(lambda s: grids.mark_chunk_failed(s, data, chunk_id, reason), f"chunk {chunk_id}'s failure")
 
     def pending(self) -> int:
         with self._lock:
@@ -353,6 +422,10 @@ class Dispatcher:
                 self._check_pool()
             except Exception:
                 log.exception("the pool watchdog failed")
+            try:
+                self._write_unrecorded()
+            except Exception:
+                log.exception("writing the outcomes a full disk kept back failed")
 
     def _check_pool(self) -> None:
         try:

@@ -3,7 +3,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from dogbo_sim.fields import ProfileText, SpaceName
+from dogbo_sim.fields import ProfileText, Seconds, SpaceName
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
@@ -44,7 +44,7 @@ class StudyCreate(BaseModel):
     safe_lower: list[float] | None = Field(None, description="defaults to the space's lower bounds")
     safe_upper: list[float] | None = Field(None, description="defaults to the space's upper bounds")
     profile: ProfileText = Field("paper5d", description="speed profile of the hardware trials")
-    seconds: float = Field(30.0, gt=0, le=120, description="time limit of a trial")
+    seconds: Seconds = Field(30.0, le=120, description="time limit of a trial (at least one control tick)")
     cost_kind: Literal["hardware", "simulation"] = "hardware"
     kernel: str = Field("dog_cost", description="dog_cost (the default: phi plus the grid's tracking and "
                         "transport, and the parameters) | dog | dog_adjusted | dog_ard | se | random")

@@ -60,8 +60,10 @@ def get_study(session: Session, study_id: int) -> Study:
 def study_out(session: Session, study: Study) -> StudyOut:
     counts = dict(session.execute(
         select(Trial.status, func.count()).where(Trial.study_id == study.id).group_by(Trial.status)).all())
+    # An excluded trial (an operator's choice, or a flagged result held out: trials.plausibility) is never best.
     best = session.scalar(select(func.min(Trial.cost)).where(Trial.study_id == study.id,
-                                                            Trial.status.in_(lifecycle.SCORED)))
+                                                            Trial.status.in_(lifecycle.SCORED),
+                                                            Trial.excluded.is_(False)))
     data = {c: getattr(study, c) for c in StudyOut.model_fields if hasattr(study, c)}
     return StudyOut.model_validate({**data, "parameter_names": get_space(study.space).names,
                                     "trial_counts": counts, "best_cost": best})

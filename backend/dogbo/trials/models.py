@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import JSON, Boolean, Float, ForeignKey, Index, Integer, String, Text, UniqueConstraint
+from sqlalchemy import JSON, Boolean, Float, ForeignKey, Index, Integer, String, Text, UniqueConstraint, false
 from sqlalchemy.orm import Mapped, mapped_column
 
 from dogbo.core.db import Base, utcnow
@@ -46,6 +46,13 @@ class Trial(Base):
     replay_path: Mapped[str | None] = mapped_column(String(500), nullable=True)
     reason: Mapped[str | None] = mapped_column(Text, nullable=True)  # reject / abort / failure reason
     abort_outcome: Mapped[str | None] = mapped_column(String(16), nullable=True)  # fall | abandoned
+    # What a result that passed the physical rules looks like unlike any simulated gait: [{rule, message}]
+    # (trials.plausibility). An excluded trial is no observation of the model's and no best cost; a flagged result
+    # is excluded (by the server: exclusion_by None) until an operator includes it.
+    flags: Mapped[list[dict]] = mapped_column(JSON, default=list, server_default="[]")
+    excluded: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    exclusion_reason: Mapped[str | None] = mapped_column(Text, nullable=True)
+    exclusion_by: Mapped[str | None] = mapped_column(String(200), nullable=True)
     notes: Mapped[str] = mapped_column(Text, default="")
     notes_version: Mapped[int] = mapped_column(Integer, default=1)
     operator: Mapped[str | None] = mapped_column(String(200), nullable=True)

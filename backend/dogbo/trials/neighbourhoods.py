@@ -14,6 +14,7 @@ from sqlalchemy import Select, select
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
+from dogbo.core import files
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.proposers.neighbourhood import Neighbourhood
@@ -55,11 +56,8 @@ def mark_pending(trial: Trial, simulations: int) -> None:
 
 def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> None:
     rows = ROWS.validate_json(result_json)
-    target = path(data_dir, job.trial_id)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_suffix(".tmp")
-    tmp.write_text(json.dumps([r.model_dump() for r in rows]))
-    tmp.replace(target)
+    with files.written_whole(path(data_dir, job.trial_id)) as tmp:
+        tmp.write_text(json.dumps([r.model_dump() for r in rows]))
     walkers = [r.sim_cost for r in rows[1:] if not r.fell]
     trial = session.get(Trial, job.trial_id)
     _note(trial, status="done", simulations=len(rows), centre_sim_cost=rows[0].sim_cost,

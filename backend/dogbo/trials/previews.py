@@ -9,6 +9,7 @@ from dogbo_sim.contract import JobResult
 from dogbo_sim.grid_chunk import PreviewJob, PreviewOutcome
 from sqlalchemy.orm import Session
 
+from dogbo.core import files
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.studies.models import Study
@@ -54,16 +55,14 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
     study = session.get(Study, trial.study_id)
     outcome = PreviewOutcome.model_validate_json(result_json)
     result = outcome.preview
-    folder = data_dir / "previews"
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"trial_{trial.id}.json"
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(result.model_dump_json())
-    tmp.replace(path)
+    path = data_dir / "previews" / f"trial_{trial.id}.json"
+    with files.written_whole(path) as tmp:
+        tmp.write_text(result.model_dump_json())
     if outcome.grid_row is not None:  # off the grid: its own grid-window phi is its phi_sim
         trial.grid_row = outcome.grid_row
         trial.proposal = {**trial.proposal, "phi_sim": outcome.grid_row["phi"]}
-    trial.preview, trial.preview_path, trial.preview_status = summary(result, study.cost_kind), str(path), "done"
+    trial.preview, trial.preview_status = summary(result, study.cost_kind), "done"
+    trial.preview_path = files.stored(data_dir, path)
 
 
 def mark_failed(session: Session, job: SimJob, error: str) -> None:

@@ -84,6 +84,7 @@ _OUT: dict[str, tuple[Any, Callable[[Any], Any] | None]] = {f: (getattr(Trial, f
 _OUT.update({"params": (Trial.params, _floats), "step_speeds": (Trial.step_speeds, _floats),
              "proposal": (Trial.proposal, from_json), "preview": (Trial.preview, from_json),
              "grid_row": (Trial.grid_row, from_json), "fell": (Trial.fell, bool), "x_fall": (Trial.x_fall, float),
+             "flags": (Trial.flags, from_json), "excluded": (Trial.excluded, bool),
              "cost": (Trial.cost, float), "phi_hw": (Trial.phi_hw, float),
              "phi_hw_comparable": (Trial.phi_hw_window, float), "has_replay": (Trial.replay_path.is_not(None), bool),
              **{f: (getattr(Trial, f), _utc) for f in ("created_at", "approved_at", "started_at", "completed_at")}})
@@ -143,9 +144,11 @@ def candidates(session: Session, study: Study, table: GridTable) -> np.ndarray:
 
 
 def scored_trials(session: Session, study: Study) -> list[Trial]:
-    """The trials the optimizer learns from (completed, and aborts scored as falls), by number."""
+    """The trials the optimizer learns from (completed, and aborts scored as falls; not those excluded, by an operator
+    or held out as flagged: ``trials.plausibility``), by number."""
     return list(session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.SCORED),
-                                                    Trial.cost.is_not(None)).order_by(Trial.number)))
+                                                    Trial.cost.is_not(None), Trial.excluded.is_(False))
+                                .order_by(Trial.number)))
 
 
 def observations(session: Session, study: Study, grid: Grid) -> list[Observation]:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Literal
 
 from dogbo_sim.contract import JobResult, Trajectory
 from sqlalchemy.orm import Session
 
+from dogbo.core import files
 from dogbo.core.errors import ServiceError
 from dogbo.trials import queries
 
@@ -21,11 +21,11 @@ def replay_of(session: Session, trial_id: int, source: ReplaySource) -> tuple[st
         if not trial.replay_path:
             raise ServiceError(409, f"trial {trial_id} has no replay frames of its robot run (a runner uploads "
                                     "them with the log)")
-        trajectory = Trajectory.model_validate_json(Path(trial.replay_path).read_text())
+        trajectory = Trajectory.model_validate_json(files.resolve_in(session, trial.replay_path).read_text())
     else:
         if trial.preview_status != "done" or not trial.preview_path:
             raise ServiceError(409, f"trial {trial_id} has no finished preview yet (preview {trial.preview_status})")
-        trajectory = JobResult.model_validate_json(Path(trial.preview_path).read_text()).trajectory
+        trajectory = JobResult.model_validate_json(files.resolve_in(session, trial.preview_path).read_text()).trajectory
         if trajectory is None:
             raise ServiceError(409, f"the preview of trial {trial_id} kept no trajectory")
     what = "simulated preview" if source == "preview" else "robot run"

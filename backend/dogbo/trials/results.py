@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 
 from dogbo.core.db import utcnow
 from dogbo.studies.models import Study
+from dogbo.trials import plausibility
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import AbortAction, ResultSummary
 from dogbo.trials.transitions import transition
@@ -19,6 +20,8 @@ from dogbo.trials.transitions import transition
 def abort(session: Session, trial: Trial, body: AbortAction, actor: str) -> Trial:
     values: dict[str, Any] = {"reason": body.reason, "abort_outcome": body.outcome, "completed_at": utcnow()}
     if body.outcome == "fall":
+        study = session.get(Study, trial.study_id)  # a fall's distance within what the robot can reach (422)
+        values.update(plausibility.summary_values(trial, study.profile, study.seconds, True, body.x_fall, ()))
         values.update(fell=True, x_fall=body.x_fall, cost=hardware_cost(True, body.x_fall), result_source="abort")
     trial = transition(session, trial, "abort", body.version, actor, **values)
     return trial
@@ -39,6 +42,9 @@ def post_summary(session: Session, trial: Trial, body: ResultSummary, actor: str
                               "phi_hw_window": None,
                               "result_source": "summary", "log_path": None, "replay_path": None,
                               "completed_at": utcnow()}
+    # The physical rules (422), and the flags of a result unlike any simulated gait (trials.plausibility).
+    values.update(plausibility.summary_values(trial, study.profile, study.seconds, body.fell, body.x_fall,
+                                              body.step_speeds))
     if body.notes is not None:
         values["notes"] = body.notes
     trial = transition(session, trial, "complete", body.version, actor, **values)

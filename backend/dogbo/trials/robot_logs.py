@@ -51,7 +51,8 @@ def _lines(data: bytes | BinaryIO) -> io.TextIOBase:
     raw.seek(0)
     if size > MAX_BYTES:
         raise invalid(f"robot log is {size} bytes; the limit is {MAX_BYTES}")
-    return io.TextIOWrapper(raw, encoding="utf-8", newline="")  # type: ignore[arg-type]
+    # utf-8-sig: a byte order mark at the start (Excel's "CSV UTF-8") is dropped, not read into the first name.
+    return io.TextIOWrapper(raw, encoding="utf-8-sig", newline="")  # type: ignore[arg-type]
 
 
 def parse_robot_log(data: bytes | BinaryIO, max_seconds: float | None = None) -> GaitLog:

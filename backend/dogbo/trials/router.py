@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Annotated
 
 import anyio
@@ -11,19 +10,21 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from dogbo.auth.deps import Operator, Runner, Viewer
+from dogbo.core import files
 from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError, not_found
 from dogbo.core.writes import WriteQueue, WritesDep, transaction
 from dogbo.deps import ReadSessionDep
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
-from dogbo.trials import export, log_results, proposing, queries, results, transitions
+from dogbo.trials import exclusion, export, log_results, proposing, queries, results, transitions
 from dogbo.trials.deps import TrialContextDep
 from dogbo.trials.proposing import TrialContext
 from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
     AbortAction,
+    ExclusionUpdate,
     ManualTrialCreate,
     NotesUpdate,
     ProposeRequest,
@@ -40,16 +41,18 @@ REPLAY_DOC = ("optional: replay frames of the run for the 3-D view, JSON {hz, co
               "t, x, z, pitch, hip_0, knee_0, hip_1, knee_1 (base pose and joint angles)")
 
 
+# Async: the list is what browsers and scripts poll, and a trip to the thread pool cost a fifth of its CPU; its
+# query holds the GIL on either thread.
 @router.get("/studies/{study_id}/trials", response_model=TrialPage)
-def list_trials(study_id: IdPath, session: ReadSessionDep, _: Viewer,
-                status: str | None = Query(None, description="comma-separated statuses, e.g. approved"),
-                order: str = Query("number", description="number, cost or created; prefix - for descending"),
-                limit: int = Query(100, ge=1, le=10_000), offset: OffsetQuery = 0,
-                changed_since: int | None = Query(None, ge=0, le=MAX_INT, description=(
-                    "only trials changed after this audit entry (the first part of the study's revision)")),
-                ids: str | None = Query(None, max_length=100_000, description=(
-                    "only these trials (comma-separated ids; with changed_since: these and the changed ones), "
-                    "e.g. those whose previews were pending"))) -> Response:
+async def list_trials(study_id: IdPath, session: ReadSessionDep, _: Viewer,
+                      status: str | None = Query(None, description="comma-separated statuses, e.g. approved"),
+                      order: str = Query("number", description="number, cost or created; prefix - for descending"),
+                      limit: int = Query(100, ge=1, le=10_000), offset: OffsetQuery = 0,
+                      changed_since: int | None = Query(None, ge=0, le=MAX_INT, description=(
+                          "only trials changed after this audit entry (the first part of the study's revision)")),
+                      ids: str | None = Query(None, max_length=100_000, description=(
+                          "only these trials (comma-separated ids; with changed_since: these and the changed ones), "
+                          "e.g. those whose previews were pending"))) -> Response:
     if session.connection().scalar(select(Study.id).where(Study.id == study_id)) is None:
         raise not_found("study", study_id)
     # Built straight from the rows (byte-identical to TrialPage's JSON): the list is what browsers and
@@ -66,7 +69,7 @@ def _ids(text: str | None) -> list[int] | None:
     except ValueError:
         raise ServiceError(422, f"ids must be comma-separated trial ids, got {text[:100]!r}") from None
     if any(i < 1 or i > MAX_INT for i in ids) or len(ids) > 10_000:
-        raise ServiceError(422, "ids must be at most 10,000 positive 64-bit trial ids")
+        raise ServiceError(422, f"ids must be at most 10,000 trial ids, each from 1 to {MAX_INT}")
     return ids
 
 
@@ -128,7 +131,7 @@ def get_preview(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> dict:
     if trial.preview_status != "done" or not trial.preview_path:
         raise ServiceError(409, f"the preview of trial {trial_id} is {trial.preview_status}",
                            status=trial.preview_status)
-    return json.loads(Path(trial.preview_path).read_text())
+    return json.loads(files.resolve_in(session, trial.preview_path).read_text())
 
 
 @router.post("/trials/{trial_id}/approve")
@@ -214,4 +217,14 @@ async def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, write
 def update_notes(trial_id: IdPath, body: NotesUpdate, session: Session, who: Operator) -> TrialOut:
     trial = transitions.update_notes(session, queries.get_trial(session, trial_id), body.notes, body.notes_version,
                                      who.name)
+    return queries.trial_out(session, trial)
+
+
+@router.post("/trials/{trial_id}/exclusion")
+@transaction
+def set_exclusion(trial_id: IdPath, body: ExclusionUpdate, session: Session, who: Operator) -> TrialOut:
+    """Exclude a scored trial from the model and the best cost without deleting it (``excluded`` true), or include
+    it again (false: how a flagged result is accepted). The reason stays with the trial and in the audit log."""
+    trial = exclusion.set_exclusion(session, queries.get_trial(session, trial_id), body.version, body.excluded,
+                                    body.reason, who.name)
     return queries.trial_out(session, trial)

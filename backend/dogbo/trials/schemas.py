@@ -72,6 +72,21 @@ class ResultSummary(Versioned):
         return self
 
 
+class ExclusionUpdate(ReasonAction):
+    """Exclude a scored trial from the model (and the best cost) without deleting it, or include it again."""
+
+    excluded: bool = Field(description="true: the optimizer no longer learns from it; false: it counts again (a "
+                                       "flagged result counts from then on)")
+
+
+class TrialFlag(BaseModel):
+    """Why a result that passed the physical rules looks unlike any simulated gait (``trials.plausibility``)."""
+
+    rule: str = Field(description="which check: speed_tracking, identical_step_speeds, steady_com_height, "
+                                  "steady_pitch, steady_com_speed or far_fall")
+    message: str
+
+
 class NotesUpdate(BaseModel):
     model_config = INPUT
     notes: str = Field(max_length=10_000)
@@ -105,6 +120,14 @@ class TrialOut(BaseModel):
     has_replay: bool = False
     reason: str | None
     abort_outcome: str | None
+    flags: list[TrialFlag] = Field(default_factory=list, description=(
+        "what about the result looks unlike any simulated gait; a flagged result is excluded until an operator "
+        "includes it"))
+    excluded: bool = Field(False, description=(
+        "left out of the model (the optimizer's observations) and of the best cost, the trial kept"))
+    exclusion_reason: str | None = Field(None, description="why it is excluded, or why an operator included it")
+    exclusion_by: str | None = Field(None, description=(
+        "the operator who last set the exclusion; null: the server (a flagged result held out)"))
     notes: str
     notes_version: int
     operator: str | None

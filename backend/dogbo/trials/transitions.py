@@ -13,7 +13,7 @@ from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
 
 RESULT_FIELDS = ("fell", "x_fall", "step_speeds", "cost", "phi_hw", "phi_hw_window", "result_source", "log_path",
-                 "replay_path", "notes")
+                 "replay_path", "notes", "flags", "excluded", "exclusion_reason")
 
 
 def _snapshot(trial: Trial) -> dict[str, Any]:

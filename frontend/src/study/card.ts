@@ -6,6 +6,7 @@ import { may, offeredActions } from "../access";
 import { type Study, type Trial, api } from "../api";
 import { PHI_HELP, costHelp, fmtParam, gridWindowHelp, predictionHelp } from "../numbers";
 import { act, ask, fmt, h, toast } from "../ui";
+import { exclusionAction, exclusionWarnings } from "./exclusion";
 
 export interface CardContext {
   study: Study;
@@ -112,7 +113,7 @@ function paramBars(trial: Trial, ctx: CardContext): HTMLElement {
 }
 
 function warningsFor(t: Trial, ctx: CardContext): string[] {
-  const out: string[] = [];
+  const out: string[] = exclusionWarnings(t);
   if (t.preview?.fell) out.push(`The simulated preview fell at ${fmt(t.preview.x_fall)} m: expect a fall; keep the catch rope ready.`);
   if (t.preview_status === "failed") out.push("The preview simulation failed: nothing is known about this controller.");
   ctx.study.parameter_names.forEach((n, i) => {
@@ -189,6 +190,14 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
     }, "danger");
   }
   if (offered.has("retry")) button("Retry", "retry", () => api.retry(t));
+  const exclusion = may("operate") ? exclusionAction(t) : null;
+  if (exclusion) {
+    button(exclusion.label, "exclusion", async () => {
+      const v = await ask(exclusion.label.replace("…", ""), [{ name: "reason", label: "Why (kept with the trial and in the audit log)", type: "textarea", required: true }]);
+      if (v) await api.setExclusion(t, exclusion.excluded, v.reason);
+    }, "secondary");
+    row.lastElementChild?.setAttribute("title", exclusion.title);
+  }
   if (t.preview_status === "done") {
     const b = h("button", { type: "button", id: "open-3d", class: "secondary" }, "3-D: preview");
     b.addEventListener("click", () => ctx.openViewer(t, "preview"));

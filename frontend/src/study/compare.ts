@@ -21,7 +21,7 @@ export function historyComparison(histories: History[]): SVGSVGElement {
     const done = scored(hs.trials);
     let best = Infinity;
     const steps: [number, number][] = [];
-    for (const t of done) {
+    for (const t of done.filter((d) => !d.excluded)) { // an excluded trial is never the best
       if (steps.length) steps.push([f.x(t.number), f.y(best)]);
       best = Math.min(best, t.cost!);
       steps.push([f.x(t.number), f.y(best)]);

@@ -13,15 +13,18 @@ export function outcomes(trials: Trial[]): [string, Trial[], boolean][] {
   return [["walked", trials.filter((t) => !t.fell), false], ["fell", trials.filter((t) => t.fell), true]];
 }
 
-/** [trial number, lowest cost up to it] for each scored trial. */
+/** [trial number, lowest cost up to it] for each scored trial that counts: an excluded one (an operator's choice, or
+ * a flagged result held out) is never the best. */
 export function bestSoFar(scored: Trial[]): [number, number][] {
   let best = Infinity;
-  return scored.map((t) => [t.number, (best = Math.min(best, t.cost!))]);
+  return scored.filter((t) => !t.excluded).map((t) => [t.number, (best = Math.min(best, t.cost!))]);
 }
 
 /** What the best-cost plot shows, in words (for tests and screen readers). */
 export function bestCostLabel(scored: Trial[]): string {
-  return `best cost ${scored.length ? Math.min(...scored.map((t) => t.cost!)).toFixed(2) : "none"} after ${scored.length} trials`;
+  const counted = scored.filter((t) => !t.excluded);
+  const left = scored.length - counted.length;
+  return `best cost ${counted.length ? Math.min(...counted.map((t) => t.cost!)).toFixed(2) : "none"} after ${scored.length} trials${left ? ` (${left} excluded)` : ""}`;
 }
 
 /** [trial number, cost] of the scored trials that walked (`fell` false) or fell. */
