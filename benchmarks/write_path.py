@@ -292,9 +292,9 @@ def main() -> None:
             trials = proposed[:max(CLIENT_COUNTS)]
             held = {}
             for n in tqdm(CLIENT_COUNTS, desc="DoG-BO notes edits"):
-                httpx.get(f"{srv.url}/api/v1/health")
+                last = httpx.get(f"{srv.url}/api/v1/health").json()["write_lock_ms"]["last"]
                 runs[f"dogbo {n}"] = edit_run(srv.port, srv.proc.pid, "/api/v1", headers, trials[:n], args.seconds)
-                held[n] = httpx.get(f"{srv.url}/api/v1/health").json()["write_lock_ms"]
+                held[n] = httpx.get(f"{srv.url}/api/v1/health", params={"writes_since": last}).json()["write_lock_ms"]
             # The minimal app edits other rows of the same file (the server's edits moved these versions on).
             port = free_port()
             minimal_trials = proposed[max(CLIENT_COUNTS):2 * max(CLIENT_COUNTS)]
@@ -341,10 +341,10 @@ the same file, in the same run.
 |---|---|---|---|---|---|---|
 {chr(10).join(rows)}
 
-The write lock's hold time, measured inside the server over the last (up to 10,000) write transactions, after
-each run (`GET /api/v1/health`: `write_lock_ms`):
+The write lock's hold time, measured inside the server over each run's write transactions (`GET
+/api/v1/health?writes_since=N`: `write_lock_ms`; the server's own writes during the run included):
 
-| after the run with clients | transactions | p50 | p99 | max |
+| run with clients | transactions | p50 | p99 | max |
 |---|---|---|---|---|
 {chr(10).join(held_rows)}
 

@@ -11,13 +11,13 @@ from dogbo_sim.grid_chunk import run_preview_json
 from dogbo_sim.neighbourhood import run_neighbourhood_json
 from dogbo_sim.profiles import NAMED_PROFILES
 from dogbo_sim.spaces import SPACES
-from fastapi import APIRouter, FastAPI, Request
+from fastapi import APIRouter, FastAPI, Query, Request
 from pydantic import BaseModel, Field
 
 from dogbo.audit.router import router as audit_router
 from dogbo.auth.router import router as auth_router
 from dogbo.core import files
-from dogbo.core.bounds import document_integer_bounds_as_ints
+from dogbo.core.bounds import MAX_INT, document_integer_bounds_as_ints
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import ERROR_RESPONSES, install_handlers
@@ -39,13 +39,15 @@ from dogbo.viewer.scenes import SceneServerHolder
 from dogbo.web import mount_frontend
 
 API_PREFIX = "/api/v1"
+CHECKPOINT_EVERY_S = 1.0  # the WAL copied back into the database file off the write path (core/db.py)
 
 
 class Health(BaseModel):
     status: str = Field(description="ok while the server answers")
     writes_waiting: int = Field(description="write requests queued for the writer now")
     write_lock_ms: dict[str, float] = Field(description=(
-        "the write lock's hold times over the last 10,000 write transactions, ms: count, p50, p99, max"))
+        "the write lock's hold times over the last 10,000 write transactions, ms: count, p50, p99, max; last: "
+        "the number of this server's last write"))
 
 
 def register_jobs(dispatcher: Dispatcher, writes: WriteQueue, ctx: TrialContext) -> None:
@@ -66,7 +68,7 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         files.remove_temporaries(settings.data_dir)  # what a crash (or a full disk, before) left half-written
         await anyio.to_thread.run_sync(upgrade, settings.database_url)
-        app.state.db = Database(settings.database_url)
+        app.state.db = Database(settings.database_url, checkpoint_every=CHECKPOINT_EVERY_S)
         hooks = app.state.db.run_hooks = HookThread()
         app.state.writes = WriteQueue(app.state.db)
         dispatcher = await anyio.to_thread.run_sync(Dispatcher, settings, app.state.db)
@@ -102,11 +104,13 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
     api = APIRouter(prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @api.get("/health", tags=["meta"])
-    async def health(request: Request) -> Health:
+    async def health(request: Request, writes_since: int = Query(0, ge=0, le=MAX_INT, description=(
+            "the write lock's figures only for the writes after this one (a monitor passes the last 'last' "
+            "it saw)"))) -> Health:
         """Answered on the event loop (no thread, no database), so it answers under any load: with the writes
         waiting now and how long the last write transactions held the write lock."""
         writes = request.app.state.writes
-        return Health(status="ok", writes_waiting=writes.pending, write_lock_ms=writes.db.held_ms())
+        return Health(status="ok", writes_waiting=writes.pending, write_lock_ms=writes.db.held_ms(writes_since))
 
     @api.get("/spaces", tags=["meta"])
     def spaces() -> dict:

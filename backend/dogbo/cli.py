@@ -6,7 +6,6 @@ import errno
 import json
 import os
 import socket
-import sys
 from typing import Annotated
 
 import numpy as np
@@ -220,10 +219,7 @@ def serve(
         if demo:
             start_demo(application, settings, plan.local_url, verify=certfile is None)
 
-    # The writer thread holds the write lock across each SQLite call and must win the GIL back after it: at
-    # CPython's default 5 ms switch interval a busy event loop kept it waiting that long per call (the lock's p99
-    # was 15 ms under 32 clients). SIGTERM: requests still open after 8 s are cut, so the server stops in 10 s.
-    sys.setswitchinterval(0.0005)
+    # SIGTERM: requests still open after 8 s are cut, so the server stops within 10 s.
     config = uvicorn.Config(create_app(settings, on_ready=ready), host=plan.host, port=port, log_level="warning",
                             ssl_certfile=certfile, ssl_keyfile=keyfile, timeout_graceful_shutdown=8)
     uvicorn.Server(config).run(sockets=[listener])

@@ -32,6 +32,8 @@ class ApiError(RuntimeError):
 
 
 DEFAULT_URL = "http://127.0.0.1:8000"
+# How often a request the server answered 503 (too many writes at once) is sent again, after its Retry-After.
+BUSY_RETRIES = 10
 
 
 class DogboClient:
@@ -61,7 +63,12 @@ class DogboClient:
         self.close()
 
     def _call(self, method: str, path: str, **kwargs: Any) -> Any:
-        response = self.http.request(method, path, **kwargs)
+        for _ in range(BUSY_RETRIES):
+            response = self.http.request(method, path, **kwargs)
+            # A busy server stored nothing of a 503: wait as it asks and send the same request again.
+            if response.status_code != 503 or "retry-after" not in response.headers:
+                break
+            time.sleep(min(float(response.headers["retry-after"]), 30.0))
         self._raise_for(response)
         return response.json()
 

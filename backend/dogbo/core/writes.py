@@ -1,15 +1,20 @@
-"""The server's request writes: each request's one short write transaction, run in turn on one thread of its own.
+"""The server's request writes: each request's one short write transaction, in turn, never parking a thread.
 
-Why a thread of its own: a write session held by a request (a sync dependency on anyio's 40-thread pool) took the
-process's write lock in one hop and released it in another, so 40 waiting writers could hold every thread while
-the holder waited for one to finish: the server hung for good. Here a write never waits on a lock in a request
-thread and never spans event-loop hops: FastAPI resolves the endpoint's other parameters first (who is asking,
-the body), then the endpoint's body runs as one unit of work on the writer thread (BEGIN IMMEDIATE ... COMMIT),
-and the response is serialized after. Waiting writes wait on the event loop, as futures, and their number is
-bounded twice: at most ``MAX_IN_FLIGHT`` write requests are inside the app at once (``WriteAdmission``; the next
-is answered 503 with ``Retry-After`` before any work is spent on it), and at most ``MAX_PENDING`` units wait for
-the writer. Work that must not hold the write lock (parsing an upload, fitting the model, writing files) is done
-before, on a read session or in the thread pool.
+Why: a write session held by a request (a sync dependency on anyio's 40-thread pool) took the process's write lock
+in one hop and released it in another, so 40 waiting writers could hold every thread while the holder waited for
+one to finish: the server hung for good. Here FastAPI resolves a write endpoint's other parameters first (who is
+asking, the body), then its body runs as one unit of work (BEGIN IMMEDIATE ... COMMIT, ``@transaction``):
+
+- on the event loop itself when no other write holds the lock or waits: a unit is a few statements, 1-2 ms,
+  and running it there costs no thread hop and no fight for the GIL with a writer thread (which halved the
+  write throughput);
+- else on the writer thread, in the order the units came, the request waiting on the loop as a future (also a
+  unit that meets another process's lock: the loop never waits on SQLite's busy timeout).
+
+Waiting writes are bounded twice: at most ``MAX_IN_FLIGHT`` write requests are inside the app at once
+(``WriteAdmission``; the next is answered 503 with ``Retry-After`` before any work is spent on it), and at most
+``MAX_PENDING`` units wait for the writer. Work that must not hold the write lock (parsing an upload, fitting
+the model, writing files) is done before, on a read session or in the thread pool.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.orm import Session
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from dogbo.core.db import Database
+from dogbo.core.db import Database, WriteBusyError
 from dogbo.core.errors import ServiceError
 from dogbo.deps import READ_METHODS
 
@@ -43,7 +48,7 @@ RETRY_AFTER_S = 1
 
 
 class WriteQueue:
-    """Units of work on the database, one at a time on the writer thread, in the order they came."""
+    """Units of work on the database, one at a time, in the order they came (see the module's docstring)."""
 
     def __init__(self, db: Database, max_pending: int = MAX_PENDING) -> None:
         self.db = db
@@ -52,8 +57,13 @@ class WriteQueue:
         self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="dogbo-writer")
 
     async def run(self, unit: Callable[[Session], T]) -> T:
-        """``unit(session)`` as one write transaction on the writer thread; 503 (Retry-After) when too many
-        writes wait already. A unit that has started runs to its end even if its client goes away."""
+        """``unit(session)`` as one write transaction, now or on the writer thread; 503 (Retry-After) when too
+        many writes wait already. A unit that has started runs to its end even if its client goes away."""
+        if not self.pending:  # nothing queued before it: run it now, unless the lock is taken
+            try:
+                return self._unit(unit, wait=False)
+            except WriteBusyError:
+                pass
         if self.pending >= self.max_pending:
             raise busy(f"the server has {self.pending} writes waiting")
         self.pending += 1
@@ -66,8 +76,8 @@ class WriteQueue:
         """The same from a thread that is not the event loop's (a background thread of the server)."""
         return self._writer.submit(self._unit, unit).result()
 
-    def _unit(self, unit: Callable[[Session], T]) -> T:
-        with self.db.session() as session:
+    def _unit(self, unit: Callable[[Session], T], wait: bool = True) -> T:
+        with self.db.session(wait=wait) as session:
             return unit(session)
 
     def close(self) -> None:

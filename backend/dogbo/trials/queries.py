@@ -103,17 +103,27 @@ def list_trials_json(session: Session, study_id: int, status: str | None, limit:
     conn = session.connection()
     total = conn.execute(select(func.count()).select_from(q.subquery())).scalar_one()
     rows = conn.execute(q.with_only_columns(*_OUT_COLUMNS).order_by(*ordering).limit(limit).offset(offset))
-    items = []
-    for row in rows:
-        item = dict(zip(_OUT_FIELDS, row, strict=True))
-        for field, convert in _OUT_CONVERT:
-            value = item[field]
-            if value is not None:
-                item[field] = convert(value)
-        item["actions"] = lifecycle.allowed_actions(item["status"])  # TrialOut's computed field, serialized last
-        items.append(item)
-    return to_json({"total": total, "items": items})
+    return to_json({"total": total, "items": [_out_item(row) for row in rows]})
 
+
+def trial_json(session: Session, trial_id: int) -> bytes:
+    """One trial as the JSON of ``TrialOut``, built as the list's rows are (what every trial endpoint answers;
+    in a write, after what it changed is flushed)."""
+    session.flush()
+    row = session.connection().execute(select(*_OUT_COLUMNS).where(Trial.id == trial_id)).first()
+    if row is None:
+        raise not_found("trial", trial_id)
+    return to_json(_out_item(row))
+
+
+def _out_item(row: Any) -> dict[str, Any]:
+    item = dict(zip(_OUT_FIELDS, row, strict=True))
+    for field, convert in _OUT_CONVERT:
+        value = item[field]
+        if value is not None:
+            item[field] = convert(value)
+    item["actions"] = lifecycle.allowed_actions(item["status"])  # TrialOut's computed field, serialized last
+    return item
 
 
 def next_number(session: Session, study_id: int) -> int:

@@ -19,6 +19,7 @@ from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.trials import exclusion, export, log_results, proposing, queries, results, transitions
 from dogbo.trials.deps import TrialContextDep
+from dogbo.trials.models import Trial
 from dogbo.trials.proposing import TrialContext
 from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
@@ -111,17 +112,22 @@ async def propose(study_id: IdPath, body: ProposeRequest, who: Operator, writes:
     return await anyio.to_thread.run_sync(proposing.propose, writes, ctx, study_id, body.count, who.name)
 
 
-@router.post("/studies/{study_id}/trials", status_code=201)
+@router.post("/studies/{study_id}/trials", status_code=201, response_model=TrialOut)
 @transaction
 def create_manual(study_id: IdPath, body: ManualTrialCreate, session: Session, who: Operator,
-                  ctx: TrialContextDep) -> TrialOut:
+                  ctx: TrialContextDep) -> Response:
     trial = proposing.create_manual(session, ctx, get_study(session, study_id), body, who.name)
-    return queries.trial_out(session, trial)
+    return _answer(session, trial.id, status_code=201)
 
 
-@router.get("/trials/{trial_id}")
-def get_trial(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> TrialOut:
-    return queries.trial_out(session, queries.get_trial(session, trial_id))
+@router.get("/trials/{trial_id}", response_model=TrialOut)
+async def get_trial(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> Response:
+    return _answer(session, trial_id)
+
+
+def _answer(session: Session, trial_id: int, status_code: int = 200) -> Response:
+    """What every trial endpoint answers: the trial's ``TrialOut`` JSON, built from its row (``trial_json``)."""
+    return Response(queries.trial_json(session, trial_id), status_code=status_code, media_type="application/json")
 
 
 @router.get("/trials/{trial_id}/preview")
@@ -134,72 +140,76 @@ def get_preview(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> dict:
     return json.loads(files.resolve_in(session, trial.preview_path).read_text())
 
 
-@router.post("/trials/{trial_id}/approve")
+@router.post("/trials/{trial_id}/approve", response_model=TrialOut)
 @transaction
-def approve(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> TrialOut:
+def approve(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> Response:
     trial = transitions.approve(session, queries.get_trial(session, trial_id), body.version, who.name)
-    return queries.trial_out(session, trial)
+    return _answer(session, trial.id)
 
 
-@router.post("/trials/{trial_id}/reject")
+@router.post("/trials/{trial_id}/reject", response_model=TrialOut)
 @transaction
-def reject(trial_id: IdPath, body: ReasonAction, session: Session, who: Operator) -> TrialOut:
+def reject(trial_id: IdPath, body: ReasonAction, session: Session, who: Operator) -> Response:
     trial = transitions.reject(session, queries.get_trial(session, trial_id), body.version, body.reason, who.name)
-    return queries.trial_out(session, trial)
+    return _answer(session, trial.id)
 
 
-@router.post("/trials/{trial_id}/start")
+@router.post("/trials/{trial_id}/start", response_model=TrialOut)
 @transaction
-def start(trial_id: IdPath, body: Versioned, session: Session, who: Runner) -> TrialOut:
+def start(trial_id: IdPath, body: Versioned, session: Session, who: Runner) -> Response:
     """Claim an approved trial for the robot (it becomes running)."""
     trial = transitions.start(session, queries.get_trial(session, trial_id), body.version, who.name)
-    return queries.trial_out(session, trial)
+    return _answer(session, trial.id)
 
 
-@router.post("/trials/{trial_id}/abort")
-async def abort(trial_id: IdPath, body: AbortAction, who: Runner, writes: WritesDep, ctx: TrialContextDep) -> TrialOut:
-    trial = await writes.run(lambda s: queries.trial_out(s, results.abort(s, queries.get_trial(s, trial_id), body,
-                                                                          who.name)))
-    return await _then_propose(writes, ctx, trial, who.name)
+@router.post("/trials/{trial_id}/abort", response_model=TrialOut)
+async def abort(trial_id: IdPath, body: AbortAction, who: Runner, writes: WritesDep, ctx: TrialContextDep) -> Response:
+    scored = await writes.run(lambda s: _scored(s, results.abort(s, queries.get_trial(s, trial_id), body, who.name)))
+    return await _then_propose(writes, ctx, scored, who.name)
 
 
-@router.post("/trials/{trial_id}/fail")
+@router.post("/trials/{trial_id}/fail", response_model=TrialOut)
 @transaction
-def fail(trial_id: IdPath, body: ReasonAction, session: Session, who: Runner) -> TrialOut:
+def fail(trial_id: IdPath, body: ReasonAction, session: Session, who: Runner) -> Response:
     trial = transitions.fail(session, queries.get_trial(session, trial_id), body.version, body.reason, who.name)
-    return queries.trial_out(session, trial)
+    return _answer(session, trial.id)
 
 
-@router.post("/trials/{trial_id}/retry")
+@router.post("/trials/{trial_id}/retry", response_model=TrialOut)
 @transaction
-def retry(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> TrialOut:
+def retry(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> Response:
     trial = transitions.retry(session, queries.get_trial(session, trial_id), body.version, who.name)
-    return queries.trial_out(session, trial)
+    return _answer(session, trial.id)
 
 
-@router.post("/trials/{trial_id}/result")
+@router.post("/trials/{trial_id}/result", response_model=TrialOut)
 async def post_result(trial_id: IdPath, body: ResultSummary, who: Runner, writes: WritesDep,
-                      ctx: TrialContextDep) -> TrialOut:
+                      ctx: TrialContextDep) -> Response:
     """Score a running trial from a summary (or correct a completed one; the old result stays in the audit
     log)."""
-    trial = await writes.run(lambda s: queries.trial_out(s, results.post_summary(s, queries.get_trial(s, trial_id),
-                                                                                 body, who.name)))
-    return await _then_propose(writes, ctx, trial, who.name)
+    scored = await writes.run(lambda s: _scored(s, results.post_summary(s, queries.get_trial(s, trial_id), body,
+                                                                        who.name)))
+    return await _then_propose(writes, ctx, scored, who.name)
 
 
-async def _then_propose(writes: WriteQueue, ctx: TrialContext, scored: TrialOut, actor: str) -> TrialOut:
+def _scored(session: Session, trial: Trial) -> tuple[int, bytes]:
+    return trial.study_id, queries.trial_json(session, trial.id)
+
+
+async def _then_propose(writes: WriteQueue, ctx: TrialContext, scored: tuple[int, bytes], actor: str) -> Response:
     """After a result has committed, the study's next proposal (``proposing.auto_propose``), before the answer:
     a runner that asks next finds it."""
-    await anyio.to_thread.run_sync(proposing.auto_propose, writes, ctx, scored.study_id, actor)
-    return scored
+    study_id, answer = scored
+    await anyio.to_thread.run_sync(proposing.auto_propose, writes, ctx, study_id, actor)
+    return Response(answer, media_type="application/json")
 
 
-@router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC)
+@router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC, response_model=TrialOut)
 async def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, writes: WritesDep, ctx: TrialContextDep,
                    file: Annotated[UploadFile, File(description="the robot log CSV")],
                    version: Annotated[Version, Form()],
                    fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
-                   replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> TrialOut:
+                   replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> Response:
     # Parsed and scored on a read session in the thread pool; only the last, short step writes
     # (trials.log_results).
     def score() -> log_results.ScoredLog:
@@ -207,24 +217,22 @@ async def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, write
                                         version, fell, replay.file.read() if replay is not None else None)
 
     scored = await anyio.to_thread.run_sync(score)
-    trial = await writes.run(lambda write: queries.trial_out(write, log_results.complete_with_log(write, scored,
-                                                                                                  who.name)))
-    return await _then_propose(writes, ctx, trial, who.name)
+    answer = await writes.run(lambda write: _scored(write, log_results.complete_with_log(write, scored, who.name)))
+    return await _then_propose(writes, ctx, answer, who.name)
 
 
-@router.patch("/trials/{trial_id}/notes")
+@router.patch("/trials/{trial_id}/notes", response_model=TrialOut)
 @transaction
-def update_notes(trial_id: IdPath, body: NotesUpdate, session: Session, who: Operator) -> TrialOut:
-    trial = transitions.update_notes(session, queries.get_trial(session, trial_id), body.notes, body.notes_version,
-                                     who.name)
-    return queries.trial_out(session, trial)
+def update_notes(trial_id: IdPath, body: NotesUpdate, session: Session, who: Operator) -> Response:
+    transitions.update_notes(session, trial_id, body.notes, body.notes_version, who.name)
+    return _answer(session, trial_id)
 
 
-@router.post("/trials/{trial_id}/exclusion")
+@router.post("/trials/{trial_id}/exclusion", response_model=TrialOut)
 @transaction
-def set_exclusion(trial_id: IdPath, body: ExclusionUpdate, session: Session, who: Operator) -> TrialOut:
+def set_exclusion(trial_id: IdPath, body: ExclusionUpdate, session: Session, who: Operator) -> Response:
     """Exclude a scored trial from the model and the best cost without deleting it (``excluded`` true), or include
     it again (false: how a flagged result is accepted). The reason stays with the trial and in the audit log."""
     trial = exclusion.set_exclusion(session, queries.get_trial(session, trial_id), body.version, body.excluded,
                                     body.reason, who.name)
-    return queries.trial_out(session, trial)
+    return _answer(session, trial.id)

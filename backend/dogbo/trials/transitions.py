@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
 from dogbo.core.db import utcnow
-from dogbo.core.errors import conflict
+from dogbo.core.errors import conflict, not_found
 from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
 
@@ -62,13 +63,19 @@ def retry(session: Session, trial: Trial, version: int, actor: str) -> Trial:
     return transition(session, trial, "retry", version, actor, reason=None)
 
 
-def update_notes(session: Session, trial: Trial, notes: str, notes_version: int, actor: str) -> Trial:
+def update_notes(session: Session, trial_id: int, notes: str, notes_version: int, actor: str) -> None:
     """Replace the notes if the caller edited the current ``notes_version`` (read in this write transaction, as
-    in ``transition``); a stale edit is refused with the notes as they are now, never overwritten."""
-    if trial.notes_version != notes_version:
-        raise conflict(f"the notes of trial {trial.id} were edited by someone else (now version "
-                       f"{trial.notes_version}, you edited {notes_version}); reload them and reapply your edit",
-                       notes_version=trial.notes_version, notes=trial.notes)
-    record(session, actor, "trial", trial.id, "notes", before={"notes": trial.notes}, after={"notes": notes})
-    trial.notes, trial.notes_version = notes, notes_version + 1
-    return trial
+    in ``transition``); a stale edit is refused with the notes as they are now, never overwritten. Core statements:
+    an edit is a keystroke's save, the most frequent write there is."""
+    conn = session.connection()
+    row = conn.execute(select(Trial.notes, Trial.notes_version, Trial.study_id).where(Trial.id == trial_id)).first()
+    if row is None:
+        raise not_found("trial", trial_id)
+    if row.notes_version != notes_version:
+        raise conflict(f"the notes of trial {trial_id} were edited by someone else (now version "
+                       f"{row.notes_version}, you edited {notes_version}); reload them and reapply your edit",
+                       notes_version=row.notes_version, notes=row.notes)
+    conn.execute(update(Trial.__table__).where(Trial.id == trial_id).values(notes=notes,
+                                                                           notes_version=notes_version + 1))
+    record(session, actor, "trial", trial_id, "notes", before={"notes": row.notes}, after={"notes": notes},
+           study_id=row.study_id)
