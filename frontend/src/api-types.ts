@@ -112,7 +112,7 @@ export interface Health {
   status: string;
   /** write requests queued for the writer now */
   writes_waiting: number;
-  /** the write lock's hold times over the last 10,000 write transactions, ms: count, p50, p99, max */
+  /** the write lock's hold times over the last 10,000 write transactions, ms: count, p50, p99, max; last: the number of this server's last write */
   write_lock_ms: Record<string, number>;
 }
 
