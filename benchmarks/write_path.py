@@ -323,7 +323,7 @@ def main() -> None:
             r = runs[f"{who} {n}"]
             rows.append(f"| {label} | {n} | {r['rate']:.0f}/s | {1000 * r['p50']:.1f} ms | {1000 * r['p99']:.1f} ms | "
                         f"{r['cpu_ms']:.2f} ms | {r['errors']} |")
-    held_rows = [f"| {n} | {h.get('count', 0):,} | {h.get('p50', 0):.2f} ms | {h.get('p99', 0):.2f} ms | "
+    held_rows = [f"| {n} | {int(h.get('count', 0)):,} | {h.get('p50', 0):.2f} ms | {h.get('p99', 0):.2f} ms | "
                  f"{h.get('max', 0):.2f} ms |" for n, h in held.items()]
     st = burst_result["statuses"]
     statuses = ", ".join(f"{k}: {v}" for k, v in sorted(st.items()))
