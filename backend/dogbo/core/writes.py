@@ -24,6 +24,7 @@ import inspect
 import logging
 from collections.abc import Awaitable, Callable
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from typing import Annotated, Any, TypeVar, get_type_hints
 
 from fastapi import Depends, Request
@@ -45,6 +46,14 @@ MAX_IN_FLIGHT = 64
 # waits about a second.
 MAX_PENDING = 256
 RETRY_AFTER_S = 1
+
+
+@dataclass(frozen=True)
+class ReadAfter:
+    """What a unit returns to have its answer read after it commits, on a read session, outside the write lock
+    (building a trial's JSON was a third of a notes edit's hold on the lock)."""
+
+    read: Callable[[Session], Any]
 
 
 class WriteQueue:
@@ -78,7 +87,11 @@ class WriteQueue:
 
     def _unit(self, unit: Callable[[Session], T], wait: bool = True) -> T:
         with self.db.session(wait=wait) as session:
-            return unit(session)
+            result = unit(session)
+        if isinstance(result, ReadAfter):  # the answer, read once the write lock is free again
+            with self.db.session(write=False) as read:
+                return result.read(read)
+        return result
 
     def close(self) -> None:
         self._writer.shutdown(wait=True)

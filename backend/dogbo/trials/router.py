@@ -13,7 +13,7 @@ from dogbo.auth.deps import Operator, Runner, Viewer
 from dogbo.core import files
 from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError, not_found
-from dogbo.core.writes import WriteQueue, WritesDep, transaction
+from dogbo.core.writes import ReadAfter, WriteQueue, WritesDep, transaction
 from dogbo.deps import ReadSessionDep
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
@@ -117,7 +117,7 @@ async def propose(study_id: IdPath, body: ProposeRequest, who: Operator, writes:
 def create_manual(study_id: IdPath, body: ManualTrialCreate, session: Session, who: Operator,
                   ctx: TrialContextDep) -> Response:
     trial = proposing.create_manual(session, ctx, get_study(session, study_id), body, who.name)
-    return _answer(session, trial.id, status_code=201)
+    return _answer_after(trial.id, status_code=201)
 
 
 @router.get("/trials/{trial_id}", response_model=TrialOut)
@@ -128,6 +128,11 @@ async def get_trial(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> Res
 def _answer(session: Session, trial_id: int, status_code: int = 200) -> Response:
     """What every trial endpoint answers: the trial's ``TrialOut`` JSON, built from its row (``trial_json``)."""
     return Response(queries.trial_json(session, trial_id), status_code=status_code, media_type="application/json")
+
+
+def _answer_after(trial_id: int, status_code: int = 200) -> ReadAfter:
+    """``_answer`` from a write: read once the write has committed, outside the write lock."""
+    return ReadAfter(lambda read: _answer(read, trial_id, status_code))
 
 
 @router.get("/trials/{trial_id}/preview")
@@ -144,14 +149,14 @@ def get_preview(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> dict:
 @transaction
 def approve(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> Response:
     trial = transitions.approve(session, queries.get_trial(session, trial_id), body.version, who.name)
-    return _answer(session, trial.id)
+    return _answer_after(trial.id)
 
 
 @router.post("/trials/{trial_id}/reject", response_model=TrialOut)
 @transaction
 def reject(trial_id: IdPath, body: ReasonAction, session: Session, who: Operator) -> Response:
     trial = transitions.reject(session, queries.get_trial(session, trial_id), body.version, body.reason, who.name)
-    return _answer(session, trial.id)
+    return _answer_after(trial.id)
 
 
 @router.post("/trials/{trial_id}/start", response_model=TrialOut)
@@ -159,7 +164,7 @@ def reject(trial_id: IdPath, body: ReasonAction, session: Session, who: Operator
 def start(trial_id: IdPath, body: Versioned, session: Session, who: Runner) -> Response:
     """Claim an approved trial for the robot (it becomes running)."""
     trial = transitions.start(session, queries.get_trial(session, trial_id), body.version, who.name)
-    return _answer(session, trial.id)
+    return _answer_after(trial.id)
 
 
 @router.post("/trials/{trial_id}/abort", response_model=TrialOut)
@@ -172,14 +177,14 @@ async def abort(trial_id: IdPath, body: AbortAction, who: Runner, writes: Writes
 @transaction
 def fail(trial_id: IdPath, body: ReasonAction, session: Session, who: Runner) -> Response:
     trial = transitions.fail(session, queries.get_trial(session, trial_id), body.version, body.reason, who.name)
-    return _answer(session, trial.id)
+    return _answer_after(trial.id)
 
 
 @router.post("/trials/{trial_id}/retry", response_model=TrialOut)
 @transaction
 def retry(trial_id: IdPath, body: Versioned, session: Session, who: Operator) -> Response:
     trial = transitions.retry(session, queries.get_trial(session, trial_id), body.version, who.name)
-    return _answer(session, trial.id)
+    return _answer_after(trial.id)
 
 
 @router.post("/trials/{trial_id}/result", response_model=TrialOut)
@@ -192,8 +197,9 @@ async def post_result(trial_id: IdPath, body: ResultSummary, who: Runner, writes
     return await _then_propose(writes, ctx, scored, who.name)
 
 
-def _scored(session: Session, trial: Trial) -> tuple[int, bytes]:
-    return trial.study_id, queries.trial_json(session, trial.id)
+def _scored(session: Session, trial: Trial) -> ReadAfter:
+    study_id, trial_id = trial.study_id, trial.id
+    return ReadAfter(lambda read: (study_id, queries.trial_json(read, trial_id)))
 
 
 async def _then_propose(writes: WriteQueue, ctx: TrialContext, scored: tuple[int, bytes], actor: str) -> Response:
@@ -225,7 +231,7 @@ async def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, write
 @transaction
 def update_notes(trial_id: IdPath, body: NotesUpdate, session: Session, who: Operator) -> Response:
     transitions.update_notes(session, trial_id, body.notes, body.notes_version, who.name)
-    return _answer(session, trial_id)
+    return _answer_after(trial_id)
 
 
 @router.post("/trials/{trial_id}/exclusion", response_model=TrialOut)
@@ -235,4 +241,4 @@ def set_exclusion(trial_id: IdPath, body: ExclusionUpdate, session: Session, who
     it again (false: how a flagged result is accepted). The reason stays with the trial and in the audit log."""
     trial = exclusion.set_exclusion(session, queries.get_trial(session, trial_id), body.version, body.excluded,
                                     body.reason, who.name)
-    return _answer(session, trial.id)
+    return _answer_after(trial.id)
