@@ -82,18 +82,24 @@ COST_MARKS = (5, 10, 20)
 
 # ------------------------------------------------------------------------------------------------ grids
 
-def build_grid(space: str, n: int, seconds: float, workers: int) -> dict[str, np.ndarray]:
-    """The DoG table of ``n`` Sobol points (seed 0) on the nominal model, one cached file per chunk."""
-    final = RESULTS / f"grid_{space}_{n}_{seconds:g}s.npz"
+def grid_path(space: str, n: int, seconds: float, variants: int = 0) -> Path:
+    return RESULTS / f"grid_{space}_{n}_{seconds:g}s{f'_v{variants}' if variants else ''}.npz"
+
+
+def build_grid(space: str, n: int, seconds: float, workers: int, variants: int = 0) -> dict[str, np.ndarray]:
+    """The DoG table of ``n`` Sobol points (seed 0) on the nominal model, one cached file per chunk; with
+    ``variants`` = K, a robust table (each nominal walker also run on K model variants, ``run_grid_chunk``)."""
+    final = grid_path(space, n, seconds, variants)
     if final.exists():
         return dict(np.load(final))
     points = sobol_points(space, n, 0)
-    folder = RESULTS / f"grid_{space}_{n}_{seconds:g}s_chunks"
+    folder = final.with_name(final.stem + "_chunks")
     folder.mkdir(parents=True, exist_ok=True)
     todo = [i for i in range(0, n, CHUNK) if not (folder / f"{i}.npz").exists()]
     with tqdm(total=n, initial=n - sum(min(CHUNK, n - i) for i in todo), desc=f"grid {space}", unit="pt") as bar, \
             ProcessPoolExecutor(workers) as pool:
-        futures = {pool.submit(run_grid_chunk, space, points[i:i + CHUNK], "0.5", seconds): i for i in todo}
+        futures = {pool.submit(run_grid_chunk, space, points[i:i + CHUNK], "0.5", seconds, None, None, variants): i
+                   for i in todo}
         for fut in as_completed(futures):
             i = futures[fut]
             np.savez(folder / f"{i}.npz", **fut.result())
@@ -111,11 +117,13 @@ class Objective:
     """One stand-in robot: evaluations cached in a JSON-lines file (shared by every method of a run)."""
 
     def __init__(self, exp: str, run: int, space: str, profile: str, seconds: float, grid_seconds: float,
-                 variant_seed: int | None) -> None:
-        """``variant_seed`` None: the nominal model instead of a perturbed robot. For (d) the robot's start also
-        varies (``start_offsets``)."""
+                 variant_seed: int | None, variant: ModelVariant | None = None) -> None:
+        """``variant_seed`` None: the nominal model instead of a perturbed robot (or ``variant``, when given). For
+        (d) the robot's start also varies (``start_offsets``)."""
         self.space, self.profile, self.seconds, self.grid_seconds = space, profile, seconds, grid_seconds
         self.variant = ModelVariant() if variant_seed is None else ModelVariant.perturbed(variant_seed)
+        if variant is not None:
+            self.variant = variant
         if exp == "d" and variant_seed is not None:
             self.variant = self.variant.model_copy(update={"initial": start_offsets(variant_seed)})
         self.path = RESULTS / f"exp_{exp}" / f"run_{run:03d}.jsonl"
@@ -465,7 +473,7 @@ def main() -> None:
         space, grid_seconds = EXPERIMENTS[exp][0], windows[exp]
         if exp != "c" and space not in grid_paths:
             build_grid(space, sizes[space], grid_seconds, args.workers)
-            grid_paths[space] = str(RESULTS / f"grid_{space}_{sizes[space]}_{grid_seconds:g}s.npz")
+            grid_paths[space] = str(grid_path(space, sizes[space], grid_seconds))
     all_results: dict[str, dict[str, list[list[dict]]]] = {}
     tasks = [(exp, r) for exp in wanted for r in range(runs[exp])]
     with tqdm(total=len(tasks), desc="runs", unit="run") as bar, ProcessPoolExecutor(args.workers) as pool:

@@ -1,4 +1,6 @@
-"""Time to propose: one BO proposal with 20 and 50 observations on 100,000- and 250,000-point grids.
+"""Time to propose: one BO proposal with 20 and 50 observations on 100,000- and 250,000-point grids, for each
+kernel and for the service's default (dog_cost@0.1: dog_cost, the walk model over a robust table, a 10% fall
+risk).
 
     python benchmarks/proposal_latency.py [--repeats 15]
 
@@ -27,7 +29,8 @@ from dogbo_sim.spaces import get_space
 from tqdm import tqdm
 
 SIZES = (100_000, 250_000)
-KERNELS = ("dog_cost", "dog", "dog_adjusted", "dog_ard", "se")
+# "dog_cost@0.1": the service's default, dog_cost with the walk model and a 10% fall risk (a robust table).
+KERNELS = ("dog_cost@0.1", "dog_cost", "dog", "dog_adjusted", "dog_ard", "se")
 OBSERVATIONS = (20, 50)
 GOALS = {(100_000, 50): 0.3, (100_000, 20): 0.5, (250_000, 20): 1.5, (250_000, 50): 1.5}
 # Issue 11, goal 4: tighter for dog and dog_adjusted at 100,000 points and 50 observations.
@@ -42,7 +45,10 @@ def synthetic_table(n: int) -> dict[str, np.ndarray]:
     return {"points": points, "phi": phi, "duration": np.where(walked, 5.0, rng.uniform(0.2, 5.0, n)),
             "fell": (~walked).astype(float), "steps": rng.integers(1, 25, n).astype(float),
             "speed_error": rng.uniform(0.2, 3.0, n), "transport": rng.uniform(0.2, 2.0, n),
-            **{m: phi / 4 + rng.normal(0, 1, n) for m in ("m1", "m2", "m3", "m4")}}
+            **{m: phi / 4 + rng.normal(0, 1, n) for m in ("m1", "m2", "m3", "m4")},
+            # a robust table of 8 variants: a walker's share of walking variants
+            "variants": np.full(n, 8.0), "variants_walked": np.where(walked, rng.integers(0, 9, n), 0).astype(float),
+            "phi_spread": np.where(walked, rng.uniform(0, 20, n), 0.0), "phi_low": phi - 10 * walked}
 
 
 def one_proposal(kernel: str, table: dict[str, np.ndarray], taken: np.ndarray, obs: list[Observation],
@@ -52,7 +58,9 @@ def one_proposal(kernel: str, table: dict[str, np.ndarray], taken: np.ndarray, o
     grid = GridTable.from_arrays(table, np.asarray(space.lower), np.asarray(space.upper), 5.0)
     free = np.ones(len(grid.phi), dtype=bool)
     free[taken] = False
-    get_proposer(kernel).propose(grid, np.flatnonzero(free), obs, [], 1, np.random.default_rng(seed))
+    name, _, risk = kernel.partition("@")
+    proposer = get_proposer(name, fall_risk=float(risk) if risk else 1.0)
+    proposer.propose(grid, np.flatnonzero(free), obs, [], 1, np.random.default_rng(seed))
     return time.process_time() - t0
 
 

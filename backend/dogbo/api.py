@@ -31,7 +31,7 @@ from dogbo.jobs.service import Jobs
 from dogbo.proposers.registry import KERNELS
 from dogbo.studies.router import router as studies_router
 from dogbo.trials import neighbourhoods, previews
-from dogbo.trials.proposing import TrialContext, after_job
+from dogbo.trials.proposing import TrialContext, after_job, after_preview
 from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.router import router as trials_router
 from dogbo.viewer.routes import router as viewer_router
@@ -53,8 +53,10 @@ class Health(BaseModel):
 def register_jobs(dispatcher: Dispatcher, writes: WriteQueue, ctx: TrialContext) -> None:
     """Each kind of simulation job: what workers run, and where its results land (in this order on the jobs
     panel)."""
+    # A preview that fell may withdraw its proposal (trials.withdrawal): another takes its place.
     dispatcher.register(previews.KIND, JobHandler(run=run_preview_json, spec=previews.spec_json, store=previews.store,
-                                                  failed=previews.mark_failed, panel="previews"))
+                                                  failed=previews.mark_failed, panel="previews",
+                                                  after=lambda job_id: after_preview(writes, ctx, job_id)))
     # A finished neighbourhood search may be what an idle study waits for: propose then.
     dispatcher.register(neighbourhoods.KIND, JobHandler(
         run=run_neighbourhood_json, spec=neighbourhoods.spec_json, store=neighbourhoods.store,

@@ -100,6 +100,11 @@ class DogboClient:
         return StudyOut.model_validate(self._call("POST", f"/studies/{study_id}/status",
                                                   json={"status": status, "version": version}))
 
+    def set_fall_risk(self, study_id: int, fall_risk: float, version: int) -> StudyOut:
+        """The predicted fall probability the study's next proposals may carry (0.1: at least 90% to walk)."""
+        return StudyOut.model_validate(self._call("POST", f"/studies/{study_id}/fall-risk",
+                                                  json={"fall_risk": fall_risk, "version": version}))
+
     def create_grid(self, spec: dict) -> GridOut:
         return GridOut.model_validate(self._call("POST", "/grids", json=spec))
 

@@ -103,6 +103,11 @@ def _show(trial: TrialOut, as_json: bool) -> None:
 def describe_trial(t: TrialOut) -> str:
     """One line a person reads: which trial, its state and what is known of its outcome."""
     parts = [f"trial {t.id} (#{t.number} of study {t.study_id}, {t.origin}): {t.status}, version {t.version}"]
+    walk = t.proposal.get("walk") if t.proposal else None
+    if walk:
+        limit = walk.get("limit")
+        parts.append(f"P(walk) {100 * walk['probability']:.0f}%"
+                     + (f", OVER the study's fall risk (needs {100 * limit:.0f}%)" if walk.get("over_limit") else ""))
     if t.preview_status == "done" and t.preview:
         walked = "walked" if t.preview.get("walked") else "fell"
         parts.append(f"preview {walked}, phi_sim {_number(t.preview.get('phi'), 2)}")
@@ -184,6 +189,12 @@ def list_studies(as_json: AsJson = False, url: Url = None, token: Token = None) 
                    f"{_number(s.best_cost):>9}  {s.name}")
 
 
+def _risk(fall_risk: float) -> str:
+    if fall_risk >= 1:
+        return "no limit"
+    return f"at most {100 * fall_risk:g}% (proposals at least {100 * (1 - fall_risk):g}% likely to walk)"
+
+
 def _describe_study(s: StudyOut) -> list[str]:
     box = ", ".join(f"{n} [{lo:g}, {hi:g}]" for n, lo, hi in zip(s.parameter_names, s.safe_lower, s.safe_upper,
                                                                    strict=True))
@@ -191,6 +202,7 @@ def _describe_study(s: StudyOut) -> list[str]:
             f"  {s.space}, profile {s.profile}, {s.seconds:g} s a trial, cost {s.cost_kind}, kernel {s.kernel}, "
             f"grid {s.grid_id}, robot {s.robot.get('kind')}, budget {s.trial_budget}",
             f"  safe box: {box}",
+            f"  fall risk a proposal may carry: {_risk(s.fall_risk)}",
             f"  best cost {_number(s.best_cost)}"]
 
 
@@ -214,6 +226,23 @@ def show(study_id: Annotated[int, typer.Argument(help="study id")], as_json: AsJ
     for t in trials:
         params = ", ".join(f"{v:.4g}" for v in t.params)
         typer.echo(f"  {describe_trial(t)}\n      params [{params}]")
+
+
+@study_app.command("fall-risk")
+def fall_risk(
+    study_id: Annotated[int, typer.Argument(help="study id")],
+    risk: Annotated[float, typer.Argument(help="the predicted fall probability a proposal may carry, in (0, 1]: "
+                                          "0.1 offers controllers at least 90% likely to walk; 1: no limit")],
+    as_json: AsJson = False, url: Url = None, token: Token = None,
+) -> None:
+    """Set how much risk the study's next proposals may carry."""
+    with _api(url, token) as api:
+        study = api.study(study_id)
+        study = api.set_fall_risk(study_id, risk, study.version)
+    if as_json:
+        _print_json(study)
+    else:
+        typer.echo(f"study {study.id}: fall risk a proposal may carry: {_risk(study.fall_risk)}")
 
 
 @study_app.command("propose")

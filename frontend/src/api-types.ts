@@ -49,6 +49,12 @@ export interface ExclusionUpdate {
   excluded: boolean;
 }
 
+export interface FallRiskChange {
+  /** the predicted fall probability a proposal may carry (the walk model, proposers.walk_model): 0.1 offers only controllers at least 90% likely to walk on this robot, unless none is left, and then the card says so; 1: no limit */
+  fall_risk: number;
+  version: number;
+}
+
 export interface GridCreate {
   space: string;
   size: number;
@@ -58,6 +64,8 @@ export interface GridCreate {
   /** target speed of the grid runs (the paper: constant 0.5 m/s) */
   profile?: string;
   variant?: ModelVariant;
+  /** a robust table: each point that walks on the model is also run on this many model variants (masses, inertia, SEA stiffness, torque limit, friction, sensor noise, control delay: dogbo_sim.variants.UNCERTAIN_RANGES); the share that walk is what the walk model starts from. 0: the model only (about a third of the build time) */
+  variants?: number;
 }
 
 export interface GridOut {
@@ -68,6 +76,7 @@ export interface GridOut {
   seconds: number;
   profile: string;
   variant: Record<string, unknown>;
+  variants?: number;
   chunk_size: number;
   status: GridStatus;
   created_at: string;
@@ -316,6 +325,8 @@ export interface StudyCreate {
   grid?: GridCreate | null;
   robot?: HardwareRobot | StandInRobot;
   trial_budget?: number;
+  /** the predicted fall probability a proposal may carry (the walk model, proposers.walk_model): 0.1 offers only controllers at least 90% likely to walk on this robot, unless none is left, and then the card says so; 1: no limit */
+  fall_risk?: number;
 }
 
 export interface StudyModel {
@@ -360,6 +371,8 @@ export interface StudyOut {
   hyper_threshold: number;
   initial_random: number;
   neighbourhood: number;
+  /** the predicted fall probability a proposal may carry (the walk model, proposers.walk_model): 0.1 offers only controllers at least 90% likely to walk on this robot, unless none is left, and then the card says so; 1: no limit */
+  fall_risk?: number;
   seed: number;
   grid_id: number | null;
   robot: Record<string, unknown>;
@@ -462,6 +475,8 @@ export interface TrialOut {
   abort_outcome: string | null;
   /** what about the result looks unlike any simulated gait; a flagged result is excluded until an operator includes it */
   flags?: TrialFlag[];
+  /** rejected by the server before approval: its simulated preview fell and took its P(walk) under the study's fall risk (proposal.walk); it does not count against the trial budget */
+  withdrawn?: boolean;
   /** left out of the model (the optimizer's observations) and of the best cost, the trial kept */
   excluded?: boolean;
   /** why it is excluded, or why an operator included it */

@@ -115,6 +115,9 @@ export const api = {
   createStudy: (spec: unknown) => request<Study>("POST", "/studies", spec),
   setStudyStatus: (id: number, status: string, version: number) =>
     request<Study>("POST", `/studies/${id}/status`, { status, version }),
+  /** The predicted fall a proposal may carry (0 < fall_risk <= 1; 1: no limit). */
+  setFallRisk: (id: number, fallRisk: number, version: number) =>
+    request<Study>("POST", `/studies/${id}/fall-risk`, { fall_risk: fallRisk, version }),
   revision: (id: number) => request<{ revision: string }>("GET", `/studies/${id}/revision`),
   trials: (id: number, q: { status?: string; order?: string; limit?: number; offset?: number }) => {
     const p = new URLSearchParams();

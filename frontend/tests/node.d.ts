@@ -13,6 +13,7 @@ declare module "node:assert/strict" {
     deepEqual(actual: unknown, expected: unknown, message?: string): void;
     ok(value: unknown, message?: string): void;
     match(value: string, pattern: RegExp, message?: string): void;
+    throws(run: () => unknown, expected?: RegExp, message?: string): void;
   };
   export default assert;
 }

@@ -77,6 +77,12 @@ describe("cardKey: the card is drawn again when what it shows changes", () => {
     assert.equal(cardKey(trial({ id: 7, version: 4, notes_version: 2 })), "7.4.2.done.");
     assert.equal(cardKey(null), "none");
   });
+  test("and its walk prediction, which moves when the preview is folded in", () => {
+    const before = trial({ id: 7, version: 3, notes_version: 2, proposal: { walk: { probability: 0.95, preview: null } } });
+    const after = trial({ id: 7, version: 3, notes_version: 2, proposal: { walk: { probability: 0.61, preview: "fell" } } });
+    assert.equal(cardKey(before), "7.3.2.done..0.95.");
+    assert.notEqual(cardKey(before), cardKey(after));
+  });
 });
 
 describe("allFell", () => {

@@ -58,3 +58,62 @@ class ModelVariant(BaseModel):
     @property
     def is_nominal(self) -> bool:
         return self == ModelVariant()
+
+
+# What is uncertain about a real ATRIAS-like robot, as ranges around the nominal model (the robust DoG
+# table's variants, ``uncertain_variants``). Masses and inertia: the paper's +-15%. SEA stiffness: +-15%, the
+# spread of fibreglass leaf springs and their mounts. Motor torque limit: 60-100% of the nominal peak, since
+# labs run the amplifiers below peak current to spare the motors and the limit sags with temperature and bus
+# voltage. Ground friction: 0.5-1.0 (rubber feet on lab floors, mats and treadmill belts; nominal 0.85).
+# Sensor noise: up to 3 mrad / 3 mm (white, per 1 kHz sample) on the measured joints and body state; at 5 mrad
+# the lab's own controller falls on most seeds, which no lab would run. Control delay: up to 8 ms of
+# sensing-to-torque latency (a real-time loop at 1 kHz plus an EtherCAT cycle or two).
+UNCERTAIN_RANGES: dict[str, tuple[float, float]] = {
+    "torso_mass_scale": (0.85, 1.15),
+    "leg_mass_scale": (0.85, 1.15),
+    "boom_mass_scale": (0.85, 1.15),
+    "torso_inertia_scale": (0.85, 1.15),
+    "sea_stiffness_scale": (0.85, 1.15),
+    "torque_limit_scale": (0.6, 1.0),
+    "ground_friction": (0.5, 1.0),
+    "sensor_noise_std": (0.0, 0.003),
+    "control_delay_ms": (0.0, 8.0),
+}
+# A second family, never used to tune anything: robots a lab may meet that lie partly outside the table's
+# ranges (weaker motors, slipperier floors, longer delays), for held-out benchmarks.
+UNLIKE_RANGES: dict[str, tuple[float, float]] = {
+    **UNCERTAIN_RANGES,
+    "torque_limit_scale": (0.5, 0.9),
+    "ground_friction": (0.45, 0.8),
+    "sensor_noise_std": (0.001, 0.004),
+    "control_delay_ms": (2.0, 12.0),
+}
+
+
+def _from_unit(u: np.ndarray, ranges: dict[str, tuple[float, float]], noise_seed: int) -> ModelVariant:
+    """A variant from one point of the unit cube, one coordinate per range (in ``ranges``' order)."""
+    v = {name: lo + float(x) * (hi - lo) for x, (name, (lo, hi)) in zip(u, ranges.items(), strict=True)}
+    nominal = ModelVariant()
+    return ModelVariant(
+        torso_mass_scale=v["torso_mass_scale"], leg_mass_scale=v["leg_mass_scale"],
+        boom_mass_scale=v["boom_mass_scale"], torso_inertia_scale=v["torso_inertia_scale"],
+        sea_stiffness=nominal.sea_stiffness * v["sea_stiffness_scale"],
+        torque_limit=nominal.torque_limit * v["torque_limit_scale"], ground_friction=v["ground_friction"],
+        sensor_noise_std=v["sensor_noise_std"], control_delay_ms=round(v["control_delay_ms"]), noise_seed=noise_seed)
+
+
+def uncertain_variants(count: int, seed: int = 0) -> list[ModelVariant]:
+    """``count`` model variants spread over ``UNCERTAIN_RANGES`` by a Latin hypercube (every range cut into
+    ``count`` strata, each stratum used once), so that a handful of variants still spans every range. The
+    same ``seed`` gives the same variants: every point of a table meets the same robots."""
+    rng = np.random.default_rng([seed, 22])
+    dims = len(UNCERTAIN_RANGES)
+    strata = np.stack([rng.permutation(count) for _ in range(dims)], axis=1)
+    u = (strata + rng.random((count, dims))) / count
+    return [_from_unit(u[k], UNCERTAIN_RANGES, noise_seed=seed * 1000 + k) for k in range(count)]
+
+
+def unlike_robot(seed: int) -> ModelVariant:
+    """A robot of the held-out family (``UNLIKE_RANGES``), drawn uniformly."""
+    rng = np.random.default_rng([seed, 23])
+    return _from_unit(rng.random(len(UNLIKE_RANGES)), UNLIKE_RANGES, noise_seed=seed)

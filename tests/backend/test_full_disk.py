@@ -176,7 +176,7 @@ def offline(tmp_path: Path) -> Iterator[tuple[Dispatcher, Database, Path]]:
 
 def _two_chunk_grid(db: Database, data: Path) -> tuple[int, list[int]]:
     with db.session() as s:
-        grid = grids.create_grid(s, data, GridCreate(space="raibert5d", size=4, seconds=0.5), chunk_size=2)
+        grid = grids.create_grid(s, data, GridCreate(space="raibert5d", size=4, seconds=0.5, variants=0), chunk_size=2)
         ids = [c.id for c in s.query(GridChunk).filter_by(grid_id=grid.id).order_by(GridChunk.index)]
         gid = grid.id
     with db.session() as s:

@@ -15,7 +15,7 @@ from sqlalchemy import update
 
 def test_eta_is_the_points_left_at_the_rate_of_the_last_chunks(db, tmp_path):
     with db.session() as s:
-        grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=100), chunk_size=10)
+        grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=100, variants=0), chunk_size=10)
         gid, ids = grid.id, [c.id for c in grid.chunks]
     with db.session() as s:
         progress = service.progress(s, service.get_grid(s, gid))

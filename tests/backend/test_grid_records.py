@@ -16,7 +16,7 @@ def fake_arrays(n: int, offset: float) -> dict:
 
 def test_chunk_past_retries_is_failed_with_reason_and_can_be_retried(db, tmp_path):
     with db.session() as s:
-        grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=25), chunk_size=10)
+        grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=25, variants=0), chunk_size=10)
         gid = grid.id
         ids = [c.id for c in grid.chunks]
     assert len(ids) == 3
@@ -44,7 +44,7 @@ def test_chunk_past_retries_is_failed_with_reason_and_can_be_retried(db, tmp_pat
 
 def test_a_result_arriving_twice_is_written_once(db, tmp_path):
     with db.session() as s:
-        grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=10), chunk_size=10)
+        grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=10, variants=0), chunk_size=10)
         cid = grid.chunks[0].id
     with db.session() as s:
         assert service.store_chunk_result(s, tmp_path, cid, fake_arrays(10, 0)) is not None
@@ -55,6 +55,6 @@ def test_a_result_arriving_twice_is_written_once(db, tmp_path):
 
 def test_wrong_row_count_is_refused(db, tmp_path):
     with db.session() as s:
-        grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=10), chunk_size=10)
+        grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=10, variants=0), chunk_size=10)
         with pytest.raises(ValueError, match="wrong number of rows"):
             service.store_chunk_result(s, tmp_path, grid.chunks[0].id, fake_arrays(9, 0))

@@ -210,3 +210,19 @@ def test_the_lab_commands_load_no_optimizer_and_print_the_version(server: Runnin
     printed = subprocess.run([sys.executable, "-m", "dogbo.cli", "--version"], capture_output=True, text=True,
                              timeout=60)
     assert printed.returncode == 0 and printed.stdout.strip() == f"dogbo {version('dogbo')}"
+
+
+def test_the_fall_risk_is_shown_and_set_from_the_cli(server: RunningServer, cli_study: int):
+    shown = dogbo(server, "study", "show", str(cli_study))
+    assert "fall risk a proposal may carry: at most 10% (proposals at least 90% likely to walk)" in shown.stdout
+    changed = dogbo(server, "study", "fall-risk", str(cli_study), "0.25")
+    assert changed.exit_code == 0, changed.output
+    assert changed.stdout.strip() == (f"study {cli_study}: fall risk a proposal may carry: at most 25% (proposals "
+                                      "at least 75% likely to walk)")
+    refused(dogbo(server, "study", "fall-risk", str(cli_study), "0"),
+            "fall_risk: Input should be greater than 0")
+    off = dogbo(server, "study", "fall-risk", str(cli_study), "1")
+    assert off.stdout.strip() == f"study {cli_study}: fall risk a proposal may carry: no limit"
+    proposed = dogbo(server, "study", "propose", str(cli_study))
+    assert "P(walk) " in proposed.stderr and "OVER" not in proposed.stderr
+    dogbo(server, "study", "fall-risk", str(cli_study), "0.1")

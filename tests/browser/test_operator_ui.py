@@ -13,12 +13,13 @@ LIVE = 2500  # ms: a change in one browser shows in the other within 2 s (+ rend
 
 def create_study(page, name: str, *, from_defaults: bool) -> None:
     page.goto("/#/")
+    # No risk limit: Approve is one click once the preview is done (the limit: test_walk_risk_ui).
     submit_study_form(page, name, from_defaults=from_defaults, profile="0.4x10", seconds="6", points="48",
-                      grid_seconds="1.5")
+                      grid_seconds="1.5", fall_risk="100")
 
 
 def submit_study_form(page, name: str, *, from_defaults: bool, profile: str, seconds: str, points: str,
-                      grid_seconds: str) -> None:
+                      grid_seconds: str, fall_risk: str | None = None) -> None:
     """Fill the study form open on ``page`` (its space as chosen), with a stand-in robot; create; wait for the
     grid."""
     form = page.locator("#create-study")
@@ -30,6 +31,8 @@ def submit_study_form(page, name: str, *, from_defaults: bool, profile: str, sec
     form.get_by_label("New grid: points").fill(points)
     form.get_by_label("New grid: seconds per run").fill(grid_seconds)
     form.get_by_label("Robot", exact=True).select_option("stand-in")
+    if fall_risk is not None:
+        form.get_by_label("Fall risk a proposal may carry").fill(fall_risk)
     form.get_by_role("button", name="Create study").click()
     expect(page.locator("#study-header h1")).to_contain_text(name)
     # The grid build shows its progress, then goes away when complete.
@@ -91,9 +94,12 @@ def test_refused_actions_say_why(browser, ui_server):
     a.get_by_role("button", name="Propose").click()
     expect(a.locator("#trial-status")).to_have_text("proposed")
     expect(a.locator("#trial-card")).to_contain_text("highest phi")
+    # Approve is one click once the preview is done (before, it takes a second one: test_walk_risk_ui).
+    expect(a.locator("#preview-outcome")).to_have_text(re.compile(r"^(walked|fell)"), timeout=60_000)
     ctx_b, b = signed_in(browser, ui_server, "operator B")
     b.goto(a.url)
     expect(b.locator("#trial-status")).to_have_text("proposed")
+    expect(b.locator("#preview-outcome")).to_have_text(re.compile(r"^(walked|fell)"), timeout=60_000)
 
     # A starts a note; B saves one first; A's save is refused, A's text is kept.
     a.locator("#notes").fill("A: the left foot scuffs")

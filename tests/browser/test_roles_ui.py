@@ -10,7 +10,7 @@ from playwright.sync_api import expect
 # Every operator control, by id: none may be in a viewer's page (absent, not disabled).
 OPERATOR_ONLY = ["#propose", "#propose-count", "#manual-trial", "#copy-study", "#invite", "#status-paused",
                  "#status-done", "#status-archived", "#approve", "#reject", "#retry", "#save-notes", "#notes",
-                 "#grid-cancel", "#create-study"]
+                 "#grid-cancel", "#create-study", "#fall-risk-change"]
 RUNNER_ONLY = ["#start", "#abort", "#score-form", "#correct"]
 
 

@@ -4,6 +4,7 @@ in a real browser against a real server."""
 from __future__ import annotations
 
 import math
+import re
 
 from browser_helpers import screenshot, signed_in
 from playwright.sync_api import expect
@@ -49,7 +50,8 @@ def test_a_manual_trial_entered_scored_and_corrected(browser, ui_server):
             (made,) = api.trials(study.id).items
         assert made.origin == "manual" and made.params == [0.42, 0.33, 0.1, -1000.0, -150.0]
 
-        # Run and score it.
+        # Run and score it (once its preview is done: before, Approve takes a second click; test_walk_risk_ui).
+        expect(page.locator("#preview-outcome")).to_have_text(re.compile(r"^(walked|fell)"), timeout=60_000)
         page.get_by_role("button", name="Approve").click()
         expect(page.locator("#trial-status")).to_have_text("approved")
         page.get_by_role("button", name="Start").click()

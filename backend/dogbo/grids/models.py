@@ -21,6 +21,8 @@ class Grid(Base):
     seconds: Mapped[float] = mapped_column(Float)
     profile: Mapped[str] = mapped_column(String(200))
     variant: Mapped[dict] = mapped_column(JSON, default=dict)
+    # A robust table: each nominal walker also run on this many model variants (0: the nominal model only).
+    variants: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
     chunk_size: Mapped[int] = mapped_column(Integer)
     status: Mapped[str] = mapped_column(String(16), default=GridStatus.BUILDING.value)  # a GridStatus
     path: Mapped[str | None] = mapped_column(String(500), nullable=True)  # assembled .npz when complete

@@ -10,6 +10,9 @@ from dogbo.core.bounds import INPUT, Seed, UtcDateTime
 from dogbo.statuses import GridStatus
 
 MAX_GRID_SIZE = 1_000_000
+# K = 8: a share resolved to an eighth, and every range of UNCERTAIN_RANGES cut into 8 strata (a Latin hypercube).
+DEFAULT_VARIANTS = 8
+MAX_VARIANTS = 64
 
 
 class GridCreate(BaseModel):
@@ -21,6 +24,11 @@ class GridCreate(BaseModel):
     seconds: Seconds = Field(5.0, le=60)
     profile: ProfileText = Field("0.5", description="target speed of the grid runs (the paper: constant 0.5 m/s)")
     variant: ModelVariant = Field(default_factory=ModelVariant)
+    variants: int = Field(DEFAULT_VARIANTS, ge=0, le=MAX_VARIANTS, description=(
+        "a robust table: each point that walks on the model is also run on this many model variants (masses, "
+        "inertia, SEA stiffness, torque limit, friction, sensor noise, control delay: "
+        "dogbo_sim.variants.UNCERTAIN_RANGES); the share that walk is what the walk model starts from. 0: the "
+        "model only (about a third of the build time)"))
 
 
 class GridProgress(BaseModel):
@@ -56,6 +64,7 @@ class GridOut(BaseModel):
     seconds: float
     profile: str
     variant: dict
+    variants: int = 0
     chunk_size: int
     status: GridStatus
     created_at: UtcDateTime

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from dogbo_sim.grid_chunk import COLUMNS
+from dogbo_sim.grid_chunk import COLUMNS, ROBUST_COLUMNS
 from dogbo_sim.landscape import sobol_points
 from sqlalchemy import func, insert, select, update
 from sqlalchemy.orm import Session, object_session
@@ -44,7 +44,8 @@ def chunk_count(grid: Grid) -> int:
 def create_grid(session: Session, data_dir: Path, spec: GridCreate, chunk_size: int) -> Grid:
     """The grid row and its first chunk rows; the dispatcher makes the rest after commit (``submit_grid``)."""
     grid = Grid(space=spec.space, size=spec.size, seed=spec.seed, seconds=spec.seconds, profile=spec.profile,
-                variant=spec.variant.model_dump(mode="json"), chunk_size=chunk_size, status="building")
+                variant=spec.variant.model_dump(mode="json"), variants=spec.variants, chunk_size=chunk_size,
+                status="building")
     session.add(grid)
     session.flush()
     add_chunk_rows(session, grid, INLINE_CHUNK_ROWS)
@@ -150,22 +151,32 @@ def ensure_points(data_dir: Path, grid: Grid) -> Path:
     return path
 
 
-def write_chunk_file(data_dir: Path, grid_id: int, index: int, rows: int, arrays: dict[str, np.ndarray]) -> Path:
-    if any(len(arrays[c]) != rows for c in COLUMNS):
+def columns_of(grid: Grid) -> tuple[str, ...]:
+    """A grid file's columns: a robust table (``Grid.variants`` > 0) adds its variants' (``ROBUST_COLUMNS``)."""
+    return COLUMNS + (ROBUST_COLUMNS if grid.variants else ())
+
+
+def write_chunk_file(data_dir: Path, grid_id: int, index: int, rows: int, arrays: dict[str, np.ndarray],
+                     columns: tuple[str, ...] = COLUMNS) -> Path:
+    missing = [c for c in columns if c not in arrays]
+    if missing:
+        raise ValueError(f"chunk {index} returned no {', '.join(missing)} (a worker older than the server?)")
+    if any(len(arrays[c]) != rows for c in columns):
         raise ValueError(f"chunk {index} returned the wrong number of rows")
     path = chunk_path(data_dir, grid_id, index)
     with files.written_whole(path) as tmp:
-        np.savez(tmp, **{c: arrays[c] for c in COLUMNS})
+        np.savez(tmp, **{c: arrays[c] for c in columns})
     return path
 
 
 def write_table(data_dir: Path, grid: Grid) -> Path:
     """Join the chunk files, in order, into the grid's table: exactly ``size`` rows."""
     parts = []
+    columns = columns_of(grid)
     for index in range(chunk_count(grid)):
         with np.load(chunk_path(data_dir, grid.id, index)) as part:
-            parts.append({c: part[c] for c in COLUMNS})
-    table = {c: np.concatenate([p[c] for p in parts]) for c in COLUMNS}
+            parts.append({c: part[c] for c in columns})
+    table = {c: np.concatenate([p[c] for p in parts]) for c in columns}
     points = np.load(ensure_points(data_dir, grid))
     if any(len(v) != grid.size for v in table.values()) or len(points) != grid.size:
         raise ValueError(f"grid {grid.id} assembled with the wrong number of rows")
@@ -187,7 +198,7 @@ def store_chunk_result(session: Session, data_dir: Path, chunk_id: int, arrays: 
         return None
     path = chunk_path(data_dir, chunk.grid_id, chunk.index)
     if not path.exists():
-        write_chunk_file(data_dir, chunk.grid_id, chunk.index, chunk.stop - chunk.start, arrays)
+        write_chunk_file(data_dir, chunk.grid_id, chunk.index, chunk.stop - chunk.start, arrays, columns_of(chunk.grid))
     chunk.status, chunk.path, chunk.error = "done", files.stored(data_dir, path), None
     session.flush()
     return _settle(session, data_dir, chunk.grid)

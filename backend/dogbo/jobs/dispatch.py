@@ -137,7 +137,7 @@ class Dispatcher:
             grid = s.get(Grid, grid_id)
             if grid is None or grid.status != "building":
                 return
-            spec = (grid.space, grid.profile, grid.seconds, grid.variant)
+            spec = (grid.space, grid.profile, grid.seconds, grid.variant, grid.variants, grid.seed)
             rows_missing = grid_id not in self._rows_complete and grids.missing_chunk_rows(s, grid) > 0
         try:
             points = np.load(grids.ensure_points(self.settings.data_dir, grid), mmap_mode="r")
@@ -166,10 +166,11 @@ class Dispatcher:
 
     def _submit_chunks(self, grid_id: int, claimed: list[grids.Claimed], spec: tuple, points: np.ndarray) -> None:
         """One ``map`` per batch: the scheduler takes the whole batch in one message, not one per chunk."""
-        space, profile, seconds, variant = spec
+        space, profile, seconds, variant, variants, seed = spec
         n = len(claimed)
         futures = self.client.map(run_grid_chunk, [space] * n, [points[c.start:c.stop].tolist() for c in claimed],
-                                  [profile] * n, [seconds] * n, [variant] * n,
+                                  [profile] * n, [seconds] * n, [variant] * n, [None] * n, [variants] * n,
+                                  [seed] * n,
                                   key=[f"grid{grid_id}-chunk{c.index}-try{c.attempts}" for c in claimed],
                                   retries=self.settings.task_retries, pure=False)
         for c, future in zip(claimed, futures, strict=True):
@@ -376,9 +377,10 @@ class Dispatcher:
                 if chunk is None or chunk.status not in grids.OPEN:
                     return
                 grid_id, index, rows = chunk.grid_id, chunk.index, chunk.stop - chunk.start
+                columns = grids.columns_of(chunk.grid)
                 last = grids.completes_grid(s, chunk_id)
             try:
-                grids.write_chunk_file(data, grid_id, index, rows, value)
+                grids.write_chunk_file(data, grid_id, index, rows, value, columns)
             except ValueError as exc:
                 reason = f"a result that cannot be stored: {exc}"
             except OSError as exc:  # a full disk: the chunk fails with the reason, and a retry runs it again

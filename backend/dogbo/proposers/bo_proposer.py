@@ -25,6 +25,7 @@ from dogbo.proposers import features as feats
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal
 from dogbo.proposers.random_proposer import RandomProposer
+from dogbo.proposers.walk_model import WalkModel
 
 ACQUISITIONS = ("log_ei", "ucb")
 HYPER_POLICIES = ("fixed", "learned", "gated")
@@ -53,6 +54,9 @@ PRIOR_WEIGHT = 3.0
 # Paper eq. 1: a fall costs 100 - the distance walked, a walker its speed error (a few units). Below this
 # is a walker for any trial shorter than 50 m.
 WALKING_COST = 50.0
+# With no candidate within the study's fall risk, those this close to the likeliest walker's probability count as
+# as safe, and the acquisition chooses among them: "the safest" should not mean the one best guess to 1e-9.
+OVER_LIMIT_BAND = 0.02
 DEFAULT_OUTPUTSCALE = 1.0
 DEFAULT_NOISE = 0.01
 TIE_TOLERANCE = 1e-9
@@ -66,6 +70,13 @@ class BOSettings:
     hyper_threshold: float = 50.0
     initial_random: int = 0  # random first trials; 0: the first trial is the grid's best-phi point
     ucb_beta: float = 1.0
+    # The predicted fall probability a proposal may carry (``walk_model``): candidates under 1 - fall_risk are
+    # offered only when none meets it, and then say so. 1: no limit (every proposal still carries its P(walk)).
+    fall_risk: float = 1.0
+
+    @property
+    def walk_limit(self) -> float | None:
+        return 1.0 - self.fall_risk if self.fall_risk < 1.0 else None
 
     def __post_init__(self) -> None:
         if self.kernel not in feats.FEATURE_KERNELS:
@@ -129,9 +140,10 @@ class BOProposer:
                 pending: list[int], count: int, rng: np.random.Generator) -> list[Proposal]:
         s = self.settings
         grid, observations = grid.with_observed_rows(observations)
+        walk = WalkModel.fit(grid, observations)
         made: list[Proposal] = []
         started = len(observations) + len(pending)
-        made.extend(self._grid_start(grid, candidates, observations, pending, count, rng))
+        made.extend(self._grid_start(grid, candidates, observations, pending, count, rng, walk))
         # Random points: the initial ones asked for, and SE's with no score to model yet.
         n_random = count - len(made) if not observations else min(count, max(0, s.initial_random - started))
         if n_random:
@@ -143,8 +155,28 @@ class BOProposer:
         if len(made) < count:
             taken = {p.grid_index for p in made}
             remaining = candidates[~np.isin(candidates, list(taken))]
-            made.extend(self._bo(grid, remaining, observations, [*pending, *taken], count - len(made), rng))
+            made.extend(self._bo(grid, remaining, observations, [*pending, *taken], count - len(made), rng, walk))
+        for p in made:
+            if p.grid_index is not None and "walk" not in p.seen:
+                p.seen["walk"] = walk.describe(p.grid_index, s.walk_limit)
         return made
+
+    def _safe(self, walk: WalkModel, rows: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The rows of ``rows`` within the study's fall risk, and whether any is; with none, every row (the
+        pick is then the likeliest walker, ``_over_limit``)."""
+        limit = self.settings.walk_limit
+        if limit is None or not len(rows):
+            return rows, True
+        ok = rows[walk.probability(rows) >= limit]
+        return (ok, True) if len(ok) else (rows, False)
+
+    def _over_limit(self, grid: GridTable, walk: WalkModel, rows: np.ndarray, rank: np.ndarray,
+                    rng: np.random.Generator) -> int:
+        """With no candidate within the limit: among the likeliest walkers (within ``OVER_LIMIT_BAND`` of the
+        likeliest), the best by ``rank`` (the acquisition, or phi before a walker)."""
+        p = walk.probability(rows)
+        best = np.flatnonzero(p >= p.max() - OVER_LIMIT_BAND)
+        return int(rows[best[pick(rank[best], rng)]])
 
     def _grid_picks(self, observations: list[Observation], pending: list[int], count: int) -> tuple[int, str]:
         """How many of ``count`` proposals take the grid's best phi, and why: all of them until a trial walks,
@@ -157,23 +189,29 @@ class BOProposer:
         return count, "no trial has walked yet" if observations else "no trial yet"
 
     def _grid_start(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
-                    pending: list[int], count: int, rng: np.random.Generator) -> list[Proposal]:
-        """The candidates of the highest phi, the controllers that walked best in simulation (exact ties at
-        random), as many as ``_grid_picks`` says."""
+                    pending: list[int], count: int, rng: np.random.Generator, walk: WalkModel) -> list[Proposal]:
+        """The candidates of the highest phi within the study's fall risk, the controllers that walked best in
+        simulation (exact ties at random), as many as ``_grid_picks`` says. A robust table ranks by the least
+        phi over its variants (``phi_low``): the gait that holds up worst on the robots it may be."""
         n, why = self._grid_picks(observations, pending, count)
         made: list[Proposal] = []
         free = candidates
+        rank = grid.columns.get("phi_low", grid.phi)
+        rank = np.where(np.isnan(rank), grid.phi, rank)
         for _ in range(min(n, len(candidates))):
-            i = pick(grid.phi[free], rng)
-            row = int(free[i])
-            free = np.delete(free, i)
+            safe, within = self._safe(walk, free)
+            row = int(safe[pick(rank[safe], rng)]) if within else self._over_limit(grid, walk, free, rank, rng)
+            free = free[free != row]
             seen = {"kernel": self.settings.kernel, "why": f"highest phi in the safe box ({why})",
-                    "phi_sim": float(grid.phi[row]), "observations": len(observations), "candidates": len(candidates)}
+                    "phi_sim": float(grid.phi[row]), "observations": len(observations), "candidates": len(candidates),
+                    "walk": walk.describe(row, self.settings.walk_limit)}
+            if not within:
+                seen["why"] += "; no candidate within the study's fall risk: the likeliest walker"
             made.append(Proposal(row, [float(v) for v in grid.points[row]], "grid", seen))
         return made
 
     def _bo(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation], pending: list[int],
-            count: int, rng: np.random.Generator) -> list[Proposal]:
+            count: int, rng: np.random.Generator, walk: WalkModel) -> list[Proposal]:
         s = self.settings
         t0 = time.perf_counter()
         model = self.fit_model(grid, observations)
@@ -189,9 +227,11 @@ class BOProposer:
         free = np.ones(len(candidates), dtype=bool)
         made = []
         for _ in range(count):
-            rows = candidates[free]
+            # Constrained to the rows within the study's fall risk; with none, the likeliest walker.
+            rows, within = self._safe(walk, candidates[free])
             values = self._acquisition(gp, f.grid[rows], best_f, prior[rows])
-            i = pick(values, rng)
+            i = pick(values, rng) if within else int(np.flatnonzero(rows == self._over_limit(grid, walk, rows, values,
+                                                                                                    rng))[0])
             row = int(rows[i])
             mean, std = gps.posterior(gp, f.grid[[row]])
             mu, sd = float((mean[0] + prior[row]) * y_std + y_mean), float(std[0] * y_std)
@@ -210,8 +250,11 @@ class BOProposer:
             }
             if s.kernel == "dog_adjusted":
                 seen["g_star"] = float(f.grid[row, 1])
+            seen["walk"] = walk.describe(row, s.walk_limit)
+            if not within:
+                seen["why"] = "no candidate within the study's fall risk: the likeliest walker"
             made.append(Proposal(row, [float(v) for v in grid.points[row]], "bo", seen))
-            free[np.flatnonzero(free)[i]] = False
+            free[np.flatnonzero(candidates == row)[0]] = False
             if len(made) < count:  # believe the pick at its mean before choosing the next
                 x_train, y_train = np.vstack([x_train, f.grid[[row]]]), np.concatenate([y_train, mean])
                 gp = gps.build_gp(x_train, y_train, hypers)

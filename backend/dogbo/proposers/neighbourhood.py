@@ -25,6 +25,7 @@ import numpy as np
 from dogbo.proposers import acquisition
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
+from dogbo.proposers.walk_model import WalkModel, fold_preview
 
 # The residual GP's fixed hyperparameters (a handful of robot trials cannot fit them), in log(1 + cost):
 # correlated over twice the search's step (dogbo_sim.neighbourhood.DEFAULT_SIGMA, a share of each axis),
@@ -71,12 +72,23 @@ class Neighbourhood:
         return Neighbourhood(self.points, self.sim_cost, self.fell, self.grid_rows, tried)
 
 
-def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: list[Observation]) -> Proposal | None:
-    """The neighbour with the largest expected improvement, if that is at least ``MIN_EXPECTED_GAIN``."""
+def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: list[Observation],
+                   walk_limit: float | None = None) -> Proposal | None:
+    """The neighbour with the largest expected improvement, if that is at least ``MIN_EXPECTED_GAIN``, among
+    those the walk model puts within ``walk_limit`` (the least P(walk) the study accepts; None: any). A
+    neighbour's simulated run is the trial's own on the nominal model, its preview: it is folded in at once."""
     nb = neighbourhood
     matched = [(o, i) for o in observations if (i := nb.index_of(o.params)) is not None]
     free = np.flatnonzero(~nb.tried & ~nb.fell)
     if not matched or not len(free) or not observations:
+        return None
+    walk_grid, walk_obs = grid.with_observed_rows(observations)
+    walk = WalkModel.fit(walk_grid, walk_obs)
+    cards = {int(i): fold_preview(walk.describe_off_grid(list(nb.points[i]), _nominal_walked(nb, i), walk_limit),
+                                  True) for i in free}
+    if walk_limit is not None:
+        free = np.array([i for i in free if cards[int(i)]["probability"] >= walk_limit], dtype=int)
+    if not len(free):
         return None
     x_obs = grid.normalized(np.array([nb.points[i] for _, i in matched]))
     residual = np.array([np.log1p(max(o.cost, 0.0)) - np.log1p(nb.sim_cost[i]) for o, i in matched])
@@ -96,10 +108,16 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
             "std": float(np.exp(mean[k]) * r_std[k]), "model": "log(1 + sim_cost) + residual",
             "expected_gain": float(np.exp(log_values[k])), "residual_offset": offset,
             "best_cost": float(np.expm1(best)), "robot_neighbours": len(matched),
-            "neighbours_left": len(free) - 1}
+            "neighbours_left": len(free) - 1, "walk": cards[row]}
     if nb.grid_rows[row] is not None:
         seen["phi_sim"] = nb.grid_rows[row].get("phi")
     return Proposal(None, [float(v) for v in nb.points[row]], "neighbourhood", seen)
+
+
+def _nominal_walked(nb: Neighbourhood, i: int) -> bool:
+    """Whether the neighbour walked the grid's window on the nominal model (its grid row), else its trial run."""
+    row = nb.grid_rows[i]
+    return not bool(row.get("fell")) if row is not None and row.get("fell") is not None else not bool(nb.fell[i])
 
 
 def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
@@ -109,7 +127,8 @@ def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observa
     the rest from ``proposer`` over the grid."""
     made: list[Proposal] = []
     if neighbourhood is not None:
-        local = local_proposal(grid, neighbourhood, observations)
+        settings = getattr(proposer, "settings", None)
+        local = local_proposal(grid, neighbourhood, observations, getattr(settings, "walk_limit", None))
         if local is not None:
             made.append(local)
     if len(made) < count:

@@ -15,7 +15,7 @@ KERNELS = ("dog_cost", "dog", "dog_adjusted", "dog_ard", "se", "random")
 
 
 def get_proposer(kernel: str, acquisition: str = "log_ei", hyper_policy: str = "gated",
-                 hyper_threshold: float = 50.0, initial_random: int = 0) -> Proposer:
+                 hyper_threshold: float = 50.0, initial_random: int = 0, fall_risk: float = 1.0) -> Proposer:
     if kernel == "random":
         from dogbo.proposers.random_proposer import RandomProposer
 
@@ -23,4 +23,5 @@ def get_proposer(kernel: str, acquisition: str = "log_ei", hyper_policy: str = "
     from dogbo.proposers.bo_proposer import BOProposer, BOSettings
 
     return BOProposer(BOSettings(kernel=kernel, acquisition=acquisition, hyper_policy=hyper_policy,
-                                 hyper_threshold=hyper_threshold, initial_random=initial_random))
+                                 hyper_threshold=hyper_threshold, initial_random=initial_random,
+                                 fall_risk=fall_risk))

@@ -27,6 +27,8 @@ class Study(Base):
     initial_random: Mapped[int] = mapped_column(Integer, default=0)
     neighbourhood: Mapped[int] = mapped_column(Integer, default=0, server_default="0")  # simulations per baseline
     seed: Mapped[int] = mapped_column(Integer, default=0)
+    # The predicted fall probability a proposal may carry (proposers.walk_model); 1: no limit.
+    fall_risk: Mapped[float] = mapped_column(Float, default=0.1, server_default="0.1")
     grid_id: Mapped[int | None] = mapped_column(ForeignKey("grids.id"), nullable=True)
     robot: Mapped[dict] = mapped_column(JSON)  # {"kind": "hardware"} | {"kind": "stand-in", "variant": {...}}
     trial_budget: Mapped[int] = mapped_column(Integer)

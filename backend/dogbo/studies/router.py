@@ -11,7 +11,7 @@ from dogbo.core.writes import transaction
 from dogbo.deps import ReadSessionDep, SettingsDep
 from dogbo.studies import diagnostics, service
 from dogbo.studies.diagnostics_schemas import StudyModel
-from dogbo.studies.schemas import StudyCopy, StudyCreate, StudyOut, StudyStatusChange
+from dogbo.studies.schemas import FallRiskChange, StudyCopy, StudyCreate, StudyOut, StudyStatusChange
 from dogbo.trials import proposing
 from dogbo.trials.deps import TrialContextDep
 from dogbo.trials.proposing import TrialContext
@@ -60,6 +60,15 @@ def get_study(study_id: IdPath, session: ReadSessionDep, _: Viewer) -> StudyOut:
 @transaction
 def set_status(study_id: IdPath, body: StudyStatusChange, session: Session, who: Operator) -> StudyOut:
     study = service.set_status(session, service.get_study(session, study_id), body.status, body.version, who.name)
+    return service.study_out(session, study)
+
+
+@router.post("/{study_id}/fall-risk")
+@transaction
+def set_fall_risk(study_id: IdPath, body: FallRiskChange, session: Session, who: Operator) -> StudyOut:
+    """The predicted fall probability the study's next proposals may carry (0.1: at least 90% likely to walk)."""
+    study = service.set_fall_risk(session, service.get_study(session, study_id), body.fall_risk, body.version,
+                                  who.name)
     return service.study_out(session, study)
 
 

@@ -1,7 +1,7 @@
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
 from dogbo_sim.fields import ProfileText, Seconds, SpaceName
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
@@ -13,6 +13,13 @@ from dogbo.core.bounds import INPUT, MAX_INT, Seed, UtcDateTime, Version
 from dogbo.grids.schemas import GridCreate
 from dogbo.proposers.registry import KERNELS
 from dogbo.statuses import StudyStatus
+
+DEFAULT_FALL_RISK = 0.1
+FALL_RISK_HELP = (
+    "the predicted fall probability a proposal may carry (the walk model, proposers.walk_model): 0.1 offers only "
+    "controllers at least 90% likely to walk on this robot, unless none is left, and then the card says so; "
+    "1: no limit")
+FallRisk = Annotated[float, Field(gt=0.0, le=1.0, description=FALL_RISK_HELP)]
 
 
 class HardwareRobot(BaseModel):
@@ -66,6 +73,7 @@ class StudyCreate(BaseModel):
     grid: GridCreate | None = Field(None, description="or build a new grid for this study")
     robot: HardwareRobot | StandInRobot = Field(default_factory=HardwareRobot, discriminator="kind")
     trial_budget: int = Field(20, ge=1, le=10_000)
+    fall_risk: FallRisk = DEFAULT_FALL_RISK
 
     @field_validator("kernel")
     @classmethod
@@ -127,6 +135,7 @@ class StudyOut(BaseModel):
     hyper_threshold: float
     initial_random: int
     neighbourhood: int
+    fall_risk: float = Field(DEFAULT_FALL_RISK, description=FALL_RISK_HELP)
     seed: int
     grid_id: int | None
     robot: dict
@@ -136,6 +145,12 @@ class StudyOut(BaseModel):
     version: int
     trial_counts: dict[str, int] = {}
     best_cost: float | None = None
+
+
+class FallRiskChange(BaseModel):
+    model_config = INPUT
+    fall_risk: FallRisk
+    version: Version
 
 
 class StudyStatusChange(BaseModel):

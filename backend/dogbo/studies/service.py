@@ -38,7 +38,7 @@ def create_study(session: Session, data_dir: Path, spec: StudyCreate, actor: str
         profile=spec.profile, seconds=spec.seconds, cost_kind=spec.cost_kind, kernel=spec.kernel,
         acquisition=spec.acquisition,
         hyper_policy=spec.hyper_policy, hyper_threshold=spec.hyper_threshold, initial_random=spec.initial_random,
-        neighbourhood=spec.neighbourhood,
+        neighbourhood=spec.neighbourhood, fall_risk=spec.fall_risk,
         seed=spec.seed, grid_id=grid_id, robot=spec.robot.model_dump(mode="json"), trial_budget=spec.trial_budget,
     )
     session.add(study)
@@ -89,7 +89,8 @@ def copy_spec(session: Session, study: Study, name: str) -> StudyCreate:
             profile=study.profile, seconds=study.seconds, cost_kind=study.cost_kind, kernel=study.kernel,
             acquisition=study.acquisition, hyper_policy=study.hyper_policy, hyper_threshold=study.hyper_threshold,
             initial_random=study.initial_random, baselines=baselines, neighbourhood=study.neighbourhood,
-            seed=study.seed, grid_id=study.grid_id, robot=study.robot, trial_budget=study.trial_budget)
+            seed=study.seed, grid_id=study.grid_id, robot=study.robot, trial_budget=study.trial_budget,
+            fall_risk=study.fall_risk)
     except ValidationError as exc:  # settings today's rules refuse (made under older ones)
         raise invalid(f"study {study.id}'s settings cannot be copied as they are: "
                       f"{exc.errors()[0]['msg']}; create the study from the form instead") from None
@@ -102,6 +103,17 @@ def set_status(session: Session, study: Study, status: str, version: int, actor:
     before = study.status
     study.status, study.version = status, study.version + 1
     record(session, actor, "study", study.id, "status", before={"status": before}, after={"status": status})
+    return study
+
+
+def set_fall_risk(session: Session, study: Study, fall_risk: float, version: int, actor: str) -> Study:
+    """The risk the study's next proposals may carry (proposals already made keep theirs, as shown)."""
+    if study.version != version:
+        raise conflict(f"study {study.id} changed since version {version} (now {study.version}); reload and retry",
+                       version=study.version)
+    before = study.fall_risk
+    study.fall_risk, study.version = fall_risk, study.version + 1
+    record(session, actor, "study", study.id, "fall_risk", before={"fall_risk": before}, after={"fall_risk": fall_risk})
     return study
 
 

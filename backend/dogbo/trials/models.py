@@ -51,6 +51,9 @@ class Trial(Base):
     # is excluded (by the server: exclusion_by None) until an operator includes it.
     flags: Mapped[list[dict]] = mapped_column(JSON, default=list, server_default="[]")
     excluded: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    # Rejected by the server before approval because its preview fell under the study's fall risk
+    # (trials.withdrawal); such a trial does not count against the budget.
+    withdrawn: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     exclusion_reason: Mapped[str | None] = mapped_column(Text, nullable=True)
     exclusion_by: Mapped[str | None] = mapped_column(String(200), nullable=True)
     notes: Mapped[str] = mapped_column(Text, default="")

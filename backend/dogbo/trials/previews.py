@@ -12,9 +12,11 @@ from sqlalchemy.orm import Session
 from dogbo.core import files
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
+from dogbo.proposers.walk_model import fold_preview
 from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
 from dogbo.trials.specs import REPLAY_HZ, grid_window_spec, trial_spec
+from dogbo.trials.withdrawal import withdraw_if_unsafe
 
 KIND = "preview"  # its SimJob kind
 
@@ -61,8 +63,12 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
     if outcome.grid_row is not None:  # off the grid: its own grid-window phi is its phi_sim
         trial.grid_row = outcome.grid_row
         trial.proposal = {**trial.proposal, "phi_sim": outcome.grid_row["phi"]}
+    walk = trial.proposal.get("walk")
+    if walk and walk.get("preview") is None:  # the preview is one more run at the point (walk_model)
+        trial.proposal = {**trial.proposal, "walk": fold_preview(walk, not result.record.fell)}
     trial.preview, trial.preview_status = summary(result, study.cost_kind), "done"
     trial.preview_path = files.stored(data_dir, path)
+    withdraw_if_unsafe(session, study, trial)
 
 
 def mark_failed(session: Session, job: SimJob, error: str) -> None:

@@ -95,7 +95,7 @@ def plan(session: Session, ctx: TrialContext, study: Study, count: int) -> Plan:
     # Deterministic: the study's seed and how many trials it already has fix the draw.
     rng = np.random.default_rng([study.seed, existing])
     proposer = get_proposer(study.kernel, study.acquisition, study.hyper_policy, study.hyper_threshold,
-                            study.initial_random)
+                            study.initial_random, study.fall_risk)
     held = list(session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.OCCUPYING))))
     # One neighbour at a time: the next is chosen with the robot's score of the last.
     neighbour_pending = any(t.origin == "neighbourhood" and t.status in lifecycle.PENDING for t in held)
@@ -210,6 +210,25 @@ def after_job(writes: WriteQueue, ctx: TrialContext, job_id: int) -> None:
     auto_propose(writes, ctx, study_id, "the neighbourhood search")
 
 
+def after_preview(writes: WriteQueue, ctx: TrialContext, job_id: int) -> None:
+    """After a preview is stored: a proposal the server withdrew (``trials.withdrawal``) gets another in its place,
+    as the operator asked for one (whether or not results propose by themselves), while the study can."""
+    with writes.db.session(write=False) as session:
+        job = session.get(SimJob, job_id)
+        trial = session.get(Trial, job.trial_id) if job is not None else None
+        if trial is None or not trial.withdrawn or not _can_propose(session, trial.study_id):
+            return
+        study_id, number = trial.study_id, trial.number
+    actor = f"auto (in place of #{number}, withdrawn)"
+    try:
+        propose(writes, ctx, study_id, 1, actor)
+    except Exception as exc:
+        log.warning("study %s: no proposal in place of #%s: %s", study_id, number, exc)
+        error = getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"
+        writes.run_sync(lambda session: record(session, actor, "study", study_id, "auto-propose failed",
+                                               after={"error": error}))
+
+
 def auto_propose(writes: WriteQueue, ctx: TrialContext, study_id: int, actor: str) -> None:
     """After a result (committed: it stands whatever happens here), propose the next trial if the study is
     active, within budget, idle, and not waiting for a neighbourhood search. A proposal that cannot be made (the
@@ -229,12 +248,17 @@ def auto_propose(writes: WriteQueue, ctx: TrialContext, study_id: int, actor: st
                                                after={"error": error}))
 
 
-def _wants_proposal(session: Session, study_id: int) -> bool:
+def _can_propose(session: Session, study_id: int) -> bool:
+    """Active, with a complete grid, within budget and not waiting for a neighbourhood search."""
     study = session.get(Study, study_id)
     if study.status != "active" or study.grid_id is None or neighbourhoods.waiting_for(session, study):
         return False
-    total = queries.count(session, study.id)
-    busy = session.scalar(select(func.count()).where(Trial.study_id == study.id,
-                                                     Trial.status.in_(lifecycle.PENDING))) or 0
     grid = session.get(Grid, study.grid_id)
-    return total < study.trial_budget and busy == 0 and grid.status == "complete"
+    return queries.count(session, study.id) < study.trial_budget and grid.status == "complete"
+
+
+def _wants_proposal(session: Session, study_id: int) -> bool:
+    """``_can_propose``, and idle: no trial proposed, approved or running."""
+    busy = session.scalar(select(func.count()).where(Trial.study_id == study_id,
+                                                     Trial.status.in_(lifecycle.PENDING))) or 0
+    return busy == 0 and _can_propose(session, study_id)

@@ -85,6 +85,7 @@ _OUT.update({"params": (Trial.params, _floats), "step_speeds": (Trial.step_speed
              "proposal": (Trial.proposal, from_json), "preview": (Trial.preview, from_json),
              "grid_row": (Trial.grid_row, from_json), "fell": (Trial.fell, bool), "x_fall": (Trial.x_fall, float),
              "flags": (Trial.flags, from_json), "excluded": (Trial.excluded, bool),
+             "withdrawn": (Trial.withdrawn, bool),
              "cost": (Trial.cost, float), "phi_hw": (Trial.phi_hw, float),
              "phi_hw_comparable": (Trial.phi_hw_window, float), "has_replay": (Trial.replay_path.is_not(None), bool),
              **{f: (getattr(Trial, f), _utc) for f in ("created_at", "approved_at", "started_at", "completed_at")}})
@@ -131,8 +132,8 @@ def next_number(session: Session, study_id: int) -> int:
 
 
 def count(session: Session, study_id: int) -> int:
-    """How many trials the study has (all of them count against its budget)."""
-    return session.scalar(select(func.count()).where(Trial.study_id == study_id)) or 0
+    """How many trials count against the study's budget: all but those the server withdrew (trials.withdrawal)."""
+    return session.scalar(select(func.count()).where(Trial.study_id == study_id, Trial.withdrawn.is_(False))) or 0
 
 
 def grid_table(session: Session, study: Study) -> tuple[Grid, GridTable]:

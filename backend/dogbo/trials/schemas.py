@@ -123,6 +123,9 @@ class TrialOut(BaseModel):
     flags: list[TrialFlag] = Field(default_factory=list, description=(
         "what about the result looks unlike any simulated gait; a flagged result is excluded until an operator "
         "includes it"))
+    withdrawn: bool = Field(False, description=(
+        "rejected by the server before approval: its simulated preview fell and took its P(walk) under the study's "
+        "fall risk (proposal.walk); it does not count against the trial budget"))
     excluded: bool = Field(False, description=(
         "left out of the model (the optimizer's observations) and of the best cost, the trial kept"))
     exclusion_reason: str | None = Field(None, description="why it is excluded, or why an operator included it")

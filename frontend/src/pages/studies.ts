@@ -2,6 +2,7 @@
 
 import { may } from "../access";
 import { type SpaceInfo, type Study, api } from "../api";
+import { parseFallRiskPercent } from "../study/risk";
 import { act, errorText, fmt, h } from "../ui";
 
 export async function renderStudies(root: HTMLElement): Promise<void> {
@@ -63,6 +64,7 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
   const baselines = h("input", { name: "baselines", placeholder: "e.g. 0.16,0.3,0.1,-1000,-150; one vector per ';'" });
   const neighbourhood = h("input", { name: "neighbourhood", type: "number", value: "120", min: "0", max: "1000" });
   const budget = h("input", { name: "trial_budget", type: "number", value: "20", min: "1" });
+  const fallRisk = h("input", { name: "fall_risk", type: "number", value: "10", min: "0", max: "100", step: "any" });
   const seed = h("input", { name: "seed", type: "number", value: "0", min: "0" });
   const gridChoice = h("select", { name: "grid_choice" });
   const gridSize = h("input", { name: "grid_size", type: "number", value: "1000", min: "1" });
@@ -106,7 +108,9 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
       field("Start from the space's defaults", startDefaults, "trial #1: the hand-tuned controller"),
       field("Known controllers", baselines, "run first, as baseline trials"),
       field("Simulations around each known controller", neighbourhood, "the simulator's search for improvements on it; 0: none"),
-      field("Trial budget", budget), field("Seed", seed), field("Grid", gridChoice), field("New grid: points", gridSize),
+      field("Trial budget", budget),
+      field("Fall risk a proposal may carry (%)", fallRisk, "predicted fall on the robot; over it: a warning and a second click to approve; 100: no limit"),
+      field("Seed", seed), field("Grid", gridChoice), field("New grid: points", gridSize),
       field("New grid: seconds per run", gridSeconds), field("Robot", robot), field("Stand-in: perturbation seed", perturbed)),
     h("fieldset", {}, h("legend", {}, "Safe box (no proposal leaves it)"), box),
     profiles,
@@ -117,11 +121,18 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
     e.preventDefault();
     error.textContent = "";
     const sp = meta.spaces[space.value];
+    let fallRiskValue: number;
+    try {
+      fallRiskValue = parseFallRiskPercent(fallRisk.value);
+    } catch (err) {
+      error.textContent = errorText(err);
+      return;
+    }
     const values = new FormData(form);
     const spec: Record<string, unknown> = {
       name: name.value, space: space.value, profile: profile.value, seconds: Number(seconds.value), cost_kind: cost.value,
       kernel: kernel.value, acquisition: acquisition.value, hyper_policy: hyper.value, initial_random: Number(initial.value),
-      trial_budget: Number(budget.value), seed: Number(seed.value), neighbourhood: Number(neighbourhood.value),
+      trial_budget: Number(budget.value), fall_risk: fallRiskValue, seed: Number(seed.value), neighbourhood: Number(neighbourhood.value),
       safe_lower: sp.names.map((_, i) => Number(values.get(`lo_${i}`))),
       safe_upper: sp.names.map((_, i) => Number(values.get(`hi_${i}`))),
       robot: robot.value === "hardware" ? { kind: "hardware" } : { kind: "stand-in", perturbed_seed: Number(perturbed.value) },

@@ -7,6 +7,8 @@ import { type Study, type Trial, api } from "../api";
 import { PHI_HELP, costHelp, fmtParam, gridWindowHelp, predictionHelp } from "../numbers";
 import { act, ask, fmt, h, toast } from "../ui";
 import { exclusionAction, exclusionWarnings } from "./exclusion";
+import { ARM_MS, CONFIRM_MS, type WalkPrediction, approvalCautions, approveLabels, limitPercent, percent, previewEffect, riskWarning,
+  walkDetails, walkPrediction } from "./risk";
 
 export interface CardContext {
   study: Study;
@@ -37,9 +39,18 @@ export function trialCard(trial: Trial | null, ctx: CardContext): HTMLElement {
     paramBars(trial, ctx),
     facts(trial, ctx),
   );
+  const walk = walkPrediction(p);
+  const risk = walk ? riskWarning(walk) : null;
+  if (risk) card.append(h("div", { class: "risk-warning", id: "risk-warning", role: "alert" }, risk));
   const warnings = warningsFor(trial, ctx);
   if (warnings.length) card.append(h("ul", { class: "warnings", id: "warnings" }, ...warnings.map((w) => h("li", {}, w))));
   if (pv?.step_speeds?.length) card.append(speedChart(pv.step_speeds, pv.target_speeds ?? [], trial.step_speeds ?? []));
+  const cautions = offeredActions(trial.actions).has("approve") ? approvalCautions(trial) : [];
+  if (cautions.length) {
+    // Approve asks for a second click: say why, each reason on its own line.
+    card.append(h("div", { class: "approve-caution", id: "approve-caution" },
+      h("strong", {}, "Approve needs a second click:"), h("ul", {}, ...cautions.map((c) => h("li", { "data-kind": c.kind }, c.line)))));
+  }
   card.append(actions(trial, ctx));
   // "complete": a running trial's score, or a completed one's correction.
   if (offeredActions(trial.actions).has("complete")) {
@@ -63,7 +74,9 @@ function facts(trial: Trial, ctx: CardContext): HTMLElement {
     ? h("dd", { id: "predicted", title: predictionText }, `${fmt(p.mean)} ± ${fmt(p.std)}`,
       h("p", { class: "explain", id: "predicted-explain" }, `the model's mean ± 1 sd of the ${ctx.study.cost_kind} cost; lower is better`))
     : h("dd", { id: "predicted" }, "– (no model prediction: a baseline, manual, random or first trial)");
+  const walk = walkPrediction(p);
   return h("dl", { class: "facts" },
+    ...(walk ? fact("P(walk)", walkDetails(walk), walkFact(walk)) : []),
     ...fact("predicted cost", predictionText, predicted),
     ...fact(`phi_sim (grid, ${gridWin})`, `${PHI_HELP} ${gridWindowHelp(ctx.gridSeconds)}`,
       h("dd", { id: "phi-sim" }, fmt(p.phi_sim),
@@ -77,6 +90,16 @@ function facts(trial: Trial, ctx: CardContext): HTMLElement {
       ...fact("phi_hw (robot, whole trial)", PHI_HELP, h("dd", { id: "phi-hw" }, fmt(trial.phi_hw)))] : []),
     ...(trial.reason ? [h("dt", {}, "reason"), h("dd", {}, trial.reason)] : []),
   );
+}
+
+/** The proposal's predicted probability of walking on the robot, why, and what the preview did to it. */
+function walkFact(w: WalkPrediction): HTMLElement {
+  const effect = previewEffect(w);
+  return h("dd", { id: "p-walk", title: walkDetails(w) },
+    h("strong", { class: "p-walk", id: "p-walk-value" }, percent(w.probability)),
+    h("span", { class: "muted" }, w.limit === null ? " · the study sets no limit" : ` · the study accepts at least ${limitPercent(w.limit)}`),
+    w.reason ? h("p", { class: "explain", id: "p-walk-reason" }, w.reason) : null,
+    effect ? h("p", { class: "explain", id: "p-walk-preview" }, effect) : null);
 }
 
 function previewText(t: Trial): string {
@@ -133,7 +156,10 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
     out.push(`The simulator's search around it: ${nb.simulations} simulations,${gain}.`);
   }
   if (nb?.status === "failed") out.push("The simulator's search around it failed; the optimizer goes on from the grid.");
-  if (t.origin === "grid") out.push("First trial: the controller with the highest phi in the safe box (no trial scored yet).");
+  if (t.origin === "grid") {
+    const why = typeof t.proposal.why === "string" ? ` (${t.proposal.why})` : "";
+    out.push(`From the grid's ranking until a trial walks: the most robust walker in simulation within the study's fall risk${why}.`);
+  }
   if (t.origin === "neighbourhood") {
     const sim = typeof t.proposal.sim_cost === "number" ? ` It cost ${fmt(t.proposal.sim_cost)} in simulation; with the robot's offset so far the model expects ${fmt(t.proposal.mean)}.` : "";
     out.push(`Neighbour of a known controller: the simulator's search around a baseline found this change to it.${sim}`);
@@ -171,7 +197,7 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
   };
   // The actions the server lists for the trial's state, each only for a caller allowed it (GET /me).
   const offered = offeredActions(t.actions);
-  if (offered.has("approve")) button("Approve", "approve", () => api.approve(t));
+  if (offered.has("approve")) row.append(approveButton(t, ctx));
   if (offered.has("reject")) {
     button("Reject…", "reject", async () => {
       const v = await ask("Reject this proposal", [{ name: "reason", label: "Why (kept with the trial)", type: "textarea", required: true }]);
@@ -209,6 +235,38 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
     row.append(b);
   }
   return row;
+}
+
+/** Approve: one click, unless the trial has cautions (its preview still simulating, its proposal over the
+ * study's risk limit); then the first click only arms it, saying so, and a second one within CONFIRM_MS
+ * approves (not one of a double-click: ARM_MS). It reverts by itself; the card is drawn again (one click) once
+ * the preview finishes. */
+function approveButton(t: Trial, ctx: CardContext): HTMLButtonElement {
+  const { label, confirm } = approveLabels(t, approvalCautions(t));
+  const b = h("button", { type: "button", id: "approve", class: confirm ? "caution" : "", "aria-describedby": confirm ? "approve-caution" : null }, label);
+  let armed: number | null = null;
+  let armedAt = 0;
+  const disarm = () => {
+    if (armed !== null) window.clearTimeout(armed);
+    armed = null;
+    b.textContent = label;
+    b.classList.remove("armed");
+    delete b.dataset.armed;
+  };
+  b.addEventListener("click", async () => {
+    if (confirm !== null && armed === null) {
+      b.textContent = confirm;
+      b.classList.add("armed");
+      b.dataset.armed = "1";
+      armed = window.setTimeout(disarm, CONFIRM_MS);
+      armedAt = performance.now();
+      return;
+    }
+    if (confirm !== null && performance.now() - armedAt < ARM_MS) return; // the rest of a double-click
+    disarm();
+    if (await act(b, () => api.approve(t))) ctx.onChanged();
+  });
+  return b;
 }
 
 /** The score form of a running trial, or (``correcting``) a completed trial's result to correct, filled with

@@ -14,6 +14,7 @@ import { manualTrialDialog } from "./manual";
 import { Plots } from "./plots";
 import { type Changes, OneAtATime, type Parts, allFell, cardKey, currentTrial, mergeTrials, parseRevision, pendingPreviews,
   whatChanged } from "./pageState";
+import { fallRiskText, parseFallRiskPercent } from "./risk";
 import { newTableState, trialsTable } from "./table";
 import { ViewerPanel } from "./viewer";
 
@@ -177,7 +178,28 @@ class StudyPage {
       h("p", {}, h("strong", { id: "best-cost" }, `best cost ${fmt(study.best_cost)}`), ` · ${counts} · budget ${study.trial_budget} · `,
         exportLink(this.id, "csv"), " · ", exportLink(this.id, "json"),
         grid ? h("span", { id: "grid-window", title: gridWindowHelp(grid.seconds) }, ` · grid ${grid.id}: ${grid.size} points, ${grid.seconds} s simulated each (the grid window)`) : ""),
+      this.fallRisk(study),
     );
+  }
+
+  /** The study's risk limit: the predicted fall a proposal may carry; an operator may change it. */
+  private fallRisk(study: Study): HTMLElement | string {
+    const fallRisk = study.fall_risk;
+    if (typeof fallRisk !== "number") return ""; // a server from before the limit
+    const line = h("p", { class: "fall-risk", id: "fall-risk", title: "A proposal whose predicted probability of falling on the robot is over this limit is shown with a warning and needs a second click to approve; the optimizer proposes one only when no candidate meets the limit." },
+      "Fall risk per proposal: ", h("strong", { id: "fall-risk-value" }, fallRiskText(fallRisk)));
+    if (!may("operate")) return line;
+    const change = h("button", { type: "button", class: "link", id: "fall-risk-change" }, "Change…");
+    change.addEventListener("click", async () => {
+      const v = await ask("The fall risk a proposal may carry", [{ name: "fall_risk", type: "number",
+        label: "At most this predicted fall (%; 100: no limit)", value: String(Number((100 * fallRisk).toFixed(2))), required: true }]);
+      if (!v) return;
+      if (await act(change, () => api.setFallRisk(this.id, parseFallRiskPercent(v.fall_risk), study.version), "Fall risk changed")) {
+        void this.refreshes.run(true);
+      }
+    });
+    line.append(change);
+    return line;
   }
 
   /** The header's controls for an operator: how many to propose and Propose, a manual trial, the study's

@@ -56,7 +56,10 @@ export function currentTrial(trials: Trial[], selected: number | null): Trial | 
 export function cardKey(trial: Trial | null): string {
   if (!trial) return "none";
   const search = (trial.proposal.neighbourhood as { status?: string } | undefined)?.status ?? "";
-  return `${trial.id}.${trial.version}.${trial.notes_version}.${trial.preview_status}.${search}`;
+  // The walk prediction moves when the preview is folded in (and the card's warning and Approve with it).
+  const walk = (trial.proposal.walk as { probability?: number; preview?: string | null } | undefined);
+  const walkKey = walk ? `.${walk.probability}.${walk.preview ?? ""}` : "";
+  return `${trial.id}.${trial.version}.${trial.notes_version}.${trial.preview_status}.${search}${walkKey}`;
 }
 
 /** The number of completed trials if every one of them fell, else 0 (the card's "all fell so far" warning). */

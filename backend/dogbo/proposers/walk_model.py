@@ -1,0 +1,172 @@
+"""The walk model: the probability that a controller walks on *this* robot.
+
+Three sources, in order of how much they know about the robot:
+
+1. **The table** (before any trial). A grid row was run on the nominal model and, in a robust table, on K
+   model variants (``dogbo_sim.grid_chunk.ROBUST_COLUMNS``): s of the n = K + 1 runs walked. Its estimate is
+   the Jeffreys posterior mean (s + 1/2) / (n + 1): 0.95 when all nine runs of a K = 8 table walked, 0.75 for
+   a walker of a nominal-only table (or a controller off the grid, which has its nominal row only).
+2. **Calibration to this robot** (every scored grid trial). logit p = a + b logit(table estimate), a and b
+   at their posterior mode under a ~ N(0, 0.5^2), b ~ N(1, 0.25^2) (the table is trusted as it stands until
+   the robot says otherwise). A robot weaker than every variant makes its falls lower a, and with it
+   every point's probability, including those far from any trial.
+3. **Nearby robot trials.** Each scored trial counts, at a candidate, with weight w = exp(-d^2 / 2 l^2) (d
+   the distance in the safe box scaled to [0, 1], l = ``LENGTHSCALE_PER_SQRT_DIM`` sqrt(dim), the
+   mismatch GP's length scale): P = (a0 p + sum w y) / (a0 + sum w), y = 1 for a walk, 0 for a fall,
+   a0 = ``PRIOR_STRENGTH`` (the table's estimate counts as one robot trial at the point). A fall next to a
+   candidate lowers it; a walker raises its neighbours: the region the model trusts grows from the known
+   walkers.
+
+The simulated preview of a proposal (the nominal model on the trial's own profile and length) is one more
+run at the point itself, folded in the same way with weight 1 once it is known (``fold_preview``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dogbo.proposers.base import GridTable, Observation
+
+PRIOR_STRENGTH = 1.0
+LENGTHSCALE_PER_SQRT_DIM = 0.1
+CALIBRATION_PRIOR_MEAN = np.array([0.0, 1.0])
+CALIBRATION_PRIOR_STD = np.array([0.5, 0.25])
+WALKING_COST = 50.0  # as bo_proposer: a walker's cost is its speed error, a fall's 100 - the distance
+EPS = 1e-6
+
+
+def _logit(p: np.ndarray) -> np.ndarray:
+    p = np.clip(p, EPS, 1.0 - EPS)
+    return np.log(p) - np.log1p(-p)
+
+
+def _sigmoid(z: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+def table_counts(grid: GridTable) -> tuple[np.ndarray, np.ndarray]:
+    """Per row: how many of its simulated runs walked, and how many there were (nominal + variants)."""
+    nominal = 1.0 - np.nan_to_num(grid.columns.get("fell", (grid.phi <= 0).astype(float)), nan=1.0)
+    k = np.nan_to_num(grid.columns.get("variants", np.zeros(len(grid))), nan=0.0)
+    walked = np.nan_to_num(grid.columns.get("variants_walked", np.zeros(len(grid))), nan=0.0)
+    walked = np.where(k > 0, walked, 0.0)
+    return nominal + walked, 1.0 + k
+
+
+def table_estimate(grid: GridTable) -> np.ndarray:
+    s, n = table_counts(grid)
+    return (s + 0.5) / (n + 1.0)
+
+
+def calibrate(prior_p: np.ndarray, walked: np.ndarray, iterations: int = 25) -> np.ndarray:
+    """[a, b]: the posterior mode of logit P(walk) = a + b logit(prior_p), given the outcomes ``walked``
+    (Newton's method on the log posterior, which is concave)."""
+    theta = CALIBRATION_PRIOR_MEAN.copy()
+    if not len(walked):
+        return theta
+    x = np.stack([np.ones(len(prior_p)), _logit(prior_p)], axis=1)
+    precision = np.diag(1.0 / CALIBRATION_PRIOR_STD**2)
+    for _ in range(iterations):
+        p = _sigmoid(x @ theta)
+        grad = x.T @ (walked - p) - precision @ (theta - CALIBRATION_PRIOR_MEAN)
+        hess = -(x.T * (p * (1 - p))) @ x - precision
+        step = np.linalg.solve(hess, grad)
+        theta = theta - step
+        if float(np.abs(step).max()) < 1e-10:
+            break
+    return theta
+
+
+@dataclass(frozen=True)
+class WalkModel:
+    grid: GridTable  # with the off-grid observations' rows (``GridTable.with_observed_rows``)
+    table: np.ndarray  # (N,) the table's estimate at every row
+    theta: np.ndarray  # [a, b], calibration to this robot
+    x_obs: np.ndarray  # (n, d) the scored trials, normalized
+    y_obs: np.ndarray  # (n,) 1 walked, 0 fell
+    lengthscale: float
+
+    @classmethod
+    def fit(cls, grid: GridTable, observations: list[Observation]) -> WalkModel:
+        """On ``grid`` already holding the off-grid observations' rows (as the proposer's)."""
+        table = table_estimate(grid)
+        walked = np.array([float(o.cost < WALKING_COST) for o in observations])
+        # Calibration learns from the rows the table describes in full: off-grid rows (baselines, neighbours,
+        # manual trials) have their nominal run only, a coarser estimate that would bias a.
+        k = np.nan_to_num(grid.columns.get("variants", np.zeros(len(grid))), nan=0.0)
+        full = [i for i, o in enumerate(observations) if o.grid_index is not None and o.grid_index < len(k)
+                and (k[o.grid_index] > 0 or not np.any(k > 0))]
+        theta = calibrate(table[[observations[i].grid_index for i in full]], walked[full])
+        d = grid.points.shape[1]
+        x = grid.normalized(np.array([o.params for o in observations], dtype=float).reshape(len(observations), d))
+        return cls(grid, table, theta, x, walked, LENGTHSCALE_PER_SQRT_DIM * float(np.sqrt(d)))
+
+    def calibrated(self, rows: np.ndarray) -> np.ndarray:
+        return _sigmoid(self.theta[0] + self.theta[1] * _logit(self.table[rows]))
+
+    def weights(self, points: np.ndarray) -> np.ndarray:
+        """(m, n) each scored trial's weight at each of ``points`` (raw parameters)."""
+        if not len(self.y_obs):
+            return np.zeros((len(points), 0))
+        x = self.grid.normalized(points)
+        sq = (x * x).sum(1)[:, None] + (self.x_obs * self.x_obs).sum(1)[None, :] - 2.0 * x @ self.x_obs.T
+        return np.exp(-np.maximum(sq, 0.0) / (2.0 * self.lengthscale**2))
+
+    def evidence(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per row: the calibrated table estimate, the weight of nearby walks, of nearby falls."""
+        rows = np.asarray(rows, dtype=int)
+        return self._evidence(self.grid.points[rows], self.table[rows])
+
+    def _evidence(self, points: np.ndarray, table: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p = _sigmoid(self.theta[0] + self.theta[1] * _logit(table))
+        w = self.weights(points)
+        return p, w @ self.y_obs, w @ (1.0 - self.y_obs)
+
+    def probability(self, rows: np.ndarray) -> np.ndarray:
+        return _combine(*self.evidence(rows))
+
+    def probability_off_grid(self, points: np.ndarray, nominal_walked: np.ndarray) -> np.ndarray:
+        """Controllers off the grid (neighbours of a known one), known from their nominal run only."""
+        return _combine(*self._evidence(points, (np.asarray(nominal_walked, dtype=float) + 0.5) / 2.0))
+
+    def describe(self, row: int, limit: float | None) -> dict:
+        """What a proposal's card shows: the probability, the study's limit, and where it comes from."""
+        s, n = (float(v[row]) for v in table_counts(self.grid))
+        return self._describe(self.grid.points[[row]], np.array([self.table[row]]), s, n, limit)
+
+    def describe_off_grid(self, params: list[float], nominal_walked: bool, limit: float | None) -> dict:
+        s = float(nominal_walked)
+        return self._describe(np.asarray([params], dtype=float), np.array([(s + 0.5) / 2.0]), s, 1.0, limit)
+
+    def _describe(self, points: np.ndarray, table_p: np.ndarray, s: float, n: float, limit: float | None) -> dict:
+        p, walks, falls = (float(v[0]) for v in self._evidence(points, table_p))
+        prob = float(_combine(p, walks, falls))
+        table = {"walked": round(s), "runs": round(n)}
+        parts = [f"{table['walked']} of {table['runs']} table runs walked"
+                 + (" (nominal model and its variants)" if n > 1 else " (nominal model only)")]
+        if abs(self.theta[0]) > 0.05 or abs(self.theta[1] - 1.0) > 0.05:
+            parts.append(f"this robot's trials recalibrate it to {p:.0%}")
+        if walks + falls > 0.05:
+            parts.append(f"nearby robot trials: {walks:.1f} walked, {falls:.1f} fell (weighted by distance)")
+        return {"probability": prob, "limit": limit, "over_limit": limit is not None and prob < limit,
+                "reason": "; ".join(parts), "table": table, "calibrated": p,
+                "nearby": {"walked": walks, "fell": falls}, "prior_strength": PRIOR_STRENGTH,
+                "preview": None, "probability_before_preview": None}
+
+
+def _combine(p: np.ndarray, walks: np.ndarray, falls: np.ndarray) -> np.ndarray:
+    return (PRIOR_STRENGTH * p + walks) / (PRIOR_STRENGTH + walks + falls)
+
+
+def fold_preview(walk: dict, preview_walked: bool) -> dict:
+    """``WalkModel.describe``'s output with the proposal's simulated preview counted as one more run at the
+    point (weight 1)."""
+    a0, p = walk["prior_strength"], walk["calibrated"]
+    walks, falls = walk["nearby"]["walked"], walk["nearby"]["fell"]
+    prob = (a0 * p + walks + float(preview_walked)) / (a0 + walks + falls + 1.0)
+    limit = walk.get("limit")
+    return {**walk, "probability": prob, "probability_before_preview": walk["probability"],
+            "preview": "walked" if preview_walked else "fell",
+            "over_limit": limit is not None and prob < limit}

@@ -1,0 +1,362 @@
+"""Fewer falls on the robot: the walk model and risk-limited proposals (the service's default) against today's
+dog_cost, DoG, SE, and peers given "fell" as a constraint, on two families of stand-in robots.
+
+    python benchmarks/fewer_falls.py [--grid-9d 16384] [--variants 8] [--runs-a 50] [--runs-unlike 20]
+                                     [--trials 20] [--methods ...] [--starts cold,warm] [--workers 2]
+
+- (a): experiment (a)'s robots (``ModelVariant.perturbed(1000 + run)``: masses and torso inertia within 15%).
+  The walk model's settings were chosen on these.
+- unlike: a held-out family never tuned on (``dogbo_sim.variants.unlike_robot(5000 + run)``, UNLIKE_RANGES):
+  weaker motors (50-90% of the torque limit), slipperier floors (friction 0.45-0.8), sensor noise 1-4 mrad
+  and 2-12 ms of control delay, masses, inertia and SEA stiffness within 15%; partly outside the ranges the
+  robust table's variants span.
+
+The default, as the service, withdraws a proposal whose simulated preview (the nominal model on the trial's own
+profile) fell and took its P(walk) under the limit, and proposes again (``trials.withdrawal``; at most 8 in a
+row); a withdrawn proposal is no robot trial.
+
+Every method runs on the same robust table (``--variants`` model variants per nominal walker; the methods
+other than the default ignore its extra columns, so for them it is the nominal table) and the same 30 s
+speed-up-down trial, cost eq. 2, 20 trials. Warm: the 9-D defaults are trial 1, and the default and dog_cost
+also search around them in simulation (the service's default study). Each proposal of the grid methods
+carries the walk model's P(walk) (the default uses it; the others only report it), and each of their trials
+is also run on the nominal model (its simulated preview), for the walk model's calibration (Brier scores and
+a reliability diagram on the held-out robots' trials).
+
+Resumable: evaluations and finished traces are cached under benchmarks/results/ (delete a method's traces
+after changing it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import warnings
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from _report import write_section
+from bo_experiments import RESULTS, Objective, bootstrap_median, build_grid, defaults_grid_row, defaults_neighbourhood
+from dogbo.proposers.base import GridTable, Observation
+from dogbo.proposers.neighbourhood import Neighbourhood, propose
+from dogbo.proposers.registry import get_proposer
+from dogbo.proposers.walk_model import fold_preview
+from dogbo.trials.withdrawal import MAX_IN_A_ROW
+from dogbo_sim.spaces import get_space
+from dogbo_sim.variants import ModelVariant, unlike_robot
+from tqdm import tqdm
+
+SPACE, GRID_SECONDS, PROFILE, SECONDS = "raibert9d", 5.0, "speed-up-down", 30.0
+FAMILIES = {"a": ("a", lambda r: ModelVariant.perturbed(1000 + r)), "unlike": ("u", lambda r: unlike_robot(5000 + r))}
+GRID_METHODS = ("default", "dog_cost", "dog", "se")
+METHODS = (*GRID_METHODS, "optuna_tpe_c", "ax_c")
+LABELS = {"default": "**walk model, fall risk 10% (new default)**", "dog_cost": "dog_cost (today's default)",
+          "dog": "DoG", "se": "SE (grid)", "optuna_tpe_c": "Optuna TPE, constraints_func=fell",
+          "ax_c": "Ax, outcome constraint fell <= 0.5"}
+DEFAULT_FALL_RISK = 0.1
+FIGURE = Path(__file__).resolve().parent / "figures" / "walk_model_reliability.png"
+
+
+def grid_study(method: str, grid: GridTable, robot: Objective, preview: Objective, trials: int, seed: int,
+               warm: bool) -> list[dict]:
+    kernel = "dog_cost" if method == "default" else method
+    proposer = get_proposer(kernel, fall_risk=DEFAULT_FALL_RISK if method == "default" else 1.0)
+    space = get_space(SPACE)
+    candidates = np.arange(len(grid))
+    obs: list[Observation] = []
+    out: list[dict] = []
+    nb = None
+    if warm:
+        r = robot(space.defaults)
+        obs.append(Observation(None, space.defaults, r["cost"], r["phi_hw"], defaults_grid_row(SPACE, GRID_SECONDS)))
+        out.append({"cost": r["cost"], "fell": r["fell"], "origin": "baseline"})
+        if method in ("default", "dog_cost"):
+            rows = defaults_neighbourhood(SPACE, PROFILE, SECONDS, GRID_SECONDS)
+            nb = Neighbourhood.from_rows(rows, [space.defaults])
+    for t in range(len(out), trials):
+        withdrawn = 0
+        while True:  # the default withdraws a proposal whose preview fell under the limit, as the service does
+            (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t, withdrawn]), nb)
+            walk = p.seen.get("walk")
+            sim = preview(p.params) if walk is not None else None
+            after = walk if walk is None or walk.get("preview") else fold_preview(walk, not sim["fell"])
+            if (method == "default" and p.grid_index is not None and after["limit"] is not None
+                    and after["preview"] == "fell" and after["probability"] < after["limit"]
+                    and withdrawn < MAX_IN_A_ROW):
+                candidates = candidates[candidates != p.grid_index]
+                withdrawn += 1
+                continue
+            break
+        r = robot(p.params)
+        row = {"cost": r["cost"], "fell": r["fell"], "origin": p.origin, "withdrawn_before": withdrawn}
+        if walk is not None:
+            row |= {"p_walk": walk["probability"], "p_walk_preview": after["probability"],
+                    "over_limit": bool(walk["over_limit"]), "preview_fell": sim["fell"],
+                    "phi": float(grid.phi[p.grid_index]) if p.grid_index is not None else None}
+        if p.grid_index is None:  # a neighbour: off the grid, with its own grid-window row
+            nb = nb.with_tried([p.params])
+            obs.append(Observation(None, p.params, r["cost"], r["phi_hw"], nb.grid_rows[nb.index_of(p.params)]))
+        else:
+            candidates = candidates[candidates != p.grid_index]
+            obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"]))
+        out.append(row)
+    return out
+
+
+def optuna_constrained(robot: Objective, trials: int, seed: int, warm: bool) -> list[dict]:
+    """Optuna's TPE told about falls: constraints_func returns 1 for a fall (infeasible), -1 for a walk."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    space = get_space(SPACE)
+    sampler = optuna.samplers.TPESampler(seed=seed, constraints_func=lambda t: [t.user_attrs["fell"]])
+    study = optuna.create_study(sampler=sampler, direction="minimize")
+    if warm:
+        study.enqueue_trial(dict(zip(space.names, space.defaults, strict=True)))
+    out = []
+    for _ in range(trials):
+        trial = study.ask()
+        params = [trial.suggest_float(p.name, p.low, p.high) for p in space.parameters]
+        r = robot(params)
+        trial.set_user_attr("fell", 1.0 if r["fell"] else -1.0)
+        study.tell(trial, r["cost"])
+        out.append({"cost": r["cost"], "fell": r["fell"]})
+    return out
+
+
+def ax_constrained(robot: Objective, trials: int, seed: int, warm: bool) -> list[dict]:
+    """Ax's default generation strategy with an outcome constraint on the fall indicator."""
+    from ax.api.client import Client
+    from ax.api.configs import RangeParameterConfig
+
+    space = get_space(SPACE)
+    client = Client(random_seed=seed)
+    client.configure_experiment(parameters=[RangeParameterConfig(name=p.name, parameter_type="float",
+                                                                 bounds=(p.low, p.high)) for p in space.parameters])
+    client.configure_optimization(objective="-cost", outcome_constraints=["fell <= 0.5"])
+    out = []
+
+    def tell(index: int, r: dict) -> None:
+        client.complete_trial(trial_index=index, raw_data={"cost": r["cost"], "fell": float(r["fell"])})
+        out.append({"cost": r["cost"], "fell": r["fell"]})
+
+    if warm:
+        r = robot(space.defaults)
+        tell(client.attach_trial(parameters=dict(zip(space.names, space.defaults, strict=True))), r)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        while len(out) < trials:
+            for index, values in client.get_next_trials(max_trials=1).items():
+                tell(index, robot([float(np.clip(values[p.name], p.low, p.high)) for p in space.parameters]))
+    return out
+
+
+def run_task(family: str, run: int, grid_path: str, trials: int, methods: tuple[str, ...],
+             starts: tuple[str, ...]) -> dict[str, list[dict]]:
+    import torch
+
+    torch.set_num_threads(1)
+    cache_name, make = FAMILIES[family]
+    robot = Objective(cache_name, run, SPACE, PROFILE, SECONDS, GRID_SECONDS, None, make(run))
+    preview = Objective("nominal", 0, SPACE, PROFILE, SECONDS, GRID_SECONDS, None, ModelVariant())
+    space = get_space(SPACE)
+    table = dict(np.load(grid_path))
+    grid = GridTable.from_arrays(table, np.asarray(space.lower), np.asarray(space.upper), GRID_SECONDS)
+    traces = RESULTS / "fewer_falls" / f"{family}_{Path(grid_path).stem}"
+    traces.mkdir(parents=True, exist_ok=True)
+    seed = 10_000 + run
+    results = {}
+    for start in starts:
+        for m in methods:
+            kept = traces / f"{m}_{start}_{trials}_{run:03d}.json"
+            if kept.exists():
+                results[f"{m}|{start}"] = json.loads(kept.read_text())
+                continue
+            warm = start == "warm"
+            if m in GRID_METHODS:
+                trace = grid_study(m, grid, robot, preview, trials, seed, warm)
+            elif m == "optuna_tpe_c":
+                trace = optuna_constrained(robot, trials, seed, warm)
+            else:
+                trace = ax_constrained(robot, trials, seed, warm)
+            kept.write_text(json.dumps(trace))
+            results[f"{m}|{start}"] = trace
+    return results
+
+
+# --------------------------------------------------------------------------------------------- reporting
+
+def bootstrap_mean(values: np.ndarray, n: int = 4000, seed: int = 0) -> tuple[float, float, float]:
+    rng = np.random.default_rng(seed)
+    boots = rng.choice(values, size=(n, len(values)), replace=True).mean(axis=1)
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    return float(values.mean()), float(lo), float(hi)
+
+
+def table_rows(results: dict[str, list[list[dict]]], trials: int, defaults: np.ndarray | None) -> list[str]:
+    rows = []
+    for key, runs in results.items():
+        m, start = key.split("|")
+        falls = np.array([sum(r["fell"] for r in run[:trials]) for run in runs], dtype=float)
+        mean, lo, hi = bootstrap_mean(falls)
+        first = [next((i for i, r in enumerate(run) if not r["fell"]), trials) for run in runs]
+        walk = [f"{100 * np.mean([f < t for f in first]):.0f}%" for t in (1, 3, 5)]
+        best = [bootstrap_median(np.array([min(r["cost"] for r in run[:t]) for run in runs])) for t in (10, 20)]
+        cells = [f"**{mean:.2f}** ({lo:.2f}-{hi:.2f})", *walk, *(f"{v:.2f} ({a:.2f}-{b:.2f})" for v, a, b in best)]
+        over = [r.get("over_limit", False) for run in runs for r in run]
+        cells.append(f"{100 * np.mean(over):.0f}%" if m == "default" else "")
+        if defaults is not None and start == "warm":
+            ratio = np.array([min(r["cost"] for r in run[:trials]) for run in runs]) / defaults[:len(runs)]
+            cells.append(f"{np.median(ratio):.2f}")
+        else:
+            cells.append("")
+        rows.append(f"| {LABELS[m]} | {start} | {len(runs)} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def brier(p: np.ndarray, y: np.ndarray) -> float:
+    return float(np.mean((p - y) ** 2))
+
+
+def fitted_rate(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray) -> np.ndarray:
+    """A one-feature logistic regression fitted on (a)'s trials (how a lab would turn a score into a
+    probability), evaluated on the held-out ones."""
+    from dogbo.proposers.walk_model import _sigmoid
+
+    x = np.stack([np.ones(len(x_train)), x_train], axis=1)
+    theta = np.zeros(2)
+    for _ in range(50):
+        p = _sigmoid(x @ theta)
+        grad = x.T @ (y_train - p) - 1e-3 * theta
+        hess = -(x.T * (p * (1 - p))) @ x - 1e-3 * np.eye(2)
+        theta -= np.linalg.solve(hess, grad)
+    return _sigmoid(theta[0] + theta[1] * x_test)
+
+
+def calibration(all_results: dict[str, dict[str, list[list[dict]]]]) -> tuple[list[str], dict]:
+    """Brier scores on the held-out robots' grid trials (every grid method's, cold and warm), and the
+    reliability diagram's bins."""
+    def trials_of(family: str) -> list[dict]:
+        return [r for key, runs in all_results.get(family, {}).items() if key.split("|")[0] in GRID_METHODS
+                for run in runs for r in run if "p_walk" in r and r.get("phi") is not None]
+
+    train, test = trials_of("a"), trials_of("unlike")
+    if not train or not test:
+        return [], {}
+    y_tr = np.array([not r["fell"] for r in train], dtype=float)
+    y = np.array([not r["fell"] for r in test], dtype=float)
+    prev_tr = np.array([not r["preview_fell"] for r in train], dtype=float)
+    prev = np.array([not r["preview_fell"] for r in test], dtype=float)
+    phi_tr = np.array([r["phi"] for r in train])
+    phi = np.array([r["phi"] for r in test])
+    scores = {
+        "walk model (before the preview)": np.array([r["p_walk"] for r in test]),
+        "walk model with the preview folded in": np.array([r["p_walk_preview"] for r in test]),
+        "the preview walked (its walk rate on (a)'s trials)": fitted_rate(prev_tr, y_tr, prev),
+        "the grid's phi (logistic fit on (a)'s trials)": fitted_rate(phi_tr, y_tr, phi),
+        "base rate of (a)'s trials": np.full(len(y), y_tr.mean()),
+    }
+    lines = [f"Held-out robots' grid trials: {len(test)} ({int(y.sum())} walked); (a)'s: {len(train)}.", "",
+             "| predictor of walking | Brier score (lower is better) |", "|---|---|"]
+    lines += [f"| {name} | {brier(p, y):.3f} |" for name, p in scores.items()]
+    p = scores["walk model (before the preview)"]
+    edges = np.linspace(0, 1, 11)
+    bins = []
+    for lo, hi in itertools.pairwise(edges):
+        inside = (p >= lo) & ((p < hi) | (hi == 1.0))
+        if inside.any():
+            bins.append((lo, hi, int(inside.sum()), float(p[inside].mean()), float(y[inside].mean())))
+    lines += ["", "Reliability (walk model before the preview, held-out robots):", "",
+              "| predicted P(walk) | trials | mean predicted | walked |", "|---|---|---|---|"]
+    lines += [f"| {lo:.1f}-{hi:.1f} | {n} | {mp:.2f} | {fy:.2f} |" for lo, hi, n, mp, fy in bins]
+    return lines, {"bins": bins}
+
+
+def plot_reliability(bins: list[tuple]) -> None:
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.plot([0, 1], [0, 1], "k:", label="perfect calibration")
+    ax.plot([b[3] for b in bins], [b[4] for b in bins], "o-", label="walk model, held-out robots")
+    for b in bins:
+        ax.annotate(str(b[2]), (b[3], b[4]), textcoords="offset points", xytext=(4, -10), fontsize=7)
+    ax.set_xlabel("predicted P(walk)")
+    ax.set_ylabel("share of trials that walked")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    FIGURE.parent.mkdir(exist_ok=True)
+    fig.savefig(FIGURE, dpi=110)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--grid-9d", type=int, default=16384)
+    parser.add_argument("--variants", type=int, default=8)
+    parser.add_argument("--runs-a", type=int, default=50)
+    parser.add_argument("--runs-unlike", type=int, default=20)
+    parser.add_argument("--runs-ax", type=int, default=10, help="runs of each family for Ax (a minute of CPU each)")
+    parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--starts", default="cold,warm")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--no-report", action="store_true")
+    args = parser.parse_args()
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
+    table = build_grid(SPACE, args.grid_9d, GRID_SECONDS, args.workers, args.variants)
+    path = RESULTS / f"grid_{SPACE}_{args.grid_9d}_{GRID_SECONDS:g}s_v{args.variants}.npz"
+    if "variants" not in table:  # tables built before the column existed
+        table["variants"] = np.full(len(table["phi"]), float(args.variants))
+        np.savez(path, **table)
+    runs = {"a": args.runs_a, "unlike": args.runs_unlike}
+    tasks = [(f, r, tuple(m for m in methods if m != "ax_c" or r < args.runs_ax)) for f in FAMILIES
+             for r in range(runs[f])]
+    done: dict[tuple[str, int], dict[str, list[dict]]] = {}
+    with tqdm(total=len(tasks), desc="robots", unit="robot") as bar, ProcessPoolExecutor(args.workers) as pool:
+        futures = {pool.submit(run_task, f, r, str(path), args.trials, ms, starts): (f, r) for f, r, ms in tasks}
+        for fut in as_completed(futures):
+            done[futures[fut]] = fut.result()
+            bar.update()
+    all_results: dict[str, dict[str, list[list[dict]]]] = {}
+    for f, r, ms in tasks:
+        for m in ms:
+            for s in starts:
+                all_results.setdefault(f, {}).setdefault(f"{m}|{s}", []).append(done[(f, r)][f"{m}|{s}"])
+    header = ("| method | start | robots | falls a study (mean, 95% CI) | walking by 1 | by 3 | by 5 | "
+              "median best cost at 10 (95% CI) | at 20 (95% CI) | proposals over the limit | "
+              "best at 20 / defaults (warm) |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|")
+    body = [f"Command: `python benchmarks/fewer_falls.py --grid-9d {args.grid_9d} --variants {args.variants} "
+            f"--runs-a {args.runs_a} --runs-unlike {args.runs_unlike} --runs-ax {args.runs_ax} --trials {args.trials} "
+            f"--methods {args.methods} --starts {args.starts}` ({args.workers} worker processes)", ""]
+    for f in FAMILIES:
+        name = "(a)'s robots" if f == "a" else "the held-out family (unlike)"
+        defaults = None
+        if "warm" in starts:
+            cache_name, make = FAMILIES[f]
+            defaults = np.array([Objective(cache_name, r, SPACE, PROFILE, SECONDS, GRID_SECONDS, None, make(r))(
+                get_space(SPACE).defaults)["cost"] for r in range(runs[f])])
+        body += [f"**{name}**", "", header, *table_rows(all_results.get(f, {}), args.trials, defaults), ""]
+        if defaults is not None:
+            med, lo, hi = bootstrap_median(defaults)
+            walked = np.mean(defaults < 50)
+            body += [f"The defaults on these robots: median cost {med:.2f} ({lo:.2f}-{hi:.2f}); they walk on "
+                     f"{100 * walked:.0f}% of them.", ""]
+    lines, cal = calibration(all_results)
+    body += lines
+    if cal.get("bins"):
+        plot_reliability(cal["bins"])
+        body += ["", "![reliability diagram](benchmarks/figures/walk_model_reliability.png)", ""]
+    text = "\n".join(body)
+    if not args.no_report:
+        write_section("fewer-falls", text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

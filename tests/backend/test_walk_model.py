@@ -1,0 +1,123 @@
+"""The walk model (proposers.walk_model) and the risk-limited proposals built on it, without a server."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from dogbo.proposers.base import GridTable, Observation
+from dogbo.proposers.registry import get_proposer
+from dogbo.proposers.walk_model import (
+    CALIBRATION_PRIOR_MEAN,
+    LENGTHSCALE_PER_SQRT_DIM,
+    PRIOR_STRENGTH,
+    WalkModel,
+    calibrate,
+    fold_preview,
+)
+
+
+def robust_grid(points: list[float], nominal_walked: list[bool], variants_walked: list[int], k: int = 8,
+                phi: list[float] | None = None) -> GridTable:
+    """A 1-D robust table over the box [0, 1]."""
+    n = len(points)
+    phi = phi if phi is not None else [50.0 if w else 0.0 for w in nominal_walked]
+    table = {"points": np.array(points, dtype=float).reshape(n, 1), "phi": np.array(phi),
+             **{m: np.zeros(n) for m in ("m1", "m2", "m3", "m4")}, "duration": np.full(n, 5.0),
+             "fell": np.array([0.0 if w else 1.0 for w in nominal_walked]),
+             "variants": np.full(n, float(k)), "variants_walked": np.array(variants_walked, dtype=float),
+             "phi_spread": np.zeros(n), "phi_low": np.array(phi)}
+    return GridTable.from_arrays(table, np.array([0.0]), np.array([1.0]), 5.0)
+
+
+def test_before_any_trial_it_is_the_tables_share_of_walking_runs():
+    grid = robust_grid([0.1, 0.5, 0.9], [True, True, False], [8, 3, 0])
+    p = WalkModel.fit(grid, []).probability(np.arange(3))
+    # (walked runs + 1/2) / (runs + 1), runs = nominal + 8 variants
+    assert p == pytest.approx([(9 + 0.5) / 10, (4 + 0.5) / 10, 0.5 / 10])
+
+
+def test_an_off_grid_walker_and_faller_update_a_candidate_as_computed_by_hand():
+    """Off-grid trials (a baseline, a neighbour) do not recalibrate a robust table: only the distance-weighted
+    counts change the candidate's probability."""
+    grid = robust_grid([0.1, 0.5, 0.9], [True, True, False], [8, 3, 0])
+    obs = [Observation(None, [0.2], 4.0, None, {"fell": 0.0, "phi": 40.0}),
+           Observation(None, [0.45], 97.0, None, {"fell": 0.0, "phi": 40.0})]
+    grid, obs = grid.with_observed_rows(obs)
+    model = WalkModel.fit(grid, obs)
+    assert np.allclose(model.theta, CALIBRATION_PRIOR_MEAN)
+    ell = LENGTHSCALE_PER_SQRT_DIM * 1.0
+    w_walk, w_fall = math.exp(-(0.5 - 0.2) ** 2 / (2 * ell**2)), math.exp(-(0.5 - 0.45) ** 2 / (2 * ell**2))
+    expected = (PRIOR_STRENGTH * 0.45 + w_walk) / (PRIOR_STRENGTH + w_walk + w_fall)
+    assert model.probability(np.array([1]))[0] == pytest.approx(expected, rel=1e-9)
+    card = model.describe(1, 0.9)
+    assert card["probability"] == pytest.approx(expected, rel=1e-9)
+    assert card["over_limit"] is True and card["table"] == {"walked": 4, "runs": 9}
+    assert "nearby robot trials" in card["reason"]
+
+
+def test_a_fall_next_to_a_candidate_lowers_it_more_than_one_far_away():
+    grid = robust_grid([0.1, 0.12, 0.9], [True, True, True], [8, 8, 8])
+    before = WalkModel.fit(grid, []).probability(np.array([1, 2]))
+    after = WalkModel.fit(grid, [Observation(0, [0.1], 96.0, None)]).probability(np.array([1, 2]))
+    assert before[0] == before[1] == pytest.approx(0.95)
+    assert after[0] < 0.55  # the neighbour of the fall: about halved
+    assert after[0] < after[1] < before[1]  # far away only the recalibration lowers it
+    assert after[1] > 0.85
+
+
+def test_calibration_is_the_posterior_mode():
+    prior_p = np.array([0.95, 0.95, 0.95, 0.45])
+    walked = np.array([0.0, 0.0, 1.0, 0.0])
+    a, b = calibrate(prior_p, walked)
+    logit = np.log(prior_p / (1 - prior_p))
+    p = 1 / (1 + np.exp(-(a + b * logit)))
+    grad = np.array([np.sum(walked - p), np.sum((walked - p) * logit)])
+    grad -= np.array([a / 0.5**2, (b - 1.0) / 0.25**2])
+    assert np.abs(grad).max() < 1e-8
+    assert a < 0  # two falls of 95% points: the robot is harder than the table
+
+
+def test_the_preview_counts_as_one_more_run_at_the_point():
+    grid = robust_grid([0.1, 0.5], [True, True], [8, 8])
+    card = WalkModel.fit(grid, []).describe(1, 0.9)
+    fell = fold_preview(card, False)
+    assert fell["probability"] == pytest.approx((PRIOR_STRENGTH * 0.95 + 0.0) / (PRIOR_STRENGTH + 1.0))
+    assert fell["probability_before_preview"] == pytest.approx(0.95)
+    assert fell["preview"] == "fell" and fell["over_limit"] is True
+    walked = fold_preview(card, True)["probability"]
+    assert walked == pytest.approx((PRIOR_STRENGTH * 0.95 + 1.0) / (PRIOR_STRENGTH + 1))
+
+
+def test_with_a_risk_limit_a_proposal_under_it_is_offered_only_when_none_meets_it():
+    # Row 0 has the best phi but walked on 2 of 8 variants; row 1 walked on all of them.
+    grid = robust_grid([0.1, 0.5, 0.9], [True, True, True], [2, 8, 3], phi=[90.0, 40.0, 60.0])
+    cands = np.arange(3)
+    (free,) = get_proposer("dog_cost").propose(grid, cands, [], [], 1, np.random.default_rng(0))
+    assert free.grid_index == 0 and free.seen["walk"]["over_limit"] is False  # no limit: the best phi
+    (safe,) = get_proposer("dog_cost", fall_risk=0.1).propose(grid, cands, [], [], 1, np.random.default_rng(0))
+    assert safe.grid_index == 1
+    assert safe.seen["walk"]["probability"] >= 0.9 and safe.seen["walk"]["over_limit"] is False
+    (left,) = get_proposer("dog_cost", fall_risk=0.1).propose(grid, np.array([0, 2]), [], [], 1,
+                                                               np.random.default_rng(0))
+    assert left.grid_index == 2  # the likeliest walker of those left, under the limit, and it says so
+    assert left.seen["walk"]["over_limit"] is True and left.seen["walk"]["probability"] < 0.9
+    assert "fall risk" in left.seen["why"]
+
+
+def test_bo_proposals_stay_within_the_limit_after_walkers_and_falls():
+    rng = np.random.default_rng(3)
+    n = 400
+    x = rng.random(n)
+    share = rng.integers(0, 9, n)
+    grid = robust_grid(list(x), [True] * n, list(share), phi=list(20 + 60 * rng.random(n)))
+    obs = [Observation(int(i), [float(x[i])], c, None) for i, c in ((0, 96.0), (1, 5.0), (2, 4.5), (3, 97.0))]
+    cands = np.arange(4, n)
+    proposer = get_proposer("dog_cost", fall_risk=0.1)
+    made = proposer.propose(grid, cands, obs, [], 3, np.random.default_rng(0))
+    model = WalkModel.fit(grid, obs)
+    assert len(made) == 3 and all(p.origin == "bo" for p in made)
+    for p in made:
+        assert model.probability(np.array([p.grid_index]))[0] >= 0.9
+        assert p.seen["walk"]["over_limit"] is False
