@@ -173,15 +173,18 @@ def defaults_grid_row(space: str, grid_seconds: float) -> dict[str, float]:
 # ------------------------------------------------------------------------------------------- optimizers
 
 @cache
-def defaults_neighbourhood(space: str, profile: str, seconds: float, grid_seconds: float) -> list[dict]:
+def defaults_neighbourhood(space: str, profile: str, seconds: float, grid_seconds: float,
+                           variants: int = 0) -> list[dict]:
     """The simulator's search around the defaults (what the service runs for a baseline trial): the same
-    for every robot (it runs on the nominal model), so computed once and cached."""
-    path = RESULTS / f"neighbourhood_{space}_{profile}_{seconds:g}s_{DEFAULT_EVALUATIONS}.json"
+    for every robot (it runs on the nominal model), so computed once and cached. ``variants``: as on a robust
+    table of that many variants (seed 0), its cheapest walkers also run on them."""
+    suffix = f"_v{variants}" if variants else ""
+    path = RESULTS / f"neighbourhood_{space}_{profile}_{seconds:g}s_{DEFAULT_EVALUATIONS}{suffix}.json"
     if not path.exists():
         s = get_space(space)
         job = NeighbourhoodJob(centre=s.defaults, trial=JobSpec(space=space, profile=profile, seconds=seconds),
                                grid_window=JobSpec(space=space, profile="0.5", seconds=grid_seconds),
-                               lower=list(s.lower), upper=list(s.upper))
+                               lower=list(s.lower), upper=list(s.upper), variants=variants)
         path.write_text(json.dumps([r.model_dump() for r in search(job)]))
     return json.loads(path.read_text())
 
@@ -221,13 +224,17 @@ def grid_loop(kernel: str, table: dict[str, np.ndarray], grid_seconds: float, ob
     return out
 
 
-def optuna_loop(sampler_name: str, objective: Objective, trials: int, seed: int, warm: bool) -> list[dict]:
+def optuna_loop(sampler_name: str, objective: Objective, trials: int, seed: int, warm: bool,
+                constrained: bool = False) -> list[dict]:
+    """``constrained``: the sampler is told about falls (``constraints_func``: 1 for a fall, infeasible; -1 for a
+    walk)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     space = get_space(objective.space)
-    sampler = (optuna.samplers.TPESampler(seed=seed) if sampler_name == "tpe"
-               else optuna.samplers.GPSampler(seed=seed))
+    constraints = {"constraints_func": lambda t: [t.user_attrs["fell"]]} if constrained else {}
+    sampler = (optuna.samplers.TPESampler(seed=seed, **constraints) if sampler_name == "tpe"
+               else optuna.samplers.GPSampler(seed=seed, **constraints))
     study = optuna.create_study(sampler=sampler, direction="minimize")
     if warm:
         study.enqueue_trial(dict(zip(space.names, space.defaults, strict=True)))
@@ -236,6 +243,7 @@ def optuna_loop(sampler_name: str, objective: Objective, trials: int, seed: int,
         trial = study.ask()
         params = [trial.suggest_float(p.name, p.low, p.high) for p in space.parameters]
         r = objective(params)
+        trial.set_user_attr("fell", 1.0 if r["fell"] else -1.0)
         study.tell(trial, r["cost"])
         out.append({"cost": r["cost"], "fell": r["fell"]})
     return out

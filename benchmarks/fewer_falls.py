@@ -19,9 +19,9 @@ Every method runs on the same robust table (``--variants`` model variants per no
 other than the default ignore its extra columns, so for them it is the nominal table) and the same 30 s
 speed-up-down trial, cost eq. 2, 20 trials. Warm: the 9-D defaults are trial 1, and the default and dog_cost
 also search around them in simulation (the service's default study). Each proposal of the grid methods
-carries the walk model's P(walk) (the default uses it; the others only report it), and each of their trials
-is also run on the nominal model (its simulated preview), for the walk model's calibration (Brier scores and
-a reliability diagram on the held-out robots' trials).
+carries the walk model's P(walk) (the default uses it; the others only report it), and each trial of the
+default and of dog_cost is also run on the nominal model (its simulated preview), for the walk model's
+calibration (Brier scores and a reliability diagram on the held-out robots' trials).
 
 Resumable: evaluations and finished traces are cached under benchmarks/results/ (delete a method's traces
 after changing it).
@@ -43,7 +43,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from _report import write_section
-from bo_experiments import RESULTS, Objective, bootstrap_median, build_grid, defaults_grid_row, defaults_neighbourhood
+from bo_experiments import (
+    RESULTS,
+    Objective,
+    bootstrap_median,
+    build_grid,
+    defaults_grid_row,
+    defaults_neighbourhood,
+    optuna_loop,
+)
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
@@ -78,15 +86,17 @@ def grid_study(method: str, grid: GridTable, robot: Objective, preview: Objectiv
         obs.append(Observation(None, space.defaults, r["cost"], r["phi_hw"], defaults_grid_row(SPACE, GRID_SECONDS)))
         out.append({"cost": r["cost"], "fell": r["fell"], "origin": "baseline"})
         if method in ("default", "dog_cost"):
-            rows = defaults_neighbourhood(SPACE, PROFILE, SECONDS, GRID_SECONDS)
+            k = int(np.nanmax(grid.columns["variants"])) if method == "default" and "variants" in grid.columns else 0
+            rows = defaults_neighbourhood(SPACE, PROFILE, SECONDS, GRID_SECONDS, k)
             nb = Neighbourhood.from_rows(rows, [space.defaults])
     for t in range(len(out), trials):
         withdrawn = 0
         while True:  # the default withdraws a proposal whose preview fell under the limit, as the service does
             (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t, withdrawn]), nb)
             walk = p.seen.get("walk")
-            sim = preview(p.params) if walk is not None else None
-            after = walk if walk is None or walk.get("preview") else fold_preview(walk, not sim["fell"])
+            # Previews (for the withdrawals and the calibration figures) of the default's and dog_cost's proposals.
+            sim = preview(p.params) if walk is not None and method in ("default", "dog_cost") else None
+            after = walk if sim is None or walk.get("preview") else fold_preview(walk, not sim["fell"])
             if (method == "default" and p.grid_index is not None and after["limit"] is not None
                     and after["preview"] == "fell" and after["probability"] < after["limit"]
                     and withdrawn < MAX_IN_A_ROW):
@@ -97,9 +107,10 @@ def grid_study(method: str, grid: GridTable, robot: Objective, preview: Objectiv
         r = robot(p.params)
         row = {"cost": r["cost"], "fell": r["fell"], "origin": p.origin, "withdrawn_before": withdrawn}
         if walk is not None:
-            row |= {"p_walk": walk["probability"], "p_walk_preview": after["probability"],
-                    "over_limit": bool(walk["over_limit"]), "preview_fell": sim["fell"],
+            row |= {"p_walk": walk["probability"], "over_limit": bool(walk["over_limit"]),
                     "phi": float(grid.phi[p.grid_index]) if p.grid_index is not None else None}
+        if sim is not None:
+            row |= {"p_walk_preview": after["probability"], "preview_fell": sim["fell"]}
         if p.grid_index is None:  # a neighbour: off the grid, with its own grid-window row
             nb = nb.with_tried([p.params])
             obs.append(Observation(None, p.params, r["cost"], r["phi_hw"], nb.grid_rows[nb.index_of(p.params)]))
@@ -107,27 +118,6 @@ def grid_study(method: str, grid: GridTable, robot: Objective, preview: Objectiv
             candidates = candidates[candidates != p.grid_index]
             obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"]))
         out.append(row)
-    return out
-
-
-def optuna_constrained(robot: Objective, trials: int, seed: int, warm: bool) -> list[dict]:
-    """Optuna's TPE told about falls: constraints_func returns 1 for a fall (infeasible), -1 for a walk."""
-    import optuna
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    space = get_space(SPACE)
-    sampler = optuna.samplers.TPESampler(seed=seed, constraints_func=lambda t: [t.user_attrs["fell"]])
-    study = optuna.create_study(sampler=sampler, direction="minimize")
-    if warm:
-        study.enqueue_trial(dict(zip(space.names, space.defaults, strict=True)))
-    out = []
-    for _ in range(trials):
-        trial = study.ask()
-        params = [trial.suggest_float(p.name, p.low, p.high) for p in space.parameters]
-        r = robot(params)
-        trial.set_user_attr("fell", 1.0 if r["fell"] else -1.0)
-        study.tell(trial, r["cost"])
-        out.append({"cost": r["cost"], "fell": r["fell"]})
     return out
 
 
@@ -183,7 +173,7 @@ def run_task(family: str, run: int, grid_path: str, trials: int, methods: tuple[
             if m in GRID_METHODS:
                 trace = grid_study(m, grid, robot, preview, trials, seed, warm)
             elif m == "optuna_tpe_c":
-                trace = optuna_constrained(robot, trials, seed, warm)
+                trace = optuna_loop("tpe", robot, trials, seed, warm, constrained=True)
             else:
                 trace = ax_constrained(robot, trials, seed, warm)
             kept.write_text(json.dumps(trace))
@@ -245,7 +235,7 @@ def calibration(all_results: dict[str, dict[str, list[list[dict]]]]) -> tuple[li
     reliability diagram's bins."""
     def trials_of(family: str) -> list[dict]:
         return [r for key, runs in all_results.get(family, {}).items() if key.split("|")[0] in GRID_METHODS
-                for run in runs for r in run if "p_walk" in r and r.get("phi") is not None]
+                for run in runs for r in run if "preview_fell" in r and r.get("phi") is not None]
 
     train, test = trials_of("a"), trials_of("unlike")
     if not train or not test:
@@ -293,6 +283,14 @@ def plot_reliability(bins: list[tuple]) -> None:
     fig.savefig(FIGURE, dpi=110)
 
 
+def _prefix(done: list[int]) -> int:
+    """How many robots 0, 1, 2, ... are all done."""
+    n = 0
+    while n in done:
+        n += 1
+    return n
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--grid-9d", type=int, default=16384)
@@ -305,6 +303,8 @@ def main() -> None:
     parser.add_argument("--starts", default="cold,warm")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--no-report", action="store_true")
+    parser.add_argument("--finished-only", action="store_true",
+                        help="report only the robots already run (0..n-1 of each family), computing nothing")
     args = parser.parse_args()
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     starts = tuple(s.strip() for s in args.starts.split(",") if s.strip())
@@ -314,8 +314,16 @@ def main() -> None:
         table["variants"] = np.full(len(table["phi"]), float(args.variants))
         np.savez(path, **table)
     runs = {"a": args.runs_a, "unlike": args.runs_unlike}
-    tasks = [(f, r, tuple(m for m in methods if m != "ax_c" or r < args.runs_ax)) for f in FAMILIES
-             for r in range(runs[f])]
+    # Interleaved (a0, u0, a1, u1, ...): a run cut short still has robots of both families.
+    order = sorted(((r, f) for f in FAMILIES for r in range(runs[f])), key=lambda x: (x[0], x[1]))
+    tasks = [(f, r, tuple(m for m in methods if m != "ax_c" or r < args.runs_ax)) for r, f in order]
+    if args.finished_only:  # report the robots whose every trace is cached, compute nothing
+        tasks = [(f, r, ms) for f, r, ms in tasks if all(
+            (RESULTS / "fewer_falls" / f"{f}_{path.stem}" / f"{m}_{s}_{args.trials}_{r:03d}.json").exists()
+            for m in ms for s in starts)]
+        kept = {f: sorted(r for g, r, _ in tasks if g == f) for f in FAMILIES}
+        tasks = [(f, r, ms) for f, r, ms in tasks if r < _prefix(kept[f])]
+        runs = {f: _prefix(kept[f]) for f in FAMILIES}
     done: dict[tuple[str, int], dict[str, list[dict]]] = {}
     with tqdm(total=len(tasks), desc="robots", unit="robot") as bar, ProcessPoolExecutor(args.workers) as pool:
         futures = {pool.submit(run_task, f, r, str(path), args.trials, ms, starts): (f, r) for f, r, ms in tasks}

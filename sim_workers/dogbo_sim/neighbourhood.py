@@ -9,6 +9,11 @@ controllers that also cost the robots 8-12% less. So the search runs CMA-ES from
 the trial's run (nominal model), inside the study's safe box, and keeps every controller it simulated,
 each with its grid-window row too (so that the optimizer's grid features exist for it).
 
+With ``variants`` = K > 0 (a study on a robust table), the ``ROBUST_NEIGHBOURS`` cheapest neighbours that
+walked are also run on the table's K model variants (``variants.uncertain_variants``), on the trial's own run:
+how many walked is what the walk model knows of them (``proposers.walk_model``), as the table's share is for a
+grid point.
+
 Pure function of the job: the same job gives the same rows.
 """
 
@@ -20,9 +25,14 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from dogbo_sim.contract import JobSpec, iter_batch
 from dogbo_sim.costs import CostKind
 from dogbo_sim.grid_chunk import grid_row
+from dogbo_sim.variants import uncertain_variants
 
 DEFAULT_EVALUATIONS = 120
 DEFAULT_SIGMA = 0.08  # CMA-ES's initial step, a share of each axis of the safe box
+# Neighbours run on the model variants: a study proposes a handful of them (2-3 a warm run in
+# benchmarks/fewer_falls.py), always among the cheapest in simulation; 24 x K runs of the trial cost about
+# 1.6x the search itself at K = 8.
+ROBUST_NEIGHBOURS = 24
 
 
 class NeighbourhoodJob(BaseModel):
@@ -39,6 +49,8 @@ class NeighbourhoodJob(BaseModel):
     sigma: float = Field(DEFAULT_SIGMA, gt=0.0, le=0.5)
     seed: int = Field(0, ge=0, lt=2**31)
     cost_kind: CostKind = "simulation"
+    variants: int = Field(0, ge=0, le=64, description="model variants each of the cheapest walkers is also run on")
+    variants_seed: int = Field(0, ge=0, le=2**53 - 1)
 
     @model_validator(mode="after")
     def _same_dimension(self) -> NeighbourhoodJob:
@@ -54,6 +66,8 @@ class NeighbourRow(BaseModel):
     sim_cost: float  # the trial's cost (the study's kind) on the nominal model
     fell: bool
     grid_row: dict[str, float | None] | None = None
+    variants_walked: int | None = None  # of ``variants`` runs on the model variants (None: not run on them)
+    variants: int = 0
 
 
 def search(job: NeighbourhoodJob) -> list[NeighbourRow]:
@@ -88,7 +102,23 @@ def search(job: NeighbourhoodJob) -> list[NeighbourRow]:
             if len(values) < len(xs):
                 break
             es.tell(xs, values)
+        if job.variants > 0:
+            _run_on_variants(job, rows, sim)
     return rows
+
+
+def _run_on_variants(job: NeighbourhoodJob, rows: list[NeighbourRow], sim: object) -> None:
+    """The cheapest walkers (not the centre, which the robot runs first) on the model variants."""
+    walkers = sorted((i for i, r in enumerate(rows) if i > 0 and not r.fell), key=lambda i: rows[i].sim_cost)
+    chosen = walkers[:ROBUST_NEIGHBOURS]
+    walked = dict.fromkeys(chosen, 0)
+    for variant in uncertain_variants(job.variants, job.variants_seed):
+        specs = [job.trial.model_copy(update={"params": rows[i].params, "variant": variant, "keep_log": False,
+                                              "trajectory_hz": None}) for i in chosen]
+        for i, result in zip(chosen, iter_batch(specs, sim), strict=True):  # type: ignore[arg-type]
+            walked[i] += int(not result.record.fell)
+    for i in chosen:
+        rows[i] = rows[i].model_copy(update={"variants_walked": walked[i], "variants": job.variants})
 
 
 def run_neighbourhood_json(job_json: str) -> str:

@@ -66,3 +66,20 @@ def test_bad_jobs_are_refused(fields, message):
     base = job().model_dump()
     with pytest.raises(ValidationError, match=message):
         NeighbourhoodJob.model_validate({**base, **fields})
+
+
+def test_on_a_robust_table_the_cheapest_walkers_also_run_on_its_variants(rows):
+    from dogbo_sim.neighbourhood import ROBUST_NEIGHBOURS
+    from dogbo_sim.variants import uncertain_variants
+
+    robust = search(job().model_copy(update={"variants": 2, "variants_seed": 4}))
+    assert [r.params for r in robust] == [r.params for r in rows]  # the same search
+    ran = [i for i, r in enumerate(robust) if r.variants_walked is not None]
+    walkers = [i for i, r in enumerate(robust) if i > 0 and not r.fell]
+    assert set(ran) == set(sorted(walkers, key=lambda i: robust[i].sim_cost)[:ROBUST_NEIGHBOURS])
+    assert ran and 0 not in ran
+    for i in ran:
+        direct = [evaluate(JobSpec(space="raibert5d", params=robust[i].params, profile="0.5", seconds=2.0, variant=v))
+                  for v in uncertain_variants(2, 4)]
+        assert robust[i].variants_walked == sum(not r.record.fell for r in direct) and robust[i].variants == 2
+    assert all(r.variants_walked is None for r in rows)

@@ -47,13 +47,19 @@ class Neighbourhood:
     fell: np.ndarray  # (L,) bool: fell in simulation
     grid_rows: list[dict | None]  # each point's grid-window row
     tried: np.ndarray  # (L,) bool
+    # (L,) of how many model variants the trial's run walked on, and of how many (0: not run on variants)
+    variants_walked: np.ndarray | None = None
+    variants: np.ndarray | None = None
 
     @classmethod
     def from_rows(cls, rows: list[dict], tried_params: list[list[float]]) -> Neighbourhood:
         points = np.array([r["params"] for r in rows], dtype=float).reshape(len(rows), -1)
+        walked = [r.get("variants_walked") for r in rows]
         n = cls(points, np.array([r["sim_cost"] for r in rows], dtype=float),
                 np.array([bool(r["fell"]) for r in rows]), [r.get("grid_row") for r in rows],
-                np.zeros(len(rows), dtype=bool))
+                np.zeros(len(rows), dtype=bool), np.array([0 if w is None else w for w in walked], dtype=float),
+                np.array([r.get("variants", 0) if w is not None else 0 for r, w in zip(rows, walked, strict=True)],
+                         dtype=float))
         return n.with_tried(tried_params)
 
     def index_of(self, params: list[float]) -> int | None:
@@ -69,7 +75,8 @@ class Neighbourhood:
             i = self.index_of(params)
             if i is not None:
                 tried[i] = True
-        return Neighbourhood(self.points, self.sim_cost, self.fell, self.grid_rows, tried)
+        return Neighbourhood(self.points, self.sim_cost, self.fell, self.grid_rows, tried, self.variants_walked,
+                             self.variants)
 
 
 def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: list[Observation],
@@ -84,8 +91,7 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
         return None
     walk_grid, walk_obs = grid.with_observed_rows(observations)
     walk = WalkModel.fit(walk_grid, walk_obs)
-    cards = {int(i): fold_preview(walk.describe_off_grid(list(nb.points[i]), _nominal_walked(nb, i), walk_limit),
-                                  True) for i in free}
+    cards = {int(i): _card(walk, nb, int(i), walk_limit) for i in free}
     if walk_limit is not None:
         free = np.array([i for i in free if cards[int(i)]["probability"] >= walk_limit], dtype=int)
     if not len(free):
@@ -114,10 +120,18 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     return Proposal(None, [float(v) for v in nb.points[row]], "neighbourhood", seen)
 
 
-def _nominal_walked(nb: Neighbourhood, i: int) -> bool:
-    """Whether the neighbour walked the grid's window on the nominal model (its grid row), else its trial run."""
+def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> dict:
+    """A neighbour's walk card. Run on the model variants, its runs are the trial's own: the nominal one (which
+    is its preview, walked) and the variants'. Otherwise its grid-window row on the nominal model, with its trial
+    run folded in as the preview."""
+    params = [float(v) for v in nb.points[i]]
+    k = 0.0 if nb.variants is None else float(nb.variants[i])
+    if k > 0:
+        card = walk.describe_off_grid(params, 1.0 + float(nb.variants_walked[i]), 1.0 + k, limit)  # type: ignore[index]
+        return {**card, "preview": "walked"}
     row = nb.grid_rows[i]
-    return not bool(row.get("fell")) if row is not None and row.get("fell") is not None else not bool(nb.fell[i])
+    walked = not bool(row.get("fell")) if row is not None and row.get("fell") is not None else not bool(nb.fell[i])
+    return fold_preview(walk.describe_off_grid(params, float(walked), 1.0, limit), True)
 
 
 def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],

@@ -127,25 +127,24 @@ class WalkModel:
     def probability(self, rows: np.ndarray) -> np.ndarray:
         return _combine(*self.evidence(rows))
 
-    def probability_off_grid(self, points: np.ndarray, nominal_walked: np.ndarray) -> np.ndarray:
-        """Controllers off the grid (neighbours of a known one), known from their nominal run only."""
-        return _combine(*self._evidence(points, (np.asarray(nominal_walked, dtype=float) + 0.5) / 2.0))
 
     def describe(self, row: int, limit: float | None) -> dict:
         """What a proposal's card shows: the probability, the study's limit, and where it comes from."""
         s, n = (float(v[row]) for v in table_counts(self.grid))
         return self._describe(self.grid.points[[row]], np.array([self.table[row]]), s, n, limit)
 
-    def describe_off_grid(self, params: list[float], nominal_walked: bool, limit: float | None) -> dict:
-        s = float(nominal_walked)
-        return self._describe(np.asarray([params], dtype=float), np.array([(s + 0.5) / 2.0]), s, 1.0, limit)
+    def describe_off_grid(self, params: list[float], walked: float, runs: float, limit: float | None) -> dict:
+        """A controller off the grid (a neighbour of a known one) of which ``walked`` of ``runs`` simulated runs
+        walked."""
+        return self._describe(np.asarray([params], dtype=float), np.array([(walked + 0.5) / (runs + 1.0)]), walked,
+                              runs, limit)
 
     def _describe(self, points: np.ndarray, table_p: np.ndarray, s: float, n: float, limit: float | None) -> dict:
         p, walks, falls = (float(v[0]) for v in self._evidence(points, table_p))
         prob = float(_combine(p, walks, falls))
         table = {"walked": round(s), "runs": round(n)}
-        parts = [f"{table['walked']} of {table['runs']} table runs walked"
-                 + (" (nominal model and its variants)" if n > 1 else " (nominal model only)")]
+        parts = [f"{table['walked']} of {table['runs']} simulated runs walked"
+                 + (f" (the model and {table['runs'] - 1} variants)" if n > 1 else " (the model only)")]
         if abs(self.theta[0]) > 0.05 or abs(self.theta[1] - 1.0) > 0.05:
             parts.append(f"this robot's trials recalibrate it to {p:.0%}")
         if walks + falls > 0.05:

@@ -96,10 +96,14 @@ def copy_spec(session: Session, study: Study, name: str) -> StudyCreate:
                       f"{exc.errors()[0]['msg']}; create the study from the form instead") from None
 
 
-def set_status(session: Session, study: Study, status: str, version: int, actor: str) -> Study:
+def _check_version(study: Study, version: int) -> None:
     if study.version != version:
         raise conflict(f"study {study.id} changed since version {version} (now {study.version}); reload and retry",
                        version=study.version)
+
+
+def set_status(session: Session, study: Study, status: str, version: int, actor: str) -> Study:
+    _check_version(study, version)
     before = study.status
     study.status, study.version = status, study.version + 1
     record(session, actor, "study", study.id, "status", before={"status": before}, after={"status": status})
@@ -108,9 +112,7 @@ def set_status(session: Session, study: Study, status: str, version: int, actor:
 
 def set_fall_risk(session: Session, study: Study, fall_risk: float, version: int, actor: str) -> Study:
     """The risk the study's next proposals may carry (proposals already made keep theirs, as shown)."""
-    if study.version != version:
-        raise conflict(f"study {study.id} changed since version {version} (now {study.version}); reload and retry",
-                       version=study.version)
+    _check_version(study, version)
     before = study.fall_risk
     study.fall_risk, study.version = fall_risk, study.version + 1
     record(session, actor, "study", study.id, "fall_risk", before={"fall_risk": before}, after={"fall_risk": fall_risk})

@@ -32,11 +32,15 @@ def path(data_dir: Path, trial_id: int) -> Path:
 
 
 def job_spec(session: Session, study: Study, trial: Trial) -> NeighbourhoodJob:
-    window = grid_window_spec(study, session.get(Grid, study.grid_id)) if study.grid_id is not None else None
-    # The search replaces the specs' parameters with each point's.
+    grid = session.get(Grid, study.grid_id) if study.grid_id is not None else None
+    window = grid_window_spec(study, grid) if grid is not None else None
+    # The search replaces the specs' parameters with each point's. On a robust table its cheapest walkers also run
+    # on the table's variants (the same ones: the grid's seed), for the walk model.
     return NeighbourhoodJob(centre=trial.params, trial=trial_spec(study, "default"), grid_window=window,
                             lower=study.safe_lower, upper=study.safe_upper, evaluations=study.neighbourhood,
-                            seed=(study.seed + trial.number) % 2**31, cost_kind=study.cost_kind)  # type: ignore[arg-type]
+                            seed=(study.seed + trial.number) % 2**31, cost_kind=study.cost_kind,  # type: ignore[arg-type]
+                            variants=grid.variants if grid is not None else 0,
+                            variants_seed=grid.seed if grid is not None else 0)
 
 
 def spec_json(session: Session, job: SimJob) -> str:

@@ -219,14 +219,7 @@ def after_preview(writes: WriteQueue, ctx: TrialContext, job_id: int) -> None:
         if trial is None or not trial.withdrawn or not _can_propose(session, trial.study_id):
             return
         study_id, number = trial.study_id, trial.number
-    actor = f"auto (in place of #{number}, withdrawn)"
-    try:
-        propose(writes, ctx, study_id, 1, actor)
-    except Exception as exc:
-        log.warning("study %s: no proposal in place of #%s: %s", study_id, number, exc)
-        error = getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"
-        writes.run_sync(lambda session: record(session, actor, "study", study_id, "auto-propose failed",
-                                               after={"error": error}))
+    _propose_or_record(writes, ctx, study_id, f"auto (in place of #{number}, withdrawn)")
 
 
 def auto_propose(writes: WriteQueue, ctx: TrialContext, study_id: int, actor: str) -> None:
@@ -238,11 +231,15 @@ def auto_propose(writes: WriteQueue, ctx: TrialContext, study_id: int, actor: st
     with writes.db.session(write=False) as session:
         if not _wants_proposal(session, study_id):
             return
-    who = f"auto (after {actor})"
+    _propose_or_record(writes, ctx, study_id, f"auto (after {actor})")
+
+
+def _propose_or_record(writes: WriteQueue, ctx: TrialContext, study_id: int, who: str) -> None:
+    """One proposal by the server; one that cannot be made is recorded in the audit log instead."""
     try:
         propose(writes, ctx, study_id, 1, who)
     except Exception as exc:
-        log.warning("study %s: no automatic proposal after %s: %s", study_id, actor, exc)
+        log.warning("study %s: no automatic proposal (%s): %s", study_id, who, exc)
         error = getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"
         writes.run_sync(lambda session: record(session, who, "study", study_id, "auto-propose failed",
                                                after={"error": error}))

@@ -69,6 +69,7 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
   const gridChoice = h("select", { name: "grid_choice" });
   const gridSize = h("input", { name: "grid_size", type: "number", value: "1000", min: "1" });
   const gridSeconds = h("input", { name: "grid_seconds", type: "number", value: "3.5", step: "any", min: "0.1" });
+  const gridVariants = h("input", { name: "grid_variants", type: "number", value: "8", min: "0", max: "64", step: "1" });
   const robot = h("select", { name: "robot" }, h("option", { value: "hardware" }, "hardware"), h("option", { value: "stand-in" }, "stand-in (simulated robot)"));
   const perturbed = h("input", { name: "perturbed_seed", type: "number", value: "1", min: "0" });
   const box = h("div", { class: "box-grid" });
@@ -111,7 +112,9 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
       field("Trial budget", budget),
       field("Fall risk a proposal may carry (%)", fallRisk, "predicted fall on the robot; over it: a warning and a second click to approve; 100: no limit"),
       field("Seed", seed), field("Grid", gridChoice), field("New grid: points", gridSize),
-      field("New grid: seconds per run", gridSeconds), field("Robot", robot), field("Stand-in: perturbation seed", perturbed)),
+      field("New grid: seconds per run", gridSeconds),
+      field("New grid: model variants per walker", gridVariants, "a robust table: each walker also run on this many robots it may be (about 2x the build at 8); 0: the model only"),
+      field("Robot", robot), field("Stand-in: perturbation seed", perturbed)),
     h("fieldset", {}, h("legend", {}, "Safe box (no proposal leaves it)"), box),
     profiles,
     submit,
@@ -142,7 +145,9 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
       known.push(text.split(",").map((v) => Number(v.trim())));
     }
     spec.baselines = known;
-    if (gridChoice.value === "new") spec.grid = { space: space.value, size: Number(gridSize.value), seconds: Number(gridSeconds.value) };
+    if (gridChoice.value === "new") {
+      spec.grid = { space: space.value, size: Number(gridSize.value), seconds: Number(gridSeconds.value), variants: Number(gridVariants.value) };
+    }
     else spec.grid_id = Number(gridChoice.value);
     await act(submit, async () => {
       try {

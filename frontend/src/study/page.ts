@@ -177,7 +177,7 @@ class StudyPage {
       h("p", { class: "muted" }, `${study.space} · kernel ${study.kernel} (${study.acquisition}, hyperparameters ${study.hyper_policy}) · profile ${study.profile}, ${study.seconds} s · ${study.cost_kind} cost · robot ${study.robot.kind}`),
       h("p", {}, h("strong", { id: "best-cost" }, `best cost ${fmt(study.best_cost)}`), ` · ${counts} · budget ${study.trial_budget} · `,
         exportLink(this.id, "csv"), " · ", exportLink(this.id, "json"),
-        grid ? h("span", { id: "grid-window", title: gridWindowHelp(grid.seconds) }, ` · grid ${grid.id}: ${grid.size} points, ${grid.seconds} s simulated each (the grid window)`) : ""),
+        grid ? h("span", { id: "grid-window", title: gridWindowHelp(grid.seconds) }, ` · grid ${grid.id}: ${grid.size} points, ${grid.seconds} s simulated each (the grid window)${grid.variants ? `, walkers also on ${grid.variants} model variants` : ", the model only"}`) : ""),
       this.fallRisk(study),
     );
   }
