@@ -253,28 +253,39 @@ def calibration(all_results: dict[str, dict[str, list[list[dict]]]]) -> tuple[li
         "the grid's phi (logistic fit on (a)'s trials)": fitted_rate(phi_tr, y_tr, phi),
         "base rate of (a)'s trials": np.full(len(y), y_tr.mean()),
     }
-    lines = [f"Held-out robots' grid trials: {len(test)} ({int(y.sum())} walked); (a)'s: {len(train)}.", "",
+    p_tr = np.array([r["p_walk"] for r in train])
+    pp_tr = np.array([r["p_walk_preview"] for r in train])
+    lines = [f"Held-out robots' grid trials: {len(test)} ({int(y.sum())} walked); (a)'s: {len(train)} "
+             f"({int(y_tr.sum())} walked), on which the walk model's Brier score is {brier(p_tr, y_tr):.3f}, "
+             f"{brier(pp_tr, y_tr):.3f} with the preview folded in (the preview's walk rate, fitted there: "
+             f"{brier(fitted_rate(prev_tr, y_tr, prev_tr), y_tr):.3f}).", "",
              "| predictor of walking | Brier score (lower is better) |", "|---|---|"]
     lines += [f"| {name} | {brier(p, y):.3f} |" for name, p in scores.items()]
-    p = scores["walk model (before the preview)"]
-    edges = np.linspace(0, 1, 11)
-    bins = []
-    for lo, hi in itertools.pairwise(edges):
-        inside = (p >= lo) & ((p < hi) | (hi == 1.0))
-        if inside.any():
-            bins.append((lo, hi, int(inside.sum()), float(p[inside].mean()), float(y[inside].mean())))
+    bins = _bins(scores["walk model (before the preview)"], y)
     lines += ["", "Reliability (walk model before the preview, held-out robots):", "",
               "| predicted P(walk) | trials | mean predicted | walked |", "|---|---|---|---|"]
     lines += [f"| {lo:.1f}-{hi:.1f} | {n} | {mp:.2f} | {fy:.2f} |" for lo, hi, n, mp, fy in bins]
-    return lines, {"bins": bins}
+    return lines, {"bins": bins, "train_bins": _bins(p_tr, y_tr)}
 
 
-def plot_reliability(bins: list[tuple]) -> None:
+def _bins(p: np.ndarray, y: np.ndarray) -> list[tuple]:
+    edges = np.linspace(0, 1, 11)
+    out = []
+    for lo, hi in itertools.pairwise(edges):
+        inside = (p >= lo) & ((p < hi) | (hi == 1.0))
+        if inside.any():
+            out.append((lo, hi, int(inside.sum()), float(p[inside].mean()), float(y[inside].mean())))
+    return out
+
+
+def plot_reliability(bins: list[tuple], train_bins: list[tuple]) -> None:
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
     ax.plot([0, 1], [0, 1], "k:", label="perfect calibration")
-    ax.plot([b[3] for b in bins], [b[4] for b in bins], "o-", label="walk model, held-out robots")
+    ax.plot([b[3] for b in bins], [b[4] for b in bins], "o-", label="held-out robots")
+    ax.plot([b[3] for b in train_bins], [b[4] for b in train_bins], "s--", alpha=0.7, label="(a)'s robots")
     for b in bins:
         ax.annotate(str(b[2]), (b[3], b[4]), textcoords="offset points", xytext=(4, -10), fontsize=7)
+    ax.set_title("walk model (before the preview): trials per bin", fontsize=9)
     ax.set_xlabel("predicted P(walk)")
     ax.set_ylabel("share of trials that walked")
     ax.legend(fontsize=8)
@@ -358,7 +369,7 @@ def main() -> None:
     lines, cal = calibration(all_results)
     body += lines
     if cal.get("bins"):
-        plot_reliability(cal["bins"])
+        plot_reliability(cal["bins"], cal["train_bins"])
         body += ["", "![reliability diagram](benchmarks/figures/walk_model_reliability.png)", ""]
     text = "\n".join(body)
     if not args.no_report:

@@ -113,7 +113,7 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
       field("Fall risk a proposal may carry (%)", fallRisk, "predicted fall on the robot; over it: a warning and a second click to approve; 100: no limit"),
       field("Seed", seed), field("Grid", gridChoice), field("New grid: points", gridSize),
       field("New grid: seconds per run", gridSeconds),
-      field("New grid: model variants per walker", gridVariants, "a robust table: each walker also run on this many robots it may be (about 2x the build at 8); 0: the model only"),
+      field("New grid: model variants per walker", gridVariants, "a robust table: each walker also run on this many robots it may be (about 3x the build time at 8); 0: the model only"),
       field("Robot", robot), field("Stand-in: perturbation seed", perturbed)),
     h("fieldset", {}, h("legend", {}, "Safe box (no proposal leaves it)"), box),
     profiles,
