@@ -1,7 +1,7 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
 import { approvalCautions, approveLabels, fallRiskText, overLimit, parseFallRiskPercent, fallPercent, limitPercent, percent, previewEffect,
-  riskWarning, walkDetails, walkPrediction } from "../src/study/risk";
+  riskWarning, statusLabel, walkDetails, walkPrediction } from "../src/study/risk";
 import { trial } from "./trials";
 
 const walk = (fields: Record<string, unknown> = {}) => ({
@@ -125,5 +125,13 @@ describe("the study's fall risk", () => {
     assert.equal(parseFallRiskPercent("10"), 0.1);
     assert.equal(parseFallRiskPercent(" 100 "), 1);
     for (const bad of ["0", "-5", "101", "", "ten"]) assert.throws(() => parseFallRiskPercent(bad), /above 0 and at most 100/);
+  });
+});
+
+describe("a trial's status label", () => {
+  test("names a proposal the server withdrew, and leaves every other status as it is", () => {
+    assert.equal(statusLabel({ status: "rejected", withdrawn: true }), "withdrawn");
+    assert.equal(statusLabel({ status: "rejected", withdrawn: false }), "rejected");
+    assert.equal(statusLabel({ status: "proposed" }), "proposed");
   });
 });

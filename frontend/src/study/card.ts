@@ -8,7 +8,7 @@ import { PHI_HELP, costHelp, fmtParam, gridWindowHelp, predictionHelp } from "..
 import { act, ask, fmt, h, toast } from "../ui";
 import { exclusionAction, exclusionWarnings } from "./exclusion";
 import { ARM_MS, CONFIRM_MS, type WalkPrediction, approvalCautions, approveLabels, limitPercent, percent, previewEffect, riskWarning,
-  walkDetails, walkPrediction } from "./risk";
+  statusLabel, walkDetails, walkPrediction } from "./risk";
 
 export interface CardContext {
   study: Study;
@@ -34,7 +34,8 @@ export function trialCard(trial: Trial | null, ctx: CardContext): HTMLElement {
     { class: "card", id: "trial-card", "data-trial": trial.id, "data-status": trial.status },
     h("div", { class: "row spread" },
       h("h2", {}, `Trial ${trial.number}`),
-      h("span", { class: `badge ${trial.status}`, id: "trial-status" }, trial.status)),
+      h("span", { class: `badge ${trial.status}`, id: "trial-status", title: trial.withdrawn ? trial.reason ?? "" : "" },
+        statusLabel(trial))),
     h("p", { class: "muted" }, `${trial.origin}${p.kernel ? ` · kernel ${p.kernel}` : ""}${trial.grid_index !== null ? ` · grid row ${trial.grid_index}` : ""}`),
     paramBars(trial, ctx),
     facts(trial, ctx),

@@ -171,3 +171,9 @@ export function parseFallRiskPercent(text: string): number {
   }
   return v / 100;
 }
+
+/** A trial's status as the operator reads it: a proposal the server withdrew (its preview fell under the
+ * study's limit) is "withdrawn", not "rejected" by someone. */
+export function statusLabel(t: Pick<Trial, "status"> & { withdrawn?: boolean }): string {
+  return t.withdrawn ? "withdrawn" : t.status;
+}

@@ -3,6 +3,7 @@
 import { type Trial, api } from "../api";
 import { TrialStatus } from "../api-types";
 import { PHI_HELP } from "../numbers";
+import { statusLabel } from "./risk";
 import { fmt, h } from "../ui";
 
 const STATUSES = ["", ...TrialStatus]; // "": all
@@ -41,7 +42,7 @@ export async function trialsTable(studyId: number, state: TableState, selected: 
   const rows = page.items.map((t) => {
     const tr = h("tr", { tabindex: 0, class: t.id === selected ? "selected" : "", "data-trial": t.id, "data-status": t.status },
       h("td", { class: "num" }, t.number),
-      h("td", {}, h("span", { class: `badge ${t.status}` }, t.status)),
+      h("td", {}, h("span", { class: `badge ${t.status}`, title: t.withdrawn ? t.reason ?? "" : "" }, statusLabel(t))),
       h("td", {}, t.origin),
       h("td", { class: "num", title: t.excluded ? "excluded from the model and the best cost" : t.flags?.length ? "flagged, included by an operator" : "" },
         fmt(t.cost), t.excluded ? h("span", { class: "muted" }, " excluded") : t.flags?.length ? h("span", { class: "muted" }, " flagged") : ""),
