@@ -20,10 +20,11 @@ def robust_study(server) -> dict:
     return {"study_id": study.id, "grid_id": study.grid_id}
 
 
-def test_a_robust_grid_keeps_its_variants_columns(server, robust_study):
+def test_the_study_keeps_its_fall_risk_and_its_grid_its_variants(server, robust_study):
     with server.client() as api:
         study = api.study(robust_study["study_id"])
         assert study.fall_risk == pytest.approx(0.1)
+        assert api.grid(robust_study["grid_id"]).variants == 3
         points = api.grid_points(robust_study["grid_id"])
         assert len(points.phi) == 60
 

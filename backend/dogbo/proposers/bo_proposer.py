@@ -170,8 +170,7 @@ class BOProposer:
         ok = rows[walk.probability(rows) >= limit]
         return (ok, True) if len(ok) else (rows, False)
 
-    def _over_limit(self, grid: GridTable, walk: WalkModel, rows: np.ndarray, rank: np.ndarray,
-                    rng: np.random.Generator) -> int:
+    def _over_limit(self, walk: WalkModel, rows: np.ndarray, rank: np.ndarray, rng: np.random.Generator) -> int:
         """With no candidate within the limit: among the likeliest walkers (within ``OVER_LIMIT_BAND`` of the
         likeliest), the best by ``rank`` (the acquisition, or phi before a walker)."""
         p = walk.probability(rows)
@@ -200,7 +199,7 @@ class BOProposer:
         rank = np.where(np.isnan(rank), grid.phi, rank)
         for _ in range(min(n, len(candidates))):
             safe, within = self._safe(walk, free)
-            row = int(safe[pick(rank[safe], rng)]) if within else self._over_limit(grid, walk, free, rank, rng)
+            row = int(safe[pick(rank[safe], rng)]) if within else self._over_limit(walk, free, rank, rng)
             free = free[free != row]
             seen = {"kernel": self.settings.kernel, "why": f"highest phi in the safe box ({why})",
                     "phi_sim": float(grid.phi[row]), "observations": len(observations), "candidates": len(candidates),
@@ -230,8 +229,10 @@ class BOProposer:
             # Constrained to the rows within the study's fall risk; with none, the likeliest walker.
             rows, within = self._safe(walk, candidates[free])
             values = self._acquisition(gp, f.grid[rows], best_f, prior[rows])
-            i = pick(values, rng) if within else int(np.flatnonzero(rows == self._over_limit(grid, walk, rows, values,
-                                                                                                    rng))[0])
+            if within:
+                i = pick(values, rng)
+            else:
+                i = int(np.flatnonzero(rows == self._over_limit(walk, rows, values, rng))[0])
             row = int(rows[i])
             mean, std = gps.posterior(gp, f.grid[[row]])
             mu, sd = float((mean[0] + prior[row]) * y_std + y_mean), float(std[0] * y_std)

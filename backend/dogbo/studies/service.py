@@ -102,21 +102,23 @@ def _check_version(study: Study, version: int) -> None:
                        version=study.version)
 
 
-def set_status(session: Session, study: Study, status: str, version: int, actor: str) -> Study:
+def _set(session: Session, study: Study, field: str, value: object, version: int, actor: str) -> Study:
+    """One setting changed if the caller saw the study's current ``version``; audited as ``field``."""
     _check_version(study, version)
-    before = study.status
-    study.status, study.version = status, study.version + 1
-    record(session, actor, "study", study.id, "status", before={"status": before}, after={"status": status})
+    before = getattr(study, field)
+    setattr(study, field, value)
+    study.version += 1
+    record(session, actor, "study", study.id, field, before={field: before}, after={field: value})
     return study
+
+
+def set_status(session: Session, study: Study, status: str, version: int, actor: str) -> Study:
+    return _set(session, study, "status", status, version, actor)
 
 
 def set_fall_risk(session: Session, study: Study, fall_risk: float, version: int, actor: str) -> Study:
     """The risk the study's next proposals may carry (proposals already made keep theirs, as shown)."""
-    _check_version(study, version)
-    before = study.fall_risk
-    study.fall_risk, study.version = fall_risk, study.version + 1
-    record(session, actor, "study", study.id, "fall_risk", before={"fall_risk": before}, after={"fall_risk": fall_risk})
-    return study
+    return _set(session, study, "fall_risk", fall_risk, version, actor)
 
 
 def revision(session: Session, study_id: int) -> str:
