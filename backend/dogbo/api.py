@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
@@ -86,6 +87,11 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         app.state.viewer = SceneServerHolder(replay, settings.viewer_port)
         if on_ready:
             on_ready(app)
+        # Everything loaded so far (torch, BoTorch, SQLAlchemy, the app) lives as long as the server: out of the
+        # collector's sight, a full collection no longer walks it (they took 130-380 ms, the loop stopped, under a
+        # burst of writes: /health's worst answer and the edits' p99).
+        gc.collect()
+        gc.freeze()
         try:
             yield
         finally:

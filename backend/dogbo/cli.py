@@ -220,15 +220,20 @@ def serve(
             start_demo(application, settings, plan.local_url, verify=certfile is None)
 
     # SIGTERM: requests still open after 8 s are cut, so the server stops within 10 s.
+    # asyncio's own loop, not uvloop: under a burst of 1,000 new connections uvloop answered a /health on a fresh
+    # connection after up to 2.4 s (accepted behind the burst) where asyncio's answered within 0.4 s, at 15% fewer
+    # notes edits a second at 32 clients (benchmarks/write_path.py).
     config = uvicorn.Config(create_app(settings, on_ready=ready), host=plan.host, port=port, log_level="warning",
-                            ssl_certfile=certfile, ssl_keyfile=keyfile, timeout_graceful_shutdown=8)
+                            ssl_certfile=certfile, ssl_keyfile=keyfile, timeout_graceful_shutdown=8, loop="asyncio")
     uvicorn.Server(config).run(sockets=[listener])
 
 
 def _listen(host: str, port: int) -> socket.socket:
     """A listening socket on ``host:port``, or a clear error (exit 2) when it is taken or not this machine's."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    sock = socket.socket(family, socket.SOCK_STREAM)
+    # IPPROTO_TCP named, not 0: asyncio turns Nagle's algorithm off only on sockets that say they are TCP, and
+    # the accepted ones inherit this; without it each small answer waited ~40 ms for the client's delayed ACK.
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         sock.bind((host, port))

@@ -1,5 +1,5 @@
 """Request-scoped dependencies: the read session and the app's settings. Writes: ``dogbo.core.writes`` (an
-endpoint's body as one unit of work on the writer thread). Who is asking: ``dogbo.auth.deps``."""
+endpoint's body as one unit of work, in its turn on the event loop). Who is asking: ``dogbo.auth.deps``."""
 
 from __future__ import annotations
 

@@ -123,3 +123,33 @@ def test_a_cookie_write_to_https_from_an_http_page_is_refused(tls_server):
         assert browser.get("/api/v1/me").status_code == 200  # still signed in: nothing was written
         assert browser.post("/api/v1/logout", headers={"Referer": f"http://{host}/"}).status_code == 403
         assert browser.post("/api/v1/logout", headers={"Origin": f"https://{host}"}).status_code == 204
+
+
+def test_the_served_connections_send_small_answers_at_once():
+    """``dogbo serve``'s listening socket says it is TCP, so asyncio turns Nagle's algorithm off on every
+    connection it accepts (on a socket of protocol 0 it did not, and each small answer waited ~40 ms for the
+    client's delayed ACK: one client made 20 notes edits a second instead of 300)."""
+    import socket
+
+    from dogbo.cli import _listen
+
+    listener = _listen("127.0.0.1", free_port())
+    nodelay: list[int] = []
+
+    async def main() -> None:
+        def accepted(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+            nodelay.append(writer.get_extra_info("socket").getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY))
+            writer.close()
+
+        server = await asyncio.start_server(accepted, sock=listener)
+        _, writer = await asyncio.open_connection(*listener.getsockname())
+        for _ in range(100):
+            if nodelay:
+                break
+            await asyncio.sleep(0.01)
+        writer.close()
+        server.close()
+        await server.wait_closed()
+
+    asyncio.run(main())
+    assert nodelay and nodelay[0] != 0

@@ -8,15 +8,18 @@ from sqlalchemy.orm import Session
 from dogbo.audit.models import AuditEntry
 from dogbo.core.db import utcnow
 
+# Built once (its cache key memoized): an audit row is inserted by every write.
+_INSERT = insert(AuditEntry.__table__)
+
 
 def record(session: Session, actor: str, entity: str, entity_id: int, action: str,
            before: dict[str, Any] | None = None, after: dict[str, Any] | None = None,
            study_id: int | None = None) -> None:
     """One audit row, inserted now (one Core statement: every write records one, inside its transaction).
     ``study_id``: the entity's study when the caller knows it, else looked up."""
-    session.connection().execute(insert(AuditEntry.__table__).values(
-        at=utcnow(), actor=actor, entity=entity, entity_id=entity_id, action=action, before=before, after=after,
-        study_id=study_id if study_id is not None else _study_of(session, entity, entity_id)))
+    session.connection().execute(_INSERT, {
+        "at": utcnow(), "actor": actor, "entity": entity, "entity_id": entity_id, "action": action, "before": before,
+        "after": after, "study_id": study_id if study_id is not None else _study_of(session, entity, entity_id)})
 
 
 def _study_of(session: Session, entity: str, entity_id: int) -> int | None:

@@ -37,6 +37,10 @@ QUICK_BUSY_TIMEOUT_MS = 20
 class WriteBusyError(Exception):
     """A write that was not to wait found the write lock taken (by this process or another): nothing was done."""
 
+    def __init__(self, message: str, this_process: bool = False) -> None:
+        super().__init__(message)
+        self.this_process = this_process  # held by another thread of this server, not by another process
+
 
 def make_engine(url: str, writer: bool = False, busy_timeout_ms: int = BUSY_TIMEOUT_MS,
                 autocheckpoint: bool = True) -> Engine:
@@ -173,7 +177,7 @@ class Database:
         hooks: list[Callable[[], None]] = []
         if write:
             if not self._write_lock.acquire(blocking=wait):
-                raise WriteBusyError("another write of this server holds the write lock")
+                raise WriteBusyError("another write of this server holds the write lock", this_process=True)
             held_from = time.perf_counter()
         try:
             factory = self.read_sessions if not write else self.sessions if wait else self.quick_sessions

@@ -3,17 +3,20 @@
 Why: a write session held by a request (a sync dependency on anyio's 40-thread pool) took the process's write lock
 in one hop and released it in another, so 40 waiting writers could hold every thread while the holder waited for
 one to finish: the server hung for good. Here FastAPI resolves a write endpoint's other parameters first (who is
-asking, the body), then its body runs as one unit of work (BEGIN IMMEDIATE ... COMMIT, ``@transaction``):
+asking, the body), then its body runs as one unit of work (BEGIN IMMEDIATE ... COMMIT, ``@transaction``) on the
+event loop itself, one after another in the order they came (an ``asyncio.Lock``): a unit is a few statements,
+about a millisecond, and running it there costs no thread hop and no fight for the GIL. On the writer thread
+(as it was first built) a unit held the write lock for as long as the interpreter's 5 ms switch interval gave
+the loop the GIL: the lock's p99 was 11 ms and the edits' throughput fell with the clients.
 
-- on the event loop itself when no other write holds the lock or waits: a unit is a few statements, 1-2 ms,
-  and running it there costs no thread hop and no fight for the GIL with a writer thread (which halved the
-  write throughput);
-- else on the writer thread, in the order the units came, the request waiting on the loop as a future (also a
-  unit that meets another process's lock: the loop never waits on SQLite's busy timeout).
+- While a background thread of this server (the dispatcher, ``run_sync``) holds the lock, the next unit waits
+  for it on the loop, polling every ``POLL_S``: those writes are few and short.
+- A unit that meets another process's lock (``dogbo token`` beside the live server) runs on the writer thread,
+  where it may wait on SQLite's busy timeout: the loop never does.
 
 Waiting writes are bounded twice: at most ``MAX_IN_FLIGHT`` write requests are inside the app at once
 (``WriteAdmission``; the next is answered 503 with ``Retry-After`` before any work is spent on it), and at most
-``MAX_PENDING`` units wait for the writer. Work that must not hold the write lock (parsing an upload, fitting
+``MAX_PENDING`` units wait for their turn. Work that must not hold the write lock (parsing an upload, fitting
 the model, writing files) is done before, on a read session or in the thread pool.
 """
 
@@ -42,10 +45,12 @@ T = TypeVar("T")
 # Write requests inside the app at once (parsing, who is asking, waiting for the writer); past it a write is
 # answered 503 before any work, so a burst of a thousand costs the event loop little and /health stays quick.
 MAX_IN_FLIGHT = 64
-# Units waiting for the writer (requests and the server's own background writes): at a few ms each, the last
-# waits about a second.
+# Units waiting for their turn (requests and the server's own background writes): at a millisecond or two each,
+# the last waits under a second.
 MAX_PENDING = 256
 RETRY_AFTER_S = 1
+# How often a unit waiting for a background thread's write looks at the lock again.
+POLL_S = 0.0005
 
 
 @dataclass(frozen=True)
@@ -63,21 +68,26 @@ class WriteQueue:
         self.db = db
         self.max_pending = max_pending
         self.pending = 0  # touched on the event loop only
+        self._turn = asyncio.Lock()  # the loop's units, first come first served
         self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="dogbo-writer")
 
     async def run(self, unit: Callable[[Session], T]) -> T:
-        """``unit(session)`` as one write transaction, now or on the writer thread; 503 (Retry-After) when too
-        many writes wait already. A unit that has started runs to its end even if its client goes away."""
-        if not self.pending:  # nothing queued before it: run it now, unless the lock is taken
-            try:
-                return self._unit(unit, wait=False)
-            except WriteBusyError:
-                pass
+        """``unit(session)`` as one write transaction, on the loop in its turn (see the module's docstring); 503
+        (Retry-After) when too many writes wait already. A unit that has started runs to its end even if its
+        client goes away."""
         if self.pending >= self.max_pending:
             raise busy(f"the server has {self.pending} writes waiting")
         self.pending += 1
         try:
-            return await asyncio.wrap_future(self._writer.submit(self._unit, unit))
+            async with self._turn:
+                while True:
+                    try:
+                        return self._unit(unit, wait=False)
+                    except WriteBusyError as exc:
+                        if not exc.this_process:
+                            break
+                    await asyncio.sleep(POLL_S)
+                return await asyncio.wrap_future(self._writer.submit(self._unit, unit))
         finally:
             self.pending -= 1
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 from pydantic_core import from_json, to_json
-from sqlalchemy import Select, func, or_, select, type_coerce
+from sqlalchemy import Select, bindparam, func, or_, select, type_coerce
 from sqlalchemy.orm import Session
 from sqlalchemy.types import NullType
 
@@ -93,6 +93,9 @@ _OUT_FIELDS = tuple(TrialOut.model_fields)
 # Raw values: no SQLAlchemy type processing (the conversions above are all that is needed).
 _OUT_COLUMNS = [type_coerce(_OUT[f][0], NullType()) for f in _OUT_FIELDS]
 _OUT_CONVERT = [(f, _OUT[f][1]) for f in _OUT_FIELDS if _OUT[f][1] is not None]
+# Built once: a statement's cache key is memoized on the object, and generating it for ~40 columns was a tenth of
+# a notes edit's CPU when the statement was built per call.
+_ONE_OUT = select(*_OUT_COLUMNS).where(Trial.id == bindparam("trial_id"))
 
 
 def list_trials_json(session: Session, study_id: int, status: str | None, limit: int, offset: int, order: str,
@@ -111,7 +114,7 @@ def trial_json(session: Session, trial_id: int) -> bytes:
     """One trial as the JSON of ``TrialOut``, built as the list's rows are (what every trial endpoint answers;
     in a write, after what it changed is flushed)."""
     session.flush()
-    row = session.connection().execute(select(*_OUT_COLUMNS).where(Trial.id == trial_id)).first()
+    row = session.connection().execute(_ONE_OUT, {"trial_id": trial_id}).first()
     if row is None:
         raise not_found("trial", trial_id)
     return to_json(_out_item(row))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import select, update
+from sqlalchemy import bindparam, select, update
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
@@ -63,19 +63,24 @@ def retry(session: Session, trial: Trial, version: int, actor: str) -> Trial:
     return transition(session, trial, "retry", version, actor, reason=None)
 
 
+# Built once (their cache keys memoized on them).
+_NOTES_OF = select(Trial.notes, Trial.notes_version, Trial.study_id).where(Trial.id == bindparam("trial_id"))
+_SET_NOTES = update(Trial.__table__).where(Trial.__table__.c.id == bindparam("trial_id")).values(
+    notes=bindparam("notes"), notes_version=bindparam("notes_version"))
+
+
 def update_notes(session: Session, trial_id: int, notes: str, notes_version: int, actor: str) -> None:
     """Replace the notes if the caller edited the current ``notes_version`` (read in this write transaction, as
     in ``transition``); a stale edit is refused with the notes as they are now, never overwritten. Core statements:
     an edit is a keystroke's save, the most frequent write there is."""
     conn = session.connection()
-    row = conn.execute(select(Trial.notes, Trial.notes_version, Trial.study_id).where(Trial.id == trial_id)).first()
+    row = conn.execute(_NOTES_OF, {"trial_id": trial_id}).first()
     if row is None:
         raise not_found("trial", trial_id)
     if row.notes_version != notes_version:
         raise conflict(f"the notes of trial {trial_id} were edited by someone else (now version "
                        f"{row.notes_version}, you edited {notes_version}); reload them and reapply your edit",
                        notes_version=row.notes_version, notes=row.notes)
-    conn.execute(update(Trial.__table__).where(Trial.id == trial_id).values(notes=notes,
-                                                                           notes_version=notes_version + 1))
+    conn.execute(_SET_NOTES, {"trial_id": trial_id, "notes": notes, "notes_version": notes_version + 1})
     record(session, actor, "trial", trial_id, "notes", before={"notes": row.notes}, after={"notes": notes},
            study_id=row.study_id)
