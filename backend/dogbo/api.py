@@ -95,6 +95,8 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         try:
             yield
         finally:
+            if (demo_stop := getattr(app.state, "demo_stop", None)) is not None:
+                demo_stop.set()  # the stand-in robot stops before the server it calls
             await anyio.to_thread.run_sync(app.state.viewer.close)
             await anyio.to_thread.run_sync(app.state.writes.close)
             await anyio.to_thread.run_sync(hooks.close)

@@ -153,3 +153,49 @@ def test_the_served_connections_send_small_answers_at_once():
 
     asyncio.run(main())
     assert nodelay and nodelay[0] != 0
+
+
+def test_serve_says_what_the_demo_does_and_stops_on_ctrl_c_without_a_traceback(tmp_path):
+    """The terminal of ``dogbo serve``: one line for the demo study, its grid's progress and its first proposal;
+    a 3-D view opened and closed and Ctrl-C (SIGINT to the whole process group, workers included, as a terminal
+    sends it) print no traceback."""
+    import os
+    import signal
+    import time
+
+    srv = start_server(tmp_path / "data", workers=1, demo=True, extra_env={"DOGBO_DEMO_GRID_SIZE": "32"},
+                       timeout=180)
+    log = tmp_path / f"server-{srv.port}.log"
+    try:
+        deadline = time.monotonic() + 300
+        while "first proposal ready" not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.5)
+        text = log.read_text()
+        assert re.search(r"demo study \d+ created .*building its 32-point grid", text), text
+        assert re.search(r"grid \d+ complete", text) and "first proposal ready: trial 1 of study" in text, text
+        headers = {"Authorization": f"Bearer {srv.token}"}
+        study = httpx.get(f"{srv.url}/api/v1/studies", headers=headers, timeout=10).json()[0]
+        trial = httpx.get(f"{srv.url}/api/v1/studies/{study['id']}/trials", headers=headers,
+                          timeout=10).json()["items"][0]
+        for _ in range(240):  # its preview, to open in the view
+            if trial["preview_status"] == "done":
+                break
+            time.sleep(0.5)
+            trial = httpx.get(f"{srv.url}/api/v1/trials/{trial['id']}", headers=headers, timeout=10).json()
+
+        async def open_and_close_the_view() -> None:
+            async with connect(f"ws://127.0.0.1:{srv.port}/viewer/trials/{trial['id']}/preview",
+                               subprotocols=[f"viser-v{viser.__version__}"], additional_headers=headers,
+                               open_timeout=30) as ws:
+                await asyncio.wait_for(ws.recv(), timeout=30)
+
+        asyncio.run(open_and_close_the_view())
+        time.sleep(1.0)
+        os.killpg(srv.proc.pid, signal.SIGINT)
+        srv.proc.wait(30)
+    finally:
+        srv.stop()
+    text = log.read_text()
+    assert "DoG-BO stopped" in text
+    assert "Traceback" not in text, text
+    assert "viser" not in text.lower(), text  # its banner with a loopback address nobody should open

@@ -17,7 +17,7 @@ import psutil
 import pytest
 from dogbo.core.writes import transaction
 from dogbo.testing import start_server
-from dogbo_sim.worker_priority import NICENESS
+from dogbo_sim.local_worker import NICENESS
 from sqlalchemy.orm import Session
 
 pytestmark = pytest.mark.slow
@@ -112,7 +112,7 @@ def test_a_burst_of_writes_is_answered_and_health_stays_up(tmp_path):
         assert listed["total"] == 40 + len(made)
         r = httpx.get(f"{srv.url}/api/v1/health", timeout=10).json()
         assert r["writes_waiting"] == 0 and r["write_lock_ms"]["count"] >= 100
-        # The burst's previews simulated on a worker below the server's CPU priority (dogbo_sim.worker_priority):
+        # The burst's previews simulated on a worker below the server's CPU priority (dogbo_sim.local_worker):
         # the server's loop came first.
         server = psutil.Process(srv.proc.pid)
         workers = [p for p in server.children(recursive=True) if "spawn_main" in " ".join(p.cmdline())]

@@ -28,7 +28,7 @@ import numpy as np
 from distributed import Client, LocalCluster
 from distributed.core import Status
 from dogbo_sim.grid_chunk import run_grid_chunk
-from dogbo_sim.worker_priority import LowPriority
+from dogbo_sim.local_worker import LocalWorker
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
@@ -60,9 +60,9 @@ class Dispatcher:
             self.client = Client(settings.scheduler, timeout="20s", security=sec)
         else:
             self.cluster = LocalCluster(n_workers=settings.n_workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.WARNING)
+                                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
-            self.client.register_plugin(LowPriority())  # the server's loop before the simulations
+            self.client.register_plugin(LocalWorker())  # the server's loop before the simulations; no Ctrl-C
         self._lock = threading.Lock()
         self._futures: dict[str, Any] = {}  # every live future by key
         self._chunks: dict[int, tuple[int, Any]] = {}  # chunk id -> (grid id, its live future)

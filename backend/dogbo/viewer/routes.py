@@ -109,7 +109,7 @@ async def _relay(browser: WebSocket, upstream: ClientConnection, refusal: Callab
         while True:
             await asyncio.sleep(RECHECK_S)
             if (reason := refusal()) is not None:
-                with contextlib.suppress(RuntimeError):
+                with contextlib.suppress(RuntimeError, WebSocketDisconnect):
                     await browser.close(REFUSED, reason)
                 return
 
@@ -139,5 +139,6 @@ async def _relay(browser: WebSocket, upstream: ClientConnection, refusal: Callab
     for task in pending:
         task.cancel()
     await upstream.close()
-    with contextlib.suppress(RuntimeError):  # the browser's side may be closed already
+    # The browser's side may be closed already (a closed tab: WebSocketDisconnect, which printed a traceback a tab).
+    with contextlib.suppress(RuntimeError, WebSocketDisconnect):
         await browser.close()

@@ -7,10 +7,12 @@ it then plays, pauses or scrubs is its own: no other browser sees it.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import re
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import viser
 from dogbo_sim.contract import Trajectory
@@ -24,11 +26,19 @@ NO_TRIAL = "Open a trial's 3-D view from its card on the study page."
 Resolve = Callable[[int, ReplaySource], tuple[str, Trajectory]]
 
 
+@contextlib.contextmanager
+def quiet_stdout() -> Iterator[None]:
+    """What viser prints with ``rich`` to stdout, dropped (its ``verbose=False`` does not cover them)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        yield
+
+
 class SceneServer:
     def __init__(self, resolve: Resolve, port: int = 0) -> None:
         """``resolve(trial_id, source)`` gives the label and replay of a trial, or raises ServiceError."""
         self.resolve = resolve
-        self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+        with quiet_stdout():  # viser prints a banner with its loopback address, which no operator should open
+            self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
         self.scenes: dict[int, ReplayScene] = {}  # client id -> its scene
         self._lock = threading.Lock()
         self.server.on_client_connect(self._connect)
@@ -78,7 +88,8 @@ class SceneServer:
     def close(self) -> None:
         self._stop.set()
         self._clock.join(timeout=2)
-        self.server.stop()
+        with quiet_stdout():  # and "(viser) Server stopped"
+            self.server.stop()
 
 
 class SceneServerHolder:
