@@ -27,7 +27,8 @@ if TYPE_CHECKING:
     from dogbo.client import DogboClient
     from dogbo.grids.schemas import GridOut
     from dogbo.studies.schemas import StudyOut
-    from dogbo.trials.schemas import TrialOut
+from dogbo.trials.phis import phis
+from dogbo.trials.schemas import TrialOut
 
 study_app = typer.Typer(help="Create, list, show, propose for and export studies (over the REST API).",
                         no_args_is_help=True)
@@ -109,14 +110,18 @@ def describe_trial(t: TrialOut) -> str:
         limit = walk.get("limit")
         parts.append(f"P(walk) {100 * walk['probability']:.0f}%"
                      + (f", OVER the study's fall risk (needs {100 * limit:.0f}%)" if walk.get("over_limit") else ""))
+    phi = phis(t.proposal, t.preview, t.phi_hw, t.phi_hw_comparable)
+    if phi["phi_sim"] is not None:
+        parts.append(f"phi_sim {_number(phi['phi_sim'], 2)}")
     if t.preview_status == "done" and t.preview:
         walked = "walked" if t.preview.get("walked") else "fell"
-        parts.append(f"preview {walked}, phi_sim {_number(t.preview.get('phi'), 2)}")
+        parts.append(f"preview {walked}, preview_phi {_number(phi['preview_phi'], 2)}")
     elif t.preview_status != "done":
         parts.append(f"preview {t.preview_status}")
     if t.cost is not None:
         outcome = f"fell at {_number(t.x_fall, 2)} m" if t.fell else "walked"
-        parts.append(f"robot {outcome}, cost {_number(t.cost)}, phi_hw {_number(t.phi_hw, 2)}")
+        parts.append(f"robot {outcome}, cost {_number(t.cost)}, phi_hw {_number(phi['phi_hw'], 2)}, "
+                     f"phi_hw_comparable {_number(phi['phi_hw_comparable'], 2)}")
     return "; ".join(parts)
 
 

@@ -73,6 +73,11 @@ def test_study_commands_create_list_show_and_propose(server: RunningServer, cli_
     assert "safe box: k [0, 1], T [0.1, 0.7]" in shown.stdout
     for t in trials:
         assert f"trial {t.id} (#{t.number} of study {cli_study}" in shown.stdout
+        # Each phi under its own window's name (trials.phis): the grid's phi_sim, the preview's whole-trial phi.
+        line = next(x for x in shown.stdout.splitlines() if f"trial {t.id} (" in x)
+        assert f"phi_sim {t.proposal['phi_sim']:.2f}" in line
+        if t.preview_status == "done":
+            assert f"preview_phi {t.preview['phi']:.2f}" in line
     data = json.loads(dogbo(server, "study", "show", str(cli_study), "--json").stdout)
     assert data["study"]["id"] == cli_study and {t["id"] for t in data["trials"]} >= set(ids)
 

@@ -1,10 +1,7 @@
 """A study's trials as CSV (one row per trial, one column per parameter) or JSON (the full records).
 
-phi, here as on the study page and in the JSON, is always the raw Determinants-of-Gait score (never scaled to
-[0, 1] or by a run length; ``dogbo_sim.dog``), and each value is scored over a named window: ``phi_sim`` (the
-grid's simulation of the point, its first grid-seconds) and ``phi_hw_comparable`` (the robot's log cut to the
-same window) compare with each other; ``preview_phi`` (the preview simulation) and ``phi_hw`` (the robot's log)
-cover the whole trial. Parameters are in the space's units (``GET /spaces``: ``units``).
+phi, here as on the study page and in the JSON, is always the raw Determinants-of-Gait score, each value named by
+its window (``trials.phis``). Parameters are in the space's units (``GET /spaces``: ``units``).
 """
 
 from __future__ import annotations
@@ -19,6 +16,7 @@ from sqlalchemy.orm import Session
 
 from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
+from dogbo.trials.phis import phis
 from dogbo.trials.schemas import TrialOut
 
 CSV_FIELDS = ("number", "status", "origin", "grid_index", "cost", "fell", "x_fall", "phi_sim", "phi_hw",
@@ -41,9 +39,8 @@ def as_csv(session: Session, study: Study) -> str:
     writer.writerow([*CSV_FIELDS[:4], *names, *CSV_FIELDS[4:]])
     for t in _trials(session, study):
         row = TrialOut.model_validate(t)
-        values = {"phi_sim": t.proposal.get("phi_sim"), "predicted_cost": t.proposal.get("mean"),
-                  "predicted_std": t.proposal.get("std"), "phi_hw_comparable": t.phi_hw_window,
-                  "preview_phi": (t.preview or {}).get("phi")}
+        values = {**phis(t.proposal, t.preview, t.phi_hw, t.phi_hw_window), "predicted_cost": t.proposal.get("mean"),
+                  "predicted_std": t.proposal.get("std")}
         cells = [values[f] if f in values else getattr(row, f) for f in CSV_FIELDS]
         writer.writerow([*cells[:4], *t.params, *cells[4:]])
     return out.getvalue()
