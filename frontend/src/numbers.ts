@@ -37,3 +37,9 @@ export function predictionHelp(costKind: string, logModel: boolean): string {
   return `Predicted cost: the optimizer model's posterior mean ± one standard deviation of this trial's cost, in ` +
     `the cost's units and scale. ${costHelp(costKind)} ${model}`;
 }
+
+/** The preview's run as its phi covers it: the whole trial, or the part it ran (it fell, or the profile ended). */
+export function previewSpan(duration: number | undefined, seconds: number): string {
+  if (duration === undefined || duration >= seconds - 0.05) return `whole ${seconds} s`;
+  return `its ${duration.toFixed(1)} s run of the ${seconds} s trial`;
+}

@@ -1,6 +1,6 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
-import { costHelp, fmtParam, gridWindowHelp, predictionHelp } from "../src/numbers";
+import { costHelp, fmtParam, gridWindowHelp, predictionHelp, previewSpan } from "../src/numbers";
 
 describe("fmtParam: 3 significant digits or 0.2% of the range, whichever is finer", () => {
   test("a gain in [0, 1]: the range asks for 3 decimals", () => {
@@ -44,5 +44,15 @@ describe("the numbers' help texts", () => {
   test("the prediction says how the model was fitted", () => {
     assert.match(predictionHelp("hardware", true), /log\(1 \+ cost\)/);
     assert.match(predictionHelp("hardware", false), /a mean below 0/);
+  });
+});
+
+describe("previewSpan: what the preview's phi covers", () => {
+  test("the whole trial when the preview ran it all", () => {
+    assert.equal(previewSpan(30, 30), "whole 30 s");
+    assert.equal(previewSpan(undefined, 30), "whole 30 s");
+  });
+  test("the part it ran when it fell or its profile ended first", () => {
+    assert.equal(previewSpan(15, 30), "its 15.0 s run of the 30 s trial");
   });
 });

@@ -4,7 +4,7 @@
 import * as echarts from "echarts/core";
 import { may, offeredActions } from "../access";
 import { type Study, type Trial, api } from "../api";
-import { PHI_HELP, costHelp, fmtParam, gridWindowHelp, predictionHelp } from "../numbers";
+import { PHI_HELP, costHelp, fmtParam, gridWindowHelp, predictionHelp, previewSpan } from "../numbers";
 import { act, ask, fmt, h, toast } from "../ui";
 import { exclusionAction, exclusionWarnings } from "./exclusion";
 import { ARM_MS, CONFIRM_MS, type WalkPrediction, approvalCautions, approveLabels, limitPercent, percent, previewEffect, riskWarning,
@@ -84,7 +84,7 @@ function facts(trial: Trial, ctx: CardContext): HTMLElement {
         h("p", { class: "explain" }, "Determinants-of-Gait score: 0 (falls at once) up to about 3 + speed per step; higher walks better"))),
     ...fact("preview", `The preview: this controller simulated for the whole trial (${ctx.study.seconds} s) on the nominal model. ${costHelp(ctx.study.cost_kind)}`,
       h("dd", { id: "preview-outcome" }, previewText(trial))),
-    ...(pv?.phi !== undefined ? fact(`phi, preview (whole ${ctx.study.seconds} s)`, PHI_HELP, h("dd", { id: "phi-preview" }, fmt(pv.phi))) : []),
+    ...(pv?.phi !== undefined ? fact(`preview_phi (${previewSpan(pv.duration, ctx.study.seconds)})`, PHI_HELP, h("dd", { id: "phi-preview" }, fmt(pv.phi))) : []),
     ...(trial.cost !== null ? fact("result", costHelp(ctx.study.cost_kind), h("dd", { id: "result" }, resultText(trial))) : []),
     ...(trial.phi_hw !== null ? [
       ...fact(`phi_hw_comparable (robot, ${gridWin})`, `${PHI_HELP} ${gridWindowHelp(ctx.gridSeconds)}`, h("dd", { id: "phi-hw-comparable" }, fmt(trial.phi_hw_comparable))),
@@ -322,3 +322,4 @@ function notesEditor(t: Trial, ctx: CardContext): HTMLElement {
   });
   return h("div", { class: "stack notes" }, h("h3", {}, "Notes"), area, save);
 }
+
