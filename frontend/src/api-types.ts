@@ -148,6 +148,10 @@ export interface LooSummary {
   rmse: number;
   /** rank correlation of loo_mean with the observed cost (3+ trials) */
   spearman: number | null;
+  /** the model ranks the trials it has not seen as the robot did: at least 5 scored trials and a rank correlation of at least 0.5 */
+  trustworthy: boolean;
+  /** that, in one line for the operator */
+  verdict: string;
 }
 
 export interface ManualTrialCreate {
@@ -353,6 +357,10 @@ export interface StudyModel {
   contour: ModelMap;
   trials: TrialCheck[];
   loo: LooSummary;
+  /** every predicted cost here is clamped to what a cost can be: 0 up to 100 (a fall at the start) */
+  cost_bounds: [number, number];
+  /** how many of the grid points' predicted means were outside cost_bounds (extrapolations far from the trials) */
+  clamped: number;
 }
 
 export interface StudyOut {

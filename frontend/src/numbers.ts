@@ -31,11 +31,20 @@ export function costHelp(costKind: string): string {
 }
 
 export function predictionHelp(costKind: string, logModel: boolean): string {
-  const model = logModel
-    ? "The model is fitted on log(1 + cost): this is the median it predicts, ± its spread to first order."
-    : "A Gaussian process extrapolates: a mean below 0, which no trial can reach, means 'expected to be good, unsure'.";
-  return `Predicted cost: the optimizer model's posterior mean ± one standard deviation of this trial's cost, in ` +
-    `the cost's units and scale. ${costHelp(costKind)} ${model}`;
+  const what = logModel
+    ? "the median the optimizer's model predicts for this trial's cost (it is fitted on log(1 + cost)), ± its spread to first order"
+    : "the optimizer's model's posterior mean of this trial's cost ± one standard deviation";
+  return `Predicted cost: ${what}, in the cost's units, shown within what a cost can be (${COST_BOUNDS[0]} to ` +
+    `${COST_BOUNDS[1]}; a Gaussian process extrapolates beyond). ${costHelp(costKind)}`;
+}
+
+/** What a cost can be: 0 (the targets met exactly) up to 100 (a fall at the start: a fall costs 100 minus the distance). */
+export const COST_BOUNDS: [number, number] = [0, 100];
+
+/** A predicted cost within ``COST_BOUNDS``, and whether it had to be clamped. */
+export function boundedCost(value: number): { value: number; clamped: boolean } {
+  const v = Math.min(COST_BOUNDS[1], Math.max(COST_BOUNDS[0], value));
+  return { value: v, clamped: v !== value };
 }
 
 /** The preview's run as its phi covers it: the whole trial, or the part it ran (it fell, or the profile ended). */

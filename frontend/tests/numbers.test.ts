@@ -1,6 +1,6 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
-import { costHelp, fmtParam, gridWindowHelp, predictionHelp, previewSpan } from "../src/numbers";
+import { boundedCost, costHelp, fmtParam, gridWindowHelp, predictionHelp, previewSpan } from "../src/numbers";
 
 describe("fmtParam: 3 significant digits or 0.2% of the range, whichever is finer", () => {
   test("a gain in [0, 1]: the range asks for 3 decimals", () => {
@@ -42,8 +42,14 @@ describe("the numbers' help texts", () => {
     assert.match(costHelp("hardware"), /a fall costs 100 minus the distance walked/);
   });
   test("the prediction says how the model was fitted", () => {
-    assert.match(predictionHelp("hardware", true), /log\(1 \+ cost\)/);
-    assert.match(predictionHelp("hardware", false), /a mean below 0/);
+    assert.match(predictionHelp("hardware", true), /the median .* log\(1 \+ cost\)/);
+    assert.match(predictionHelp("hardware", false), /posterior mean .* one standard deviation/);
+    assert.ok(!predictionHelp("hardware", true).includes("posterior mean"));  // one statistic, named once
+  });
+  test("a predicted cost stays within what a cost can be, and says when it was clamped", () => {
+    assert.deepEqual(boundedCost(4.2), { value: 4.2, clamped: false });
+    assert.deepEqual(boundedCost(1596), { value: 100, clamped: true });
+    assert.deepEqual(boundedCost(-3), { value: 0, clamped: true });
   });
 });
 

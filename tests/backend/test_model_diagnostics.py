@@ -74,7 +74,7 @@ def test_slices_and_maps_bin_the_predictions():
     rng = np.random.default_rng(3)
     x, y = rng.uniform(0, 2, 400), rng.uniform(-1, 1, 400)
     x[:5] = 2.0  # the upper edge belongs to the last bin
-    pred = diag.Predictions(rows=np.arange(400), mean=rng.normal(1.0, 0.5, 400), std=rng.uniform(0.1, 0.3, 400))
+    pred = diag.Predictions(rows=np.arange(400), mean=rng.uniform(0.2, 2.0, 400), std=rng.uniform(0.1, 0.3, 400))
     cut = diag.slice_of(pred, x, 0.0, 2.0, 4, log_cost=True)
     assert cut.edges == [0.0, 0.5, 1.0, 1.5, 2.0]
     for b in range(4):
@@ -102,3 +102,28 @@ def test_an_empty_cell_is_null_not_a_made_up_value():
     grid_map = diag.map_2d(pred, np.array([0.1, 0.2, 0.9]), np.array([0.1, 0.1, 0.9]), (0, 1), (0, 1), 2, False)
     assert grid_map.count == [[2, 0], [0, 1]]
     assert grid_map.mean == [[1.5, None], [None, 3.0]] and grid_map.best == [[1.0, None], [None, 3.0]]
+
+
+def test_predicted_costs_stay_within_what_a_cost_can_be():
+    # A GP's mean far from its trials: 1,596 on a map, 1e4 on a slice, -3 below a perfect walk.
+    for log_cost, raw in ((False, np.array([-3.0, 4.0, 1596.0, 1e4])),
+                          (True, np.log1p(np.array([0.0, 4.0, 1596.0, 1e4])) - np.array([0.5, 0, 0, 0]))):
+        bounded = diag.clamp(raw, log_cost)
+        costs = diag.to_cost(bounded, log_cost)
+        assert costs == pytest.approx([0.0, 4.0, 100.0, 100.0])
+        # A band's ends too: one std either side of 100 stays within [0, 100].
+        assert diag.to_cost(bounded + 5.0, log_cost).max() == 100.0
+        assert diag.to_cost(bounded - 5.0, log_cost).min() == 0.0
+
+
+def test_the_leave_one_out_check_says_in_a_line_whether_to_trust_the_model():
+    from dogbo.studies.diagnostics import TRUST_MIN_SPEARMAN, TRUST_MIN_TRIALS, loo_summary
+
+    observed = np.array([5.0, 4.0, 90.0, 3.0, 60.0, 4.5])
+    few = loo_summary(observed[:4], observed[:4])
+    assert not few.trustworthy and TRUST_MIN_TRIALS == 5
+    assert few.verdict.startswith("not trustworthy yet: 4 scored trials")
+    good = loo_summary(observed + 0.1, observed)  # ranked exactly as the robot did
+    assert good.trustworthy and good.verdict.startswith("trustworthy") and good.spearman == pytest.approx(1.0)
+    poor = loo_summary(observed[::-1].copy(), observed)
+    assert not poor.trustworthy and poor.spearman < TRUST_MIN_SPEARMAN and "ranks the trials" in poor.verdict

@@ -51,6 +51,9 @@ def test_the_model_plots_render_with_data_and_marked_outcomes(browser, ui_server
     page.goto(f"/#/studies/{studies['a']}")
     status = page.locator("#model-status")
     expect(status).to_contain_text("Kernel dog_cost on log(1 + cost), 4 scored trials", timeout=20_000)
+    expect(status).to_contain_text("Predicted costs are clamped to what a cost can be, 0 to 100")
+    # The leave-one-out check says in one line whether to trust the model: 4 trials are too few.
+    expect(page.locator("#model-figures")).to_contain_text("The model is not trustworthy yet: 4 scored trials")
     # Importance: one bar per parameter, the most important named on the plot.
     importance = page.locator("#plot-importance svg")
     expect(importance.locator("rect.bar")).to_have_count(5)

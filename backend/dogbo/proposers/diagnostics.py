@@ -9,6 +9,11 @@ here predicts off those points: per-parameter views bin the grid's predictions b
 Units: the "model scale" is the scale the GP models (the cost, or log(1 + cost) for ``LOG_COST_KERNELS``);
 means and spreads are averaged there and mapped to costs last (``to_cost``), so for log-cost kernels a band
 is [expm1(m - s), expm1(m + s)] and not symmetric.
+
+Bounds: a cost is 0 (the targets met exactly) up to ``FALL_BASE`` (a fall at the start; a fall costs 100 minus
+the distance walked), but a GP's mean is unbounded: far from the trials it extrapolated to 1,596 on a map, 1e4 on
+a slice. Every prediction here is clamped to what a cost can be (``COST_BOUNDS``), on the model scale before
+averaging and importance, and the answer says how many were (``Predictions.clamped``).
 """
 
 from __future__ import annotations
@@ -17,9 +22,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from dogbo_sim.costs import FALL_BASE
 
 from dogbo.proposers import gp as gps
 from dogbo.proposers.bo_proposer import FittedModel
+
+COST_BOUNDS = (0.0, FALL_BASE)
 
 
 @dataclass(frozen=True)
@@ -27,20 +35,30 @@ class Predictions:
     """Posterior mean and standard deviation of the latent cost on the model scale, at some grid rows."""
 
     rows: np.ndarray  # (m,) grid rows
-    mean: np.ndarray  # (m,)
+    mean: np.ndarray  # (m,) clamped to COST_BOUNDS (on the model scale)
     std: np.ndarray  # (m,)
+    clamped: int = 0  # how many means were outside COST_BOUNDS
 
 
 def predict(model: FittedModel, rows: np.ndarray) -> Predictions:
     """The model's predictions at grid ``rows`` (its prior mean included), on the model scale."""
     pred = gps.Predictor.of(model.gp)
     mean, std = pred.at(model.features.grid[rows])
-    return Predictions(rows=rows, mean=(mean + model.prior[rows]) * model.y_std + model.y_mean,
-                       std=std * model.y_std)
+    mean = (mean + model.prior[rows]) * model.y_std + model.y_mean
+    bounded = clamp(mean, model.log_cost)
+    return Predictions(rows=rows, mean=bounded, std=std * model.y_std, clamped=int(np.sum(bounded != mean)))
+
+
+def clamp(values: np.ndarray, log_cost: bool) -> np.ndarray:
+    """Values on the model scale, within what a cost can be (``COST_BOUNDS``)."""
+    lo, hi = (np.log1p(b) for b in COST_BOUNDS) if log_cost else COST_BOUNDS
+    return np.clip(values, lo, hi)
 
 
 def to_cost(values: np.ndarray, log_cost: bool) -> np.ndarray:
-    return np.expm1(values) if log_cost else np.asarray(values, dtype=float)
+    """Model-scale values as costs, within ``COST_BOUNDS`` (a band's ends included)."""
+    costs = np.expm1(values) if log_cost else np.asarray(values, dtype=float)
+    return np.clip(costs, *COST_BOUNDS)
 
 
 def bins_for(n: int) -> int:

@@ -119,6 +119,7 @@ def describe(study: Study, table: GridTable, rows: np.ndarray, scored: list[Tria
                            map_bins or map_bins_for(len(rows)), model.log_cost)
 
     loo_mean, loo_std = diag.leave_one_out(model)
+    loo_mean = diag.clamp(loo_mean, model.log_cost)
     to_cost = lambda v: diag.to_cost(v, model.log_cost)  # noqa: E731
     checks = [out.TrialCheck(trial_id=t.id, number=t.number, status=t.status, params=list(t.params), cost=float(t.cost),
                          fell=bool(t.fell), loo_mean=float(to_cost(m)), loo_lower=float(to_cost(m - s)),
@@ -133,5 +134,27 @@ def describe(study: Study, table: GridTable, rows: np.ndarray, scored: list[Tria
         points=out.PointsUsed(candidates=candidates, used=len(rows), subsampled=len(rows) < candidates),
         importance=importance, interactions=max(0.0, 1.0 - float(shares.sum())), slices=slices,
         contour=out.ModelMap(x=names[xi], y=names[yi], x_index=xi, y_index=yi, **vars(grid_map)),
-        trials=checks, loo=out.LooSummary(rmse=float(np.sqrt(np.mean((observed - predicted) ** 2))),
-                                      spearman=diag.spearman(predicted, observed)))
+        trials=checks, loo=loo_summary(predicted, observed), cost_bounds=diag.COST_BOUNDS, clamped=pred.clamped)
+
+
+# When the leave-one-out check calls the model trustworthy: enough trials to rank, and ranked mostly right (a rank
+# correlation of 0.5 puts a trial the model has not seen on the right side of most others).
+TRUST_MIN_TRIALS = 5
+TRUST_MIN_SPEARMAN = 0.5
+
+
+def loo_summary(predicted: np.ndarray, observed: np.ndarray) -> out.LooSummary:
+    rmse = float(np.sqrt(np.mean((observed - predicted) ** 2)))
+    rho = diag.spearman(predicted, observed)
+    n = len(observed)
+    if n < TRUST_MIN_TRIALS:
+        verdict = (f"not trustworthy yet: {n} scored trials; the check needs {TRUST_MIN_TRIALS} to say whether the "
+                   "model ranks unseen controllers as the robot does")
+    elif rho is None or rho < TRUST_MIN_SPEARMAN:
+        verdict = (f"not trustworthy yet: it ranks the trials it has not seen poorly (rank correlation "
+                   f"{'n/a' if rho is None else f'{rho:.2f}'}, under {TRUST_MIN_SPEARMAN}); its proposals are "
+                   "closer to exploration than to a prediction")
+    else:
+        verdict = (f"trustworthy: it ranks the trials it has not seen as the robot did (rank correlation {rho:.2f} "
+                   f"over {n} trials; RMSE {rmse:.2f})")
+    return out.LooSummary(rmse=rmse, spearman=rho, trustworthy=verdict.startswith("trustworthy"), verdict=verdict)

@@ -59,6 +59,9 @@ class TrialCheck(BaseModel):
 class LooSummary(BaseModel):
     rmse: float = Field(description="root mean square of observed - loo_mean, cost units")
     spearman: float | None = Field(description="rank correlation of loo_mean with the observed cost (3+ trials)")
+    trustworthy: bool = Field(description="the model ranks the trials it has not seen as the robot did: at least "
+                              "5 scored trials and a rank correlation of at least 0.5")
+    verdict: str = Field(description="that, in one line for the operator")
 
 
 class PointsUsed(BaseModel):
@@ -86,3 +89,7 @@ class StudyModel(BaseModel):
     contour: ModelMap
     trials: list[TrialCheck]
     loo: LooSummary
+    cost_bounds: tuple[float, float] = Field(description="every predicted cost here is clamped to what a cost can "
+                                             "be: 0 up to 100 (a fall at the start)")
+    clamped: int = Field(description="how many of the grid points' predicted means were outside cost_bounds "
+                         "(extrapolations far from the trials)")

@@ -4,7 +4,7 @@
 import * as echarts from "echarts/core";
 import { may, offeredActions } from "../access";
 import { type Study, type Trial, api } from "../api";
-import { PHI_HELP, costHelp, fmtParam, gridWindowHelp, predictionHelp, previewSpan } from "../numbers";
+import { PHI_HELP, boundedCost, costHelp, fmtParam, gridWindowHelp, predictionHelp, previewSpan } from "../numbers";
 import { act, ask, fmt, h, toast } from "../ui";
 import { exclusionAction, exclusionWarnings } from "./exclusion";
 import { ARM_MS, CONFIRM_MS, type WalkPrediction, approvalCautions, approveLabels, limitPercent, percent, previewEffect, riskWarning,
@@ -71,9 +71,10 @@ function facts(trial: Trial, ctx: CardContext): HTMLElement {
   const gridWin = ctx.gridSeconds === null ? "grid window" : `first ${ctx.gridSeconds} s`;
   const fact = (name: string, help: string, value: HTMLElement) => [h("dt", { title: help }, name), value];
   const predictionText = predictionHelp(ctx.study.cost_kind, p.model !== undefined);
-  const predicted = p.mean !== undefined
-    ? h("dd", { id: "predicted", title: predictionText }, `${fmt(p.mean)} ± ${fmt(p.std)}`,
-      h("p", { class: "explain", id: "predicted-explain" }, `the model's mean ± 1 sd of the ${ctx.study.cost_kind} cost; lower is better`))
+  const bounded = p.mean !== undefined ? boundedCost(p.mean) : null;
+  const predicted = bounded
+    ? h("dd", { id: "predicted", title: predictionText }, `${fmt(bounded.value)} ± ${fmt(p.std)}${bounded.clamped ? " (clamped to what a cost can be)" : ""}`,
+      h("p", { class: "explain", id: "predicted-explain" }, `the model's ${p.model !== undefined ? "median" : "mean"} ± 1 sd of the ${ctx.study.cost_kind} cost; lower is better`))
     : h("dd", { id: "predicted" }, "– (no model prediction: a baseline, manual, random or first trial)");
   const walk = walkPrediction(p);
   return h("dl", { class: "facts" },

@@ -107,13 +107,15 @@ export class DiagnosticsPanel {
     const pts = m.points;
     this.status.textContent = `Kernel ${m.kernel} on ${m.scale}, ${m.observations} scored trials, hyperparameters ${m.fitted ? "fitted" : "at their defaults"}` +
       `${m.fit_error ? ` (fit failed: ${m.fit_error})` : ""}; predictions at ${pts.used.toLocaleString()} grid points` +
-      `${pts.subsampled ? ` (a seeded random subset of the ${pts.candidates.toLocaleString()} candidates)` : " (every candidate left in the safe box)"}.`;
+      `${pts.subsampled ? ` (a seeded random subset of the ${pts.candidates.toLocaleString()} candidates)` : " (every candidate left in the safe box)"}. ` +
+      `Predicted costs are clamped to what a cost can be, ${m.cost_bounds[0]} to ${m.cost_bounds[1]} (a fall costs 100 minus the distance walked)` +
+      `${m.clamped ? `: ${m.clamped.toLocaleString()} of the grid points' predictions were outside it (extrapolations far from the trials)` : ""}.`;
     this.modelFigures.hidden = false;
     const ls = m.importance.some((p) => p.lengthscale !== null)
       ? ` Length scales (hover a bar) are the kernel's over the normalized parameters${m.kernel === "dog_cost" ? "; this kernel also sees phi and the grid's cost terms" : ""}.`
       : " This kernel compares simulated phi, not parameters: it has no length scales over them, so the share is the only measure.";
     show(this.importance, importancePlot(m), "Share of the variance of the predicted cost over the grid's candidates explained by each parameter alone (first-order, binned)." + ls);
-    show(this.loo, looPlot(m), `Each scored trial's cost against the model's prediction without it (bars: ± one predictive std). RMSE ${m.loo.rmse.toFixed(2)}` +
+    show(this.loo, looPlot(m), `The model is ${m.loo.verdict}. Each scored trial's cost against the model's prediction without it (bars: ± one predictive std). RMSE ${m.loo.rmse.toFixed(2)}` +
       `${m.loo.spearman === null ? "" : `, rank correlation ${m.loo.spearman.toFixed(2)}`}.`);
     const options = m.parameters.map((p): [string, string] => [p, p]);
     this.xSelect.replaceChildren(...options.map(([v]) => h("option", { value: v, selected: v === m.contour.x }, `x: ${v}`)));

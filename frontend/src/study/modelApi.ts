@@ -24,7 +24,8 @@ export interface StudyModel {
   hypers: Record<string, unknown>; feature_names: string[]; parameters: string[];
   points: { candidates: number; used: number; subsampled: boolean };
   importance: ParameterImportance[]; interactions: number; slices: ParameterSlice[]; contour: ModelMap;
-  trials: TrialCheck[]; loo: { rmse: number; spearman: number | null };
+  trials: TrialCheck[]; loo: { rmse: number; spearman: number | null; trustworthy: boolean; verdict: string };
+  cost_bounds: [number, number]; clamped: number;
 }
 
 export function fetchModel(studyId: number, x: string | null, y: string | null): Promise<StudyModel> {
