@@ -7,8 +7,8 @@ dog_cost, DoG, SE, and peers given "fell" as a constraint, on two families of st
 - (a): experiment (a)'s robots (``ModelVariant.perturbed(1000 + run)``: masses and torso inertia within 15%).
   The walk model's settings were chosen on these.
 - unlike: a held-out family never tuned on (``dogbo_sim.variants.unlike_robot(5000 + run)``, UNLIKE_RANGES):
-  weaker motors (50-90% of the torque limit), slipperier floors (friction 0.45-0.8), sensor noise 1-4 mrad
-  and 2-12 ms of control delay, masses, inertia and SEA stiffness within 15%; partly outside the ranges the
+  weaker motors (60-90% of the torque limit), slipperier floors (friction 0.6-0.9), sensor noise 0.2-1.2 mrad
+  and 2-11 ms of control delay, masses, inertia and SEA stiffness within 15%; partly outside the ranges the
   robust table's variants span.
 
 The default, as the service, withdraws a proposal whose simulated preview (the nominal model on the trial's own

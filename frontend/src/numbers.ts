@@ -49,6 +49,6 @@ export function boundedCost(value: number): { value: number; clamped: boolean } 
 
 /** The preview's run as its phi covers it: the whole trial, or the part it ran (it fell, or the profile ended). */
 export function previewSpan(duration: number | undefined, seconds: number): string {
-  if (duration === undefined || duration >= seconds - 0.05) return `whole ${seconds} s`;
-  return `its ${duration.toFixed(1)} s run of the ${seconds} s trial`;
+  if (duration === undefined || duration >= seconds - 0.05) return `over the whole ${seconds} s trial`;
+  return `over the ${duration.toFixed(1)} s it ran, of the ${seconds} s trial`;
 }

@@ -55,10 +55,10 @@ describe("the numbers' help texts", () => {
 
 describe("previewSpan: what the preview's phi covers", () => {
   test("the whole trial when the preview ran it all", () => {
-    assert.equal(previewSpan(30, 30), "whole 30 s");
-    assert.equal(previewSpan(undefined, 30), "whole 30 s");
+    assert.equal(previewSpan(30, 30), "over the whole 30 s trial");
+    assert.equal(previewSpan(undefined, 30), "over the whole 30 s trial");
   });
   test("the part it ran when it fell or its profile ended first", () => {
-    assert.equal(previewSpan(15, 30), "its 15.0 s run of the 30 s trial");
+    assert.equal(previewSpan(15, 30), "over the 15.0 s it ran, of the 30 s trial");
   });
 });

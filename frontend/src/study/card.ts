@@ -85,7 +85,8 @@ function facts(trial: Trial, ctx: CardContext): HTMLElement {
         h("p", { class: "explain" }, "Determinants-of-Gait score: 0 (falls at once) up to about 3 + speed per step; higher walks better"))),
     ...fact("preview", `The preview: this controller simulated for the whole trial (${ctx.study.seconds} s) on the nominal model. ${costHelp(ctx.study.cost_kind)}`,
       h("dd", { id: "preview-outcome" }, previewText(trial))),
-    ...(pv?.phi !== undefined ? fact(`preview_phi (${previewSpan(pv.duration, ctx.study.seconds)})`, PHI_HELP, h("dd", { id: "phi-preview" }, fmt(pv.phi))) : []),
+    ...(pv?.phi !== undefined ? fact("preview_phi", PHI_HELP, h("dd", { id: "phi-preview" }, fmt(pv.phi),
+      h("p", { class: "explain", id: "phi-preview-span" }, previewSpan(pv.duration, ctx.study.seconds)))) : []),
     ...(trial.cost !== null ? fact("result", costHelp(ctx.study.cost_kind), h("dd", { id: "result" }, resultText(trial))) : []),
     ...(trial.phi_hw !== null ? [
       ...fact(`phi_hw_comparable (robot, ${gridWin})`, `${PHI_HELP} ${gridWindowHelp(ctx.gridSeconds)}`, h("dd", { id: "phi-hw-comparable" }, fmt(trial.phi_hw_comparable))),
