@@ -209,6 +209,7 @@ def serve(
         with application.state.db.session() as s:
             link = issue_token(s, "operator (browser)", "operator", kind="login")
             api_token = replace_startup_token(s)
+        _write_address(settings, base_url)
         typer.echo(f"DoG-BO is serving at {base_url}  (data: {settings.data_dir.resolve()})")
         for warning in plan.warnings:
             typer.secho(f"  warning: {warning}", fg=typer.colors.YELLOW, err=True)
@@ -225,7 +226,34 @@ def serve(
     # notes edits a second at 32 clients (benchmarks/write_path.py).
     config = uvicorn.Config(create_app(settings, on_ready=ready), host=plan.host, port=port, log_level="warning",
                             ssl_certfile=certfile, ssl_keyfile=keyfile, timeout_graceful_shutdown=8, loop="asyncio")
-    uvicorn.Server(config).run(sockets=[listener])
+    try:
+        uvicorn.Server(config).run(sockets=[listener])
+    finally:
+        (settings.data_dir / ADDRESS_FILE).unlink(missing_ok=True)
+
+
+# Where a running 'dogbo serve' says it can be reached, in its data directory (read by 'dogbo login-url').
+ADDRESS_FILE = "server.json"
+
+
+def _write_address(settings: Settings, base_url: str) -> None:
+    from dogbo.core import files
+
+    try:
+        with files.written_whole(settings.data_dir / ADDRESS_FILE) as tmp:
+            tmp.write_text(json.dumps({"url": base_url, "pid": os.getpid()}))
+    except OSError as exc:  # e.g. a full disk: 'dogbo login-url' then needs --url
+        typer.echo(f"  warning: could not record the address for 'dogbo login-url' ({exc.strerror})", err=True)
+
+
+def _running_address(settings: Settings) -> str | None:
+    """The address the server of this data directory printed, if that server still runs."""
+    try:
+        found = json.loads((settings.data_dir / ADDRESS_FILE).read_text())
+        os.kill(int(found["pid"]), 0)
+        return str(found["url"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -401,7 +429,8 @@ def restore(
 @app.command("login-url")
 def login_url(
     role: Annotated[str, typer.Option(help="operator, runner or viewer")] = "operator",
-    url: Annotated[str, typer.Option(help="the server's address as the browser will reach it")] = "http://127.0.0.1:8000",
+    url: Annotated[str | None, typer.Option(help="the server's address as the browser will reach it (default: the "
+                                            "address the running server printed)", show_default=False)] = None,
     name: Annotated[str, typer.Option(help="who signs in with it")] = "browser",
     data_dir: Annotated[str | None, typer.Option(
         help="the service's data directory (default: ./data, or DOGBO_DATA_DIR)", show_default=False)] = None,
@@ -411,11 +440,18 @@ def login_url(
     from dogbo.core.errors import ServiceError
     from dogbo.server import issue
 
+    settings = _settings(data_dir)
     try:
-        token = issue(_settings(data_dir), f"{name} ({role})", role, kind="login")
+        token = issue(settings, f"{name} ({role})", role, kind="login")
     except ServiceError as exc:
         _fail(exc.message)
         return
+    if url is None:
+        url = _running_address(settings)
+        if url is None:
+            url = f"http://127.0.0.1:{settings.port}"
+            typer.echo(f"  no running server of {settings.data_dir.resolve()} found: assuming {url} (--url to say)",
+                       err=True)
     typer.echo(f"{url.rstrip('/')}/login?token={token}")
     typer.echo(f"  one sign-in, within {int(LOGIN_TTL.total_seconds() // 60)} min", err=True)
 

@@ -98,17 +98,18 @@ def test_serve_on_a_busy_port_exits_before_it_prints_a_token(tmp_path):
 
 
 def test_login_url_prints_a_link_that_signs_in_once_and_then_explains_itself(server):
-    """``dogbo login-url`` on the server's data directory: the link signs a browser in; used again, a browser
-    gets a page naming the command (a script still gets the JSON error)."""
+    """``dogbo login-url`` on the server's data directory: the link, to the running server's address, signs a browser
+    in; used again, a browser gets a page naming the command (a script still gets the JSON error)."""
     import subprocess
     import sys
 
     import httpx
 
-    out = subprocess.run([sys.executable, "-m", "dogbo.cli", "login-url", "--role", "viewer", "--url", server.url,
+    # Without --url: the address the running server printed (its data directory's server.json), its own port.
+    out = subprocess.run([sys.executable, "-m", "dogbo.cli", "login-url", "--role", "viewer",
                           "--data-dir", str(server.data_dir)], capture_output=True, text=True, timeout=60, check=True)
     link = out.stdout.strip().splitlines()[-1]
-    assert link.startswith(f"{server.url}/login?token=")
+    assert link.startswith(f"{server.url}/login?token=") and server.port != 8000
     with httpx.Client() as browser:
         first = browser.get(link, headers={"Accept": "text/html"})
         assert first.status_code == 303 and first.headers["location"] == "/"

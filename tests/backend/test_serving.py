@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import json
 import re
 import ssl
 import subprocess
@@ -190,12 +191,15 @@ def test_serve_says_what_the_demo_does_and_stops_on_ctrl_c_without_a_traceback(t
                 await asyncio.wait_for(ws.recv(), timeout=30)
 
         asyncio.run(open_and_close_the_view())
+        # Where 'dogbo login-url' finds the running server's address: kept while it runs, removed when it stops.
+        address = tmp_path / "data" / "server.json"
+        assert json.loads(address.read_text())["url"] == srv.url
         time.sleep(1.0)
         os.killpg(srv.proc.pid, signal.SIGINT)
         srv.proc.wait(30)
     finally:
         srv.stop()
     text = log.read_text()
-    assert "DoG-BO stopped" in text
+    assert "DoG-BO stopped" in text and not address.exists()
     assert "Traceback" not in text, text
     assert "viser" not in text.lower(), text  # its banner with a loopback address nobody should open
