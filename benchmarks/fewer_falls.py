@@ -56,26 +56,32 @@ from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.proposers.walk_model import fold_preview
-from dogbo.trials.withdrawal import MAX_IN_A_ROW
+from dogbo.trials.withdrawal import MAX_IN_A_ROW, lowered_under_limit
 from dogbo_sim.spaces import get_space
-from dogbo_sim.variants import ModelVariant, unlike_robot
+from dogbo_sim.variants import ModelVariant, uncertain_variants, unlike_robot
 from tqdm import tqdm
 
 SPACE, GRID_SECONDS, PROFILE, SECONDS = "raibert9d", 5.0, "speed-up-down", 30.0
 FAMILIES = {"a": ("a", lambda r: ModelVariant.perturbed(1000 + r)), "unlike": ("u", lambda r: unlike_robot(5000 + r))}
-GRID_METHODS = ("default", "dog_cost", "dog", "se")
+GRID_METHODS = ("default", "default_nominal_preview", "dog_cost", "dog", "se")
 METHODS = (*GRID_METHODS, "optuna_tpe_c", "ax_c")
-LABELS = {"default": "**walk model, fall risk 10% (new default)**", "dog_cost": "dog_cost (today's default)",
+WALK_METHODS = ("default", "default_nominal_preview")  # risk-limited, withdrawing proposals by their preview
+LABELS = {"default": "**walk model, fall risk 10%, robust preview (new default)**",
+          "default_nominal_preview": "walk model, fall risk 10%, nominal preview only",
+          "dog_cost": "dog_cost (before the walk model)",
           "dog": "DoG", "se": "SE (grid)", "optuna_tpe_c": "Optuna TPE, constraints_func=fell",
           "ax_c": "Ax, outcome constraint fell <= 0.5"}
 DEFAULT_FALL_RISK = 0.1
 FIGURE = Path(__file__).resolve().parent / "figures" / "walk_model_reliability.png"
 
 
-def grid_study(method: str, grid: GridTable, robot: Objective, preview: Objective, trials: int, seed: int,
+def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Objective], trials: int, seed: int,
                warm: bool) -> list[dict]:
-    kernel = "dog_cost" if method == "default" else method
-    proposer = get_proposer(kernel, fall_risk=DEFAULT_FALL_RISK if method == "default" else 1.0)
+    """``previews``: the nominal model, then the robust table's variants, on the trial's own profile (the robust
+    preview; the other methods run the nominal one only)."""
+    walk_limited = method in WALK_METHODS
+    kernel = "dog_cost" if walk_limited else method
+    proposer = get_proposer(kernel, fall_risk=DEFAULT_FALL_RISK if walk_limited else 1.0)
     space = get_space(SPACE)
     candidates = np.arange(len(grid))
     obs: list[Observation] = []
@@ -85,8 +91,8 @@ def grid_study(method: str, grid: GridTable, robot: Objective, preview: Objectiv
         r = robot(space.defaults)
         obs.append(Observation(None, space.defaults, r["cost"], r["phi_hw"], defaults_grid_row(SPACE, GRID_SECONDS)))
         out.append({"cost": r["cost"], "fell": r["fell"], "origin": "baseline"})
-        if method in ("default", "dog_cost"):
-            k = int(np.nanmax(grid.columns["variants"])) if method == "default" and "variants" in grid.columns else 0
+        if method in (*WALK_METHODS, "dog_cost"):
+            k = int(np.nanmax(grid.columns["variants"])) if walk_limited and "variants" in grid.columns else 0
             rows = defaults_neighbourhood(SPACE, PROFILE, SECONDS, GRID_SECONDS, k)
             nb = Neighbourhood.from_rows(rows, [space.defaults])
     for t in range(len(out), trials):
@@ -94,11 +100,14 @@ def grid_study(method: str, grid: GridTable, robot: Objective, preview: Objectiv
         while True:  # the default withdraws a proposal whose preview fell under the limit, as the service does
             (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t, withdrawn]), nb)
             walk = p.seen.get("walk")
-            # Previews (for the withdrawals and the calibration figures) of the default's and dog_cost's proposals.
-            sim = preview(p.params) if walk is not None and method in ("default", "dog_cost") else None
-            after = walk if sim is None or walk.get("preview") else fold_preview(walk, not sim["fell"])
-            if (method == "default" and p.grid_index is not None and after["limit"] is not None
-                    and after["preview"] == "fell" and after["probability"] < after["limit"]
+            # Previews (for the withdrawals and the calibration figures) of the walk-limited methods' and dog_cost's
+            # proposals; a neighbour's card holds its trial runs already.
+            sim = None
+            if walk is not None and method in (*WALK_METHODS, "dog_cost"):
+                models = previews if method == "default" and walk.get("preview") is None else previews[:1]
+                sim = [not m(p.params)["fell"] for m in models]
+            after = walk if sim is None or walk.get("preview") else fold_preview(walk, sim)
+            if (walk_limited and p.grid_index is not None and lowered_under_limit(after)
                     and withdrawn < MAX_IN_A_ROW):
                 candidates = candidates[candidates != p.grid_index]
                 withdrawn += 1
@@ -110,13 +119,16 @@ def grid_study(method: str, grid: GridTable, robot: Objective, preview: Objectiv
             row |= {"p_walk": walk["probability"], "over_limit": bool(walk["over_limit"]),
                     "phi": float(grid.phi[p.grid_index]) if p.grid_index is not None else None}
         if sim is not None:
-            row |= {"p_walk_preview": after["probability"], "preview_fell": sim["fell"]}
+            row |= {"p_walk_preview": after["probability"], "preview_fell": not sim[0],
+                    "trial_runs": after.get("trial_runs")}
+        runs = (after or {}).get("trial_runs")
+        runs = (runs["walked"], runs["of"]) if runs and runs["of"] > 1 else None
         if p.grid_index is None:  # a neighbour: off the grid, with its own grid-window row
             nb = nb.with_tried([p.params])
-            obs.append(Observation(None, p.params, r["cost"], r["phi_hw"], nb.grid_rows[nb.index_of(p.params)]))
+            obs.append(Observation(None, p.params, r["cost"], r["phi_hw"], nb.grid_rows[nb.index_of(p.params)], runs))
         else:
             candidates = candidates[candidates != p.grid_index]
-            obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"]))
+            obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"], trial_runs=runs))
         out.append(row)
     return out
 
@@ -155,9 +167,12 @@ def run_task(family: str, run: int, grid_path: str, trials: int, methods: tuple[
     torch.set_num_threads(1)
     cache_name, make = FAMILIES[family]
     robot = Objective(cache_name, run, SPACE, PROFILE, SECONDS, GRID_SECONDS, None, make(run))
-    preview = Objective("nominal", 0, SPACE, PROFILE, SECONDS, GRID_SECONDS, None, ModelVariant())
-    space = get_space(SPACE)
     table = dict(np.load(grid_path))
+    k = int(np.nanmax(table["variants"])) if "variants" in table else 0
+    previews = [Objective("nominal", 0, SPACE, PROFILE, SECONDS, GRID_SECONDS, None, ModelVariant())]
+    previews += [Objective(f"rp{j}", 0, SPACE, PROFILE, SECONDS, GRID_SECONDS, None, v)  # the table's, seed 0
+                 for j, v in enumerate(uncertain_variants(k, 0))]
+    space = get_space(SPACE)
     grid = GridTable.from_arrays(table, np.asarray(space.lower), np.asarray(space.upper), GRID_SECONDS)
     traces = RESULTS / "fewer_falls" / f"{family}_{Path(grid_path).stem}"
     traces.mkdir(parents=True, exist_ok=True)
@@ -171,7 +186,7 @@ def run_task(family: str, run: int, grid_path: str, trials: int, methods: tuple[
                 continue
             warm = start == "warm"
             if m in GRID_METHODS:
-                trace = grid_study(m, grid, robot, preview, trials, seed, warm)
+                trace = grid_study(m, grid, robot, previews, trials, seed, warm)
             elif m == "optuna_tpe_c":
                 trace = optuna_loop("tpe", robot, trials, seed, warm, constrained=True)
             else:
@@ -201,7 +216,7 @@ def table_rows(results: dict[str, list[list[dict]]], trials: int, defaults: np.n
         best = [bootstrap_median(np.array([min(r["cost"] for r in run[:t]) for run in runs])) for t in (10, 20)]
         cells = [f"**{mean:.2f}** ({lo:.2f}-{hi:.2f})", *walk, *(f"{v:.2f} ({a:.2f}-{b:.2f})" for v, a, b in best)]
         over = [r.get("over_limit", False) for run in runs for r in run]
-        cells.append(f"{100 * np.mean(over):.0f}%" if m == "default" else "")
+        cells.append(f"{100 * np.mean(over):.0f}%" if m in WALK_METHODS else "")
         if defaults is not None and start == "warm":
             ratio = np.array([min(r["cost"] for r in run[:trials]) for run in runs]) / defaults[:len(runs)]
             cells.append(f"{np.median(ratio):.2f}")

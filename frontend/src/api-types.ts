@@ -23,7 +23,7 @@ export interface AuditOut {
 }
 
 export interface Body_post_log_api_v1_trials__trial_id__result_log_post {
-  /** the robot log CSV */
+  /** the robot log: CSV, a ROS 2 bag (MCAP or SQLite3) or a MATLAB .mat file (v5 or v7.3) */
   file: string;
   version: number;
   /** override the fall detection */
@@ -483,7 +483,7 @@ export interface TrialOut {
   abort_outcome: string | null;
   /** what about the result looks unlike any simulated gait; a flagged result is excluded until an operator includes it */
   flags?: TrialFlag[];
-  /** rejected by the server before approval: its simulated preview fell and took its P(walk) under the study's fall risk (proposal.walk); it does not count against the trial budget */
+  /** rejected by the server before approval: its simulated preview took its P(walk) under the study's fall risk (proposal.walk); it does not count against the trial budget */
   withdrawn?: boolean;
   /** left out of the model (the optimizer's observations) and of the best cost, the trial kept */
   excluded?: boolean;

@@ -6,7 +6,8 @@ import { trial } from "./trials";
 
 const walk = (fields: Record<string, unknown> = {}) => ({
   probability: 0.93, limit: 0.9, over_limit: false, reason: "7 of 8 table variants walked; nearby robot trials: 2 walked, 0 fell",
-  table: { walked: 7, variants: 8 }, nearby: { walked: 2.0, fell: 0.0 }, preview: null, probability_before_preview: null, ...fields,
+  table: { walked: 7, variants: 8 }, nearby: { walked: 2.0, fell: 0.0 }, preview: null, probability_before_preview: null,
+  trial_runs: null, ...fields,
 });
 const proposed = (fields: Record<string, unknown>) => trial({ id: 3, status: "proposed", actions: ["approve", "reject"], ...fields });
 
@@ -78,6 +79,12 @@ describe("the risk warning", () => {
     assert.equal(previewEffect(walkPrediction({ walk: walk() })!), null);
     assert.equal(previewEffect(walkPrediction({ walk: walk({ preview: "fell", probability: 0.61, probability_before_preview: 0.95 }) })!),
       "preview fell: 95% → 61%");
+    const robust = walkPrediction({ walk: walk({ preview: "fell", probability: 0.62, probability_before_preview: 0.95,
+      trial_runs: { walked: 3, of: 9 } }) })!;
+    assert.equal(previewEffect(robust), "preview walked on 3 of 9 runs: 95% → 62%");
+    assert.equal(riskWarning(robust),
+      "Over the study's risk limit: predicted fall 38% > 10% allowed: the simulated preview walked on 3 of 9 runs (95% before it).");
+    assert.match(walkDetails(robust), /walked on 3 of 9 runs: the model and 8 variants/);
   });
 });
 

@@ -12,6 +12,8 @@ from dogbo.proposers.walk_model import (
     CALIBRATION_PRIOR_MEAN,
     LENGTHSCALE_PER_SQRT_DIM,
     PRIOR_STRENGTH,
+    TRIAL_RUNS_PRIOR_MEAN,
+    TRIAL_RUNS_STRENGTH,
     WalkModel,
     calibrate,
     fold_preview,
@@ -82,12 +84,53 @@ def test_calibration_is_the_posterior_mode():
 def test_the_preview_counts_as_one_more_run_at_the_point():
     grid = robust_grid([0.1, 0.5], [True, True], [8, 8])
     card = WalkModel.fit(grid, []).describe(1, 0.9)
-    fell = fold_preview(card, False)
+    fell = fold_preview(card, [False])
     assert fell["probability"] == pytest.approx((PRIOR_STRENGTH * 0.95 + 0.0) / (PRIOR_STRENGTH + 1.0))
     assert fell["probability_before_preview"] == pytest.approx(0.95)
     assert fell["preview"] == "fell" and fell["over_limit"] is True
-    walked = fold_preview(card, True)["probability"]
+    walked = fold_preview(card, [True])["probability"]
     assert walked == pytest.approx((PRIOR_STRENGTH * 0.95 + 1.0) / (PRIOR_STRENGTH + 1))
+
+
+def _sig(z: float) -> float:
+    return 1.0 / (1.0 + math.exp(-z))
+
+
+def test_a_robust_preview_replaces_the_tables_estimate_by_its_own_calibrated_share():
+    grid = robust_grid([0.1, 0.5], [True, True], [8, 8])
+    card = WalkModel.fit(grid, []).describe(1, 0.9)
+    c, e = TRIAL_RUNS_PRIOR_MEAN
+    # 4 of the 9 runs of the trial's own profile walked (the nominal run among them): q = 4.5 / 10
+    four = fold_preview(card, [True, True, True, True, False, False, False, False, False])
+    assert four["probability"] == pytest.approx(_sig(c + e * math.log(0.45 / 0.55)))  # no nearby trials
+    assert four["probability"] < 0.9 and four["over_limit"] is True and four["preview"] == "walked"
+    assert four["trial_runs"] == {"walked": 4, "of": 9} and "walked on 4 of 9" in four["reason"]
+    six = fold_preview(card, [False] + [True] * 6 + [False] * 2)  # the nominal run fell, 6 of 9 walked
+    assert six["probability"] == pytest.approx(_sig(c + e * math.log(0.65 / 0.35))) and six["probability"] > 0.9
+    assert six["preview"] == "fell" and six["over_limit"] is False
+    # A fall nearby counts against it as one robot trial at the point against TRIAL_RUNS_STRENGTH.
+    near = WalkModel.fit(grid, [Observation(0, [0.5], 90.0, None)]).describe(1, 0.9)
+    folded = fold_preview(near, [False] + [True] * 6 + [False] * 2)
+    w, p6 = near["nearby"]["fell"], _sig(near["trial_calibration"][0] + near["trial_calibration"][1]
+                                         * math.log(0.65 / 0.35))
+    assert w == pytest.approx(1.0)
+    assert folded["probability"] == pytest.approx(TRIAL_RUNS_STRENGTH * p6 / (TRIAL_RUNS_STRENGTH + w))
+
+
+def test_falls_of_controllers_whose_trial_runs_walked_lower_that_calibration():
+    grid = robust_grid([0.1, 0.5, 0.9], [True, True, True], [8, 8, 8])
+    runs = [True] * 7 + [False] * 2
+    before = fold_preview(WalkModel.fit(grid, []).describe(2, 0.9), runs)["probability"]
+    # Two robot falls of controllers whose preview walked on 7 of 9 runs: this robot is weaker than the variants.
+    falls = [Observation(0, [0.1], 95.0, None, trial_runs=(7, 9)), Observation(1, [0.5], 95.0, None, trial_runs=(7, 9))]
+    model = WalkModel.fit(grid, falls)
+    assert model.trial_theta[0] < TRIAL_RUNS_PRIOR_MEAN[0] - 0.5
+    card = model.describe(2, 0.9)
+    after = fold_preview({**card, "nearby": {"walked": 0.0, "fell": 0.0}}, runs)["probability"]  # calibration alone
+    assert after < before - 0.05
+    # Without trial runs the same falls leave that calibration at its prior.
+    plain = WalkModel.fit(grid, [Observation(0, [0.1], 95.0, None), Observation(1, [0.5], 95.0, None)])
+    assert plain.trial_theta == pytest.approx(TRIAL_RUNS_PRIOR_MEAN)
 
 
 def test_with_a_risk_limit_a_proposal_under_it_is_offered_only_when_none_meets_it():

@@ -71,26 +71,32 @@ def test_the_fall_risk_is_changed_with_its_version_and_audited(server, robust_st
         api.set_fall_risk(sid, 0.1, changed.version)
 
 
-def test_a_proposal_whose_preview_fell_is_withdrawn_and_replaced(server, robust_study):
-    """With a limit no fallen preview can meet (P(walk) >= 99.9%), the first proposal whose preview falls is
-    withdrawn by the server before anyone can approve it, and another takes its place."""
+def test_a_proposal_whose_robust_preview_fell_short_is_withdrawn_and_replaced(server, robust_study):
+    """With a limit no proposal meets (P(walk) >= 99.9%), the first proposal whose robust preview (the trial's own
+    run on the model and the table's 3 variants) lowers its P(walk) is withdrawn by the server before anyone can
+    approve it, and another takes its place; those whose preview raised it stay offered."""
     import time
 
     with server.client() as api:
         sid = robust_study["study_id"]
         api.set_fall_risk(sid, 0.001, api.study(sid).version)
         withdrawn = None
-        for _ in range(12):
+        for _ in range(16):
             (t,) = api.propose(sid)
             t = api.wait_for_preview(t.id)
-            if t.preview_status == "done" and not t.preview["walked"]:
+            assert t.preview_status == "done" and t.preview["runs"]["of"] == 4  # the model and the 3 variants
+            walk = t.proposal["walk"]
+            if walk["probability"] < walk["probability_before_preview"]:
                 withdrawn = api.trial(t.id)
                 break
-            api.reject(t.id, t.version, "looking for a preview that falls")
-        assert withdrawn is not None, "no preview fell in 12 proposals"
+            assert t.status == "proposed" and not t.withdrawn
+            api.reject(t.id, t.version, "looking for a preview that lowers P(walk)")
+        assert withdrawn is not None, "no preview lowered P(walk) in 16 proposals"
         assert withdrawn.status == "rejected" and withdrawn.withdrawn is True
-        assert withdrawn.reason.startswith("withdrawn before approval: its simulated preview fell")
-        assert withdrawn.proposal["walk"]["preview"] == "fell"
+        walk = withdrawn.proposal["walk"]
+        assert walk["trial_runs"] == withdrawn.preview["runs"] and walk["probability"] < 0.999
+        assert withdrawn.reason.startswith(f"withdrawn before approval: its simulated preview walked on "
+                                           f"{walk['trial_runs']['walked']} of 4 runs")
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
             newer = [x for x in api.trials(sid, limit=200).items if x.number > withdrawn.number]
@@ -99,7 +105,7 @@ def test_a_proposal_whose_preview_fell_is_withdrawn_and_replaced(server, robust_
             time.sleep(0.2)
         assert newer and newer[0].origin in ("grid", "bo") and newer[0].params != withdrawn.params
         audit = api.audit("trial", withdrawn.id)
-        assert any(a["action"] == "reject" and a["actor"] == "server (the preview fell)" for a in audit)
+        assert any(a["action"] == "reject" and a["actor"] == "server (the preview)" for a in audit)
         for x in newer:
             x = api.wait_for_preview(x.id)
             if x.status == "proposed":

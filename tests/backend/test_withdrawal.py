@@ -12,7 +12,7 @@ from dogbo.studies.models import Study
 from dogbo.trials import previews, queries, withdrawal
 from dogbo.trials.models import Trial
 from dogbo_sim.contract import JobSpec
-from dogbo_sim.grid_chunk import PreviewJob, run_preview_json
+from dogbo_sim.grid_chunk import PreviewJob, PreviewOutcome, run_preview_json
 from dogbo_sim.spaces import get_space
 
 FALLS = [1.0, 0.7, 0.1, -200.0, -50.0]  # a box corner: falls within a second
@@ -66,6 +66,32 @@ def test_a_fallen_preview_under_the_limit_withdraws_the_proposal_naming_why(db, 
         assert t.proposal["walk"]["probability"] == pytest.approx(0.95 * PRIOR_STRENGTH / (PRIOR_STRENGTH + 1))
         assert "preview fell" in t.reason and "95%" in t.reason and "90%" in t.reason
         assert queries.count(s, study.id) == 0  # not counted against the budget
+
+
+def _with_variants(preview_json: str, walked: list[bool]) -> str:
+    """The preview's outcome as a robust preview's, its variants' runs as given."""
+    return PreviewOutcome.model_validate_json(preview_json).model_copy(update={"variants_walked": walked}) \
+        .model_dump_json()
+
+
+def test_a_robust_preview_withdraws_by_its_share_of_walking_runs_not_by_the_nominal_run(db, tmp_path,
+                                                                                           fallen_preview):
+    with db.session() as s:
+        study, (few, most) = _study_with_trials(s, [_walk(0.95, 0.9), _walk(0.95, 0.9)])
+        _store(s, tmp_path, few, _with_variants(fallen_preview, [True, True] + [False] * 6))  # 2 of 9 walked
+        assert few.status == "rejected" and few.withdrawn is True
+        assert few.proposal["walk"]["trial_runs"] == {"walked": 2, "of": 9}
+        assert "walked on 2 of 9 runs" in few.reason
+        assert few.preview["runs"] == {"walked": 2, "of": 9}
+        # The nominal run fell, but 7 of the 8 variants held the whole profile: the share says it walks.
+        _store(s, tmp_path, most, _with_variants(fallen_preview, [True] * 7 + [False]))
+        assert most.status == "proposed" and most.withdrawn is False
+        assert most.proposal["walk"]["preview"] == "fell" and most.proposal["walk"]["probability"] > 0.9
+        # Its runs reach the walk model with the trial (the robot's own calibration of them).
+        most.status, most.cost = "completed", 95.0
+        s.flush()
+        (obs,) = queries.observations(s, study, None)
+        assert obs.trial_runs == (7, 9)
 
 
 @pytest.mark.parametrize("walk, risk", [(None, 0.1), (_walk(0.95, None), 1.0)])

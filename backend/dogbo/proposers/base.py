@@ -68,6 +68,9 @@ class Observation:
     cost: float
     phi_hw: float | None  # the robot's DoG score on the grid's window, when its log was scored
     grid_row: dict[str, float | None] | None = None  # an off-grid trial's own grid-window simulation
+    # (walked, runs) of the trial's own run in simulation on the nominal model and the table's variants (its robust
+    # preview, or a neighbour's search), when it had more than the nominal one (``walk_model.fold_preview``)
+    trial_runs: tuple[int, int] | None = None
 
 
 @dataclass(frozen=True)

@@ -121,17 +121,17 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
 
 
 def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> dict:
-    """A neighbour's walk card. Run on the model variants, its runs are the trial's own: the nominal one (which
-    is its preview, walked) and the variants'. Otherwise its grid-window row on the nominal model, with its trial
-    run folded in as the preview."""
+    """A neighbour's walk card: its grid-window row on the nominal model, with its trial runs folded in as the
+    preview: the nominal one (it walked: the search keeps walkers) and, on a robust table, the variants'."""
     params = [float(v) for v in nb.points[i]]
-    k = 0.0 if nb.variants is None else float(nb.variants[i])
-    if k > 0:
-        card = walk.describe_off_grid(params, 1.0 + float(nb.variants_walked[i]), 1.0 + k, limit)  # type: ignore[index]
-        return {**card, "preview": "walked"}
     row = nb.grid_rows[i]
     walked = not bool(row.get("fell")) if row is not None and row.get("fell") is not None else not bool(nb.fell[i])
-    return fold_preview(walk.describe_off_grid(params, float(walked), 1.0, limit), True)
+    card = walk.describe_off_grid(params, float(walked), 1.0, limit)
+    k = 0 if nb.variants is None else int(nb.variants[i])
+    if k > 0:
+        s = int(nb.variants_walked[i])  # type: ignore[index]
+        return fold_preview(card, [True] + [True] * s + [False] * (k - s))
+    return fold_preview(card, [True])
 
 
 def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],

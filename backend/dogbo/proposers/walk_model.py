@@ -17,12 +17,20 @@ Three sources, in order of how much they know about the robot:
    candidate lowers it; a walker raises its neighbours: the region the model trusts grows from the known
    walkers.
 
-The simulated preview of a proposal (the nominal model on the trial's own profile and length) is one more
-run at the point itself, folded in the same way with weight 1 once it is known (``fold_preview``).
+4. **The trial's own run in simulation** (``fold_preview``, once a proposal's preview is known). On a robust
+   table the preview runs the trial's whole profile on the nominal model and the table's K variants (a
+   neighbour of a known controller has the same runs from its search): s of n walked. That says more than the
+   table's 5 s window: its estimate q = (s + 1/2) / (n + 1) replaces the table's at the point, calibrated on its
+   own, logit P = c + e logit q, with c, e at their posterior mode under c ~ N(2.36, 1), e ~ N(2.4, 0.5^2) (the
+   fit on (a)'s robots of benchmarks/robust_preview_probe.py: 5 of 9 walking runs is 94% there, 2 of 9 is 43%;
+   c's wider prior lets a robot unlike the model pull it down after a fall or two), given this robot's trials
+   that had such runs. It counts as ``TRIAL_RUNS_STRENGTH`` robot trials at the point against the nearby ones.
+   A preview on the nominal model only (a nominal table) is one more run at the point, with weight 1.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +41,9 @@ PRIOR_STRENGTH = 1.0
 LENGTHSCALE_PER_SQRT_DIM = 0.1
 CALIBRATION_PRIOR_MEAN = np.array([0.0, 1.0])
 CALIBRATION_PRIOR_STD = np.array([0.5, 0.25])
+TRIAL_RUNS_PRIOR_MEAN = np.array([2.36, 2.4])
+TRIAL_RUNS_PRIOR_STD = np.array([1.0, 0.5])
+TRIAL_RUNS_STRENGTH = 2.0
 WALKING_COST = 50.0  # as bo_proposer: a walker's cost is its speed error, a fall's 100 - the distance
 EPS = 1e-6
 
@@ -60,17 +71,23 @@ def table_estimate(grid: GridTable) -> np.ndarray:
     return (s + 0.5) / (n + 1.0)
 
 
-def calibrate(prior_p: np.ndarray, walked: np.ndarray, iterations: int = 25) -> np.ndarray:
+def share_estimate(walked: np.ndarray | float, runs: np.ndarray | float) -> np.ndarray:
+    """The Jeffreys posterior mean of a walk rate from ``walked`` of ``runs`` simulated runs."""
+    return (np.asarray(walked, dtype=float) + 0.5) / (np.asarray(runs, dtype=float) + 1.0)
+
+
+def calibrate(prior_p: np.ndarray, walked: np.ndarray, iterations: int = 25, mean: np.ndarray = CALIBRATION_PRIOR_MEAN,
+              std: np.ndarray = CALIBRATION_PRIOR_STD) -> np.ndarray:
     """[a, b]: the posterior mode of logit P(walk) = a + b logit(prior_p), given the outcomes ``walked``
-    (Newton's method on the log posterior, which is concave)."""
-    theta = CALIBRATION_PRIOR_MEAN.copy()
+    (Newton's method on the log posterior, which is concave), under a ~ N(mean[0], std[0]^2), b likewise."""
+    theta = mean.copy()
     if not len(walked):
         return theta
     x = np.stack([np.ones(len(prior_p)), _logit(prior_p)], axis=1)
-    precision = np.diag(1.0 / CALIBRATION_PRIOR_STD**2)
+    precision = np.diag(1.0 / std**2)
     for _ in range(iterations):
         p = _sigmoid(x @ theta)
-        grad = x.T @ (walked - p) - precision @ (theta - CALIBRATION_PRIOR_MEAN)
+        grad = x.T @ (walked - p) - precision @ (theta - mean)
         hess = -(x.T * (p * (1 - p))) @ x - precision
         step = np.linalg.solve(hess, grad)
         theta = theta - step
@@ -84,6 +101,7 @@ class WalkModel:
     grid: GridTable  # with the off-grid observations' rows (``GridTable.with_observed_rows``)
     table: np.ndarray  # (N,) the table's estimate at every row
     theta: np.ndarray  # [a, b], calibration to this robot
+    trial_theta: np.ndarray  # [c, e], the trial's own runs' calibration to this robot
     x_obs: np.ndarray  # (n, d) the scored trials, normalized
     y_obs: np.ndarray  # (n,) 1 walked, 0 fell
     lengthscale: float
@@ -99,9 +117,12 @@ class WalkModel:
         full = [i for i, o in enumerate(observations) if o.grid_index is not None and o.grid_index < len(k)
                 and (k[o.grid_index] > 0 or not np.any(k > 0))]
         theta = calibrate(table[[observations[i].grid_index for i in full]], walked[full])
+        runs = [(i, o.trial_runs) for i, o in enumerate(observations) if o.trial_runs and o.trial_runs[1] > 1]
+        trial_theta = calibrate(share_estimate(*np.array([r for _, r in runs]).T) if runs else np.zeros(0),
+                                walked[[i for i, _ in runs]], mean=TRIAL_RUNS_PRIOR_MEAN, std=TRIAL_RUNS_PRIOR_STD)
         d = grid.points.shape[1]
         x = grid.normalized(np.array([o.params for o in observations], dtype=float).reshape(len(observations), d))
-        return cls(grid, table, theta, x, walked, LENGTHSCALE_PER_SQRT_DIM * float(np.sqrt(d)))
+        return cls(grid, table, theta, trial_theta, x, walked, LENGTHSCALE_PER_SQRT_DIM * float(np.sqrt(d)))
 
     def calibrated(self, rows: np.ndarray) -> np.ndarray:
         return _sigmoid(self.theta[0] + self.theta[1] * _logit(self.table[rows]))
@@ -135,9 +156,9 @@ class WalkModel:
 
     def describe_off_grid(self, params: list[float], walked: float, runs: float, limit: float | None) -> dict:
         """A controller off the grid (a neighbour of a known one) of which ``walked`` of ``runs`` simulated runs
-        walked."""
-        return self._describe(np.asarray([params], dtype=float), np.array([(walked + 0.5) / (runs + 1.0)]), walked,
-                              runs, limit)
+        of the grid's window walked."""
+        return self._describe(np.asarray([params], dtype=float), share_estimate(walked, runs)[None], walked, runs,
+                              limit)
 
     def _describe(self, points: np.ndarray, table_p: np.ndarray, s: float, n: float, limit: float | None) -> dict:
         p, walks, falls = (float(v[0]) for v in self._evidence(points, table_p))
@@ -152,20 +173,32 @@ class WalkModel:
         return {"probability": prob, "limit": limit, "over_limit": limit is not None and prob < limit,
                 "reason": "; ".join(parts), "table": table, "calibrated": p,
                 "nearby": {"walked": walks, "fell": falls}, "prior_strength": PRIOR_STRENGTH,
-                "preview": None, "probability_before_preview": None}
+                "trial_calibration": [float(v) for v in self.trial_theta],
+                "preview": None, "probability_before_preview": None, "trial_runs": None}
 
 
 def _combine(p: np.ndarray, walks: np.ndarray, falls: np.ndarray) -> np.ndarray:
     return (PRIOR_STRENGTH * p + walks) / (PRIOR_STRENGTH + walks + falls)
 
 
-def fold_preview(walk: dict, preview_walked: bool) -> dict:
-    """``WalkModel.describe``'s output with the proposal's simulated preview counted as one more run at the
-    point (weight 1)."""
+def fold_preview(walk: dict, runs: Sequence[bool]) -> dict:
+    """``WalkModel.describe``'s output with the trial's own simulated runs at the point, whether each walked:
+    the nominal model's first, then the variants'. One run (a nominal-only preview) counts as one more run at
+    the point, with weight 1; the nominal and K variants replace the table's estimate by their own calibrated
+    share (the module's step 4)."""
     a0, p = walk["prior_strength"], walk["calibrated"]
     walks, falls = walk["nearby"]["walked"], walk["nearby"]["fell"]
-    prob = (a0 * p + walks + float(preview_walked)) / (a0 + walks + falls + 1.0)
+    walked, n = sum(map(bool, runs)), len(runs)
+    if n > 1:
+        c, e = walk.get("trial_calibration") or TRIAL_RUNS_PRIOR_MEAN
+        p_runs = float(_sigmoid(c + e * _logit(share_estimate(walked, n))))
+        prob = (TRIAL_RUNS_STRENGTH * p_runs + walks) / (TRIAL_RUNS_STRENGTH + walks + falls)
+    else:
+        prob = (a0 * p + walks + float(walked)) / (a0 + walks + falls + 1.0)
     limit = walk.get("limit")
+    said = (f"the trial's own run in simulation walked on {walked} of {n} (the model and {n - 1} variants)" if n > 1
+            else f"the trial's own run in simulation {'walked' if walked else 'fell'}")
     return {**walk, "probability": prob, "probability_before_preview": walk["probability"],
-            "preview": "walked" if preview_walked else "fell",
+            "reason": f"{walk['reason']}; {said}", "preview": "walked" if runs[0] else "fell",
+            "trial_runs": {"walked": walked, "of": n},
             "over_limit": limit is not None and prob < limit}

@@ -51,7 +51,7 @@ class Trial(Base):
     # is excluded (by the server: exclusion_by None) until an operator includes it.
     flags: Mapped[list[dict]] = mapped_column(JSON, default=list, server_default="[]")
     excluded: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
-    # Rejected by the server before approval because its preview fell under the study's fall risk
+    # Rejected by the server before approval because its preview took it under the study's fall risk
     # (trials.withdrawal); such a trial does not count against the budget.
     withdrawn: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     exclusion_reason: Mapped[str | None] = mapped_column(Text, nullable=True)

@@ -22,10 +22,16 @@ KIND = "preview"  # its SimJob kind
 
 
 def preview_job(session: Session, study: Study, trial: Trial) -> PreviewJob:
+    grid = session.get(Grid, study.grid_id) if study.grid_id is not None else None
     window = None
-    if trial.grid_index is None and trial.grid_row is None and study.grid_id is not None:
-        window = grid_window_spec(study, session.get(Grid, study.grid_id), trial.params)
-    return PreviewJob(preview=trial_spec(study, trial.params, trajectory_hz=REPLAY_HZ), grid_window=window)
+    if trial.grid_index is None and trial.grid_row is None and grid is not None:
+        window = grid_window_spec(study, grid, trial.params)
+    # A robust preview (the trial's run on the table's variants too) where the walk model will fold it in: a
+    # proposal whose card waits for its preview, on a robust table. A neighbour's card already holds those runs.
+    walk = (trial.proposal or {}).get("walk")
+    robust = grid is not None and grid.variants > 0 and walk is not None and walk.get("preview") is None
+    return PreviewJob(preview=trial_spec(study, trial.params, trajectory_hz=REPLAY_HZ), grid_window=window,
+                      variants=grid.variants if robust else 0, variants_seed=grid.seed if robust else 0)
 
 
 def spec_json(session: Session, job: SimJob) -> str:
@@ -63,10 +69,12 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
     if outcome.grid_row is not None:  # off the grid: its own grid-window phi is its phi_sim
         trial.grid_row = outcome.grid_row
         trial.proposal = {**trial.proposal, "phi_sim": outcome.grid_row["phi"]}
+    runs = [not result.record.fell, *outcome.variants_walked]
     walk = trial.proposal.get("walk")
-    if walk and walk.get("preview") is None:  # the preview is one more run at the point (walk_model)
-        trial.proposal = {**trial.proposal, "walk": fold_preview(walk, not result.record.fell)}
-    trial.preview, trial.preview_status = summary(result, study.cost_kind), "done"
+    if walk and walk.get("preview") is None:  # the preview's runs at the point (walk_model.fold_preview)
+        trial.proposal = {**trial.proposal, "walk": fold_preview(walk, runs)}
+    trial.preview = {**summary(result, study.cost_kind), "runs": {"walked": sum(runs), "of": len(runs)}}
+    trial.preview_status = "done"
     trial.preview_path = files.stored(data_dir, path)
     withdraw_if_unsafe(session, study, trial)
 

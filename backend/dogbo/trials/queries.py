@@ -167,8 +167,15 @@ def scored_trials(session: Session, study: Study) -> list[Trial]:
 
 def observations(session: Session, study: Study, grid: Grid) -> list[Observation]:
     """Scored trials (completed, and aborts scored as falls), the robot's phi on the grid's window."""
-    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw_window, t.grid_row)
+    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw_window, t.grid_row, _trial_runs(t))
             for t in scored_trials(session, study)]
+
+
+def _trial_runs(trial: Trial) -> tuple[int, int] | None:
+    """(walked, runs) of the trial's own run in simulation on the model and the table's variants, as its walk card
+    holds them (``walk_model.fold_preview``)."""
+    runs = ((trial.proposal or {}).get("walk") or {}).get("trial_runs")
+    return (int(runs["walked"]), int(runs["of"])) if runs else None
 
 
 

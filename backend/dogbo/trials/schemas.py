@@ -124,7 +124,7 @@ class TrialOut(BaseModel):
         "what about the result looks unlike any simulated gait; a flagged result is excluded until an operator "
         "includes it"))
     withdrawn: bool = Field(False, description=(
-        "rejected by the server before approval: its simulated preview fell and took its P(walk) under the study's "
+        "rejected by the server before approval: its simulated preview took its P(walk) under the study's "
         "fall risk (proposal.walk); it does not count against the trial budget"))
     excluded: bool = Field(False, description=(
         "left out of the model (the optimizer's observations) and of the best cost, the trial kept"))

@@ -1,11 +1,12 @@
-"""A proposal withdrawn by the server when its preview fell and took it under the study's fall risk.
+"""A proposal withdrawn by the server when its preview took it under the study's fall risk.
 
-The preview is the nominal model on the trial's own profile and length, simulated once the proposal exists.
-The grid's table says how a controller walks 5 s at the grid's speed; the preview says whether it holds the
-trial's whole profile (a controller that walks at 0.5 m/s may fall at 1 m/s). A preview fall is strong
-evidence (benchmarks/fewer_falls.py: most robot falls of grid proposals had a falling preview), so a
-proposal whose folded P(walk) (``walk_model.fold_preview``) drops under the study's limit is not offered: the
-server rejects it, naming why, before an operator can approve it, and proposes another in its place. The
+The preview is the trial's own profile and length, simulated once the proposal exists: on the nominal model and,
+on a robust table, on the table's K model variants too. The grid's table says how a controller walks 5 s at the
+grid's speed; the preview says whether it holds the trial's whole profile (a controller that walks at 0.5 m/s
+may fall at 1 m/s), and on how many of the variants (benchmarks/robust_preview_probe.py: the robots walked 15-35%
+of the time where fewer than 3 of the 9 runs walked, 89-99% where 7 or more did). So a proposal whose folded
+P(walk) (``walk_model.fold_preview``) drops under the study's limit is not offered: the server rejects it,
+naming why, before an operator can approve it, and proposes another in its place. The
 point is used up like any rejected one; a withdrawn trial does not count against the trial budget.
 
 At most ``MAX_IN_A_ROW`` proposals are withdrawn in a row (since the last trial that was not): past that the
@@ -23,7 +24,7 @@ from dogbo.trials import transitions
 from dogbo.trials.models import Trial
 
 MAX_IN_A_ROW = 8
-ACTOR = "server (the preview fell)"
+ACTOR = "server (the preview)"
 
 
 def in_a_row(session: Session, study_id: int, before: int | None = None) -> int:
@@ -41,17 +42,32 @@ def in_a_row(session: Session, study_id: int, before: int | None = None) -> int:
     return n
 
 
+def lowered_under_limit(walk: dict) -> bool:
+    """Whether a walk card's preview (folded in) took its P(walk) down, and under the study's limit. A proposal
+    offered over the limit (no candidate met it) is withdrawn only if its preview made it less likely still."""
+    before, limit = walk.get("probability_before_preview"), walk.get("limit")
+    return (walk.get("preview") is not None and before is not None and limit is not None
+            and walk["probability"] < limit and walk["probability"] < before)
+
+
+def preview_said(walk: dict) -> str:
+    runs = walk.get("trial_runs") or {}
+    if runs.get("of", 1) > 1:
+        return (f"its simulated preview walked on {runs['walked']} of {runs['of']} runs (the model and "
+                f"{runs['of'] - 1} variants, on the trial's own profile)")
+    return "its simulated preview fell"
+
+
 def withdraw_if_unsafe(session: Session, study: Study, trial: Trial) -> bool:
     """After ``trial``'s preview was stored (and folded into its ``proposal.walk``): withdraw it if it is still
-    a proposal, the preview fell and its P(walk) is now under the study's limit."""
+    a proposal and its preview lowered its P(walk) under the study's limit."""
     walk = (trial.proposal or {}).get("walk")
     limit = walk.get("limit") if walk else None
-    if (trial.status != "proposed" or walk is None or limit is None or walk.get("preview") != "fell"
-            or walk["probability"] >= limit):
+    if trial.status != "proposed" or walk is None or limit is None or not lowered_under_limit(walk):
         return False
     if in_a_row(session, study.id, before=trial.number) >= MAX_IN_A_ROW:
         return False
-    reason = (f"withdrawn before approval: its simulated preview fell, so P(walk) fell from "
+    reason = (f"withdrawn before approval: {preview_said(walk)}, so P(walk) fell from "
               f"{100 * walk['probability_before_preview']:.0f}% to {100 * walk['probability']:.0f}%, under the "
               f"study's {100 * limit:.0f}%; another proposal takes its place")
     transitions.reject(session, trial, trial.version, reason, ACTOR)

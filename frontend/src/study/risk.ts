@@ -14,8 +14,10 @@ export interface WalkPrediction {
   // the robust DoG table at this point: its model variants that walked, or all its runs (nominal and variants)
   table: { walked: number; variants?: number; runs?: number } | null;
   nearby: { walked: number; fell: number } | null;
-  preview: "walked" | "fell" | null;
+  preview: "walked" | "fell" | null; // the preview's run on the nominal model
   probability_before_preview: number | null;
+  // the trial's own run in simulation: on the nominal model and, for a robust preview, the table's variants
+  trial_runs: { walked: number; of: number } | null;
 }
 
 const num = (v: unknown): number | null => (typeof v === "number" && Number.isFinite(v) ? v : null);
@@ -39,7 +41,21 @@ export function walkPrediction(proposal: Record<string, unknown>): WalkPredictio
       ? { walked: nearby.walked as number, fell: nearby.fell as number } : null,
     preview: r.preview === "walked" || r.preview === "fell" ? r.preview : null,
     probability_before_preview: num(r.probability_before_preview),
+    trial_runs: runCounts(r.trial_runs),
   };
+}
+
+function runCounts(v: unknown): WalkPrediction["trial_runs"] {
+  if (!v || typeof v !== "object") return null;
+  const r = v as Record<string, unknown>;
+  const walked = num(r.walked), of = num(r.of);
+  return walked !== null && of !== null ? { walked, of } : null;
+}
+
+/** What the preview's runs said: "fell", or "walked on 4 of 9 runs" for a robust preview. */
+function previewSaid(w: WalkPrediction): string | null {
+  if (w.trial_runs && w.trial_runs.of > 1) return `walked on ${w.trial_runs.walked} of ${w.trial_runs.of} runs`;
+  return w.preview;
 }
 
 function tableCounts(t: Record<string, unknown> | null): WalkPrediction["table"] {
@@ -98,17 +114,19 @@ export function riskWarning(w: WalkPrediction): string | null {
   const text = `Over the study's risk limit: ${fallAgainstLimit(w)}`;
   if (proposedOverLimit(w)) return `${text}; no candidate left meets the limit (this is the safest one left).`;
   const before = w.probability_before_preview;
-  if (w.preview === "fell" && before !== null && w.limit !== null && before >= w.limit) {
-    return `${text}: the simulated preview fell (${percent(before)} before it).`;
+  if (w.preview !== null && before !== null && w.limit !== null && before >= w.limit && w.probability < before) {
+    return `${text}: the simulated preview ${previewSaid(w)} (${percent(before)} before it).`;
   }
   return `${text}.`;
 }
 
-/** What the simulated preview did to the prediction, once it is known: "preview fell: 95% → 61%". */
+/** What the simulated preview did to the prediction, once it is known: "preview fell: 95% → 61%", or for a
+ * robust preview "preview walked on 4 of 9 runs: 95% → 87%". */
 export function previewEffect(w: WalkPrediction): string | null {
-  if (w.preview === null) return null;
-  if (w.probability_before_preview === null) return `preview ${w.preview}`;
-  return `preview ${w.preview}: ${percent(w.probability_before_preview)} → ${percent(w.probability)}`;
+  const said = previewSaid(w);
+  if (said === null) return null;
+  if (w.probability_before_preview === null) return `preview ${said}`;
+  return `preview ${said}: ${percent(w.probability_before_preview)} → ${percent(w.probability)}`;
 }
 
 /** Where the prediction comes from, for a tooltip: the table's model variants and the robot trials nearby. */
@@ -116,6 +134,9 @@ export function walkDetails(w: WalkPrediction): string {
   const parts = ["Predicted probability that this controller walks on the robot (not a fall)."];
   if (w.table?.variants !== undefined) parts.push(`Robust DoG table: ${w.table.walked} of ${w.table.variants} model variants walked here.`);
   else if (w.table?.runs !== undefined) parts.push(`DoG table: ${w.table.walked} of its ${w.table.runs} simulated runs walked here.`);
+  if (w.trial_runs && w.trial_runs.of > 1) {
+    parts.push(`Its preview (the trial's whole profile) walked on ${w.trial_runs.walked} of ${w.trial_runs.of} runs: the model and ${w.trial_runs.of - 1} variants.`);
+  }
   if (w.nearby) parts.push(`This study's robot trials nearby (kernel-weighted): ${fmtCount(w.nearby.walked)} walked, ${fmtCount(w.nearby.fell)} fell.`);
   parts.push(w.limit === null ? "The study sets no limit." : `The study accepts at least ${limitPercent(w.limit)}.`);
   return parts.join(" ");
@@ -172,7 +193,7 @@ export function parseFallRiskPercent(text: string): number {
   return v / 100;
 }
 
-/** A trial's status as the operator reads it: a proposal the server withdrew (its preview fell under the
+/** A trial's status as the operator reads it: a proposal the server withdrew (its preview took it under the
  * study's limit) is "withdrawn", not "rejected" by someone. */
 export function statusLabel(t: Pick<Trial, "status"> & { withdrawn?: boolean }): string {
   return t.withdrawn ? "withdrawn" : t.status;
