@@ -13,6 +13,7 @@ import typer
 from pydantic import ValidationError
 from tqdm import tqdm
 
+from dogbo import log_cli  # noqa: F401 - registers `study log-mapping` and `trial watch`
 from dogbo.core.config import Settings
 from dogbo.lab_cli import study_app, trial_app
 
@@ -76,6 +77,22 @@ def _variant_json(text: str | None) -> dict:
         raise
 
 
+# `--format` of `dogbo sim --log` (mat: v5), and the format a suffix implies.
+_LOG_FORMATS = {"csv": "csv", "mcap": "mcap", "sqlite3": "sqlite3", "mat": "mat5", "mat5": "mat5", "mat73": "mat73"}
+_LOG_SUFFIXES = {".csv": "csv", ".mcap": "mcap", ".db3": "sqlite3", ".mat": "mat5"}
+
+
+def _log_format(path: str, given: str | None) -> str:
+    if given is not None:
+        if given not in _LOG_FORMATS:
+            _fail(f"--format must be csv, mcap, sqlite3, mat or mat73, got {given!r}")
+        return _LOG_FORMATS[given]
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in _LOG_SUFFIXES:
+        _fail(f"cannot tell the log format from {path!r}: name it .csv, .mcap, .db3 or .mat, or give --format")
+    return _LOG_SUFFIXES[suffix]
+
+
 @app.command()
 def sim(
     space: Annotated[str, typer.Option(help="controller space: raibert5d, raibert9d or vnmc50")] = "raibert5d",
@@ -84,18 +101,32 @@ def sim(
     seconds: Annotated[float, typer.Option(help="time limit of the run (vnmc50: after its start-up's switch)")] = 30.0,
     variant: Annotated[str | None, typer.Option(help="model variant as JSON text or a JSON file")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the full result as JSON")] = False,
+    log: Annotated[str | None, typer.Option(help="also write the run as a robot log to this file (a sample log "
+                                                 "to upload; the default log mapping)")] = None,
+    log_format: Annotated[str | None, typer.Option("--format", help="the log's format: csv, mcap, sqlite3, mat "
+                                                   "(v5) or mat73 (HDF5); default: from the file's suffix")] = None,
 ) -> None:
     """Simulate one controller and print its gait summary."""
     from dogbo_sim.contract import JobSpec, evaluate
     from dogbo_sim.spaces import ParameterError
 
+    fmt = _log_format(log, log_format) if log is not None else None
     try:
         spec = JobSpec(space=space, params=_parse_params(params), profile=profile, seconds=seconds,
-                       variant=_variant_json(variant))
+                       variant=_variant_json(variant), keep_log=log is not None)
     except (ValidationError, ParameterError, ValueError) as exc:
         _fail(_describe(exc))
         return
     result = evaluate(spec)
+    if log is not None and fmt is not None and result.log is not None:
+        from dogbo.trials.log_formats import write_log
+
+        try:
+            with open(log, "wb") as out:
+                out.write(write_log(result.log, fmt))
+        except OSError as exc:
+            _fail(f"cannot write --log {log}: {exc.strerror}")
+        typer.echo(f"wrote {log} ({fmt}, {len(result.log.t)} samples)", err=True)
     if as_json:
         typer.echo(result.model_dump_json(indent=2))
         return

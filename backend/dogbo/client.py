@@ -8,17 +8,23 @@
 
 from __future__ import annotations
 
+import json
 import os
 import ssl
 import time
 from collections.abc import Callable
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import httpx
 
 from dogbo.grids.schemas import GridOut, GridPoints
-from dogbo.studies.schemas import StudyOut
+from dogbo.studies.schemas import LogMappingOut, StudyOut
+from dogbo.trials.log_formats.check import LogCheck
 from dogbo.trials.schemas import TrialOut, TrialPage
+
+if TYPE_CHECKING:
+    from dogbo.robot.watch import Upload
 
 
 class ApiError(RuntimeError):
@@ -104,6 +110,36 @@ class DogboClient:
         """The predicted fall probability the study's next proposals may carry (0.1: at least 90% to walk)."""
         return StudyOut.model_validate(self._call("POST", f"/studies/{study_id}/fall-risk",
                                                   json={"fall_risk": fall_risk, "version": version}))
+
+    def log_mapping(self, study_id: int) -> LogMappingOut:
+        """Where each scored column is in the study's robot's bags and .mat files (the default without one)."""
+        return LogMappingOut.model_validate(self._call("GET", f"/studies/{study_id}/log-mapping"))
+
+    def set_log_mapping(self, study_id: int, mapping: dict | None, version: int, sample: bytes | None = None,
+                        sample_name: str = "sample-log") -> LogMappingOut:
+        """Save the study's log mapping (None: back to the default), tried first on ``sample`` if given (a 422
+        with the report, nothing saved, if the mapping does not read it)."""
+        data = {"mapping": json.dumps(mapping), "version": str(version)}
+        files = {"sample": (sample_name, sample, "application/octet-stream")} if sample is not None else None
+        return LogMappingOut.model_validate(self._call("PUT", f"/studies/{study_id}/log-mapping", data=data,
+                                                       files=files))
+
+    def check_log_mapping(self, study_id: int, sample: bytes, mapping: dict | None = None,
+                          sample_name: str = "sample-log") -> LogCheck:
+        """What a mapping (the study's, or ``mapping``) finds in a sample log; changes nothing."""
+        data = {"mapping": json.dumps(mapping)} if mapping is not None else {}
+        return LogCheck.model_validate(self._call("POST", f"/studies/{study_id}/log-mapping/check", data=data,
+                                                  files={"sample": (sample_name, sample, "application/octet-stream")}))
+
+    def watch_logs(self, study_id: int, folder: str | os.PathLike, max_uploads: int | None = None,
+                   confirm: Callable[[TrialOut, Path], bool] | None = None, say: Callable[[str], None] = print,
+                   poll: float = 1.0, settle: float = 2.0) -> list[Upload]:
+        """At the robot: upload each log that appears in ``folder`` to the study's trial running then, once the
+        file is closed (``dogbo.robot.watch`` has the rules); returns after ``max_uploads`` (None: never)."""
+        from dogbo.robot.watch import LogWatcher
+
+        return LogWatcher(self, study_id, Path(folder), confirm=confirm, say=say, poll=poll,
+                          settle=settle).run(max_uploads)
 
     def create_grid(self, spec: dict) -> GridOut:
         return GridOut.model_validate(self._call("POST", "/grids", json=spec))
@@ -205,12 +241,14 @@ class DogboClient:
         return self._act(trial_id, "result", version=version, fell=fell, x_fall=x_fall,
                          step_speeds=step_speeds or [], notes=notes)
 
-    def post_log(self, trial_id: int, version: int, csv_bytes: bytes, fell: bool | None = None,
-                 replay_json: str | None = None) -> TrialOut:
+    def post_log(self, trial_id: int, version: int, csv_bytes: bytes | BinaryIO, fell: bool | None = None,
+                 replay_json: str | None = None, filename: str = "robot_log.csv") -> TrialOut:
+        """Score a running trial from its log: the CSV, a ROS 2 bag (.mcap, .db3) or a .mat file, as bytes or an
+        open file (the server tells the format from the content; ``filename`` only names it)."""
         data: dict[str, Any] = {"version": str(version)}
         if fell is not None:
             data["fell"] = "true" if fell else "false"
-        files: dict[str, Any] = {"file": ("robot_log.csv", csv_bytes, "text/csv")}
+        files: dict[str, Any] = {"file": (filename, csv_bytes, "application/octet-stream")}
         if replay_json is not None:
             files["replay"] = ("replay.json", replay_json.encode(), "application/json")
         return TrialOut.model_validate(self._call("POST", f"/trials/{trial_id}/result/log", data=data, files=files))

@@ -29,6 +29,8 @@ class Study(Base):
     seed: Mapped[int] = mapped_column(Integer, default=0)
     # The predicted fall probability a proposal may carry (proposers.walk_model); 1: no limit.
     fall_risk: Mapped[float] = mapped_column(Float, default=0.1, server_default="0.1")
+    # Where each scored column is in the robot's own logs (trials.log_formats.mapping); null: the default.
+    log_mapping: Mapped[dict | None] = mapped_column(JSON, nullable=True)
     grid_id: Mapped[int | None] = mapped_column(ForeignKey("grids.id"), nullable=True)
     robot: Mapped[dict] = mapped_column(JSON)  # {"kind": "hardware"} | {"kind": "stand-in", "variant": {...}}
     trial_budget: Mapped[int] = mapped_column(Integer)

@@ -1,19 +1,32 @@
 from __future__ import annotations
 
-from fastapi import APIRouter, Query
+from typing import Annotated
+
+import anyio
+from fastapi import APIRouter, File, Form, Query, UploadFile
 from pydantic import BaseModel
 from sqlalchemy.orm import Session
 
-from dogbo.auth.deps import Operator, Viewer
-from dogbo.core.bounds import IdPath
+from dogbo.auth.deps import Operator, Runner, Viewer
+from dogbo.core.bounds import IdPath, Version
 from dogbo.core.config import Settings
-from dogbo.core.writes import transaction
+from dogbo.core.errors import invalid
+from dogbo.core.writes import WritesDep, transaction
 from dogbo.deps import ReadSessionDep, SettingsDep
-from dogbo.studies import diagnostics, service
+from dogbo.studies import diagnostics, log_mapping, service
 from dogbo.studies.diagnostics_schemas import StudyModel
-from dogbo.studies.schemas import FallRiskChange, StudyCopy, StudyCreate, StudyOut, StudyStatusChange
+from dogbo.studies.schemas import (
+    FallRiskChange,
+    LogMappingOut,
+    StudyCopy,
+    StudyCreate,
+    StudyOut,
+    StudyStatusChange,
+)
 from dogbo.trials import proposing
 from dogbo.trials.deps import TrialContextDep
+from dogbo.trials.log_formats.check import LogCheck, check_log
+from dogbo.trials.log_formats.mapping import DEFAULT_MAPPING, study_mapping
 from dogbo.trials.proposing import TrialContext
 
 router = APIRouter(prefix="/studies", tags=["studies"])
@@ -70,6 +83,46 @@ def set_fall_risk(study_id: IdPath, body: FallRiskChange, session: Session, who:
     study = service.set_fall_risk(session, service.get_study(session, study_id), body.fall_risk, body.version,
                                   who.name)
     return service.study_out(session, study)
+
+
+@router.get("/{study_id}/log-mapping")
+def get_log_mapping(study_id: IdPath, session: ReadSessionDep, _: Viewer) -> LogMappingOut:
+    """Where each scored column is in the study's robot's own logs (bags, .mat files); the default without one."""
+    return log_mapping.mapping_out(service.get_study(session, study_id))
+
+
+@router.put("/{study_id}/log-mapping")
+async def put_log_mapping(
+        study_id: IdPath, session: ReadSessionDep, who: Operator, writes: WritesDep,
+        mapping: Annotated[str, Form(description="the mapping as JSON (GET's `mapping`); empty or null: the default")],
+        version: Annotated[Version, Form(description="the study's version you saw")],
+        sample: Annotated[UploadFile | None, File(description="a log of the robot: saved only if the mapping reads "
+                                                              "it and the scorer takes it")] = None) -> LogMappingOut:
+    """Set the study's log mapping, tried first on a sample log when one is sent (422 with the report if it fails)."""
+    parsed = log_mapping.parse_mapping(mapping)
+    check = None
+    if sample is not None:
+        check = await anyio.to_thread.run_sync(check_log, sample.file, parsed or DEFAULT_MAPPING)
+        if not check.ok:
+            raise invalid(f"the sample log does not fit this mapping, nothing was saved: {check.error}",
+                          check=check.model_dump(mode="json"))
+
+    def save(write: Session) -> LogMappingOut:
+        return log_mapping.mapping_out(log_mapping.set_mapping(write, study_id, parsed, version, who.name), check)
+
+    return await writes.run(save)
+
+
+@router.post("/{study_id}/log-mapping/check")
+async def check_log_mapping(
+        study_id: IdPath, session: ReadSessionDep, _: Runner,
+        sample: Annotated[UploadFile, File(description="a log of the robot (bag, .mat or CSV)")],
+        mapping: Annotated[str | None, Form(description="a mapping to try (JSON); default: the study's")] = None,
+) -> LogCheck:
+    """What a mapping (the study's, or one to try) finds in a sample log; changes nothing."""
+    parsed = log_mapping.parse_mapping(mapping) if mapping is not None else None
+    chosen = parsed or study_mapping(service.get_study(session, study_id).log_mapping)
+    return await anyio.to_thread.run_sync(check_log, sample.file, chosen)
 
 
 @router.get("/{study_id}/model")

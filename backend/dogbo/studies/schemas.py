@@ -13,6 +13,8 @@ from dogbo.core.bounds import INPUT, MAX_INT, Seed, UtcDateTime, Version
 from dogbo.grids.schemas import GridCreate
 from dogbo.proposers.registry import KERNELS
 from dogbo.statuses import StudyStatus
+from dogbo.trials.log_formats.check import LogCheck
+from dogbo.trials.log_formats.mapping import LogMapping
 
 DEFAULT_FALL_RISK = 0.1
 FALL_RISK_HELP = (
@@ -165,3 +167,11 @@ class StudyCopy(BaseModel):
 
     model_config = INPUT
     name: str = Field(min_length=1, max_length=200, description="the new study's name (names are unique)")
+
+
+class LogMappingOut(BaseModel):
+    study_id: int
+    mapping: LogMapping = Field(description="where each scored column is in the robot's bags and .mat files")
+    default: bool = Field(description="the study has no mapping of its own: the layout 'dogbo sim --log' writes")
+    version: int = Field(description="the study's version (a change sends it back)")
+    check: LogCheck | None = Field(None, description="what the mapping found in the sample log sent with it")

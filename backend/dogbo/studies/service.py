@@ -112,6 +112,11 @@ def _set(session: Session, study: Study, field: str, value: object, version: int
     return study
 
 
+def set_setting(session: Session, study: Study, field: str, value: object, version: int, actor: str) -> Study:
+    """``_set`` for the study's other modules (e.g. ``studies.log_mapping``)."""
+    return _set(session, study, field, value, version, actor)
+
+
 def set_status(session: Session, study: Study, status: str, version: int, actor: str) -> Study:
     return _set(session, study, "status", status, version, actor)
 

@@ -27,8 +27,9 @@ from dogbo.core.errors import invalid
 from dogbo.grids.models import Grid
 from dogbo.studies.models import Study
 from dogbo.trials import plausibility, queries, transitions
+from dogbo.trials.log_formats import SUFFIXES, parse_log
+from dogbo.trials.log_formats.mapping import study_mapping
 from dogbo.trials.models import Trial
-from dogbo.trials.robot_logs import parse_robot_log
 from dogbo.trials.specs import trial_spec
 
 # A runner may log a little before and after the run; more than this past the trial's length is not one run.
@@ -71,7 +72,8 @@ def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: Binar
     transitions.check(trial, "complete", version)  # before any file is staged: a stale upload stages nothing
     study = session.get(Study, trial.study_id)
     spec = trial_spec(study, trial.params)
-    robot_log = parse_robot_log(log_file, max_seconds=spec.seconds + SLACK_SECONDS)
+    # CSV, a ROS 2 bag or a .mat file, told apart by its first bytes; the study's mapping reads the latter two.
+    fmt, robot_log = parse_log(log_file, study_mapping(study.log_mapping), max_seconds=spec.seconds + SLACK_SECONDS)
     frames = None
     if replay is not None:
         try:
@@ -86,10 +88,11 @@ def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: Binar
     folder = data_dir / "robot_logs"
     scored = ScoredLog(trial.id, version, {})
     stem = f"trial_{trial.id}_v{version}"
+    stored = folder / f"{stem}{SUFFIXES[fmt]}"
     log_file.seek(0)
     replay_path = folder / f"{stem}_replay.json" if frames is not None else None
     try:  # a full disk: a 507, and no temporary left behind
-        scored.stage(folder / f"{stem}.csv", lambda out: shutil.copyfileobj(log_file, out))
+        scored.stage(stored, lambda out: shutil.copyfileobj(log_file, out))
         if frames is not None and replay_path is not None:
             scored.stage(replay_path, lambda out: out.write(frames.model_dump_json().encode()))
     except BaseException:
@@ -98,7 +101,7 @@ def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: Binar
     cost = costs.of_kind(study.cost_kind)
     scored.values = {"fell": rec.fell, "x_fall": rec.x_fall, "step_speeds": [s.speed for s in rec.steps],
                      "cost": cost, "phi_hw": dog.phi, "phi_hw_window": phi_window, "result_source": "log", **plausible,
-                     "log_path": files.stored(data_dir, folder / f"{stem}.csv"),
+                     "log_path": files.stored(data_dir, stored),
                      "replay_path": files.stored(data_dir, replay_path) if replay_path else None,
                      "completed_at": utcnow()}
     return scored

@@ -212,7 +212,8 @@ async def _then_propose(writes: WriteQueue, ctx: TrialContext, scored: tuple[int
 
 @router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC, response_model=TrialOut)
 async def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, writes: WritesDep, ctx: TrialContextDep,
-                   file: Annotated[UploadFile, File(description="the robot log CSV")],
+                   file: Annotated[UploadFile, File(description="the robot log: CSV, a ROS 2 bag (MCAP or SQLite3) or "
+                                                                  "a MATLAB .mat file (v5 or v7.3)")],
                    version: Annotated[Version, Form()],
                    fell: Annotated[bool | None, Form(description="override the fall detection")] = None,
                    replay: Annotated[UploadFile | None, File(description=REPLAY_DOC)] = None) -> Response:
