@@ -329,6 +329,7 @@ def main() -> None:
     parser.add_argument("--starts", default="cold,warm")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--no-report", action="store_true")
+    parser.add_argument("--section", default="fewer-falls", help="the BENCHMARKS.md section it writes")
     parser.add_argument("--finished-only", action="store_true",
                         help="report only the robots already run (0..n-1 of each family), computing nothing")
     args = parser.parse_args()
@@ -367,7 +368,9 @@ def main() -> None:
               "|---|---|---|---|---|---|---|---|---|---|---|")
     body = [f"Command: `python benchmarks/fewer_falls.py --grid-9d {args.grid_9d} --variants {args.variants} "
             f"--runs-a {args.runs_a} --runs-unlike {args.runs_unlike} --runs-ax {args.runs_ax} --trials {args.trials} "
-            f"--methods {args.methods} --starts {args.starts}` ({args.workers} worker processes)", ""]
+            f"--methods {args.methods} --starts {args.starts}"
+            f"{'' if args.section == 'fewer-falls' else ' --section ' + args.section}` "
+            f"({args.workers} worker processes)", ""]
     for f in FAMILIES:
         name = "(a)'s robots" if f == "a" else "the held-out family (unlike)"
         defaults = None
@@ -383,12 +386,12 @@ def main() -> None:
                      f"{100 * walked:.0f}% of them.", ""]
     lines, cal = calibration(all_results)
     body += lines
-    if cal.get("bins"):
+    if cal.get("bins") and args.section == "fewer-falls":  # the figure is the full run's
         plot_reliability(cal["bins"], cal["train_bins"])
         body += ["", "![reliability diagram](benchmarks/figures/walk_model_reliability.png)", ""]
     text = "\n".join(body)
     if not args.no_report:
-        write_section("fewer-falls", text)
+        write_section(args.section, text)
     print(text)
 
 

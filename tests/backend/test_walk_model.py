@@ -12,6 +12,7 @@ from dogbo.proposers.walk_model import (
     CALIBRATION_PRIOR_MEAN,
     LENGTHSCALE_PER_SQRT_DIM,
     PRIOR_STRENGTH,
+    TRIAL_RUNS_MAX,
     TRIAL_RUNS_PRIOR_MEAN,
     TRIAL_RUNS_STRENGTH,
     WalkModel,
@@ -108,6 +109,7 @@ def test_a_robust_preview_replaces_the_tables_estimate_by_its_own_calibrated_sha
     six = fold_preview(card, [False] + [True] * 6 + [False] * 2)  # the nominal run fell, 6 of 9 walked
     assert six["probability"] == pytest.approx(_sig(c + e * math.log(0.65 / 0.35))) and six["probability"] > 0.9
     assert six["preview"] == "fell" and six["over_limit"] is False
+    assert fold_preview(card, [True] * 9)["probability"] == pytest.approx(TRIAL_RUNS_MAX)  # no more than that
     # A fall nearby counts against it as one robot trial at the point against TRIAL_RUNS_STRENGTH.
     near = WalkModel.fit(grid, [Observation(0, [0.5], 90.0, None)]).describe(1, 0.9)
     folded = fold_preview(near, [False] + [True] * 6 + [False] * 2)

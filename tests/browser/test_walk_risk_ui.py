@@ -98,8 +98,12 @@ def test_a_proposal_over_the_risk_limit_warns_and_takes_a_second_click(browser, 
         expect(page.locator("#p-walk-value")).to_have_text(re.compile(r"^(\d+%|< 1%|> 99%)$"))
         expect(page.locator("#p-walk")).to_contain_text("the study sets no limit")
         expect(page.locator("#p-walk-reason")).to_have_text(walk["reason"])
-        # The preview, folded in: what it did to the prediction.
-        expect(page.locator("#p-walk-preview")).to_have_text(re.compile(rf"^preview {walk['preview']}: .+% → .+%$"))
+        # The robust preview, folded in: how many of its runs (the model and the table's 8 variants) walked, and
+        # what that did to the prediction.
+        runs = walk["trial_runs"]
+        assert runs["of"] == 9
+        expect(page.locator("#p-walk-preview")).to_have_text(
+            re.compile(rf"^preview walked on {runs['walked']} of 9 runs: .+% → .+%$"))
         expect(page.locator("#risk-warning")).to_have_count(0)
         expect(page.locator("#approve-caution")).to_have_count(0)
         expect(page.locator("#approve")).to_have_text("Approve")
@@ -109,8 +113,7 @@ def test_a_proposal_over_the_risk_limit_warns_and_takes_a_second_click(browser, 
             api.reject(first.id, first.version, "not this one")
             study = api.study(study.id)
             assert set_fall_risk(ui_server, study.id, 0.001, study.version).status_code == 200
-            (trial,) = api.propose(study.id)
-            trial = api.wait_for_preview(trial.id, timeout=120)
+            trial = offered_proposal(api, study.id)
         walk = trial.proposal["walk"]
         assert walk["limit"] == pytest.approx(0.999) and walk["probability"] < 0.999 and walk["over_limit"]
         expect(page.locator("#trial-card h2")).to_have_text(f"Trial {trial.number}")
@@ -139,6 +142,24 @@ def test_a_proposal_over_the_risk_limit_warns_and_takes_a_second_click(browser, 
         assert status_of(ui_server, trial.id)[0] == "approved"
     finally:
         ctx.close()
+
+
+def offered_proposal(api, study_id: int):
+    """The study's next proposal that the server offers: one whose preview lowered its P(walk) under the limit is
+    withdrawn, and the server proposes the next in its place."""
+    import time
+
+    (trial,) = api.propose(study_id)
+    trial = api.wait_for_preview(trial.id, timeout=120)
+    deadline = time.monotonic() + 300
+    while trial.withdrawn and time.monotonic() < deadline:
+        newer = [t for t in api.trials(study_id, limit=200).items if t.number > trial.number]
+        if newer:
+            trial = api.wait_for_preview(newer[0].id, timeout=120)
+        else:
+            time.sleep(0.2)
+    assert not trial.withdrawn, "every proposal was withdrawn"
+    return trial
 
 
 def set_fall_risk(server: RunningServer, study_id: int, fall_risk: float, version: int) -> httpx.Response:

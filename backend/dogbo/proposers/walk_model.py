@@ -24,7 +24,7 @@ Three sources, in order of how much they know about the robot:
    own, logit P = c + e logit q, with c, e at their posterior mode under c ~ N(2.36, 1), e ~ N(2.4, 0.5^2) (the
    fit on (a)'s robots of benchmarks/robust_preview_probe.py: 5 of 9 walking runs is 94% there, 2 of 9 is 43%;
    c's wider prior lets a robot unlike the model pull it down after a fall or two), given this robot's trials
-   that had such runs. It counts as ``TRIAL_RUNS_STRENGTH`` robot trials at the point against the nearby ones.
+   that had such runs, and at most ``TRIAL_RUNS_MAX``. It counts as ``TRIAL_RUNS_STRENGTH`` robot trials at the point against the nearby ones.
    A preview on the nominal model only (a nominal table) is one more run at the point, with weight 1.
 """
 
@@ -44,6 +44,9 @@ CALIBRATION_PRIOR_STD = np.array([0.5, 0.25])
 TRIAL_RUNS_PRIOR_MEAN = np.array([2.36, 2.4])
 TRIAL_RUNS_PRIOR_STD = np.array([1.0, 0.5])
 TRIAL_RUNS_STRENGTH = 2.0
+# The most the trial's runs in simulation vouch for: the probe's best band (7 or more of 9 walking) walked 99% of
+# the time on (a)'s robots. Beyond it only the robot's own trials nearby can raise a point.
+TRIAL_RUNS_MAX = 0.99
 WALKING_COST = 50.0  # as bo_proposer: a walker's cost is its speed error, a fall's 100 - the distance
 EPS = 1e-6
 
@@ -191,7 +194,7 @@ def fold_preview(walk: dict, runs: Sequence[bool]) -> dict:
     walked, n = sum(map(bool, runs)), len(runs)
     if n > 1:
         c, e = walk.get("trial_calibration") or TRIAL_RUNS_PRIOR_MEAN
-        p_runs = float(_sigmoid(c + e * _logit(share_estimate(walked, n))))
+        p_runs = min(TRIAL_RUNS_MAX, float(_sigmoid(c + e * _logit(share_estimate(walked, n)))))
         prob = (TRIAL_RUNS_STRENGTH * p_runs + walks) / (TRIAL_RUNS_STRENGTH + walks + falls)
     else:
         prob = (a0 * p + walks + float(walked)) / (a0 + walks + falls + 1.0)
