@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from dogbo.lab_cli import AsJson, Token, Url, _api, _fail, _print_json, study_app, trial_app
+
+if TYPE_CHECKING:
+    from dogbo.trials.log_formats.check import LogCheck
+    from dogbo.trials.schemas import TrialOut
 
 
 def _read(path: Path, what: str) -> bytes:
@@ -68,7 +72,7 @@ def log_mapping(
         typer.echo(_describe_check(out.check))
 
 
-def _describe_check(report) -> str:
+def _describe_check(report: LogCheck) -> str:
     lines = [f"format {report.format}: " + ("the scorer takes it" if report.ok else f"refused: {report.error}")]
     for f in report.found:
         lines.append(f"  found   {f.column:<14} {f.source} ({f.samples} samples, {f.min:.4g} to {f.max:.4g})")
@@ -97,7 +101,7 @@ def watch(
     if not folder.is_dir():
         _fail(f"{folder} is not a folder")
 
-    def ask(trial, path: Path) -> bool:
+    def ask(trial: TrialOut, path: Path) -> bool:
         return typer.confirm(f"upload {path.name} to trial {trial.id} (#{trial.number} of study {study})?",
                              default=False)
 

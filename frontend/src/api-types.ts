@@ -22,6 +22,13 @@ export interface AuditOut {
   after: Record<string, unknown> | null;
 }
 
+export interface Body_check_log_mapping_api_v1_studies__study_id__log_mapping_check_post {
+  /** a log of the robot (bag, .mat or CSV) */
+  sample: string;
+  /** a mapping to try (JSON); default: the study's */
+  mapping?: string | null;
+}
+
 export interface Body_post_log_api_v1_trials__trial_id__result_log_post {
   /** the robot log: CSV, a ROS 2 bag (MCAP or SQLite3) or a MATLAB .mat file (v5 or v7.3) */
   file: string;
@@ -30,6 +37,49 @@ export interface Body_post_log_api_v1_trials__trial_id__result_log_post {
   fell?: boolean | null;
   /** optional: replay frames of the run for the 3-D view, JSON {hz, columns, frames} with columns t, x, z, pitch, hip_0, knee_0, hip_1, knee_1 (base pose and joint angles) */
   replay?: string | null;
+}
+
+export interface Body_put_log_mapping_api_v1_studies__study_id__log_mapping_put {
+  /** the mapping as JSON (GET's `mapping`); empty or null: the default */
+  mapping: string;
+  /** the study's version you saw */
+  version: number;
+  /** a log of the robot: saved only if the mapping reads it and the scorer takes it */
+  sample?: string | null;
+}
+
+/** Where one column is, in a bag (``topic`` and ``field``) and/or a ``.mat`` file (``variable``). */
+export interface Channel {
+  /** a bag's topic, e.g. /atrias/odom */
+  topic?: string | null;
+  /** the message's field, e.g. pose.pose.position.x, data[0], position[left_knee]; a quaternion is read as its pitch */
+  field?: string | null;
+  /** a MATLAB variable, e.g. atrias.com_x */
+  variable?: string | null;
+  /** the variable's column, if it is a matrix */
+  column?: number | null;
+  /** s, ms, us, ns | m, cm, mm | rad, deg | 1 (a contact flag), N (a force) */
+  unit: "s" | "ms" | "us" | "ns" | "m" | "cm" | "mm" | "rad" | "deg" | "1" | "N";
+  /** -1 flips it (e.g. pitch logged with backward lean positive) */
+  sign?: 1 | -1;
+  /** a force contact: on the ground above this, N */
+  threshold?: number | null;
+}
+
+export interface ColumnFound {
+  column: string;
+  /** the topic and field, or the variable, it was read from */
+  source: string;
+  samples: number;
+  /** its least value in the scorer's unit (s, m, rad; a contact 0 or 1) */
+  min: number;
+  max: number;
+}
+
+export interface ColumnMissing {
+  column: string;
+  /** why it was not found, and what to fix */
+  problem: string;
 }
 
 /** Every error answer: what to fix, and for some the state it met (a 409 says the version it found). */
@@ -130,6 +180,47 @@ export interface InitialOffsets {
   hip_height?: number;
   pitch?: number;
   forward_speed?: number;
+}
+
+/** What a log mapping finds in a sample log. */
+export interface LogCheck {
+  /** csv | mcap | sqlite3 | mat5 | mat73, from the file's first bytes */
+  format: string;
+  /** every column found and the log passes the scorer's rules */
+  ok: boolean;
+  found?: ColumnFound[];
+  missing?: ColumnMissing[];
+  /** the file's topics (with their types) or variables */
+  available?: string[];
+  /** the scorer's samples (a bag: on its 1 kHz base) */
+  samples?: number | null;
+  seconds?: number | null;
+  /** what the scorer refuses in it (the message an upload would get) */
+  error?: string | null;
+}
+
+/** Each column's channel: ``t`` for ``.mat`` files (a bag's time is its stamps), the required columns, and the contacts (both or neither; without them touch-downs come from the foot heights). */
+export interface LogMapping {
+  t?: Channel | null;
+  com_x: Channel;
+  com_z: Channel;
+  pitch: Channel;
+  foot_z_left: Channel;
+  foot_z_right: Channel;
+  contact_left?: Channel | null;
+  contact_right?: Channel | null;
+}
+
+export interface LogMappingOut {
+  study_id: number;
+  /** where each scored column is in the robot's bags and .mat files */
+  mapping: LogMapping;
+  /** the study has no mapping of its own: the layout 'dogbo sim --log' writes */
+  default: boolean;
+  /** the study's version (a change sends it back) */
+  version: number;
+  /** what the mapping found in the sample log sent with it */
+  check?: LogCheck | null;
 }
 
 export interface LoginLink {

@@ -8,7 +8,6 @@ the simulation with the same tolerance); the formats other than the CSV agree wi
 from __future__ import annotations
 
 import math
-import sqlite3
 
 import httpx
 import numpy as np
@@ -17,9 +16,9 @@ from dogbo.core.errors import ServiceError
 from dogbo.trials.log_formats import FORMATS, detect_format, parse_log, write_log
 from dogbo.trials.log_formats.mapping import LogMapping
 from dogbo_sim.contract import JobSpec, evaluate, score_log
+from log_samples import STATE_MAPPING, joint_bag, mat73, mat_without, running_trial, snapshot, state_bag
 
 PHI_TOL, COST_TOL = 0.05, 1e-3
-TABLES = ("studies", "trials", "audit_log")
 
 
 @pytest.fixture(scope="module")
@@ -38,20 +37,6 @@ def study(server, ready_study) -> int:
     with server.client() as api:
         return api.create_study({"name": "robot's own logs", "space": "raibert5d", "profile": "0.4x10",
                                  "seconds": 6, "grid_id": ready_study["grid_id"], "trial_budget": 200}).id
-
-
-def running_trial(server, study_id: int):
-    with server.client() as api:
-        t = api.add_manual_trial(study_id, [0.5, 0.3, 0.0, -1000, -150])
-        return api.start(t.id, api.approve(t.id, t.version).version)
-
-
-def snapshot(server) -> dict:
-    with sqlite3.connect(f"file:{server.data_dir / 'dogbo.sqlite'}?mode=ro", uri=True) as db:
-        return {t: db.execute(f"SELECT count(*), coalesce(max(id), 0) FROM {t}").fetchone() for t in TABLES} | {
-            "versions": db.execute("SELECT coalesce(sum(version), 0) FROM trials").fetchone(),
-            "logs": sorted(p.name for p in (server.data_dir / "robot_logs").glob("*")),
-        }
 
 
 def upload(server, trial, data: bytes, name: str = "run.bin") -> httpx.Response:
@@ -101,64 +86,6 @@ def _suffix(fmt: str) -> str:
     return {"csv": ".csv", "mcap": ".mcap", "sqlite3": ".db3", "mat5": ".mat", "mat73": ".mat"}[fmt]
 
 
-def _joint_bag(storage: str) -> bytes:
-    """Another robot's bag: its joint states only."""
-    import tempfile
-    from pathlib import Path
-
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_HUMBLE)
-    T = store.types
-    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-    with tempfile.TemporaryDirectory() as tmp:
-        with Writer(Path(tmp) / "b", version=9, storage_plugin=plugin) as w:
-            conn = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
-            for i in range(500):
-                ns = 10**18 + i * 10**6
-                msg = T["sensor_msgs/msg/JointState"](
-                    header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9,
-                                                                                           nanosec=ns % 10**9),
-                                                    frame_id=""),
-                    name=["l_hip_yaw", "l_knee", "r_hip_yaw", "r_knee"], position=np.zeros(4), velocity=np.zeros(4),
-                    effort=np.zeros(4))
-                w.write(conn, ns, store.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
-        return next((Path(tmp) / "b").glob("*.mcap" if storage == "mcap" else "*.db3")).read_bytes()
-
-
-def _mat_without(run, version: str, drop: str) -> bytes:
-    """A .mat file of the run lacking one mapped variable."""
-    import io
-
-    cols = {"t": run.log.t, "com_x": run.log.com_x, "com_z": run.log.com_z, "pitch": run.log.pitch,
-            "foot_z_left": run.log.foot_z[0], "foot_z_right": run.log.foot_z[1]}
-    cols.pop(drop)
-    if version == "mat5":
-        import scipy.io
-
-        out = io.BytesIO()
-        scipy.io.savemat(out, {"atrias": {k: np.asarray(v) for k, v in cols.items()}})
-        return out.getvalue()
-    return _mat73(cols)
-
-
-def _mat73(cols: dict, struct: str | None = "atrias") -> bytes:
-    import io
-
-    import h5py
-
-    out = io.BytesIO()
-    with h5py.File(out, "w", userblock_size=512) as f:
-        group = f.create_group(struct) if struct else f
-        for k, v in cols.items():
-            a = np.asarray(v, dtype=float)
-            group.create_dataset(k, data=a.reshape(1, -1) if a.ndim == 1 else a)  # HDF5: MATLAB's transpose
-    data = bytearray(out.getvalue())
-    data[:128] = b"MATLAB 7.3 MAT-file, test".ljust(116) + b"\x00" * 8 + b"\x00\x02IM"
-    return bytes(data)
-
-
 def _degrees(run, fmt: str) -> bytes:
     """The run with its pitch logged in degrees (the mapping says rad)."""
     log = run.log.model_copy(update={"pitch": [math.degrees(p) for p in run.log.pitch]})
@@ -170,15 +97,15 @@ BAD = [
     ("sqlite3", "truncated", lambda run, logs: logs["sqlite3"][: len(logs["sqlite3"]) // 2], "is it truncated?"),
     ("mat5", "truncated", lambda run, logs: logs["mat5"][:4000], "is it truncated?"),
     ("mat73", "truncated", lambda run, logs: logs["mat73"][:3000], "is it truncated?"),
-    ("mcap", "another robot's joints", lambda run, logs: _joint_bag("mcap"),
+    ("mcap", "another robot's joints", lambda run, logs: joint_bag("mcap"),
      "the bag has no topic /atrias/odom (mapped for com_x); its topics: /joint_states (sensor_msgs/msg/JointState)"),
-    ("sqlite3", "another robot's joints", lambda run, logs: _joint_bag("sqlite3"),
+    ("sqlite3", "another robot's joints", lambda run, logs: joint_bag("sqlite3"),
      "the bag has no topic /atrias/odom (mapped for com_x)"),
-    ("mat5", "no mapped variable", lambda run, logs: _mat_without(run, "mat5", "pitch"),
+    ("mat5", "no mapped variable", lambda run, logs: mat_without(run, "mat5", "pitch"),
      "the .mat file has no variable atrias.pitch (mapped for pitch); its variables: atrias.t, atrias.com_x"),
-    ("mat73", "no mapped variable", lambda run, logs: _mat_without(run, "mat73", "com_z"),
+    ("mat73", "no mapped variable", lambda run, logs: mat_without(run, "mat73", "com_z"),
      "the .mat file has no variable atrias.com_z (mapped for com_z)"),
-    ("mat73", "no time", lambda run, logs: _mat_without(run, "mat73", "t"), "the .mat file has no variable atrias.t"),
+    ("mat73", "no time", lambda run, logs: mat_without(run, "mat73", "t"), "the .mat file has no variable atrias.t"),
     ("mat5", "degrees", lambda run, logs: _degrees(run, "mat5"),
      "read in rad; is it logged in degrees? then set its unit to deg"),
     ("csv", "too short", lambda run, logs: b"t,com_x,com_z,pitch,foot_z_left,foot_z_right\n0,0,1,0,0,0\n",
@@ -199,44 +126,15 @@ def test_bad_files_are_refused_and_change_nothing(server, study, run, logs, fmt,
         assert api.trial(t.id).status == "running"
 
 
-STATE_MAPPING = {f: {"topic": "/atrias/state", "field": f"data[{i}]", "unit": "rad" if f == "pitch" else "m"}
-                 for i, f in enumerate(("com_x", "com_z", "pitch", "foot_z_left", "foot_z_right"))}
-
-
-def _state_bag(run, storage: str, pitch_scale: float = 1.0) -> bytes:
-    """A robot that logs its state as one std_msgs/Float64MultiArray (no header: the bag's time):
-    [com_x, com_z, pitch, foot_z_left, foot_z_right]."""
-    import tempfile
-    from pathlib import Path
-
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_HUMBLE)
-    T = store.types
-    log = run.log
-    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-    layout = T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
-    with tempfile.TemporaryDirectory() as tmp:
-        with Writer(Path(tmp) / "b", version=9, storage_plugin=plugin) as w:
-            conn = w.add_connection("/atrias/state", "std_msgs/msg/Float64MultiArray", typestore=store)
-            for i, t in enumerate(log.t):
-                row = np.array([log.com_x[i], log.com_z[i], log.pitch[i] * pitch_scale, log.foot_z[0][i],
-                                log.foot_z[1][i]])
-                w.write(conn, 10**18 + round(t * 1e9), store.serialize_cdr(
-                    T["std_msgs/msg/Float64MultiArray"](layout=layout, data=row), "std_msgs/msg/Float64MultiArray"))
-        return next((Path(tmp) / "b").glob("*.mcap" if storage == "mcap" else "*.db3")).read_bytes()
-
-
 def test_degrees_mapped_as_radians_name_the_unit(run):
     """Pitch logged in degrees where rad was mapped: its values are beyond a trunk's range once converted."""
     mapping = LogMapping.model_validate(STATE_MAPPING)
     with pytest.raises(ServiceError, match=r"column pitch: 6\.\d+ is outside its physical range -6\.28319 to "
                                            r"6\.28319 \(/atrias/state data\[2\] read in rad; is it "
                                            r"logged in degrees\? then set its unit to deg\)"):
-        parse_log(_state_bag(run, "sqlite3", math.degrees(1)), mapping)
+        parse_log(state_bag(run, "sqlite3", math.degrees(1)), mapping)
     degrees = mapping.model_copy(update={"pitch": mapping.pitch.model_copy(update={"unit": "deg"})})
-    _, log = parse_log(_state_bag(run, "sqlite3", math.degrees(1)), degrees)  # mapped in degrees, it reads
+    _, log = parse_log(state_bag(run, "sqlite3", math.degrees(1)), degrees)  # mapped in degrees, it reads
     assert np.allclose(log.pitch, run.log.pitch, atol=1e-12) and log.contact is None
 
 
@@ -270,9 +168,9 @@ def test_named_arrays_units_signs_and_matrix_columns_in_a_mat_file(run):
     _, parsed = parse_log(out.getvalue(), mapping)
     assert np.allclose(parsed.pitch, log.pitch, atol=1e-12) and np.allclose(parsed.com_z, log.com_z, atol=1e-12)
     assert np.allclose(parsed.foot_z[1], log.foot_z[1], atol=1e-12) and parsed.contact is None
-    _, mat73 = parse_log(_mat73({k: v for k, v in arrays.items() if k != "feet"} | {
+    _, hdf5 = parse_log(mat73({k: v for k, v in arrays.items() if k != "feet"} | {
         "feet": np.column_stack(log.foot_z).T * 1000}, struct=None), mapping)  # HDF5 holds MATLAB's transpose
-    assert np.allclose(mat73.foot_z[0], log.foot_z[0], atol=1e-12)
+    assert np.allclose(hdf5.foot_z[0], log.foot_z[0], atol=1e-12)
     no_contacts = log.model_copy(update={"contact": None})  # touch-downs from the foot heights, as in the CSV
     assert score_log(parsed, run.spec)[1].phi == pytest.approx(score_log(no_contacts, run.spec)[1].phi, abs=1e-9)
 
