@@ -10,6 +10,7 @@ import { gridWindowHelp } from "../numbers";
 import { act, ask, errorText, fmt, h, toast } from "../ui";
 import { trialCard } from "./card";
 import { etaText } from "./eta";
+import { logMappingPanel } from "./logMapping";
 import { manualTrialDialog } from "./manual";
 import { Plots } from "./plots";
 import { type Changes, OneAtATime, type Parts, allFell, cardKey, currentTrial, mergeTrials, parseRevision, pendingPreviews,
@@ -34,7 +35,7 @@ export async function renderStudy(root: HTMLElement, id: number): Promise<() => 
   const page = new StudyPage(id, await api.meta());
   root.append(page.header, page.progress, page.stale,
     h("div", { class: "columns" }, h("div", {}, page.cardSlot, page.viewer.element, page.jobsSlot), h("div", {}, page.tableSlot)),
-    page.plots.element);
+    page.plots.element, logMappingPanel(id));
   await page.refreshes.run(true);
   const timer = window.setInterval(() => void page.refreshes.run(), POLL_MS);
   const buildTimer = window.setInterval(() => void page.pollBuild(), BUILD_POLL_MS);

@@ -100,7 +100,9 @@ def _columns(channels: dict[str, Channel], found: Extracted, get: Any, transpose
         for column in (c for c in (*REQUIRED, *CONTACTS) if c in arrays and c != "t"):
             found.missing.setdefault(column, found.missing["t"])
         return
-    t = arrays.pop("t") * channels["t"].factor
+    raw_t = arrays.pop("t")
+    t = raw_t * channels["t"].factor
+    found.series["t"] = Series(t, raw_t, str(channels["t"].variable), f"time {channels['t'].variable}")  # reported
     for column, values in arrays.items():
         if len(values) != len(t):
             found.missing[column] = (f"{channels[column].variable} (mapped for {column}) has {len(values)} samples, "
