@@ -62,7 +62,8 @@ def test_mapping_saved_against_a_sample_then_scores_the_robots_bags(server, stud
         assert snapshot(server) == before
         done = api.post_log(t.id, t.version, state_bag(run, "mcap"))
         csv_trial = running_trial(server, study)
-        csv_done = api.post_log(csv_trial.id, csv_trial.version, write_log(run.log, "csv"))  # CSV: as ever
+        no_contacts = run.log.model_copy(update={"contact": None})  # as the state bag: touch-downs from the feet
+        csv_done = api.post_log(csv_trial.id, csv_trial.version, write_log(no_contacts, "csv"))  # CSV: as ever
         assert done.phi_hw == pytest.approx(csv_done.phi_hw, abs=0.05) and done.cost == pytest.approx(
             csv_done.cost, abs=1e-3)
         # Back to the default.

@@ -34,7 +34,7 @@ def extract(upload: BinaryIO, version: str, mapping: LogMapping) -> Extracted:
             _read_v5(upload, channels, found)
         else:
             _read_v73(upload, channels, found)
-    except (ValueError, TypeError, OSError, KeyError, NotImplementedError) as exc:
+    except Exception as exc:  # scipy and h5py raise many kinds for a damaged file
         if getattr(exc, "http_status", None):
             raise
         raise invalid(f"the .mat file ({version}) cannot be read ({type(exc).__name__}: {exc}); is it truncated? "
