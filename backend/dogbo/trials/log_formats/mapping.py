@@ -11,7 +11,8 @@ mapping serves a bag and a ``.mat`` file, so a channel may name both a ``topic``
 - a MATLAB variable is a dotted path through structs (``atrias.pitch``), with ``column`` for one column of
   a matrix (0-based);
 - a bag's time comes from each message's ``header.stamp``, or the bag's own timestamp where the message
-  has no header; a ``.mat`` file needs the ``t`` channel;
+  has no header, counted from the bag's first message (so the mapped topics must share one clock); a
+  ``.mat`` file needs the ``t`` channel;
 - a contact is a flag (``unit: "1"``: 1 or true while the foot is on the ground) or a force (``unit: "N"``
   with ``threshold``: on the ground while the force exceeds it).
 
