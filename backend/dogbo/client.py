@@ -167,10 +167,14 @@ class DogboClient:
 
     # trials
     def trials(self, study_id: int, status: str | None = None, order: str = "number", limit: int = 100,
-               offset: int = 0) -> TrialPage:
+               offset: int = 0, origin: str | None = None, outcome: str | None = None,
+               notes: str | None = None) -> TrialPage:
+        """A page of the study's trials: ``order`` as the endpoint takes it (``cost``, ``-p_walk``, ``param:3``...),
+        filtered by comma-separated statuses, origins, outcomes (walked, fell, unscored) and text in the notes."""
         params: dict[str, Any] = {"order": order, "limit": limit, "offset": offset}
-        if status:
-            params["status"] = status
+        for name, value in (("status", status), ("origin", origin), ("outcome", outcome), ("notes", notes)):
+            if value:
+                params[name] = value
         return TrialPage.model_validate(self._call("GET", f"/studies/{study_id}/trials", params=params))
 
     def trial(self, trial_id: int) -> TrialOut:

@@ -119,9 +119,10 @@ export const api = {
   setFallRisk: (id: number, fallRisk: number, version: number) =>
     request<Study>("POST", `/studies/${id}/fall-risk`, { fall_risk: fallRisk, version }),
   revision: (id: number) => request<{ revision: string }>("GET", `/studies/${id}/revision`),
-  trials: (id: number, q: { status?: string; order?: string; limit?: number; offset?: number }) => {
+  trials: (id: number, q: { status?: string; origin?: string; outcome?: string; notes?: string; order?: string; limit?: number;
+                           offset?: number }) => {
     const p = new URLSearchParams();
-    if (q.status) p.set("status", q.status);
+    for (const key of ["status", "origin", "outcome", "notes"] as const) if (q[key]) p.set(key, q[key]!);
     p.set("order", q.order ?? "number");
     p.set("limit", String(q.limit ?? 50));
     p.set("offset", String(q.offset ?? 0));

@@ -6,6 +6,7 @@ import { ApiError, api, setToken } from "./api";
 import { renderSignIn } from "./pages/signin";
 import { renderStudies } from "./pages/studies";
 import { renderStudy } from "./study/page";
+import { studyRoute } from "./study/pageState";
 import { act } from "./ui";
 
 let teardown: (() => void) | null = null;
@@ -36,9 +37,9 @@ async function route(): Promise<void> {
     return;
   }
   if (mine !== generation) return;
-  const m = location.hash.match(/^#\/studies\/(\d+)/);
+  const m = studyRoute(location.hash);
   if (m) {
-    const stop = await renderStudy(view, Number(m[1]));
+    const stop = await renderStudy(view, m.study, m.trial);
     if (mine === generation) teardown = stop;
     else stop();
   } else await renderStudies(view);

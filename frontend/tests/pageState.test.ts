@@ -1,6 +1,6 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
-import { OneAtATime, allFell, cardKey, currentTrial, mergeTrials, parseRevision, pendingPreviews, whatChanged } from "../src/study/pageState";
+import { OneAtATime, allFell, cardKey, currentTrial, mergeTrials, parseRevision, pendingPreviews, studyRoute, trialHash, whatChanged } from "../src/study/pageState";
 import { fell, trial, walked } from "./trials";
 
 describe("parseRevision", () => {
@@ -116,5 +116,21 @@ describe("OneAtATime: refreshes never interleave", () => {
     const queue = new OneAtATime(async () => { runs += 1; }, () => true);
     await queue.run(true);
     assert.equal(runs, 0);
+  });
+});
+
+describe("studyRoute: the study page's address", () => {
+  test("a study, and a trial of it by number", () => {
+    assert.deepEqual(studyRoute("#/studies/5"), { study: 5, trial: null });
+    assert.deepEqual(studyRoute("#/studies/5/trials/12"), { study: 5, trial: 12 });
+    assert.deepEqual(studyRoute(trialHash(5, 12)), { study: 5, trial: 12 });
+    assert.equal(trialHash(5, null), "#/studies/5");
+  });
+  test("anything else is not a study page", () => {
+    assert.equal(studyRoute("#/"), null);
+    assert.equal(studyRoute("#/studies/x"), null);
+  });
+  test("a trial the address does not name in full leaves the study page without one", () => {
+    assert.deepEqual(studyRoute("#/studies/5/trials/"), { study: 5, trial: null });
   });
 });

@@ -48,7 +48,8 @@ def reference_list(session: Session, study_id: int, status: str | None, limit: i
         q = q.where(Trial.status.in_(wanted))
     total = session.scalar(select(func.count()).select_from(q.subquery()))
     column = {"number": Trial.number, "cost": Trial.cost, "created": Trial.created_at}.get(order.lstrip("-"))
-    q = q.order_by(column.desc() if order.startswith("-") else column.asc(), Trial.number)
+    # trials without the value last, either way (an unscored trial is not the cheapest)
+    q = q.order_by(column.is_(None), column.desc() if order.startswith("-") else column.asc(), Trial.number)
     return total, list(session.scalars(q.limit(limit).offset(offset)))
 
 

@@ -38,16 +38,53 @@ def trial_out(session: Session, trial: Trial) -> TrialOut:
     return out
 
 
+# What the trial list sorts by (``order``; a leading - for descending), besides ``param:K``, the K-th parameter.
+SORTS: dict[str, Any] = {
+    "number": Trial.number, "cost": Trial.cost, "created": Trial.created_at, "status": Trial.status,
+    "origin": Trial.origin, "outcome": Trial.fell, "x_fall": Trial.x_fall, "phi_robot": Trial.phi_hw_window,
+    "phi_sim": func.json_extract(Trial.proposal, "$.phi_sim"),
+    "p_walk": func.json_extract(Trial.proposal, "$.walk.probability"), "notes": Trial.notes,
+}
+MAX_PARAMS = 64  # the largest space has 50
+ORIGINS = ("baseline", "grid", "random", "bo", "manual", "neighbourhood")
+OUTCOMES = ("walked", "fell", "unscored")
+
+
+def _sort_column(order: str) -> Any:
+    key = order.removeprefix("-")
+    if key.startswith("param:") and key[6:].isdigit() and int(key[6:]) < MAX_PARAMS:
+        return func.json_extract(Trial.params, f"$[{int(key[6:])}]")
+    if key not in SORTS:
+        raise invalid(f"cannot sort by {order!r}; use one of {', '.join(SORTS)} or param:K (the K-th parameter, "
+                      f"from 0), with a leading - for descending")
+    return SORTS[key]
+
+
+def _listed(wanted: str, known: tuple[str, ...], what: str) -> list[str]:
+    values = [v.strip() for v in wanted.split(",") if v.strip()]
+    unknown = [v for v in values if v not in known]
+    if unknown:
+        raise invalid(f"unknown {what} {', '.join(unknown)}; known: {', '.join(known)}")
+    return values
+
+
 def _list_query(study_id: int, status: str | None, order: str, changed_since: int | None = None,
-                ids: list[int] | None = None) -> tuple[Select, list]:
-    """The trial list's filter (statuses; changed after an audit entry, or among ``ids``) and its order."""
+                ids: list[int] | None = None, origin: str | None = None, outcome: str | None = None,
+                notes: str | None = None) -> tuple[Select, list]:
+    """The trial list's filter (statuses, origins, outcomes, words in the notes; changed after an audit entry, or
+    among ``ids``) and its order (trials without the value last, either way; then by number)."""
     q = select(Trial).where(Trial.study_id == study_id)
     if status:
-        wanted = [s.strip() for s in status.split(",") if s.strip()]
-        unknown = [s for s in wanted if s not in lifecycle.STATUSES]
-        if unknown:
-            raise invalid(f"unknown status {', '.join(unknown)}; known: {', '.join(lifecycle.STATUSES)}")
-        q = q.where(Trial.status.in_(wanted))
+        q = q.where(Trial.status.in_(_listed(status, tuple(lifecycle.STATUSES), "status")))
+    if origin:
+        q = q.where(Trial.origin.in_(_listed(origin, ORIGINS, "origin")))
+    if outcome:
+        wanted = _listed(outcome, OUTCOMES, "outcome")
+        q = q.where(or_(*({"walked": Trial.fell.is_(False), "fell": Trial.fell.is_(True),
+                           "unscored": Trial.fell.is_(None)}[w] for w in wanted)))
+    if notes:
+        escaped = notes.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+        q = q.where(Trial.notes.ilike(f"%{escaped}%", escape="\\"))
     # Every change to a trial is audited except a preview finishing: a client that holds trials with pending
     # previews names them in ``ids``.
     some = []
@@ -58,10 +95,8 @@ def _list_query(study_id: int, status: str | None, order: str, changed_since: in
         some.append(Trial.id.in_(ids))
     if some:
         q = q.where(or_(*some))
-    column = {"number": Trial.number, "cost": Trial.cost, "created": Trial.created_at}.get(order.lstrip("-"))
-    if column is None:
-        raise invalid(f"cannot sort by {order!r}; use number, cost or created (prefix - for descending)")
-    return q, [column.desc() if order.startswith("-") else column.asc(), Trial.number]
+    column = _sort_column(order)
+    return q, [column.is_(None), column.desc() if order.startswith("-") else column.asc(), Trial.number]
 
 
 def _floats(text: str) -> list[float]:
@@ -99,11 +134,12 @@ _ONE_OUT = select(*_OUT_COLUMNS).where(Trial.id == bindparam("trial_id"))
 
 
 def list_trials_json(session: Session, study_id: int, status: str | None, limit: int, offset: int, order: str,
-                     changed_since: int | None = None, ids: list[int] | None = None) -> bytes:
+                     changed_since: int | None = None, ids: list[int] | None = None, origin: str | None = None,
+                     outcome: str | None = None, notes: str | None = None) -> bytes:
     """A page of the study's trials as the JSON of ``TrialPage``: byte-identical to validating the ORM rows
     into ``TrialOut`` and serializing, but built from one Core select of the needed columns (no ORM objects,
     no per-row model), which costs a fraction of the CPU."""
-    q, ordering = _list_query(study_id, status, order, changed_since, ids)
+    q, ordering = _list_query(study_id, status, order, changed_since, ids, origin, outcome, notes)
     conn = session.connection()
     total = conn.execute(select(func.count()).select_from(q.subquery())).scalar_one()
     rows = conn.execute(q.with_only_columns(*_OUT_COLUMNS).order_by(*ordering).limit(limit).offset(offset))

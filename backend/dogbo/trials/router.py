@@ -47,7 +47,15 @@ REPLAY_DOC = ("optional: replay frames of the run for the 3-D view, JSON {hz, co
 @router.get("/studies/{study_id}/trials", response_model=TrialPage)
 async def list_trials(study_id: IdPath, session: ReadSessionDep, _: Viewer,
                       status: str | None = Query(None, description="comma-separated statuses, e.g. approved"),
-                      order: str = Query("number", description="number, cost or created; prefix - for descending"),
+                      order: str = Query("number", max_length=40, description=(
+                          f"{', '.join(queries.SORTS)} or param:K (the K-th parameter, from 0); a leading - for "
+                          "descending; trials without the value come last either way")),
+                      origin: str | None = Query(None, max_length=200, description=(
+                          f"comma-separated origins: {', '.join(queries.ORIGINS)}")),
+                      outcome: str | None = Query(None, max_length=40, description=(
+                          f"comma-separated outcomes: {', '.join(queries.OUTCOMES)}")),
+                      notes: str | None = Query(None, max_length=200, description="only trials whose notes contain "
+                                                                                   "this text (any case)"),
                       limit: int = Query(100, ge=1, le=10_000), offset: OffsetQuery = 0,
                       changed_since: int | None = Query(None, ge=0, le=MAX_INT, description=(
                           "only trials changed after this audit entry (the first part of the study's revision)")),
@@ -59,7 +67,7 @@ async def list_trials(study_id: IdPath, session: ReadSessionDep, _: Viewer,
     # Built straight from the rows (byte-identical to TrialPage's JSON): the list is what browsers and
     # scripts poll.
     return Response(queries.list_trials_json(session, study_id, status, limit, offset, order, changed_since,
-                                             _ids(ids)), media_type="application/json")
+                                             _ids(ids), origin, outcome, notes), media_type="application/json")
 
 
 def _ids(text: str | None) -> list[int] | None:

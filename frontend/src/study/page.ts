@@ -14,7 +14,7 @@ import { logMappingPanel } from "./logMapping";
 import { manualTrialDialog } from "./manual";
 import { Plots } from "./plots";
 import { type Changes, OneAtATime, type Parts, allFell, cardKey, currentTrial, mergeTrials, parseRevision, pendingPreviews,
-  whatChanged } from "./pageState";
+  trialHash, whatChanged } from "./pageState";
 import { fallRiskText, parseFallRiskPercent } from "./risk";
 import { newTableState, trialsTable } from "./table";
 import { ViewerPanel } from "./viewer";
@@ -31,8 +31,8 @@ function changedTrials(id: number, since: number, ids: number[]): Promise<TrialP
   return request<TrialPage>("GET", `/studies/${id}/trials?${p}`);
 }
 
-export async function renderStudy(root: HTMLElement, id: number): Promise<() => void> {
-  const page = new StudyPage(id, await api.meta());
+export async function renderStudy(root: HTMLElement, id: number, trialNumber: number | null = null): Promise<() => void> {
+  const page = new StudyPage(id, await api.meta(), trialNumber);
   root.append(page.header, page.progress, page.stale,
     h("div", { class: "columns" }, h("div", {}, page.cardSlot, page.viewer.element, page.jobsSlot), h("div", {}, page.tableSlot)),
     page.plots.element, logMappingPanel(id));
@@ -75,7 +75,15 @@ class StudyPage {
   private trials: Trial[] = [];
   private shown: Parts | null = null; // the revision the page shows
 
-  constructor(private readonly id: number, private readonly meta: Meta) {}
+  /** `wanted`: the trial number the page's address selects (`#/studies/5/trials/12`), until the trials are in. */
+  constructor(private readonly id: number, private readonly meta: Meta, private wanted: number | null = null) {}
+
+  /** Select a trial, and put it in the page's address (a link to send a colleague), without a new history entry. */
+  private select(t: Trial): void {
+    this.selected = t.id;
+    history.replaceState(null, "", trialHash(this.id, t.number));
+    this.changed();
+  }
 
   dispose(): void {
     this.plots.dispose();
@@ -133,11 +141,17 @@ class StudyPage {
     this.renderHeader(study, grid);
     this.renderProgress(grid);
     this.buildingGrid = grid?.status === "building" ? grid.id : null;
+    if (this.wanted !== null) {
+      const named = this.trials.find((t) => t.number === this.wanted);
+      if (named) this.selected = named.id;
+      else toast(`This study has no trial ${this.wanted}.`, "error");
+      this.wanted = null;
+    }
     const current = currentTrial(this.trials, this.selected);
     this.renderCard(study, grid, current);
     this.forceCard = false;
     this.tableSlot.replaceChildren(await trialsTable(this.id, this.tableState, current?.id ?? null,
-      (t) => { this.selected = t.id; this.changed(); }, () => void this.refreshes.run(true)));
+      this.meta.spaces[study.space]?.names ?? [], (t) => this.select(t), () => void this.refreshes.run(true)));
     this.plots.update(study, this.trials, this.gridPoints);
     void this.renderJobs();
   }

@@ -103,3 +103,14 @@ export class OneAtATime {
     return this.running;
   }
 }
+
+/** The study page's address: `#/studies/5`, or `#/studies/5/trials/12` with trial number 12 selected (a link
+ * to send a colleague). */
+export function studyRoute(hash: string): { study: number; trial: number | null } | null {
+  const m = hash.match(/^#\/studies\/(\d+)(?:\/trials\/(\d+))?(?:[/?].*)?$/);
+  return m ? { study: Number(m[1]), trial: m[2] === undefined ? null : Number(m[2]) } : null;
+}
+
+export function trialHash(study: number, trialNumber: number | null): string {
+  return trialNumber === null ? `#/studies/${study}` : `#/studies/${study}/trials/${trialNumber}`;
+}
