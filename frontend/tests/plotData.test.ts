@@ -1,6 +1,6 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
-import { bestCostLabel, bestSoFar, costPoints, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows, scoredTrials,
+import { PARALLEL_AXES, bestCostLabel, bestSoFar, costPoints, defaultParallelAxes, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows, scoredTrials,
   trialPhiCost } from "../src/study/plotData";
 import { fell, trial, walked } from "./trials";
 
@@ -57,6 +57,17 @@ describe("parallel coordinates", () => {
       { value: [0.4, -900, 1.2] },
       { value: [0.5, -800, 1e-3] },
     ]);
+    assert.deepEqual(parallelRows(scored.slice(1, 2), [1]), [{ value: [-1000, 0.8] }]);
+  });
+  test("every axis of a small space; the widest spread of a large one", () => {
+    assert.deepEqual(defaultParallelAxes(scored, [0, -2000], [1, 0]), [0, 1]);
+    const lower = Array(50).fill(0), upper = Array(50).fill(1);
+    // Parameters 7, 20, ... 42 spread over the box; the others stay at the centre.
+    const spread = [7, 20, 21, 30, 33, 35, 40, 41, 42, 49];
+    const trials = [0, 1, 2, 3].map((k) => walked(k + 1, 1, { params: lower.map((_, i) => (spread.includes(i) ? (i === 49 ? 0.1 * (k % 2) : k / 3) : 0.5)) }));
+    const axes = defaultParallelAxes(trials, lower, upper);
+    assert.equal(axes.length, PARALLEL_AXES);
+    assert.deepEqual(axes, [7, 20, 21, 30, 33, 35, 40, 41, 42]); // 49 spreads least of those that do
   });
 });
 

@@ -92,27 +92,49 @@ def test_the_model_plots_render_with_data_and_marked_outcomes(browser, ui_server
     # Downloads: the SVG as drawn, and a PNG made from it.
     with page.expect_download() as got:
         page.locator("#plot-importance button[data-format=svg]").click()
+    # Each download is titled with the study's name and id, and named after them.
+    a = studies["a"]
     svg_file = Path(got.value.path())
-    assert got.value.suggested_filename == "importance.svg"
+    assert got.value.suggested_filename == f"study_{a}_model_four_trials_importance.svg"
     text = svg_file.read_text()
     assert "<svg" in text and 'class="bar"' in text
+    assert f"model: four trials (study {a}): Parameter importance" in text
     with page.expect_download() as got:
         page.locator("#plot-loo button[data-format=png]").click()
-    assert got.value.suggested_filename == "predicted_vs_observed.png"
+    assert got.value.suggested_filename == f"study_{a}_model_four_trials_predicted_vs_observed.png"
     assert Path(got.value.path()).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with page.expect_download() as got:  # an ECharts plot, drawn again as SVG
         page.locator("#plots figure:has(#plot-history) button[data-format=svg]").click()
-    assert got.value.suggested_filename == "history.svg" and "<svg" in Path(got.value.path()).read_text()
+    assert got.value.suggested_filename == f"study_{a}_model_four_trials_history.svg"
+    assert f"model: four trials (study {a}): Best cost so far" in Path(got.value.path()).read_text()
 
-    # Two studies on one history plot.
+    # Parallel coordinates: every parameter of a 5-D study by default; the operator picks the axes.
+    parallel = page.locator("#plot-parallel")
+    names = page.locator("#parallel-axes input[type=checkbox]")
+    expect(names).to_have_count(5)
+    all_axes = [names.nth(i).get_attribute("data-param") for i in range(5)]
+    expect(parallel).to_have_attribute("data-axes", ",".join([*all_axes, "cost"]))
+    page.locator("#parallel-axes summary").click()
+    names.nth(1).uncheck()
+    expect(parallel).to_have_attribute("data-axes", ",".join([all_axes[0], *all_axes[2:], "cost"]))
+    expect(page.locator("#parallel-axes summary")).to_have_text("axes (4 of 5)")
+
+    # Three studies on one history plot, each named whole in the legend with its falls.
     compare = page.locator("#plot-compare svg")
     expect(compare).to_have_attribute("data-studies", "1")
-    page.select_option("#compare-with", str(studies["b"]))
+    page.locator("#compare-with summary").click()
+    page.locator(f"#compare-with input[value='{studies['b']}']").check()
     expect(page.locator("#plot-compare svg")).to_have_attribute("data-studies", "2")
+    page.locator(f"#compare-with input[value='{studies['empty']}']").check()
+    expect(page.locator("#plot-compare svg")).to_have_attribute("data-studies", "3")
     series = page.locator("#plot-compare path.series")
-    expect(series).to_have_count(2)
-    assert [series.nth(i).get_attribute("data-points") for i in range(2)] == ["4", "2"]
+    expect(series).to_have_count(3)
+    assert [series.nth(i).get_attribute("data-points") for i in range(3)] == ["4", "2", "1"]
     expect(page.locator("#plot-compare .trial.fell")).to_have_count(1)
+    expect(page.locator("#plot-compare .legend-name").first).to_have_text(
+        f"model: four trials (study {a}): 4 scored, 1 fell")
+    expect(page.locator("#plot-compare .legend-name").nth(1)).to_have_text(
+        f"model: other (study {studies['b']}): 2 scored, 0 fell")
     page.locator("#diagnostics").scroll_into_view_if_needed()
     screenshot(page, "model_plots_1280x800")
     ctx.close()

@@ -1,21 +1,27 @@
-// Best cost so far against trial number for several studies on one plot: a colour per study, the marker's
-// shape for the outcome (a circle walked, a triangle fell).
+// Best cost so far against trial number for up to five studies on one plot: a colour per study, the marker's
+// shape for the outcome (a circle walked, a triangle fell), and a legend row per study below it, its name whole.
 
 import type { Trial } from "../api";
 import { scoredTrials as scored } from "./plotData";
-import { frame, legend, marker, path, s, tickText } from "./svgplot";
+import { frame, marker, path, s, tickText } from "./svgplot";
 
 export interface History { studyId: number; name: string; colour: string; trials: Trial[] }
 
-export const COMPARE_COLOURS = ["#2471a3", "#d35400"];
+/** This study's colour first, then the others' (distinct for colour-blind readers too: blue, orange, green,
+ * purple, brown). */
+export const COMPARE_COLOURS = ["#2471a3", "#d35400", "#1e8449", "#7d3c98", "#7b5e2a"];
+export const MAX_COMPARED = COMPARE_COLOURS.length;
+const ROW = 16;
 
 export function historyComparison(histories: History[]): SVGSVGElement {
   const all = histories.flatMap((hs) => scored(hs.trials));
   const costs = all.map((t) => t.cost!);
   const lo = costs.length ? Math.max(0, Math.min(...costs)) : 0, hi = costs.length ? Math.max(...costs) : 100;
   const n = Math.max(2, ...all.map((t) => t.number));
-  const f = frame(360, 250, { domain: [1, n], label: "trial" }, { domain: [lo < 1 ? 0 : lo / 1.2, hi * 1.15 + 0.1], label: "cost", log: true },
-    `best cost so far: ${histories.map((hs) => hs.name).join(" against ")}`);
+  const rows = histories.length + 1; // a row per study, then the outcome markers
+  const height = 260 + rows * ROW;
+  const f = frame(480, height, { domain: [1, n], label: "trial" }, { domain: [lo < 1 ? 0 : lo / 1.2, hi * 1.15 + 0.1], label: "cost", log: true },
+    `best cost so far: ${histories.map((hs) => hs.name).join(" against ")}`, { l: 46, r: 10, t: 10, b: 38 + rows * ROW });
   f.svg.setAttribute("data-studies", String(histories.length));
   for (const hs of histories) {
     const done = scored(hs.trials);
@@ -33,11 +39,18 @@ export function historyComparison(histories: History[]): SVGSVGElement {
         title: `${hs.name}, trial ${t.number}: cost ${tickText(t.cost!)} (${t.fell ? "fell" : "walked"})` }));
     }
   }
-  legend(f, [
-    ...histories.map((hs) => ({ label: hs.name.length > 14 ? `${hs.name.slice(0, 13)}…` : hs.name,
-      draw: (x: number, y: number) => s("line", { x1: x - 5, x2: x + 5, y1: y, y2: y, stroke: hs.colour, "stroke-width": 2 }) })),
-    { label: "walked", draw: (x: number, y: number) => marker(false, x, y, { size: 3, color: "#66707a", key: true }) },
-    { label: "fell", draw: (x: number, y: number) => marker(true, x, y, { size: 3, color: "#66707a", key: true }) },
-  ]);
+  const key = s("g", { "font-size": 11, fill: "#1f2933", class: "compare-legend" });
+  const top = height - rows * ROW - 2;
+  histories.forEach((hs, i) => {
+    const y = top + i * ROW;
+    const falls = scored(hs.trials).filter((t) => t.fell).length;
+    key.append(s("line", { x1: f.left, x2: f.left + 18, y1: y, y2: y, stroke: hs.colour, "stroke-width": 2 }),
+      s("text", { x: f.left + 24, y: y + 4, class: "legend-name", "data-study": hs.studyId },
+        `${hs.name} (study ${hs.studyId}): ${scored(hs.trials).length} scored, ${falls} fell`));
+  });
+  const y = top + histories.length * ROW;
+  key.append(marker(false, f.left + 5, y, { size: 3.5, color: "#66707a", key: true }), s("text", { x: f.left + 13, y: y + 4 }, "walked"),
+    marker(true, f.left + 65, y, { size: 3.5, color: "#66707a", key: true }), s("text", { x: f.left + 73, y: y + 4 }, "fell"));
+  f.svg.append(key);
   return f.svg;
 }

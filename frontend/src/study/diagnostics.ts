@@ -5,8 +5,8 @@
 
 import { ApiError, type Study, type Trial, api } from "../api";
 import { errorText, h } from "../ui";
-import { COMPARE_COLOURS, historyComparison } from "./compare";
-import { downloadButtons } from "./download";
+import { COMPARE_COLOURS, MAX_COMPARED, historyComparison } from "./compare";
+import { type Source, downloadButtons } from "./download";
 import { type StudyModel, fetchModel } from "./modelApi";
 import { contourPlot, importancePlot, looPlot, slicePlot } from "./modelPlots";
 import "./diagnostics.css";
@@ -15,11 +15,11 @@ const MAX_SLICES = 6;
 
 interface Figure { element: HTMLElement; body: HTMLElement; note: HTMLElement; svg: SVGSVGElement | null }
 
-function figure(id: string, title: string, filename: string, ...controls: HTMLElement[]): Figure {
+function figure(id: string, title: string, filename: string, source: () => Source | null, ...controls: HTMLElement[]): Figure {
   const body = h("div", { class: "svg-slot" });
   const note = h("p", { class: "muted note" });
   const f: Figure = { element: h("figure", { class: "plot model-plot", id }), body, note, svg: null };
-  f.element.append(h("figcaption", { class: "row spread" }, h("span", {}, title), downloadButtons(() => f.svg, filename)),
+  f.element.append(h("figcaption", { class: "row spread" }, h("span", {}, title), downloadButtons(() => f.svg, filename, title, source)),
     ...(controls.length ? [h("div", { class: "row controls" }, ...controls)] : []), body, note);
   return f;
 }
@@ -46,24 +46,26 @@ export class DiagnosticsPanel {
   private readonly xSelect = h("select", { id: "contour-x", "aria-label": "map: first parameter" });
   private readonly ySelect = h("select", { id: "contour-y", "aria-label": "map: second parameter" });
   private readonly showSelect = select("contour-show", "map: what each cell shows", [["best", "best per cell"], ["mean", "mean per cell"]], "best");
-  private readonly otherSelect = h("select", { id: "compare-with", "aria-label": "compare with study" }, h("option", { value: "" }, "no other study"));
+  // The other studies on the comparison, picked by a checkbox each (up to MAX_COMPARED - 1).
+  private readonly otherList = h("div", { class: "picker-list" }, h("span", { class: "muted" }, "Loading the studies…"));
+  private readonly otherPicker = h("details", { id: "compare-with", class: "picker" }, h("summary", {}, "compare with…"), this.otherList);
   private study: Study | null = null;
   private trials: Trial[] = [];
   private model: StudyModel | null = null;
   private key = "";
   private asked = 0; // the latest request: older answers are dropped
   private studiesListed = false;
-  private other: { study: Study; trials: Trial[] } | null = null;
+  private others: { study: Study; trials: Trial[] }[] = [];
 
   constructor() {
-    this.importance = figure("plot-importance", "Parameter importance", "importance");
-    this.loo = figure("plot-loo", "Predicted vs observed (LOO)", "predicted_vs_observed");
-    this.contour = figure("plot-contour", "Over two parameters", "map", this.xSelect, this.ySelect, this.showSelect);
-    this.compare = figure("plot-compare", "Best cost so far: compare", "history_compared", this.otherSelect);
+    const source = () => this.study;
+    this.importance = figure("plot-importance", "Parameter importance", "importance", source);
+    this.loo = figure("plot-loo", "Predicted vs observed (LOO)", "predicted_vs_observed", source);
+    this.contour = figure("plot-contour", "Over two parameters", "map", source, this.xSelect, this.ySelect, this.showSelect);
+    this.compare = figure("plot-compare", "Best cost so far: compare", "history_compared", source, this.otherPicker);
     for (const sel of [this.xSelect, this.ySelect]) sel.addEventListener("change", () => void this.load(true));
     this.showSelect.addEventListener("change", () => this.drawContour());
-    this.otherSelect.addEventListener("change", () => void this.pickOther());
-    this.otherSelect.addEventListener("focus", () => void this.listStudies()); // studies made since show too
+    this.otherPicker.addEventListener("toggle", () => { if ((this.otherPicker as HTMLDetailsElement).open) void this.listStudies(); });
     this.modelFigures.append(this.importance.element, this.loo.element, this.contour.element);
     this.element = h("div", { class: "diagnostics", id: "diagnostics" },
       h("h2", {}, "The model"), this.status, this.modelFigures, this.slices, h("div", { class: "model-grid tracks" }, this.compare.element));
@@ -124,7 +126,7 @@ export class DiagnosticsPanel {
     const order = m.importance.slice(0, MAX_SLICES).map((p) => p.index);
     this.slices.replaceChildren(...order.map((k) => {
       const cut = m.slices[k];
-      const f = figure(`plot-slice-${k}`, `Slice: ${cut.parameter}`, `slice_${cut.parameter}`);
+      const f = figure(`plot-slice-${k}`, `Slice: ${cut.parameter}`, `slice_${cut.parameter}`, () => this.study);
       f.element.classList.add("plot-slice");
       show(f, slicePlot(m, cut), "Grid candidates binned by this parameter: average predicted cost ± the bins' average std; dashed: the best in each bin.");
       return f.element;
@@ -140,31 +142,41 @@ export class DiagnosticsPanel {
       "The model predicts only where the simulation is known (grid points), so empty cells stay empty.");
   }
 
+  /** The studies that can be compared with this one (those made since show too, the list is made on opening). */
   private async listStudies(): Promise<void> {
     const studies = await api.studies().catch(() => null);
     if (!studies) return;
-    const mine = this.study?.id, chosen = this.otherSelect.value;
-    this.otherSelect.replaceChildren(h("option", { value: "" }, "no other study"),
-      ...studies.filter((st) => st.id !== mine).map((st) => h("option", { value: String(st.id), selected: String(st.id) === chosen }, `compare with ${st.id}: ${st.name}`)));
+    const mine = this.study?.id;
+    const picked = new Set(this.others.map((o) => o.study.id));
+    const full = picked.size >= MAX_COMPARED - 1;
+    const boxes = studies.filter((st) => st.id !== mine).map((st) => {
+      const box = h("input", { type: "checkbox", value: String(st.id), checked: picked.has(st.id), disabled: full && !picked.has(st.id) }) as HTMLInputElement;
+      box.addEventListener("change", () => void this.pick(st.id, box.checked));
+      return h("label", { title: full && !picked.has(st.id) ? `at most ${MAX_COMPARED} studies on one chart` : "" }, box, ` ${st.id}: ${st.name}`);
+    });
+    this.otherList.replaceChildren(...(boxes.length ? boxes : [h("span", { class: "muted" }, "no other study yet")]));
   }
 
-  private async pickOther(): Promise<void> {
-    const id = Number(this.otherSelect.value);
-    if (!id) { this.other = null; this.drawCompare(); return; }
-    try {
-      const [study, trials] = await Promise.all([api.study(id), api.allTrials(id)]);
-      if (Number(this.otherSelect.value) === id) this.other = { study, trials };
-    } catch (err) {
-      this.compare.note.textContent = errorText(err);
-      return;
+  private async pick(id: number, on: boolean): Promise<void> {
+    if (!on) this.others = this.others.filter((o) => o.study.id !== id);
+    else if (this.others.length < MAX_COMPARED - 1 && !this.others.some((o) => o.study.id === id)) {
+      try {
+        const [study, trials] = await Promise.all([api.study(id), api.allTrials(id)]);
+        this.others = [...this.others, { study, trials }].slice(0, MAX_COMPARED - 1);
+      } catch (err) {
+        this.compare.note.textContent = errorText(err);
+        return;
+      }
     }
+    void this.listStudies();
     this.drawCompare();
   }
 
   private drawCompare(): void {
     if (!this.study) return;
-    const series = [{ studyId: this.study.id, name: this.study.name, colour: COMPARE_COLOURS[0], trials: this.trials }];
-    if (this.other) series.push({ studyId: this.other.study.id, name: this.other.study.name, colour: COMPARE_COLOURS[1], trials: this.other.trials });
-    show(this.compare, historyComparison(series), this.other ? `${this.study.name} (blue) against ${this.other.study.name} (orange), same trial numbers.` : "Pick another study to compare with.");
+    const series = [this.study, ...this.others.map((o) => o.study)].map((st, i) => ({ studyId: st.id, name: st.name,
+      colour: COMPARE_COLOURS[i], trials: i === 0 ? this.trials : this.others[i - 1].trials }));
+    show(this.compare, historyComparison(series), this.others.length
+      ? `Up to ${MAX_COMPARED} studies, by trial number; a triangle is a fall.` : "Pick other studies to compare with (up to 4).");
   }
 }

@@ -33,13 +33,53 @@ export async function pngBlob(svg: SVGSVGElement, scale = 2): Promise<Blob> {
   }
 }
 
-/** "PNG" and "SVG" buttons for the plot `current()` returns (it is redrawn as data comes, so looked up on click). */
-export function downloadButtons(current: () => SVGSVGElement | null, filename: string): HTMLElement {
+/** The study a download comes from: its name and id title the figure and name the file. */
+export interface Source { id: number; name: string }
+
+/** A file name part from free text: "Knee test #2" -> "knee_test_2". */
+export function slug(text: string): string {
+  return text.toLowerCase().normalize("NFKD").replace(/[\u0300-\u036f]/g, "").replace(/[^a-z0-9]+/g, "_").replace(/^_+|_+$/g, "").slice(0, 40) || "study";
+}
+
+export function downloadName(plot: string, source: Source | null): string {
+  return source ? `study_${source.id}_${slug(source.name)}_${plot}` : plot;
+}
+
+/** The figure with a title line above it ("Knee test (study 12): Best cost so far"), so a saved file says what
+ * it shows and where it comes from. */
+export function titled(svg: SVGSVGElement, title: string): SVGSVGElement {
+  const NS = "http://www.w3.org/2000/svg";
+  const box = svg.viewBox?.baseVal;
+  const width = Number(svg.getAttribute("width")) || box?.width || 600, height = Number(svg.getAttribute("height")) || box?.height || 400;
+  const band = 24;
+  const out = document.createElementNS(NS, "svg");
+  for (const [k, v] of Object.entries({ xmlns: NS, width, height: height + band, viewBox: `0 0 ${width} ${height + band}` })) out.setAttribute(k, String(v));
+  const bg = document.createElementNS(NS, "rect");
+  for (const [k, v] of Object.entries({ x: 0, y: 0, width, height: height + band, fill: "#fff" })) bg.setAttribute(k, String(v));
+  const text = document.createElementNS(NS, "text");
+  for (const [k, v] of Object.entries({ x: 8, y: 17, "font-family": "system-ui, sans-serif", "font-size": 13, "font-weight": 600, fill: "#1f2933", class: "download-title" })) text.setAttribute(k, String(v));
+  text.textContent = title;
+  const inner = svg.cloneNode(true) as SVGSVGElement;
+  inner.setAttribute("x", "0");
+  inner.setAttribute("y", String(band));
+  inner.setAttribute("width", String(width));
+  inner.setAttribute("height", String(height));
+  out.append(bg, text, inner);
+  return out;
+}
+
+/** "PNG" and "SVG" buttons for the plot `current()` returns (it is redrawn as data comes, so looked up on click),
+ * titled and named after the study `source()` (the plot's `caption` under its name). */
+export function downloadButtons(current: () => SVGSVGElement | null, plot: string, caption = "",
+                                source: () => Source | null = () => null): HTMLElement {
   const button = (format: "png" | "svg") => {
-    const b = h("button", { type: "button", class: "secondary small download", "data-format": format, "aria-label": `download ${filename} as ${format.toUpperCase()}` }, format.toUpperCase());
+    const b = h("button", { type: "button", class: "secondary small download", "data-format": format, "aria-label": `download ${plot} as ${format.toUpperCase()}` }, format.toUpperCase());
     b.addEventListener("click", async () => {
-      const svg = current();
-      if (!svg) return;
+      const drawn = current();
+      if (!drawn) return;
+      const from = source();
+      const svg = from ? titled(drawn, `${from.name} (study ${from.id})${caption ? `: ${caption}` : ""}`) : drawn;
+      const filename = downloadName(plot, from);
       try {
         if (format === "svg") save(new Blob([svgText(svg)], { type: "image/svg+xml" }), `${filename}.svg`);
         else save(await pngBlob(svg), `${filename}.png`);

@@ -45,8 +45,26 @@ export function trialPhiCost(trials: Trial[]): [number, number, number][] {
 }
 
 /** The parallel-coordinates rows: the parameters then the cost (at least 1e-3, for the log axis); a fall dashed. */
-export function parallelRows(scored: Trial[]): { value: number[]; lineStyle?: { type: "dashed" } }[] {
-  return scored.map((t) => ({ value: [...t.params, Math.max(t.cost!, 1e-3)], ...(t.fell ? { lineStyle: { type: "dashed" as const } } : {}) }));
+export function parallelRows(scored: Trial[], axes?: number[]): { value: number[]; lineStyle?: { type: "dashed" } }[] {
+  return scored.map((t) => ({ value: [...(axes ? axes.map((i) => t.params[i]) : t.params), Math.max(t.cost!, 1e-3)],
+    ...(t.fell ? { lineStyle: { type: "dashed" as const } } : {}) }));
+}
+
+/** How many parameter axes the parallel coordinates show unless the operator picks: every one up to this, else
+ * the ones the trials spread over most (a 50-D study's lines are unreadable over 50 axes). */
+export const PARALLEL_AXES = 9;
+
+/** The default axes: all parameters when they are few, else the PARALLEL_AXES whose scored values spread the
+ * widest across the safe box (standard deviation over the box's width), in the space's order. */
+export function defaultParallelAxes(scored: Trial[], lower: number[], upper: number[]): number[] {
+  const all = lower.map((_, i) => i);
+  if (lower.length <= PARALLEL_AXES) return all;
+  const spread = all.map((i) => {
+    const v = scored.map((t) => (t.params[i] - lower[i]) / ((upper[i] - lower[i]) || 1));
+    const mean = v.reduce((a, b) => a + b, 0) / (v.length || 1);
+    return v.reduce((a, b) => a + (b - mean) ** 2, 0) / (v.length || 1);
+  });
+  return [...all].sort((a, b) => spread[b] - spread[a] || a - b).slice(0, PARALLEL_AXES).sort((a, b) => a - b);
 }
 
 /** phi simulated against phi on the robot: the scored trials that have both, and the square both axes share

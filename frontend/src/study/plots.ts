@@ -9,8 +9,8 @@ import type { GridPoints, Study, Trial } from "../api";
 import { h } from "../ui";
 import { DiagnosticsPanel } from "./diagnostics";
 import { downloadButtons } from "./download";
-import { bestCostLabel, bestSoFar, costPoints, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows, scoredTrials,
-  trialPhiCost } from "./plotData";
+import { bestCostLabel, bestSoFar, costPoints, defaultParallelAxes, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows,
+  scoredTrials, trialPhiCost } from "./plotData";
 
 echarts.use([LineChart, ScatterChart, ParallelChart, GridComponent, LegendComponent, TooltipComponent, ParallelComponent,
   VisualMapComponent, CanvasRenderer, SVGRenderer]);
@@ -30,14 +30,22 @@ export class Plots {
   private resize = () => Object.values(this.charts).forEach((c) => c.resize());
   // The model's plots (importance, slices, the 2-D map, leave-one-out, the comparison) below these.
   private readonly diagnostics = new DiagnosticsPanel();
+  private study: Study | null = null; // the downloads' title and file name
+
+  // The parallel coordinates' parameter axes: the operator's pick, or null for the default (defaultParallelAxes).
+  private parallelAxes: number[] | null = null;
+  private readonly axesList = h("div", { class: "picker-list" });
+  private readonly axesPicker = h("details", { id: "parallel-axes", class: "picker" }, h("summary", {}, "axes"), this.axesList);
+  private last: { trials: Trial[]; grid: GridPoints | null } | null = null;
 
   constructor() {
-    const box = (id: string, title: string) => h("figure", { class: "plot" },
-      h("figcaption", { class: "row spread" }, title, downloadButtons(() => (this.charts[id] ? chartSvg(this.charts[id]) : null), id.replace("plot-", ""))),
+    const box = (id: string, title: string, ...controls: HTMLElement[]) => h("figure", { class: "plot" },
+      h("figcaption", { class: "row spread" }, title, h("span", { class: "row" }, ...controls,
+        downloadButtons(() => (this.charts[id] ? chartSvg(this.charts[id]) : null), id.replace("plot-", ""), title, () => this.study))),
       h("div", { class: "chart", id }));
     this.element = h("section", { class: "card plots", id: "plots" },
       box("plot-history", "Best cost so far (falls marked)"), box("plot-phi-cost", "phi against cost: grid and trials"),
-      box("plot-parallel", "Trials: parallel coordinates"), box("plot-mismatch", "phi simulated against phi on the robot"),
+      box("plot-parallel", "Trials: parallel coordinates", this.axesPicker), box("plot-mismatch", "phi simulated against phi on the robot"),
       this.diagnostics.element);
     window.addEventListener("resize", this.resize);
   }
@@ -53,6 +61,8 @@ export class Plots {
   }
 
   update(study: Study, trials: Trial[], grid: GridPoints | null): void {
+    this.study = study;
+    this.last = { trials, grid };
     this.diagnostics.update(study, trials);
     const done = scoredTrials(trials);
     const base = { animation: false, tooltip: { trigger: "item" }, legend: { top: 0 } };
@@ -81,15 +91,19 @@ export class Plots {
         ...(fell ? { symbol: "triangle", itemStyle: { color: "#c0392b" } } : { itemStyle: { color: "#27ae60" } }),
         data: trialPhiCost(some) }))],
     }, true);
-    const dims = [...study.parameter_names, "cost"];
+    const axes = this.parallelAxes ?? defaultParallelAxes(done, study.safe_lower, study.safe_upper);
+    this.renderAxesPicker(study, axes);
+    const dims = [...axes.map((i) => study.parameter_names[i]), "cost"];
+    const parallel = this.element.querySelector<HTMLElement>("#plot-parallel")!;
+    parallel.dataset.axes = dims.join(",");
     this.chart("plot-parallel").setOption({
       animation: false,
-      parallelAxis: dims.map((name, dim) => ({ dim, name, ...(dim < study.parameter_names.length
-        ? { min: study.safe_lower[dim], max: study.safe_upper[dim] } : { type: "log" }) })),
+      parallelAxis: dims.map((name, dim) => ({ dim, name, nameTextStyle: { fontSize: 10 }, ...(dim < axes.length
+        ? { min: study.safe_lower[axes[dim]], max: study.safe_upper[axes[dim]] } : { type: "log" }) })),
       parallel: { left: 40, right: 50, top: 30, bottom: 20 },
       visualMap: { show: false, dimension: dims.length - 1, min: 0, max: 100, inRange: { color: ["#27ae60", "#f1c40f", "#c0392b"] } },
       // A fall is a dashed line.
-      series: [{ type: "parallel", lineStyle: { width: 1.5, opacity: 0.7 }, data: parallelRows(done) }],
+      series: [{ type: "parallel", lineStyle: { width: 1.5, opacity: 0.7 }, data: parallelRows(done, axes) }],
     }, true);
     const { trials: both, lo, hi } = mismatch(done);
     this.chart("plot-mismatch").setOption({
@@ -101,5 +115,21 @@ export class Plots {
         { name: "no mismatch", type: "line", showSymbol: false, lineStyle: { type: "dashed" }, data: [[lo, lo], [hi, hi]] },
       ],
     }, true);
+  }
+
+  /** A checkbox per parameter for the parallel coordinates' axes (at least one stays). */
+  private renderAxesPicker(study: Study, axes: number[]): void {
+    const open = (this.axesPicker as HTMLDetailsElement).open;
+    this.axesList.replaceChildren(...study.parameter_names.map((name, i) => {
+      const box = h("input", { type: "checkbox", checked: axes.includes(i), "data-param": name,
+        disabled: axes.length === 1 && axes.includes(i) }) as HTMLInputElement;
+      box.addEventListener("change", () => {
+        this.parallelAxes = (box.checked ? [...axes, i] : axes.filter((j) => j !== i)).sort((a, b) => a - b);
+        if (this.study && this.last) this.update(this.study, this.last.trials, this.last.grid);
+      });
+      return h("label", {}, box, ` ${name}`);
+    }));
+    this.axesPicker.querySelector("summary")!.textContent = `axes (${axes.length} of ${study.parameter_names.length})`;
+    (this.axesPicker as HTMLDetailsElement).open = open;
   }
 }
