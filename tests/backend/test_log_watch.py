@@ -172,3 +172,42 @@ def test_three_trials_in_a_row_scored_from_a_folder(server, ready_study, tmp_pat
     state = json.loads((folder / ".dogbo-watch.json").read_text())
     assert sorted(u["file"] for u in state["uploaded"].values()) == ["run1.mcap", "run2.mat", "run3.csv"]
     assert "copy-of-run1.mcap" in state["refused"]
+
+
+def test_from_python_the_operator_declines_a_log_and_takes_the_next(server, ready_study, tmp_path):
+    """``DogboClient.watch_logs`` with ``confirm``: a declined file is never offered again; the next one goes."""
+    run = evaluate(JobSpec(space="raibert5d", profile="0.4x10", seconds=6, keep_log=True))
+    with server.client() as api:
+        study = api.create_study({"name": "watched with confirmation", "space": "raibert5d", "profile": "0.4x10",
+                                  "seconds": 6, "grid_id": ready_study["grid_id"], "trial_budget": 200})
+        t = api.add_manual_trial(study.id, [0.5, 0.3, 0.0, -1000, -150])
+        t = api.start(t.id, api.approve(t.id, t.version).version)
+    asked: list[tuple[int, str]] = []
+    said: list[str] = []
+    uploads: list = []
+
+    def confirm(trial, path: Path) -> bool:
+        asked.append((trial.id, path.name))
+        return path.name != "wrong.csv"
+
+    def said_so(text: str) -> None:
+        deadline = time.monotonic() + 60
+        while not any(text in line for line in said):
+            assert time.monotonic() < deadline, said
+            time.sleep(0.1)
+
+    with server.client() as api:
+        watcher = threading.Thread(target=lambda: uploads.extend(api.watch_logs(
+            study.id, tmp_path, max_uploads=1, confirm=confirm, say=said.append, poll=0.2, settle=0.5)))
+        watcher.start()
+        said_so(f"trial {t.id} (#{t.number} of study {study.id}) is running")
+        (tmp_path / "wrong.csv").write_bytes(write_log(run.log, "csv"))
+        said_so("wrong.csv is not uploaded: the operator declined it")
+        (tmp_path / "right.db3").write_bytes(write_log(run.log, "sqlite3"))
+        watcher.join(timeout=120)
+    assert not watcher.is_alive() and asked == [(t.id, "wrong.csv"), (t.id, "right.db3")]
+    assert [u.file for u in uploads] == ["right.db3"] and uploads[0].trial.id == t.id
+    assert uploads[0].trial.status == "completed" and uploads[0].trial.cost == pytest.approx(run.costs.hardware,
+                                                                                              abs=1e-6)
+    assert json.loads((tmp_path / ".dogbo-watch.json").read_text())["refused"] == {
+        "wrong.csv": "the operator declined it"}
