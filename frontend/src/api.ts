@@ -156,5 +156,6 @@ export const api = {
   gridPoints: (id: number, limit = 5000) => request<GridPoints>("GET", `/grids/${id}/points?limit=${limit}`),
   jobs: () => request<Record<string, unknown>>("GET", "/jobs"),
   meta: () => request<{ spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[] }>("GET", "/spaces"),
-  loginLink: (name: string) => request<{ path: string }>("POST", "/login-links", { name, role: "operator" }),
+  loginLink: (name: string, role: "operator" | "runner" | "viewer" = "operator") =>
+    request<{ path: string }>("POST", "/login-links", { name, role }),
 };

@@ -143,3 +143,52 @@ def test_a_pasted_viewer_token_reads_only_and_sign_out_revokes_it(browser, ui_se
         assert me.status_code == 401
     finally:
         ctx.close()
+
+
+def test_sign_in_another_browser_asks_for_the_role_and_keeps_the_link_on_screen(browser, ui_server):
+    with ui_server.client() as api:
+        study = scored_study(api, "roles: invite")
+    ctx, page = signed_in(browser, ui_server, "inviting operator")
+    other = browser.new_context(base_url=ui_server.url)
+    try:
+        page.goto(f"/#/studies/{study.id}")
+        page.locator("#invite").click()
+        expect(page.locator("#ask-role")).to_have_value("viewer")  # the least a link gives unless chosen
+        page.locator("#ask-name").fill("runner laptop")
+        page.select_option("#ask-role", "runner")
+        page.locator("dialog button[type=submit]").click()
+        dialog = page.locator("#invite-dialog")
+        expect(dialog).to_contain_text("Sign-in link for runner laptop (runner)")
+        link = page.locator("#invite-link").input_value()
+        assert "/login?token=" in link
+        page.wait_for_timeout(6000)  # longer than a toast: the link is still there to copy
+        expect(dialog).to_be_visible()
+        screenshot(page, "invite_link_dialog")
+        dialog.locator("button", has_text="Close").click()
+        expect(dialog).to_have_count(0)
+        # The link signs the other browser in with the role chosen.
+        tab = other.new_page()
+        tab.goto(link)
+        expect(tab.locator("#whoami")).to_contain_text("runner laptop (runner)")
+    finally:
+        other.close()
+        ctx.close()
+
+
+def test_a_study_that_is_not_active_offers_no_proposal_or_new_trial(browser, ui_server):
+    with ui_server.client() as api:
+        study = scored_study(api, "roles: archived")
+        study = api.set_study_status(study.id, "archived", api.study(study.id).version)
+    ctx, page = signed_in(browser, ui_server, "archive reader")
+    try:
+        page.goto(f"/#/studies/{study.id}")
+        expect(page.locator("#study-status")).to_have_text("archived")
+        expect(page.locator("#not-active")).to_have_text("archived: no proposals or new trials until resumed")
+        absent(page, ["#propose", "#propose-count", "#manual-trial", "#status-archived"])
+        expect(page.locator("#status-active")).to_have_text("Restore")
+        page.locator("#status-active").click()
+        expect(page.locator("#study-status")).to_have_text("active")
+        expect(page.locator("#propose")).to_be_visible()
+        expect(page.locator("#not-active")).to_have_count(0)
+    finally:
+        ctx.close()

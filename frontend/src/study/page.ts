@@ -228,7 +228,10 @@ class StudyPage {
       if (await act(propose, () => api.propose(this.id, Number(count.value)), "Proposed")) void this.refreshes.run(true);
     });
     const statusButtons = ["active", "paused", "done", "archived"].filter((s) => s !== study.status).map((s) => this.statusButton(study, s));
-    return [count, propose, this.manualTrialButton(study), ...statusButtons, this.copyButton(study), this.inviteButton()];
+    // Only an active study takes proposals and new trials (the server refuses them otherwise): none offered.
+    const adding = study.status === "active" ? [count, propose, this.manualTrialButton(study)]
+      : [h("span", { class: "muted", id: "not-active" }, `${study.status}: no proposals or new trials until resumed`)];
+    return [...adding, ...statusButtons, this.copyButton(study), this.inviteButton()];
   }
 
   private statusButton(study: Study, s: string): HTMLButtonElement {
@@ -277,12 +280,17 @@ class StudyPage {
 
   private inviteButton(): HTMLButtonElement {
     const invite = h("button", { type: "button", class: "secondary", id: "invite" }, "Sign in another browser…");
-    invite.addEventListener("click", () => act(invite, async () => {
-      const link = await api.loginLink("browser at the robot");
-      const url = `${location.origin}${link.path}`;
-      await navigator.clipboard?.writeText(url).catch(() => undefined);
-      toast(`One-time sign-in link (copied): ${url}`);
-    }));
+    invite.addEventListener("click", async () => {
+      const v = await ask("A one-time sign-in link for another browser", [
+        { name: "name", label: "Who signs in with it (kept with its actions in the audit log)", value: "another browser", required: true },
+        { name: "role", label: "Role: operator (approves and scores), runner (runs and scores), viewer (reads only)",
+          options: ["operator", "runner", "viewer"], value: "viewer" }]);
+      if (!v) return;
+      await act(invite, async () => {
+        const link = await api.loginLink(v.name, v.role as "operator" | "runner" | "viewer");
+        showLink(`${location.origin}${link.path}`, v.name, v.role);
+      });
+    });
     return invite;
   }
 
@@ -358,4 +366,26 @@ function exportLink(id: number, format: "csv" | "json"): HTMLAnchorElement {
     }
   });
   return a;
+}
+
+/** The sign-in link in a dialog that stays until closed (a toast fades before it is copied by hand), with a copy
+ * button and what the link is. */
+function showLink(url: string, name: string, role: string): void {
+  const field = h("input", { id: "invite-link", readonly: true, value: url, "aria-label": "sign-in link" }) as HTMLInputElement;
+  const copy = h("button", { type: "button", id: "invite-copy" }, "Copy");
+  const close = h("button", { type: "button", class: "secondary" }, "Close");
+  const dialog = h("dialog", { id: "invite-dialog" }, h("div", { class: "stack" },
+    h("h3", {}, `Sign-in link for ${name} (${role})`),
+    h("p", { class: "muted" }, "Open it once in the other browser within 30 minutes; it signs that browser in and then no longer works."),
+    field, h("div", { class: "row" }, copy, close)));
+  copy.addEventListener("click", async () => {
+    field.select();
+    const done = await navigator.clipboard?.writeText(url).then(() => true, () => false);
+    copy.textContent = done ? "Copied" : "Select and copy it";
+  });
+  close.addEventListener("click", () => dialog.close());
+  dialog.addEventListener("close", () => dialog.remove());
+  document.body.append(dialog);
+  dialog.showModal();
+  field.select();
 }
