@@ -3,10 +3,11 @@
 - CPU time (``time.process_time``) to parse (``log_formats.parse_log``: bytes to a checked ``GaitLog``) and to
   score (``score_log``: steps, DoG, costs) a 60 s, 1 kHz simulated walk written in each format under the
   default mapping, the CSV the baseline in the same run; medians of ``--repeats`` (the CPU is shared).
-- Memory: a real server's peak RSS growth (``VmHWM``) while it takes a 60 s MCAP bag (scored) and refuses a
-  100 MB one (413: over the upload limit, refused as the bytes come, never held whole); and, in a process of
-  its own with the size cap lifted, the peak RSS growth of parsing that 100 MB bag: the bag is streamed
-  message by message from the mapped topics, so memory follows the samples kept, not the file.
+- Memory: a real server's peak RSS growth (``VmHWM``, reset through ``/proc/PID/clear_refs``) while it takes
+  a 60 s MCAP bag (scored) and refuses a 100 MB one (413: over the upload limit, refused as the bytes come,
+  never held whole); and, in a process of its own with the size cap lifted, the peak RSS growth of parsing
+  that 100 MB bag: the bag is streamed message by message from the mapped topics, so memory follows the
+  samples kept, not the file.
 
     python benchmarks/log_formats.py [--repeats 5]
 """
@@ -29,6 +30,7 @@ import numpy as np
 from _report import write_section
 from dogbo.testing import start_server
 from dogbo.trials.log_formats import FORMATS, parse_log, write_log
+from dogbo.trials.log_formats.mapping import DEFAULT_MAPPING
 from dogbo_sim.contract import JobSpec, evaluate, score_log
 
 SPEC = JobSpec(space="raibert5d", profile="0.5", seconds=60, keep_log=True)
@@ -74,21 +76,29 @@ def big_bag(log_bytes: bytes, path: Path) -> None:
         path.write_bytes(next(folder.glob("*.mcap")).read_bytes())
 
 
+def reset_peak(pid: int | str) -> None:
+    """Linux: the process's peak RSS (VmHWM) starts again from its RSS now."""
+    Path(f"/proc/{pid}/clear_refs").write_text("5")
+
+
 def parse_memory(path: Path) -> dict:
-    """Parse the bag in a fresh process with the size cap lifted: its peak RSS before and after."""
+    """Parse the bag in a fresh process with the size cap lifted: its RSS before, and its peak while parsing."""
     code = f"""
-import json, resource
+import json
 from pathlib import Path
 import dogbo.trials.log_formats as lf
 import rosbags.rosbag2, rosbags.typesys  # loaded before the first reading, so "before" counts the code
 from dogbo.trials.log_formats import parse_log
+sys_path = "/proc/self/status"
+def kb(key):
+    return next(int(l.split()[1]) for l in Path(sys_path).read_text().splitlines() if l.startswith(key + ":"))
 lf.bags._typestore()
 lf.check_size = lambda raw: 0  # the cap is what keeps the server's copy bounded; here: the reader itself
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+Path("/proc/self/clear_refs").write_text("5")
+before = kb("VmRSS")
 with open({str(path)!r}, "rb") as f:
     fmt, log = parse_log(f)
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({{"before_mb": before / 1024, "after_mb": after / 1024, "samples": len(log.t)}}))
+print(json.dumps({{"before_mb": before / 1024, "after_mb": kb("VmHWM") / 1024, "samples": len(log.t)}}))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -104,8 +114,8 @@ def server_memory(logs: dict[str, bytes], big: Path) -> dict:
                 t = api.add_manual_trial(study.id, [0.5, 0.3, 0.0, -1000, -150])
                 t = api.start(t.id, api.approve(t.id, t.version).version)
                 pid = srv.proc.pid
-                base = vm_kb(pid, "VmHWM")
-                rss0 = vm_kb(pid, "VmRSS")
+                reset_peak(pid)
+                base = rss0 = vm_kb(pid, "VmRSS")
                 try:
                     with big.open("rb") as f:
                         r = httpx.post(f"{srv.url}/api/v1/trials/{t.id}/result/log",
@@ -115,6 +125,8 @@ def server_memory(logs: dict[str, bytes], big: Path) -> dict:
                 except httpx.HTTPError as exc:  # the server answered and closed while the bytes were still going
                     refused = ("closed", f"{type(exc).__name__}: {exc}")
                 after_big = vm_kb(pid, "VmHWM")
+                reset_peak(pid)
+                before_60 = vm_kb(pid, "VmRSS")
                 t0 = time.monotonic()
                 done = api.post_log(t.id, t.version, logs["mcap"], filename="run.mcap")
                 wall = time.monotonic() - t0
@@ -123,7 +135,7 @@ def server_memory(logs: dict[str, bytes], big: Path) -> dict:
             srv.stop()
     return {"rss_start_mb": rss0 / 1024, "hwm_start_mb": base / 1024, "big_status": refused[0],
             "big_error": refused[1], "big_growth_mb": (after_big - base) / 1024,
-            "log_growth_mb": (after_60 - after_big) / 1024, "upload_wall_s": wall, "cost": done.cost,
+            "log_growth_mb": (after_60 - before_60) / 1024, "upload_wall_s": wall, "cost": done.cost,
             "phi_hw": done.phi_hw}
 
 
@@ -153,6 +165,7 @@ def main() -> None:
         parsing = parse_memory(big)
         server = server_memory(logs, big)
     base = statistics.median(rows["csv"]["parse"])
+    topics = len({ch.topic for ch in DEFAULT_MAPPING.channels().values() if ch.topic})
     lines = [
         "## Robot log formats: parse and score CPU, and a big bag's memory",
         "",
@@ -168,24 +181,25 @@ def main() -> None:
     for fmt, r in rows.items():
         p, s = r["parse"], r["score"]
         lines.append(f"| {fmt} | {r['bytes'] / 1e6:.1f} MB | {statistics.median(p):.3f} ({min(p):.3f}-{max(p):.3f}) "
-                     f"| {statistics.median(p) / base:.1f} | {statistics.median(s):.3f} ({min(s):.3f}-{max(s):.3f}) "
+                     f"| {statistics.median(p) / base:.2f} | {statistics.median(s):.3f} ({min(s):.3f}-{max(s):.3f}) "
                      f"| {r['phi']:.3f} | {r['cost']:.4f} |")
     lines += [
         "",
-        f"A bag costs its messages' deserialization (rosbags, pure Python: {len(FORMATS) - 1} topics' messages a "
+        f"A bag costs its messages' deserialization (rosbags, pure Python: {topics} topics' messages a "
         "sample in the default layout); a .mat file is read as whole arrays. Scoring is the same code on the same "
         "columns, so it costs the same in every format.",
         "",
         f"**Memory.** A {big_size / 1e6:.0f} MB MCAP bag (the 60 s log plus a 100 kB-a-frame camera topic at 20 Hz):",
         f"- posted to a real server (RSS {server['rss_start_mb']:.0f} MB after start, 1 worker): "
-        f"{server['big_status']} (`{server['big_error'][:90]}`), the server's peak RSS grew by "
-        f"{server['big_growth_mb']:.1f} MB (refused as the bytes arrive, past the 80 MiB upload limit; the log's "
-        "own cap is 64 MiB, `robot_logs.MAX_BYTES`, for every format);",
+        f"{server['big_status']} (`{server['big_error']}`), the server's peak RSS grew by "
+        f"{server['big_growth_mb']:.1f} MB (refused on its declared length, past the 80 MiB upload limit, "
+        "before its body is read; the log's own cap is 64 MiB, `robot_logs.MAX_BYTES`, for every format);",
         f"- the 60 s MCAP bag ({rows['mcap']['bytes'] / 1e6:.1f} MB) posted to a 60 s trial: scored in "
         f"{server['upload_wall_s']:.1f} s wall (cost {server['cost']:.4f}, phi_hw {server['phi_hw']:.3f}), peak "
         f"RSS growth {server['log_growth_mb']:.1f} MB;",
-        f"- parsed in a process of its own with the size cap lifted: peak RSS {parsing['before_mb']:.0f} MB before, "
-        f"{parsing['after_mb']:.0f} MB after ({parsing['after_mb'] - parsing['before_mb']:+.0f} MB for a "
+        f"- parsed in a process of its own with the size cap lifted: RSS {parsing['before_mb']:.0f} MB before, "
+        f"{parsing['after_mb']:.0f} MB at its peak while parsing "
+        f"({parsing['after_mb'] - parsing['before_mb']:+.0f} MB for a "
         f"{big_size / 1e6:.0f} MB file, {parsing['samples']} samples): the reader streams the mapped topics "
         "message by message and skips the camera's.",
     ]
