@@ -339,9 +339,10 @@ def _speeds(text: str | None) -> list[float] | None:
 @trial_app.command("result")
 def result(
     trial_id: Annotated[int, typer.Argument(help="trial id")],
-    log: Annotated[Path | None, typer.Option(help="the robot's log CSV (t, com_x, com_z, pitch, foot_z_left, "
-                                                  "foot_z_right[, contact_left, contact_right]): the server "
-                                                  "scores it")] = None,
+    log: Annotated[Path | None, typer.Option(help="the robot's log: the CSV (t, com_x, com_z, pitch, foot_z_left, "
+                                                  "foot_z_right[, contact_left, contact_right]), a ROS 2 bag "
+                                                  "(.mcap, .db3) or a .mat file read through the study's log "
+                                                  "mapping: the server scores it")] = None,
     replay: Annotated[Path | None, typer.Option(help="with --log: replay frames (JSON) for the 3-D view")] = None,
     fell: Annotated[bool | None, typer.Option("--fell/--walked", show_default=False, help=(
         "how the run ended; with --log it overrides the fall detection"))] = None,
@@ -370,7 +371,7 @@ def result(
     with _api(url, token) as api:
         version = _version(api, trial_id, expect_version)
         if log is not None:
-            trial = api.post_log(trial_id, version, files["log"], fell=fell,
+            trial = api.post_log(trial_id, version, files["log"], fell=fell, filename=log.name,
                                  replay_json=files["replay"].decode(errors="replace") if "replay" in files else None)
         else:
             trial = api.post_result(trial_id, version, fell=bool(fell), x_fall=x_fall, step_speeds=speeds,
