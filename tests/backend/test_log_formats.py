@@ -239,3 +239,21 @@ def test_pose_joint_states_and_force_contacts_from_a_bag(run):
     with pytest.raises(ServiceError, match=r"sensor_msgs/msg/JointState on /joints: no joint 'left_foot' \(its "
                                            r"joints: knee_r, foot_r, foot_l\); is it another robot's log\?"):
         parse_log(data, wrong)
+
+
+def test_dogbo_sim_writes_a_sample_log_in_each_format(run, tmp_path):
+    from dogbo.cli import app
+    from typer.testing import CliRunner
+
+    runner = CliRunner()
+    args = ["sim", "--profile", "0.4x10", "--seconds", "6"]
+    for name, fmt in (("run.mcap", None), ("run.db3", None), ("run.mat", None), ("run73.mat", "mat73"),
+                      ("run.csv", None)):
+        out = runner.invoke(app, [*args, "--log", str(tmp_path / name), *(["--format", fmt] if fmt else [])])
+        assert out.exit_code == 0, out.output
+        got, log = parse_log((tmp_path / name).read_bytes())
+        assert got == (fmt or {"mcap": "mcap", "db3": "sqlite3", "mat": "mat5", "csv": "csv"}[name.split(".")[1]])
+        assert len(log.t) == len(run.log.t)
+    refused = runner.invoke(app, [*args, "--log", str(tmp_path / "run.bag")])
+    assert refused.exit_code == 2 and "cannot tell the log format from" in refused.stderr
+    assert not (tmp_path / "run.bag").exists()
