@@ -29,8 +29,9 @@ from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.handlers import JobHandler
 from dogbo.jobs.router import router as jobs_router
 from dogbo.jobs.service import Jobs
-from dogbo.proposers.registry import KERNELS
+from dogbo.proposers.registry import KERNEL_HELP, KERNELS
 from dogbo.studies.router import router as studies_router
+from dogbo.studies.schemas import CHOICE_HELP
 from dogbo.trials import neighbourhoods, previews
 from dogbo.trials.proposing import TrialContext, after_job, after_preview
 from dogbo.trials.replays import ReplaySource, replay_of
@@ -133,7 +134,8 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
                                   "suggested": {"profile": sp.suggested.profile, "seconds": sp.suggested.seconds,
                                                 "grid_seconds": sp.suggested.grid_seconds}}
                            for name, sp in SPACES.items()},
-                "profiles": NAMED_PROFILES, "kernels": list(KERNELS)}
+                "profiles": NAMED_PROFILES, "kernels": list(KERNELS),
+                "choices": {"kernel": KERNEL_HELP, **CHOICE_HELP}}
 
     for router in (studies_router, trials_router, grids_router, jobs_router, audit_router):
         api.include_router(router)

@@ -118,6 +118,13 @@ export interface GridCreate {
   variants?: number;
 }
 
+export interface GridEstimate {
+  /** the build's expected wall time on this server's workers */
+  seconds: number;
+  /** what the estimate comes from */
+  basis: string;
+}
+
 export interface GridOut {
   id: number;
   space: string;

@@ -155,7 +155,11 @@ export const api = {
   cancelGrid: (id: number) => request<Grid>("POST", `/grids/${id}/cancel`),
   gridPoints: (id: number, limit = 5000) => request<GridPoints>("GET", `/grids/${id}/points?limit=${limit}`),
   jobs: () => request<Record<string, unknown>>("GET", "/jobs"),
-  meta: () => request<{ spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[] }>("GET", "/spaces"),
+  meta: () => request<{ spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[];
+    choices: Record<string, Record<string, string>> }>("GET", "/spaces"),
+  gridEstimate: (q: { space: string; size: number; seconds: number; variants: number }) =>
+    request<{ seconds: number; basis: string }>("GET", `/grids/estimate?${new URLSearchParams(
+      Object.entries(q).map(([k, v]) => [k, String(v)]))}`),
   loginLink: (name: string, role: "operator" | "runner" | "viewer" = "operator") =>
     request<{ path: string }>("POST", "/login-links", { name, role }),
 };

@@ -222,7 +222,7 @@ def test_the_new_study_form_sends_the_fall_risk(browser, ui_server):
         form.get_by_label("Grid", exact=True).select_option(str(grid))
         form.get_by_label("Fall risk a proposal may carry").fill("0")
         form.get_by_role("button", name="Create study").click()
-        expect(form.locator(".error")).to_contain_text("above 0 and at most 100")
+        expect(form.locator("#err-fall_risk")).to_contain_text("above 0 and at most 100")
         form.get_by_label("Fall risk a proposal may carry").fill("5")
         form.get_by_role("button", name="Create study").click()
         expect(page.locator("#study-header h1")).to_contain_text("risk: from the form")

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+from dogbo_sim.fields import SpaceName
 from fastapi import APIRouter, Query
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -10,8 +11,9 @@ from dogbo.core.errors import invalid
 from dogbo.core.writes import transaction
 from dogbo.deps import ReadSessionDep, SettingsDep
 from dogbo.grids import service
+from dogbo.grids.estimate import GridEstimate, estimate
 from dogbo.grids.models import Grid
-from dogbo.grids.schemas import GridCreate, GridOut, GridPoints
+from dogbo.grids.schemas import DEFAULT_VARIANTS, MAX_GRID_SIZE, MAX_VARIANTS, GridCreate, GridOut, GridPoints
 from dogbo.jobs.deps import JobsDep
 
 router = APIRouter(prefix="/grids", tags=["grids"])
@@ -31,6 +33,14 @@ def create_grid(body: GridCreate, session: Session, settings: SettingsDep, _: Op
 def list_grids(session: ReadSessionDep, _: Viewer, jobs: JobsDep) -> list[GridOut]:
     pool = jobs.pool()
     return [service.grid_out(session, g, pool) for g in session.scalars(select(Grid).order_by(Grid.id))]
+
+
+@router.get("/estimate")
+def estimate_grid(session: ReadSessionDep, _: Viewer, jobs: JobsDep, space: SpaceName,
+                  size: int = Query(ge=1, le=MAX_GRID_SIZE), seconds: float = Query(gt=0, le=60),
+                  variants: int = Query(DEFAULT_VARIANTS, ge=0, le=MAX_VARIANTS)) -> GridEstimate:
+    """How long a grid of this size would take to build here (the study form shows it)."""
+    return estimate(session, space, size, seconds, variants, jobs.pool().workers)
 
 
 @router.get("/{grid_id}")

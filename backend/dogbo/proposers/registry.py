@@ -11,7 +11,17 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from dogbo.proposers.base import Proposer
 
-KERNELS = ("dog_cost", "dog", "dog_adjusted", "dog_ard", "se", "random")
+# Each kernel, with the line that explains it (the study form shows it; GET /spaces "choices").
+KERNEL_HELP = {
+    "dog_cost": "the default: the grid's phi, tracking and transport, and the parameters; log cost (fewest falls, "
+                "best final cost in BENCHMARKS.md)",
+    "dog": "the paper's DoG kernel: distance in the simulated phi alone",
+    "dog_adjusted": "the paper's adjusted DoG: phi corrected by a GP of this robot's sim-to-hardware mismatch",
+    "dog_ard": "DoG over phi's four terms, each with its own length scale",
+    "se": "squared exponential over the parameters: knows no simulation (the paper's baseline)",
+    "random": "uniform random points in the safe box: a baseline, not for a robot",
+}
+KERNELS = tuple(KERNEL_HELP)
 
 
 def get_proposer(kernel: str, acquisition: str = "log_ei", hyper_policy: str = "gated",

@@ -45,6 +45,18 @@ class StandInRobot(BaseModel):
         return self
 
 
+# A line for each choice of the study form that is not a number (GET /spaces "choices", with the kernels').
+CHOICE_HELP: dict[str, dict[str, str]] = {
+    "acquisition": {"log_ei": "expected improvement (log form): the next trial most likely to beat the best so far",
+                    "ucb": "upper confidence bound: explores where the model is unsure, more falls"},
+    "hyper_policy": {"gated": "the GP's hyperparameters fixed until a trial walks, then fitted to the scores",
+                     "learned": "fitted to the scores from the first trial",
+                     "fixed": "never fitted: the defaults throughout"},
+    "cost_kind": {"hardware": "paper eq. 1: the speed error of a walk; a fall costs 100 minus the distance walked",
+                  "simulation": "paper eq. 2: eq. 1 plus the cost of transport"},
+}
+
+
 class StudyCreate(BaseModel):
     model_config = INPUT
 
