@@ -186,6 +186,12 @@ class DogboClient:
         self._raise_for(response)
         return response.content
 
+    def report(self, study_id: int) -> str:
+        """The study's report, one self-contained HTML page (as the study page shows it)."""
+        response = self.http.get(f"/studies/{study_id}/report")
+        self._raise_for(response)
+        return response.text
+
     def propose(self, study_id: int, count: int = 1) -> list[TrialOut]:
         return [TrialOut.model_validate(t) for t in self._call("POST", f"/studies/{study_id}/proposals",
                                                                 json={"count": count})]

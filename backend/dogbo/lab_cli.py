@@ -103,7 +103,8 @@ def _show(trial: TrialOut, as_json: bool) -> None:
 
 def describe_trial(t: TrialOut) -> str:
     """One line a person reads: which trial, its state and what is known of its outcome."""
-    status = f"{t.status} (withdrawn by the server: its preview took it under the fall risk)" if t.withdrawn else t.status
+    status = (f"{t.status} (withdrawn by the server: its preview took it under the fall risk)" if t.withdrawn
+              else t.status)
     parts = [f"trial {t.id} (#{t.number} of study {t.study_id}, {t.origin}): {status}, version {t.version}"]
     walk = t.proposal.get("walk") if t.proposal else None
     if walk:
@@ -293,6 +294,39 @@ def export(
     except OSError as exc:
         _fail(f"cannot write {out}: {exc.strerror}")
     _note(f"wrote {out} ({len(data)} bytes)")
+
+
+@study_app.command("report")
+def report(
+    study_id: Annotated[int, typer.Argument(help="study id")],
+    out: Annotated[Path | None, typer.Option(help="the file: .html, or .pdf (printed by a local Chromium); default "
+                                                  "study_ID_NAME_report.html here")] = None,
+    url: Url = None, token: Token = None,
+) -> None:
+    """The study summed up on one printable page, as the study page's Report shows it: settings, the best
+    controller with its parameters and units, the cost history, the model's check, every trial."""
+    if out is not None and out.suffix.lower() not in (".html", ".htm", ".pdf"):
+        _fail(f"--out must end in .html or .pdf, got {out.name!r}")
+    with _api(url, token) as api:
+        page = api.report(study_id)
+        name = api.study(study_id).name
+    if out is None:
+        from dogbo.studies.report import file_name_for
+
+        out = Path(file_name_for(study_id, name))
+    try:
+        if out.suffix.lower() == ".pdf":
+            from dogbo.printing import NoBrowserError, html_to_pdf
+
+            try:
+                html_to_pdf(page, out)
+            except (NoBrowserError, RuntimeError, OSError) as exc:
+                _fail(str(exc))
+        else:
+            out.write_text(page, encoding="utf-8")
+    except OSError as exc:
+        _fail(f"cannot write {out}: {exc.strerror}")
+    _note(f"wrote {out} ({out.stat().st_size} bytes)")
 
 
 @trial_app.command("show")

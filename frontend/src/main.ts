@@ -4,6 +4,7 @@ import "./style.css";
 import { setPermissions } from "./access";
 import { ApiError, api, setToken } from "./api";
 import { renderSignIn } from "./pages/signin";
+import { renderReport, reportRoute } from "./pages/report";
 import { renderStudies } from "./pages/studies";
 import { renderStudy } from "./study/page";
 import { studyRoute } from "./study/pageState";
@@ -37,8 +38,10 @@ async function route(): Promise<void> {
     return;
   }
   if (mine !== generation) return;
+  const report = reportRoute(location.hash);
   const m = studyRoute(location.hash);
-  if (m) {
+  if (report !== null) await renderReport(view, report);
+  else if (m) {
     const stop = await renderStudy(view, m.study, m.trial);
     if (mine === generation) teardown = stop;
     else stop();

@@ -24,7 +24,8 @@ Three sources, in order of how much they know about the robot:
    own, logit P = c + e logit q, with c, e at their posterior mode under c ~ N(2.36, 1), e ~ N(2.4, 0.5^2) (the
    fit on (a)'s robots of benchmarks/robust_preview_probe.py: 5 of 9 walking runs is 94% there, 2 of 9 is 43%;
    c's wider prior lets a robot unlike the model pull it down after a fall or two), given this robot's trials
-   that had such runs, and at most ``TRIAL_RUNS_MAX``. It counts as ``TRIAL_RUNS_STRENGTH`` robot trials at the point against the nearby ones.
+   that had such runs, and at most ``TRIAL_RUNS_MAX``. It counts as ``TRIAL_RUNS_STRENGTH`` robot trials at the
+   point against the nearby ones.
    A preview on the nominal model only (a nominal table) is one more run at the point, with weight 1.
 """
 

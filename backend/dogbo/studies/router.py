@@ -4,6 +4,7 @@ from typing import Annotated
 
 import anyio
 from fastapi import APIRouter, File, Form, Query, UploadFile
+from fastapi.responses import HTMLResponse
 from pydantic import BaseModel
 from sqlalchemy.orm import Session
 
@@ -13,7 +14,7 @@ from dogbo.core.config import Settings
 from dogbo.core.errors import invalid
 from dogbo.core.writes import WritesDep, transaction
 from dogbo.deps import ReadSessionDep, SettingsDep
-from dogbo.studies import diagnostics, log_mapping, service
+from dogbo.studies import diagnostics, log_mapping, report, service
 from dogbo.studies.diagnostics_schemas import StudyModel
 from dogbo.studies.schemas import (
     FallRiskChange,
@@ -156,6 +157,20 @@ def study_model(study_id: IdPath, session: ReadSessionDep, _: Viewer,
     409 without a model yet (fewer than 2 scored trials, grid not complete, kernel random); 422 for an unknown
     or repeated parameter."""
     return diagnostics.study_model(session, service.get_study(session, study_id), x, y, bins)
+
+
+@router.get("/{study_id}/report", response_class=HTMLResponse,
+            responses={200: {"content": {"text/html": {}}, "description": "the report, one self-contained page"}})
+def study_report(study_id: IdPath, session: ReadSessionDep, _: Viewer,
+                 download: bool = Query(False, description="as an attachment named study_ID_NAME_report.html")
+                 ) -> HTMLResponse:
+    """The study summed up on one printable page (no scripts, the chart inline): its settings, the best controller
+    with its parameters and units, the cost history, the model's leave-one-out check and every trial. The study
+    page shows it; ``dogbo study report ID`` writes it as HTML or PDF."""
+    study = service.get_study(session, study_id)
+    name = report.file_name_for(study.id, study.name)
+    headers = {"Content-Disposition": f'attachment; filename="{name}"'} if download else None
+    return HTMLResponse(report.render(session, study), headers=headers)
 
 
 class Revision(BaseModel):

@@ -7,6 +7,7 @@ import * as echarts from "echarts/core";
 import { type Grid, type GridPoints, type PoolState, type Study, type Trial, type TrialPage, api, request } from "../api";
 import { may } from "../access";
 import { gridWindowHelp } from "../numbers";
+import { reportHash } from "../pages/report";
 import { act, ask, errorText, fmt, h, toast } from "../ui";
 import { trialCard } from "./card";
 import { etaText } from "./eta";
@@ -191,7 +192,8 @@ class StudyPage {
           may("run") ? "robot side: start, abort and score trials" : "read only")),
       h("p", { class: "muted" }, `${study.space} · kernel ${study.kernel} (${study.acquisition}, hyperparameters ${study.hyper_policy}) · profile ${study.profile}, ${study.seconds} s · ${study.cost_kind} cost · robot ${study.robot.kind}`),
       h("p", {}, h("strong", { id: "best-cost" }, `best cost ${fmt(study.best_cost)}`), ` · ${counts} · budget ${study.trial_budget} · `,
-        exportLink(this.id, "csv"), " · ", exportLink(this.id, "json"),
+        exportLink(this.id, "csv"), " · ", exportLink(this.id, "json"), " · ",
+        h("a", { href: reportHash(this.id), id: "report-link", title: "the study on one printable page: settings, best controller, history, the model's check, every trial" }, "Report"),
         grid ? h("span", { id: "grid-window", title: gridWindowHelp(grid.seconds) }, ` · grid ${grid.id}: ${grid.size} points, ${grid.seconds} s simulated each (the grid window)${grid.variants ? `, walkers also on ${grid.variants} model variants` : ", the model only"}`) : ""),
       this.fallRisk(study),
     );
