@@ -271,8 +271,9 @@ class DogboClient:
         return TrialOut.model_validate(self._call("PATCH", f"/trials/{trial_id}/notes",
                                                   json={"notes": notes, "notes_version": notes_version}))
 
-    def jobs(self) -> dict:
-        return self._call("GET", "/jobs")
+    def jobs(self, study_id: int | None = None) -> dict:
+        """The workers and the jobs by kind and status: every study's, or one study's."""
+        return self._call("GET", "/jobs" if study_id is None else f"/studies/{study_id}/jobs")
 
     def audit(self, entity: str | None = None, entity_id: int | None = None) -> list[dict]:
         params: dict[str, Any] = {}

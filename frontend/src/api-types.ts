@@ -189,6 +189,21 @@ export interface InitialOffsets {
   forward_speed?: number;
 }
 
+export interface JobsSummary {
+  /** the study the counts are of; null: every study's */
+  study_id?: number | null;
+  /** jobs submitted to the pool and not finished, of every study (the pool is shared) */
+  in_flight: number;
+  /** grid chunks by status (a study's: its grid's) */
+  grid_chunks: Record<string, number>;
+  /** trial previews by status */
+  previews?: Record<string, number>;
+  /** searches around a known controller by status */
+  neighbourhood_searches?: Record<string, number>;
+  workers: WorkerOut[];
+  pool: PoolState;
+}
+
 /** What a log mapping finds in a sample log. */
 export interface LogCheck {
   /** csv | mcap | sqlite3 | mat5 | mat73, from the file's first bytes */
@@ -628,4 +643,13 @@ export interface WhoAmI {
   role: string;
   /** what this caller may do: read (everything a viewer sees), run (the robot side: start, abort, fail, post and correct results) and operate (everything else: approve, reject, propose, notes, studies, tokens); the UI shows only the actions these allow */
   permissions: string[];
+}
+
+export interface WorkerOut {
+  address: string;
+  name: string;
+  threads: number | null;
+  memory_limit: number | null;
+  /** tasks the scheduler has given it now */
+  tasks: number;
 }

@@ -1,6 +1,6 @@
 // The REST API as the UI uses it: typed records and one fetch wrapper that turns errors into messages.
 
-import type { GridOut, GridPoints, PoolState, StudyOut, TrialOut } from "./api-types";
+import type { GridOut, GridPoints, JobsSummary, PoolState, StudyOut, TrialOut } from "./api-types";
 
 // The records are the server's own schemas (api-types.ts, generated from the OpenAPI document), refined only
 // where the server sends an untyped dict.
@@ -154,7 +154,8 @@ export const api = {
   grids: () => request<Grid[]>("GET", "/grids"),
   cancelGrid: (id: number) => request<Grid>("POST", `/grids/${id}/cancel`),
   gridPoints: (id: number, limit = 5000) => request<GridPoints>("GET", `/grids/${id}/points?limit=${limit}`),
-  jobs: () => request<Record<string, unknown>>("GET", "/jobs"),
+  /** The study's own jobs (its trials', its grid's), with the shared pool's workers and jobs in flight. */
+  studyJobs: (id: number) => request<JobsSummary>("GET", `/studies/${id}/jobs`),
   meta: () => request<{ spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[];
     choices: Record<string, Record<string, string>> }>("GET", "/spaces"),
   gridEstimate: (q: { space: string; size: number; seconds: number; variants: number }) =>

@@ -1,5 +1,5 @@
 """The study report in the browser: the study page's Report link opens the server's one-page report with Print
-and Download, for a viewer too."""
+and Download, for a viewer too; the page's jobs panel counts the study's own jobs."""
 
 from __future__ import annotations
 
@@ -14,6 +14,13 @@ def test_the_report_page_shows_the_study_on_one_page(browser, ui_server):
     ctx, page = signed_in(browser, ui_server, "notebook", role="viewer")
     try:
         page.goto(f"/#/studies/{study.id}")
+        # The jobs panel: this study's jobs, the pool's as the shared pool's.
+        with ui_server.client() as api:
+            previews = api.jobs(study.id)["previews"]
+        assert sum(previews.values()) == 2  # trial 1's and trial 2's previews, not the other studies'
+        expect(page.locator("#study-jobs")).to_contain_text(
+            "its previews: " + ", ".join(f"{n} {k}" for k, n in previews.items()))
+        expect(page.locator("#pool-line")).to_contain_text("The pool, shared by every study: ")
         page.locator("#report-link").click()
         expect(page).to_have_url(f"{ui_server.url}/#/studies/{study.id}/report")
         report = page.frame_locator("#report-frame")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sqlalchemy import func, select
+from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from dogbo.core.db import after_commit
@@ -10,6 +10,7 @@ from dogbo.grids.models import GridChunk
 from dogbo.grids.schemas import PoolState
 from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.models import SimJob
+from dogbo.jobs.schemas import JobsSummary
 
 
 class Jobs:
@@ -39,13 +40,22 @@ class Jobs:
     def pool(self) -> PoolState:
         return self.dispatcher.pool_state()
 
-    def summary(self, session: Session) -> dict:
-        chunks = dict(session.execute(select(GridChunk.status, func.count()).group_by(GridChunk.status)).all())
+    def summary(self, session: Session, study_id: int | None = None, trial_ids: Select | None = None,
+                grid_id: int | None = None) -> JobsSummary:
+        """The jobs by kind and status: every study's, or one study's (its trials' jobs, its grid's chunks; the
+        caller says which rows are the study's). ``in_flight`` and the workers are the shared pool's."""
+        chunks = select(GridChunk.status, func.count()).group_by(GridChunk.status)
+        if study_id is not None:
+            chunks = chunks.where(GridChunk.grid_id == grid_id)
 
-        def by_status(kind: str) -> dict:
-            return dict(session.execute(select(SimJob.status, func.count()).where(SimJob.kind == kind)
-                                        .group_by(SimJob.status)).all())
+        def by_status(kind: str) -> dict[str, int]:
+            q = select(SimJob.status, func.count()).where(SimJob.kind == kind).group_by(SimJob.status)
+            if trial_ids is not None:
+                q = q.where(SimJob.trial_id.in_(trial_ids))
+            return {str(k): n for k, n in session.execute(q).all()}
 
         panels = {h.panel: by_status(kind) for kind, h in self.dispatcher.handlers.items()}
-        return {"in_flight": self.dispatcher.pending(), "grid_chunks": chunks, **panels,
-                "workers": self.dispatcher.workers(), "pool": self.pool().model_dump()}
+        return JobsSummary.model_validate({
+            "study_id": study_id, "in_flight": self.dispatcher.pending(),
+            "grid_chunks": {str(k): n for k, n in session.execute(chunks).all()}, **panels,
+            "workers": self.dispatcher.workers(), "pool": self.pool()})

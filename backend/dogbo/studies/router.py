@@ -6,6 +6,7 @@ import anyio
 from fastapi import APIRouter, File, Form, Query, UploadFile
 from fastapi.responses import HTMLResponse
 from pydantic import BaseModel
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from dogbo.auth.deps import Operator, Runner, Viewer
@@ -14,6 +15,8 @@ from dogbo.core.config import Settings
 from dogbo.core.errors import invalid
 from dogbo.core.writes import WritesDep, transaction
 from dogbo.deps import ReadSessionDep, SettingsDep
+from dogbo.jobs.deps import JobsDep
+from dogbo.jobs.schemas import JobsSummary
 from dogbo.studies import diagnostics, log_mapping, report, service
 from dogbo.studies.diagnostics_schemas import StudyModel
 from dogbo.studies.schemas import (
@@ -28,6 +31,7 @@ from dogbo.trials import proposing
 from dogbo.trials.deps import TrialContextDep
 from dogbo.trials.log_formats.check import LogCheck, check_log
 from dogbo.trials.log_formats.mapping import DEFAULT_MAPPING, study_mapping
+from dogbo.trials.models import Trial
 from dogbo.trials.proposing import TrialContext
 
 router = APIRouter(prefix="/studies", tags=["studies"])
@@ -157,6 +161,14 @@ def study_model(study_id: IdPath, session: ReadSessionDep, _: Viewer,
     409 without a model yet (fewer than 2 scored trials, grid not complete, kernel random); 422 for an unknown
     or repeated parameter."""
     return diagnostics.study_model(session, service.get_study(session, study_id), x, y, bins)
+
+
+@router.get("/{study_id}/jobs")
+def study_jobs(study_id: IdPath, session: ReadSessionDep, _: Viewer, sim_jobs: JobsDep) -> JobsSummary:
+    """This study's simulation jobs (its trials' previews and searches, its grid's chunks; a grid two studies share
+    counts in both), with the shared pool's workers and jobs in flight."""
+    study = service.get_study(session, study_id)
+    return sim_jobs.summary(session, study.id, select(Trial.id).where(Trial.study_id == study.id), study.grid_id)
 
 
 @router.get("/{study_id}/report", response_class=HTMLResponse,

@@ -4,7 +4,7 @@
 // since the last one seen (never the whole export after the first load).
 
 import * as echarts from "echarts/core";
-import { type Grid, type GridPoints, type PoolState, type Study, type Trial, type TrialPage, api, request } from "../api";
+import { type Grid, type GridPoints, type Study, type Trial, type TrialPage, api, request } from "../api";
 import { may } from "../access";
 import { gridWindowHelp } from "../numbers";
 import { reportHash } from "../pages/report";
@@ -320,17 +320,18 @@ class StudyPage {
   }
 
   private async renderJobs(): Promise<void> {
-    const jobs = await api.jobs().catch(() => null);
-    if (!jobs) return;
-    const workers = (jobs.workers as { name?: string; address?: string; nthreads?: number }[] | undefined) ?? [];
-    const line = (label: string, v: unknown) => h("li", {}, `${label}: ${Object.entries((v ?? {}) as Record<string, number>).map(([k, n]) => `${n} ${k}`).join(", ") || "none"}`);
-    const pool = jobs.pool as PoolState | undefined;
+    const jobs = await api.studyJobs(this.id).catch(() => null);
+    if (!jobs || this.stopped) return;
+    const line = (label: string, v: Record<string, number> | undefined) =>
+      h("li", {}, `${label}: ${Object.entries(v ?? {}).map(([k, n]) => `${n} ${k}`).join(", ") || "none"}`);
+    const { pool, workers } = jobs;
+    const busy = workers.reduce((n, w) => n + w.tasks, 0);
     this.jobsSlot.replaceChildren(h("h2", {}, "Workers and jobs"),
-      ...(pool && !pool.ok ? [h("p", { class: "error", id: "pool-alarm" }, pool.message ?? "no simulation workers")] : []),
-      h("ul", {}, h("li", {}, `${workers.length} worker${workers.length === 1 ? "" : "s"}${pool?.restarts ? ` (pool restarted ${pool.restarts}×)` : ""}`),
-        h("li", {}, `in flight: ${jobs.in_flight}`),
-        line("grid chunks", jobs.grid_chunks), line("previews", jobs.previews),
-        line("neighbourhood searches", jobs.neighbourhood_searches)));
+      ...(!pool.ok ? [h("p", { class: "error", id: "pool-alarm" }, pool.message ?? "no simulation workers")] : []),
+      h("p", { class: "muted", id: "pool-line" },
+        `The pool, shared by every study: ${workers.length} worker${workers.length === 1 ? "" : "s"}${pool.restarts ? ` (restarted ${pool.restarts}×)` : ""}, ${jobs.in_flight} job${jobs.in_flight === 1 ? "" : "s"} in flight, ${busy} running now.`),
+      h("ul", { id: "study-jobs" }, line("this study's grid chunks", jobs.grid_chunks), line("its previews", jobs.previews),
+        line("its neighbourhood searches", jobs.neighbourhood_searches)));
   }
 
   // The revision moves with results; a pool without workers makes none, so while the grid builds its
