@@ -3,13 +3,14 @@
 
 import type { Trial } from "../api";
 import { scoredTrials as scored } from "./plotData";
+import { MUTED, WALKED } from "./palette";
 import { frame, marker, path, s, tickText } from "./svgplot";
 
 export interface History { studyId: number; name: string; colour: string; trials: Trial[] }
 
 /** This study's colour first, then the others' (distinct for colour-blind readers too: blue, orange, green,
  * purple, brown). */
-export const COMPARE_COLOURS = ["#2471a3", "#d35400", "#1e8449", "#7d3c98", "#7b5e2a"];
+export const COMPARE_COLOURS = [WALKED, "#d35400", "#1e8449", "#7d3c98", "#7b5e2a"];
 export const MAX_COMPARED = COMPARE_COLOURS.length;
 const ROW = 16;
 
@@ -49,8 +50,8 @@ export function historyComparison(histories: History[]): SVGSVGElement {
         `${hs.name} (study ${hs.studyId}): ${scored(hs.trials).length} scored, ${falls} fell`));
   });
   const y = top + histories.length * ROW;
-  key.append(marker(false, f.left + 5, y, { size: 3.5, color: "#66707a", key: true }), s("text", { x: f.left + 13, y: y + 4 }, "walked"),
-    marker(true, f.left + 65, y, { size: 3.5, color: "#66707a", key: true }), s("text", { x: f.left + 73, y: y + 4 }, "fell"));
+  key.append(marker(false, f.left + 5, y, { size: 3.5, color: MUTED, key: true }), s("text", { x: f.left + 13, y: y + 4 }, "walked"),
+    marker(true, f.left + 65, y, { size: 3.5, color: MUTED, key: true }), s("text", { x: f.left + 73, y: y + 4 }, "fell"));
   f.svg.append(key);
   return f.svg;
 }

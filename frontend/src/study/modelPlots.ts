@@ -3,7 +3,8 @@
 // outcome (svgplot.marker: a circle walked, a triangle fell).
 
 import type { ModelMap, ParameterSlice, StudyModel, TrialCheck } from "./modelApi";
-import { type Axis, FELL, INK, MUTED, WALKED, costColour, frame, legend, marker, outcomeLegend, path, s, tickText } from "./svgplot";
+import { BEST, FELL, INK, MUTED, WALKED } from "./palette";
+import { type Axis, costColour, frame, legend, marker, outcomeLegend, path, s, tickText } from "./svgplot";
 
 const W = 360;
 
@@ -58,10 +59,10 @@ export function slicePlot(m: StudyModel, cut: ParameterSlice): SVGSVGElement {
   cut.mean.forEach((v, i) => (v === null ? flush() : run.push(i)));
   flush();
   f.plot.append(s("path", { d: path(at(cut.mean)), fill: "none", stroke: WALKED, "stroke-width": 2, class: "mean" }),
-    s("path", { d: path(at(cut.best)), fill: "none", stroke: "#27ae60", "stroke-width": 1.5, "stroke-dasharray": "4 3", class: "best" }));
+    s("path", { d: path(at(cut.best)), fill: "none", stroke: BEST, "stroke-width": 1.5, "stroke-dasharray": "4 3", class: "best" }));
   for (const t of m.trials) f.plot.append(marker(t.fell, f.x(t.params[k]), f.y(t.cost), { title: trialTitle(t), trial: t.number }));
   legend(f, [{ label: "mean ± std", draw: (x, y) => s("rect", { x: x - 4, y: y - 4, width: 8, height: 8, fill: WALKED, "fill-opacity": 0.4 }) },
-    { label: "best", draw: (x, y) => s("line", { x1: x - 5, x2: x + 5, y1: y, y2: y, stroke: "#27ae60", "stroke-width": 2, "stroke-dasharray": "3 2" }) },
+    { label: "best", draw: (x, y) => s("line", { x1: x - 5, x2: x + 5, y1: y, y2: y, stroke: BEST, "stroke-width": 2, "stroke-dasharray": "3 2" }) },
     ...outcomeLegend]);
   return f.svg;
 }
@@ -84,7 +85,7 @@ export function contourPlot(m: StudyModel, show: "best" | "mean"): SVGSVGElement
       title: v === null ? "no grid point here: nothing to show" : `${show} predicted cost ${tickText(v)} over ${c.count[r][q]} grid points` }));
   }));
   f.plot.append(cells);
-  for (const tr of m.trials) f.plot.append(marker(tr.fell, f.x(tr.params[c.x_index]), f.y(tr.params[c.y_index]), { title: trialTitle(tr), trial: tr.number, color: tr.fell ? FELL : "#14202b" }));
+  for (const tr of m.trials) f.plot.append(marker(tr.fell, f.x(tr.params[c.x_index]), f.y(tr.params[c.y_index]), { title: trialTitle(tr), trial: tr.number, color: tr.fell ? FELL : INK }));
   // The colour key under the axis label.
   const keyY = 290 - 20, keyX = f.left, keyW = f.right - f.left - 150;
   for (let i = 0; i < 20; i++) f.svg.append(s("rect", { x: keyX + (keyW * i) / 20, y: keyY, width: keyW / 20 + 0.5, height: 8, fill: costColour(i / 19) }));
@@ -92,7 +93,7 @@ export function contourPlot(m: StudyModel, show: "best" | "mean"): SVGSVGElement
     s("text", { x: keyX + keyW, y: keyY - 2, fill: MUTED, "font-size": 9, "text-anchor": "end" }, filled.length ? tickText(Math.max(...filled)) : ""),
     s("rect", { x: keyX + keyW + 10, y: keyY, width: 8, height: 8, fill: "#eceff2", stroke: "#aab2bb" }),
     s("text", { x: keyX + keyW + 22, y: keyY + 8, fill: MUTED, "font-size": 9 }, "no grid point"));
-  legend(f, [{ label: "walked", draw: (x, y) => marker(false, x, y, { size: 3.5, color: "#14202b", key: true }) }, outcomeLegend[1]]);
+  legend(f, [{ label: "walked", draw: (x, y) => marker(false, x, y, { size: 3.5, color: INK, key: true }) }, outcomeLegend[1]]);
   return f.svg;
 }
 

@@ -9,6 +9,7 @@ import type { GridPoints, Study, Trial } from "../api";
 import { h } from "../ui";
 import { DiagnosticsPanel } from "./diagnostics";
 import { downloadButtons } from "./download";
+import { COST_SCALE, FELL, GRID_FELL, GRID_WALKED, INK, WALKED } from "./palette";
 import { bestCostLabel, bestSoFar, costPoints, defaultParallelAxes, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows,
   scoredTrials, trialPhiCost } from "./plotData";
 
@@ -74,21 +75,21 @@ export class Plots {
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "trial", minInterval: 1 }, yAxis: { type: "log", name: "cost" },
       series: [
-        { name: "best so far", type: "line", step: "end", data: bestSoFar(done), showSymbol: false },
-        { name: "walked", type: "scatter", data: costPoints(done, false) },
-        { name: "fell", type: "scatter", symbol: "triangle", itemStyle: { color: "#c0392b" }, data: costPoints(done, true) },
+        { name: "best so far", type: "line", step: "end", data: bestSoFar(done), showSymbol: false, itemStyle: { color: INK }, lineStyle: { color: INK } },
+        { name: "walked", type: "scatter", itemStyle: { color: WALKED }, data: costPoints(done, false) },
+        { name: "fell", type: "scatter", symbol: "triangle", itemStyle: { color: FELL }, data: costPoints(done, true) },
       ],
     }, true);
     const gridPoints = grid ? gridPhiCost(grid) : null;
     const gridSeries = gridPoints ? [
-      { name: "grid: fell", type: "scatter", symbolSize: 3, itemStyle: { color: "rgba(192,57,43,0.35)" }, data: gridPoints.fell },
-      { name: "grid: walked", type: "scatter", symbolSize: 3, itemStyle: { color: "rgba(41,128,185,0.35)" }, data: gridPoints.walked },
+      { name: "grid: fell", type: "scatter", symbolSize: 3, itemStyle: { color: GRID_FELL }, data: gridPoints.fell },
+      { name: "grid: walked", type: "scatter", symbolSize: 3, itemStyle: { color: GRID_WALKED }, data: gridPoints.walked },
     ] : [];
     this.chart("plot-phi-cost").setOption({
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "phi (sim)" }, yAxis: { type: "log", name: "cost" },
       series: [...gridSeries, ...outcomes(done).map(([name, some, fell]) => ({ name: `trials: ${name}`, type: "scatter", symbolSize: 10,
-        ...(fell ? { symbol: "triangle", itemStyle: { color: "#c0392b" } } : { itemStyle: { color: "#27ae60" } }),
+        ...(fell ? { symbol: "triangle", itemStyle: { color: FELL } } : { itemStyle: { color: WALKED } }),
         data: trialPhiCost(some) }))],
     }, true);
     const axes = this.parallelAxes ?? defaultParallelAxes(done, study.safe_lower, study.safe_upper);
@@ -101,7 +102,7 @@ export class Plots {
       parallelAxis: dims.map((name, dim) => ({ dim, name, nameTextStyle: { fontSize: 10 }, ...(dim < axes.length
         ? { min: study.safe_lower[axes[dim]], max: study.safe_upper[axes[dim]] } : { type: "log" }) })),
       parallel: { left: 40, right: 50, top: 30, bottom: 20 },
-      visualMap: { show: false, dimension: dims.length - 1, min: 0, max: 100, inRange: { color: ["#27ae60", "#f1c40f", "#c0392b"] } },
+      visualMap: { show: false, dimension: dims.length - 1, min: 0, max: 100, inRange: { color: COST_SCALE } },
       // A fall is a dashed line.
       series: [{ type: "parallel", lineStyle: { width: 1.5, opacity: 0.7 }, data: parallelRows(done, axes) }],
     }, true);
@@ -110,7 +111,7 @@ export class Plots {
       ...base, grid: { left: 48, right: 12, top: 28, bottom: 36 },
       xAxis: { type: "value", name: "phi sim", min: lo, max: hi }, yAxis: { type: "value", name: "phi robot", min: lo, max: hi },
       series: [
-        ...outcomes(both).map(([name, some, fell]) => ({ name, type: "scatter", symbolSize: 9, ...(fell ? { symbol: "triangle", itemStyle: { color: "#c0392b" } } : {}),
+        ...outcomes(both).map(([name, some, fell]) => ({ name, type: "scatter", symbolSize: 9, ...(fell ? { symbol: "triangle", itemStyle: { color: FELL } } : { itemStyle: { color: WALKED } }),
           data: some.map(mismatchPoint) })),
         { name: "no mismatch", type: "line", showSymbol: false, lineStyle: { type: "dashed" }, data: [[lo, lo], [hi, hi]] },
       ],

@@ -2,12 +2,10 @@
 // and labels, and the trial markers every plot shares (a walked trial is a circle, a fall a triangle).
 // Styles are attributes, not CSS classes, so that a downloaded SVG or PNG looks as on the page.
 
+import { COST_STOPS, FELL, INK, MUTED, WALKED } from "./palette";
+
 const NS = "http://www.w3.org/2000/svg";
 export const FONT = "system-ui, -apple-system, Segoe UI, sans-serif";
-export const WALKED = "#2471a3";
-export const FELL = "#c0392b";
-export const INK = "#1d2329";
-export const MUTED = "#66707a";
 
 type Attrs = Record<string, string | number | null | undefined>;
 
@@ -152,7 +150,7 @@ export function path(points: ([number, number] | null)[]): string {
 
 /** Colour of a value in [0, 1]: green (low cost, good) through yellow to red. */
 export function costColour(t: number): string {
-  const stops = [[39, 174, 96], [241, 196, 15], [192, 57, 43]];
+  const stops = COST_STOPS;
   const u = Math.min(1, Math.max(0, t)) * (stops.length - 1);
   const i = Math.min(stops.length - 2, Math.floor(u));
   const f = u - i;
