@@ -1,9 +1,18 @@
-"""The 3-D view embedded in the study page: each browser gets a scene of its own, behind the same sign-in."""
+"""The 3-D view embedded in the study page: each browser gets a scene of its own, behind the same sign-in; its camera
+follows the robot."""
 
 from __future__ import annotations
 
+import time
+
 import httpx
+import numpy as np
+import viser
 from browser_helpers import screenshot, signed_in
+from dogbo.testing import free_port
+from dogbo.viewer.scene import CAMERA_FROM_ROBOT, ReplayScene
+from dogbo.viewer.scenes import SceneServer
+from dogbo_sim.contract import JobSpec, evaluate
 from playwright.sync_api import expect
 
 
@@ -51,3 +60,99 @@ def test_two_browsers_each_see_their_own_3d_scene(browser, ui_server):
     finally:
         ctx_a.close()
         ctx_b.close()
+
+
+def _offset(scene) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """Where the browser's camera and its look-at point are, from the robot's base in the frame shown."""
+    with scene._lock:
+        traj = scene.trajectory
+        base = np.array([traj.frames[scene.shown][traj.columns.index("x")], 0.0, 0.0])
+        return np.asarray(scene._camera.position) - base, np.asarray(scene._camera.look_at) - base
+
+
+def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(browser):
+    traj = evaluate(JobSpec(space="raibert5d", params="default", profile="0.5", seconds=10.0, trajectory_hz=50)
+                    ).trajectory
+    walked = traj.frames[-1][traj.columns.index("x")] - traj.frames[0][traj.columns.index("x")]
+    assert walked > 3.0
+    scenes = SceneServer(resolve=lambda *_: ("", traj))
+    page = browser.new_page(viewport={"width": 900, "height": 600})
+    try:
+        page.goto(f"http://127.0.0.1:{scenes.port}/")
+        deadline = time.monotonic() + 30
+        while not scenes.scenes and time.monotonic() < deadline:
+            time.sleep(0.1)
+        (scene,) = scenes.scenes.values()
+        scene.load("follow test", traj)
+        scene.speed.value = "2"
+        scene.playing.value = True
+        # Played at twice real time, over 4 m: the camera stays where it started from the robot (the browser's
+        # report trails a frame or two: 2 cm a frame at this speed).
+        for _ in range(6):
+            time.sleep(0.5)
+            position, look_at = _offset(scene)
+            assert np.allclose(position, CAMERA_FROM_ROBOT[0], atol=0.1), position
+            assert np.allclose(look_at, CAMERA_FROM_ROBOT[1], atol=0.1), look_at
+        assert scene.shown > 100
+        # The operator turns the camera while paused; played on, it follows from there.
+        scene.playing.value = False
+        time.sleep(0.3)
+        box = page.locator("canvas").first.bounding_box()
+        assert box is not None
+        page.mouse.move(box["x"] + box["width"] * 0.3, box["y"] + box["height"] * 0.5)
+        page.mouse.down()
+        page.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.4, steps=8)
+        page.mouse.up()
+        time.sleep(0.5)
+        turned, _ = _offset(scene)
+        assert not np.allclose(turned, CAMERA_FROM_ROBOT[0], atol=0.1)
+        scene.playing.value = True
+        for _ in range(4):
+            time.sleep(0.5)
+            position, _ = _offset(scene)
+            assert np.allclose(position, turned, atol=0.1), (position, turned)
+    finally:
+        page.close()
+        scenes.close()
+
+
+def test_a_late_camera_report_does_not_move_the_follow():
+    """The browser reports its camera as it was before our last move (its message crossed ours): the follow keeps
+    its place from the robot. Incremental moves (the camera shifted from its reported place) lost the robot so."""
+    viser_server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        scene = ReplayScene(viser_server)
+        scene._camera = LateCamera()
+        scene._camera.scene = scene
+        traj = evaluate(JobSpec(space="raibert5d", params="default", profile="0.5", seconds=2.0, trajectory_hz=50)
+                        ).trajectory
+        scene.load("late reports", traj)
+        first = scene._camera.position.copy()
+        for i in range(1, len(traj.frames)):
+            scene.show_frame(i)
+            if i % 3 == 0:  # the browser echoes the position we set three frames ago
+                scene._camera.report(scene._aimed[-min(3, len(scene._aimed))])
+        x = traj.frames[-1][traj.columns.index("x")]
+        assert np.allclose(scene._camera.position, np.array([x, 0, 0]) + CAMERA_FROM_ROBOT[0], atol=1e-9)
+        assert scene._camera.position[0] - first[0] > 0.5
+        # A report of a place we never set is the operator's own move: the follow keeps it from the robot.
+        scene._camera.report(scene._camera.position + np.array([0.0, 1.0, 0.5]))
+        scene.show_frame(3)
+        x3 = traj.frames[3][traj.columns.index("x")]
+        assert np.allclose(scene._camera.position, np.array([x3, 0, 0]) + CAMERA_FROM_ROBOT[0] + [0, 1.0, 0.5])
+    finally:
+        viser_server.stop()
+
+
+class LateCamera:
+    """A browser's camera as the scene sees it: what the scene sets, until the browser reports otherwise."""
+
+    def __init__(self) -> None:
+        self.position = np.zeros(3)
+        self.look_at = np.zeros(3)
+        self.scene: ReplayScene | None = None
+
+    def report(self, position: np.ndarray) -> None:
+        assert self.scene is not None
+        self.position = np.asarray(position, dtype=float).copy()
+        self.scene._camera_moved(self)  # type: ignore[arg-type]

@@ -9,6 +9,7 @@ server in tests.
 from __future__ import annotations
 
 import threading
+from collections import deque
 
 import numpy as np
 import viser
@@ -17,6 +18,9 @@ from dogbo_sim.robot_model import RobotParams, urdf_path
 from viser.extras import ViserUrdf
 
 SPEEDS = ("0.25", "0.5", "1", "2")
+# Where the camera starts, from the robot's base x on the boom: from the side, level with the boom, a few metres back
+# (the planar gait reads best there), looking at the torso's height.
+CAMERA_FROM_ROBOT = (np.array([0.0, -4.0, 1.2]), np.array([0.0, 0.0, 0.8]))
 # Frame columns (dogbo_sim.contract.Trajectory) that drive each URDF joint.
 JOINT_COLUMNS = {"slider_x": "x", "slider_z": "z", "pitch": "pitch", "hip_0": "hip_0", "knee_0": "knee_0",
                  "hip_1": "hip_1", "knee_1": "knee_1"}
@@ -55,7 +59,38 @@ class ReplayScene:
         self.frame.on_update(lambda _: self.show_frame(int(self.frame.value)))
         # A browser's own camera (a whole server's initial camera is not moved per frame).
         self._camera = target.camera if isinstance(target, viser.ClientHandle) else None
-        self._followed_x = 0.0  # the base x the camera was last moved for
+        self._followed_x = 0.0  # the base x the camera was last aimed at
+        # The camera and its look-at point relative to the robot: the follow sets the camera from these each frame,
+        # so a camera report that is late (the browser's, sent before it had our last move) loses nothing.
+        self._from_robot = (CAMERA_FROM_ROBOT[0].copy(), CAMERA_FROM_ROBOT[1].copy())
+        self._aimed: deque[np.ndarray] = deque(maxlen=64)  # positions this scene set: their echoes are not moves
+        if isinstance(target, viser.ClientHandle):
+            # A small panel that folds away: the embedded view is the robot's, not the controls'.
+            target.gui.configure_theme(control_layout="collapsible", control_width="small", show_logo=False,
+                                       show_share_button=False)
+            target.camera.on_update(self._camera_moved)
+
+    def _camera_moved(self, camera: viser.CameraHandle) -> None:
+        """The browser reported its camera: a move of the operator's own (a drag, a zoom) sets where the follow
+        keeps the camera; a report of a position this scene set (however late) changes nothing."""
+        position = np.asarray(camera.position, dtype=float)
+        with self._lock:
+            if any(np.allclose(position, p, atol=1e-4) for p in self._aimed):
+                return
+            base = np.array([self._followed_x, 0.0, 0.0])
+            self._from_robot = (position - base, np.asarray(camera.look_at, dtype=float) - base)
+
+    def _aim(self, x: float) -> None:
+        """Put the camera where it follows the robot at base ``x`` from."""
+        if self._camera is None:
+            return
+        base = np.array([x, 0.0, 0.0])
+        position, look_at = base + self._from_robot[0], base + self._from_robot[1]
+        self._aimed.append(position)
+        self._followed_x = x
+        with self.target.atomic():
+            self._camera.position = position
+            self._camera.look_at = look_at
 
     def show_message(self, text: str) -> None:
         """A line in the panel instead of a replay (e.g. why this trial has none)."""
@@ -68,12 +103,9 @@ class ReplayScene:
             self.switch_frame = _switch_frame(trajectory)
             n = len(trajectory.frames)
             self.frame.max = max(1, n - 1)
-            if self._camera is not None and n:
-                # From the side, level with the boom, a few metres back: the planar gait reads best there.
-                x0 = trajectory.frames[0][trajectory.columns.index("x")]
-                self._camera.position = (x0, -4.0, 1.2)
-                self._camera.look_at = (x0, 0.0, 0.8)
-                self._followed_x = x0
+            if n:
+                self._from_robot = (CAMERA_FROM_ROBOT[0].copy(), CAMERA_FROM_ROBOT[1].copy())
+                self._aim(trajectory.frames[0][trajectory.columns.index("x")])
             self.frame.value = 0  # runs show_frame(0) when the value changes; when it does not, the call below
             self.show_frame(0)
             self.title.content = f"**{label}**: {n} frames at {trajectory.hz:g} Hz"
@@ -102,10 +134,8 @@ class ReplayScene:
             self.shown = index
             if self._camera is not None and self.follow.value:
                 x = self.trajectory.frames[index][self.trajectory.columns.index("x")]
-                if abs(x - self._followed_x) > 1e-3:  # moving the position moves its look-at point with it
-                    shift = np.array([x - self._followed_x, 0.0, 0.0])
-                    self._camera.position = np.asarray(self._camera.position) + shift
-                    self._followed_x = x
+                if abs(x - self._followed_x) > 1e-3:
+                    self._aim(x)
             switch = self.switch_frame
             phase = "" if switch is None else (
                 "Controller: **reactive start-up**" if index < switch else "Controller: **VNMC**")

@@ -35,8 +35,9 @@ function changedTrials(id: number, since: number, ids: number[]): Promise<TrialP
 export async function renderStudy(root: HTMLElement, id: number, trialNumber: number | null = null): Promise<() => void> {
   const page = new StudyPage(id, await api.meta(), trialNumber);
   root.append(page.header, page.progress, page.stale,
-    h("div", { class: "columns" }, h("div", {}, page.cardSlot, page.viewer.element, page.jobsSlot), h("div", {}, page.tableSlot)),
-    page.plots.element, logMappingPanel(id));
+    h("div", { class: "columns" }, h("div", {}, page.cardSlot, page.jobsSlot), h("div", {}, page.tableSlot)),
+    // The 3-D view the page's full width: the robot needs the room more than the card's column does.
+    page.viewer.element, page.plots.element, logMappingPanel(id));
   await page.refreshes.run(true);
   const timer = window.setInterval(() => void page.refreshes.run(), POLL_MS);
   const buildTimer = window.setInterval(() => void page.pollBuild(), BUILD_POLL_MS);
