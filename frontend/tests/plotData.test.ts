@@ -1,11 +1,14 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
-import { PARALLEL_AXES, bestCostLabel, bestSoFar, costPoints, defaultParallelAxes, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows, scoredTrials,
+import { readFileSync } from "node:fs";
+import { PARALLEL_AXES, SCORED, bestCostLabel, bestSoFar, costPoints, defaultParallelAxes, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows, scoredTrials,
   trialPhiCost } from "../src/study/plotData";
 import { fell, trial, walked } from "./trials";
 
-// Trial 1 fell, 2 and 4 walked (4 without phi_sim, a manual trial's), 3 is still proposed, 5 was abandoned.
+// Trial 1 fell, 2 and 4 walked (4 without phi_sim, a manual trial's), 3 is still proposed, 5 was abandoned, 6 aborted
+// and scored as a fall (it counts, as on the server).
 const trials = [
+  trial({ id: 6, status: "aborted", fell: true, cost: 99.1, abort_outcome: "fell", params: [0.2, -1200] }),
   walked(4, 1.2, { params: [0.4, -900], phi_hw_comparable: 4.1 }),
   fell(1, 97.5, { params: [0.1, -1500], proposal: { phi_sim: 0.2 }, phi_hw_comparable: -0.4 }),
   trial({ id: 3, status: "proposed", proposal: { phi_sim: 3.3 } }),
@@ -15,25 +18,30 @@ const trials = [
 const scored = scoredTrials(trials);
 
 describe("the scored trials", () => {
-  test("completed with a cost, in number order", () => {
-    assert.deepEqual(scored.map((t) => t.number), [1, 2, 4]);
+  test("completed or aborted with a cost, in number order", () => {
+    assert.deepEqual(scored.map((t) => t.number), [1, 2, 4, 6]);
+  });
+  test("the server's rule (trials/lifecycle.py SCORED)", () => {
+    const lifecycle = readFileSync("../backend/dogbo/trials/lifecycle.py", "utf8");
+    assert.match(lifecycle, /^SCORED = frozenset\(\{S\.COMPLETED, S\.ABORTED\}\)$/m);
+    assert.deepEqual([...SCORED], ["completed", "aborted"]);
   });
   test("walked and fell apart", () => {
     assert.deepEqual(outcomes(scored).map(([name, some, isFall]) => [name, some.map((t) => t.number), isFall]),
-      [["walked", [2, 4], false], ["fell", [1], true]]);
+      [["walked", [2, 4], false], ["fell", [1, 6], true]]);
   });
 });
 
 describe("best cost so far", () => {
   test("the lowest cost up to each trial", () => {
-    assert.deepEqual(bestSoFar(scored), [[1, 97.5], [2, 0.8], [4, 0.8]]);
+    assert.deepEqual(bestSoFar(scored), [[1, 97.5], [2, 0.8], [4, 0.8], [6, 0.8]]);
   });
   test("each outcome's [trial, cost]", () => {
     assert.deepEqual(costPoints(scored, false), [[2, 0.8], [4, 1.2]]);
-    assert.deepEqual(costPoints(scored, true), [[1, 97.5]]);
+    assert.deepEqual(costPoints(scored, true), [[1, 97.5], [6, 99.1]]);
   });
   test("in words", () => {
-    assert.equal(bestCostLabel(scored), "best cost 0.80 after 3 trials");
+    assert.equal(bestCostLabel(scored), "best cost 0.80 after 4 trials");
     assert.equal(bestCostLabel([]), "best cost none after 0 trials");
   });
 });
@@ -50,11 +58,12 @@ describe("phi against cost", () => {
 
 describe("parallel coordinates", () => {
   test("parameters then the cost, at least 1e-3 for the log axis; a fall dashed", () => {
-    const rows = parallelRows([...scored, walked(6, 0, { params: [0.5, -800] })]);
+    const rows = parallelRows([...scored, walked(7, 0, { params: [0.5, -800] })]);
     assert.deepEqual(rows, [
       { value: [0.1, -1500, 97.5], lineStyle: { type: "dashed" } },
       { value: [0.3, -1000, 0.8] },
       { value: [0.4, -900, 1.2] },
+      { value: [0.2, -1200, 99.1], lineStyle: { type: "dashed" } },
       { value: [0.5, -800, 1e-3] },
     ]);
     assert.deepEqual(parallelRows(scored.slice(1, 2), [1]), [{ value: [-1000, 0.8] }]);

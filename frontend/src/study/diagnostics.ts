@@ -6,6 +6,7 @@
 import { ApiError, type Study, type Trial, api } from "../api";
 import { errorText, h } from "../ui";
 import { COMPARE_COLOURS, MAX_COMPARED, historyComparison } from "./compare";
+import { isScored } from "./plotData";
 import { type Source, downloadButtons } from "./download";
 import { type StudyModel, fetchModel } from "./modelApi";
 import { contourPlot, importancePlot, looPlot, slicePlot } from "./modelPlots";
@@ -82,7 +83,7 @@ export class DiagnosticsPanel {
   private async load(force: boolean): Promise<void> {
     const study = this.study;
     if (!study) return;
-    const scored = this.trials.filter((t) => t.cost !== null && (t.status === "completed" || t.status === "aborted"));
+    const scored = this.trials.filter(isScored);
     const x = this.xSelect.value || null, y = this.ySelect.value || null;
     const key = `${study.id}|${study.kernel}|${study.grid_id}|${scored.map((t) => `${t.id}.${t.version}`).join(",")}|${x}|${y}`;
     if (!force && key === this.key) return;

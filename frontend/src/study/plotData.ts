@@ -1,11 +1,20 @@
 // The study plots' data, apart from drawing them (plots.ts, compare.ts): the scored trials, best cost so far,
 // phi against cost, and phi simulated against phi on the robot, with walked and fell trials apart.
 
-import type { GridPoints, Trial } from "../api";
+import type { GridPoints, Trial, TrialStatus } from "../api";
 
-/** The completed trials that have a cost, in trial-number order. */
+/** The statuses of a scored trial: completed, or aborted and scored (a fall), as the server's `lifecycle.SCORED`
+ * (the best cost, the model's observations) counts them. */
+export const SCORED: readonly TrialStatus[] = ["completed", "aborted"];
+
+/** Whether the trial has a score that counts as the server counts it (excluded or not). */
+export function isScored(t: Trial): boolean {
+  return SCORED.includes(t.status) && t.cost !== null;
+}
+
+/** The scored trials, in trial-number order. */
 export function scoredTrials(trials: Trial[]): Trial[] {
-  return trials.filter((t) => t.status === "completed" && t.cost !== null).sort((a, b) => a.number - b.number);
+  return trials.filter(isScored).sort((a, b) => a.number - b.number);
 }
 
 /** The trials that walked and those that fell, for a series each (a fall is drawn as a triangle). */
