@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 import httpx
 
 from dogbo.grids.schemas import GridOut, GridPoints
+from dogbo.statuses import GridStatus, PreviewStatus, SearchStatus, TrialAction
 from dogbo.studies.schemas import LogMappingOut, StudyOut
 from dogbo.trials.log_formats.check import LogCheck
 from dogbo.trials.schemas import TrialOut, TrialPage
@@ -159,7 +160,7 @@ class DogboClient:
             grid = self.grid(grid_id)
             if on_progress is not None:
                 on_progress(grid)
-            if grid.status != "building":
+            if grid.status != GridStatus.BUILDING:
                 return grid
             if time.monotonic() > deadline:
                 raise TimeoutError(f"grid {grid_id} still building after {timeout} s ({grid.progress})")
@@ -209,7 +210,7 @@ class DogboClient:
         deadline = time.monotonic() + timeout
         while True:
             bases = [t for t in self.trials(study_id, limit=100).items if t.origin == "baseline"]
-            if all(t.proposal.get("neighbourhood", {}).get("status") != "pending" for t in bases):
+            if all(t.proposal.get("neighbourhood", {}).get("status") != SearchStatus.PENDING for t in bases):
                 return bases
             if time.monotonic() > deadline:
                 raise TimeoutError(f"the neighbourhood searches of study {study_id} are not done after {timeout} s")
@@ -219,7 +220,7 @@ class DogboClient:
         deadline = time.monotonic() + timeout
         while True:
             trial = self.trial(trial_id)
-            if trial.preview_status in ("done", "failed"):
+            if trial.preview_status in (PreviewStatus.DONE, PreviewStatus.FAILED):
                 return trial
             if time.monotonic() > deadline:
                 raise TimeoutError(f"preview of trial {trial_id} not done after {timeout} s")
@@ -229,22 +230,22 @@ class DogboClient:
         return TrialOut.model_validate(self._call("POST", f"/trials/{trial_id}/{action}", json=body))
 
     def approve(self, trial_id: int, version: int) -> TrialOut:
-        return self._act(trial_id, "approve", version=version)
+        return self._act(trial_id, TrialAction.APPROVE, version=version)
 
     def reject(self, trial_id: int, version: int, reason: str) -> TrialOut:
-        return self._act(trial_id, "reject", version=version, reason=reason)
+        return self._act(trial_id, TrialAction.REJECT, version=version, reason=reason)
 
     def start(self, trial_id: int, version: int) -> TrialOut:
-        return self._act(trial_id, "start", version=version)
+        return self._act(trial_id, TrialAction.START, version=version)
 
     def abort(self, trial_id: int, version: int, reason: str, outcome: str, x_fall: float | None = None) -> TrialOut:
-        return self._act(trial_id, "abort", version=version, reason=reason, outcome=outcome, x_fall=x_fall)
+        return self._act(trial_id, TrialAction.ABORT, version=version, reason=reason, outcome=outcome, x_fall=x_fall)
 
     def fail(self, trial_id: int, version: int, reason: str) -> TrialOut:
-        return self._act(trial_id, "fail", version=version, reason=reason)
+        return self._act(trial_id, TrialAction.FAIL, version=version, reason=reason)
 
     def retry(self, trial_id: int, version: int) -> TrialOut:
-        return self._act(trial_id, "retry", version=version)
+        return self._act(trial_id, TrialAction.RETRY, version=version)
 
     def post_result(self, trial_id: int, version: int, fell: bool, x_fall: float | None = None,
                     step_speeds: list[float] | None = None, notes: str | None = None) -> TrialOut:

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from dogbo.client import DogboClient
     from dogbo.grids.schemas import GridOut
     from dogbo.studies.schemas import StudyOut
+from dogbo.statuses import GridStatus, PreviewStatus
 from dogbo.trials.phis import phis
 from dogbo.trials.schemas import TrialOut
 
@@ -114,10 +115,10 @@ def describe_trial(t: TrialOut) -> str:
     phi = phis(t.proposal, t.preview, t.phi_hw, t.phi_hw_comparable)
     if phi["phi_sim"] is not None:
         parts.append(f"phi_sim {_number(phi['phi_sim'], 2)}")
-    if t.preview_status == "done" and t.preview:
+    if t.preview_status == PreviewStatus.DONE and t.preview:
         walked = "walked" if t.preview.get("walked") else "fell"
         parts.append(f"preview {walked}, preview_phi {_number(phi['preview_phi'], 2)}")
-    elif t.preview_status != "done":
+    elif t.preview_status != PreviewStatus.DONE:
         parts.append(f"preview {t.preview_status}")
     if t.cost is not None:
         outcome = f"fell at {_number(t.x_fall, 2)} m" if t.fell else "walked"
@@ -151,7 +152,7 @@ def _wait_for_grid(api: DogboClient, grid_id: int) -> GridOut:
             bar.update(g.progress.points_done - bar.n)
 
         grid = api.wait_for_grid(grid_id, timeout=7 * 24 * 3600.0, on_progress=progress)
-    if grid.status != "complete":
+    if grid.status != GridStatus.COMPLETE:
         why = "; ".join(grid.failures) or "see GET /api/v1/grids/{grid_id}"
         _fail(f"grid {grid_id} is {grid.status}: {why}")
     return grid

@@ -18,6 +18,7 @@ from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import ServiceError
 from dogbo.grids.schemas import GridOut, GridProgress
+from dogbo.statuses import GridStatus
 from dogbo.studies.models import Study
 
 log = logging.getLogger(__name__)
@@ -137,7 +138,7 @@ def _create_demo(client: DogboClient, settings: Settings, stop: threading.Event)
             if stop.is_set():
                 raise InterruptedError
             now = time.monotonic()
-            if grid.status == "building" and now - last[0] >= PROGRESS_EVERY_S:
+            if grid.status == GridStatus.BUILDING and now - last[0] >= PROGRESS_EVERY_S:
                 last[0] = now
                 _say(f"grid {grid.id}: {grid_progress_line(grid.progress, settings.demo_grid_size)}")
 
@@ -145,7 +146,7 @@ def _create_demo(client: DogboClient, settings: Settings, stop: threading.Event)
             grid = api.wait_for_grid(study.grid_id, timeout=3600, poll=1.0, on_progress=progress)
         except InterruptedError:
             return study.id
-        if grid.status != "complete":
+        if grid.status != GridStatus.COMPLETE:
             _say(f"grid {grid.id} {grid.status}: see the study page to retry it")
             return study.id
         _say(f"grid {grid.id} complete")

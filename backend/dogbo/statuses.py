@@ -39,6 +39,23 @@ class PreviewStatus(StrEnum):
     FAILED = "failed"
 
 
+class JobStatus(StrEnum):
+    """A simulation job other than a grid chunk (``jobs.models.SimJob``: a preview, a neighbourhood search)."""
+
+    PENDING = "pending"
+    DONE = "done"
+    FAILED = "failed"
+
+
+class SearchStatus(StrEnum):
+    """The neighbourhood search around a baseline trial as its proposal record shows it
+    (``proposal["neighbourhood"]["status"]``, ``trials.neighbourhoods``): its job's status."""
+
+    PENDING = "pending"
+    DONE = "done"
+    FAILED = "failed"
+
+
 class TrialStatus(StrEnum):
     """The states of the trial state machine (``trials.lifecycle``)."""
 

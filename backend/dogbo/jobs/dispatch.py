@@ -41,10 +41,13 @@ from dogbo.grids.models import Grid, GridChunk
 from dogbo.grids.schemas import PoolState
 from dogbo.jobs.handlers import JobHandler
 from dogbo.jobs.models import SimJob
+from dogbo.statuses import GridStatus, JobStatus
 
 log = logging.getLogger(__name__)
 
 MIN_WINDOW = 32
+# A Dask future's own states (``distributed.Future.status``), not ours: what the writer thread does with a result.
+DASK_CANCELLED, DASK_LOST, DASK_FINISHED = "cancelled", "lost", "finished"
 _closing: set[asyncio.Future] = set()  # nannies being closed by the watchdog (kept referenced until done)
 
 
@@ -137,7 +140,7 @@ class Dispatcher:
     def _build_grid(self, grid_id: int) -> None:
         with self.db.session(write=False) as s:
             grid = s.get(Grid, grid_id)
-            if grid is None or grid.status != "building":
+            if grid is None or grid.status != GridStatus.BUILDING:
                 return
             spec = (grid.space, grid.profile, grid.seconds, grid.variant, grid.variants, grid.seed)
             rows_missing = grid_id not in self._rows_complete and grids.missing_chunk_rows(s, grid) > 0
@@ -149,7 +152,7 @@ class Dispatcher:
         while rows_missing:  # the chunk rows the creating request left to us, a batch per transaction
             with self.db.session() as s:
                 current = s.get(Grid, grid_id)
-                if current.status != "building":
+                if current.status != GridStatus.BUILDING:
                     return
                 rows_missing = grids.add_chunk_rows(s, current, grids.ROW_BATCH) > 0
         self._rows_complete.add(grid_id)
@@ -183,7 +186,7 @@ class Dispatcher:
         marked complete): write its table, then settle it."""
         with self.db.session(write=False) as s:
             current = s.get(Grid, grid.id)
-            if current is None or current.status != "building":
+            if current is None or current.status != GridStatus.BUILDING:
                 return
             p = grids.progress(s, current)
         if p.chunks_done + p.chunks_failed + p.chunks_cancelled < p.chunks_total:
@@ -239,7 +242,7 @@ class Dispatcher:
         """Submit a SimJob row with its spec JSON."""
         with self.db.session() as s:
             job = s.get(SimJob, job_id)
-            if job is None or job.status == "done":
+            if job is None or job.status == JobStatus.DONE:
                 return
             job.attempts += 1
             kind, key = job.kind, f"{job.kind}-job{job_id}-try{job.attempts}"
@@ -253,7 +256,7 @@ class Dispatcher:
         with self.db.session(write=False) as s:
             building = grids.building_grids(s)
             open_chunks = grids.open_chunk_count(s)
-            job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == "pending")))
+            job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == JobStatus.PENDING)))
         for g in building:
             self.submit_grid(g.id)
         for job_id in job_ids:
@@ -269,7 +272,7 @@ class Dispatcher:
         """Everything the database says is open and that has no live job (after the pool was restarted)."""
         with self.db.session(write=False) as s:
             building = [g.id for g in grids.building_grids(s)]
-            job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == "pending")))
+            job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == JobStatus.PENDING)))
         for grid_id in building:
             self.submit_grid(grid_id)
         with self._lock:
@@ -313,13 +316,13 @@ class Dispatcher:
                 return
             kind, ident, future = item
             top_up = self._forget(kind, ident, future)
-            if future.status == "cancelled":
+            if future.status == DASK_CANCELLED:
                 continue
-            if future.status == "lost":  # it finished, but its result died with its worker before it was fetched
+            if future.status == DASK_LOST:  # it finished, but its result died with its worker before it was fetched
                 self._run_again(kind, ident)
                 continue
             try:
-                error = None if future.status == "finished" else repr(future.exception())
+                error = None if future.status == DASK_FINISHED else repr(future.exception())
                 value = future.result() if error is None else None
                 if kind == "chunk":
                     self._store_chunk(ident, value, error)
@@ -355,13 +358,13 @@ class Dispatcher:
 
         def unit(s: Session) -> None:
             job = s.get(SimJob, job_id)
-            if job is None or job.status == "done":
+            if job is None or job.status == JobStatus.DONE:
                 return
             if error is None:
                 handler.store(s, self.settings.data_dir, job, value)
-                job.status, job.finished_at = "done", utcnow()
+                job.status, job.finished_at = JobStatus.DONE, utcnow()
             else:
-                job.status, job.error, job.finished_at = "failed", error, utcnow()
+                job.status, job.error, job.finished_at = JobStatus.FAILED, error, utcnow()
                 handler.failed(s, job, error)
 
         after = handler.after

@@ -10,6 +10,7 @@ from dogbo_sim.contract import evaluate
 from dogbo_sim.variants import ModelVariant
 
 from dogbo.client import ApiError, DogboClient
+from dogbo.statuses import StudyStatus, TrialStatus
 from dogbo.trials.robot_logs import write_robot_log
 from dogbo.trials.specs import REPLAY_HZ, trial_spec
 
@@ -22,7 +23,7 @@ def run_one(api: DogboClient, study_id: int) -> int | None:
     if study.robot.get("kind") != "stand-in":
         raise ValueError(f"study {study_id} runs on {study.robot.get('kind')!r}, not on a stand-in robot")
     variant = ModelVariant.model_validate(study.robot.get("variant") or {})
-    for trial in api.trials(study_id, status="approved", order="number").items:
+    for trial in api.trials(study_id, status=TrialStatus.APPROVED, order="number").items:
         try:
             running = api.start(trial.id, trial.version)
         except ApiError as exc:
@@ -47,7 +48,7 @@ def serve_forever(api: DogboClient, study_id: int, poll: float = 0.5, max_trials
             break
         ran = run_one(api, study_id)
         if ran is None:
-            if api.study(study_id).status in ("done", "archived"):
+            if api.study(study_id).status in (StudyStatus.DONE, StudyStatus.ARCHIVED):
                 break
             time.sleep(poll)
         else:

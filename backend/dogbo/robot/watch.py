@@ -28,6 +28,7 @@ from typing import Any
 import httpx
 
 from dogbo.client import ApiError, DogboClient
+from dogbo.statuses import TrialStatus
 from dogbo.trials.schemas import TrialOut
 
 STATE_FILE = ".dogbo-watch.json"
@@ -150,7 +151,7 @@ class LogWatcher:
 
     def _running(self) -> TrialOut | None:
         try:
-            page = self.api.trials(self.study_id, status="running", limit=2)
+            page = self.api.trials(self.study_id, status=TrialStatus.RUNNING, limit=2)
         except ApiError as exc:
             if exc.status >= 500:
                 raise _ServerBusyError(exc.message) from None

@@ -12,6 +12,7 @@ from dogbo.audit.service import record
 from dogbo.core.errors import conflict, invalid, not_found
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid
+from dogbo.statuses import ChunkStatus, GridStatus, PreviewStatus, StudyStatus
 from dogbo.studies.models import Study
 from dogbo.studies.schemas import StudyCreate, StudyOut
 from dogbo.trials import lifecycle
@@ -28,7 +29,7 @@ def create_study(session: Session, data_dir: Path, spec: StudyCreate, actor: str
             raise invalid(f"grid_id {grid_id} does not exist")
         if grid.space != spec.space:
             raise invalid(f"grid {grid_id} is of space {grid.space!r}, the study is {spec.space!r}")
-        if grid.status == "cancelled":
+        if grid.status == GridStatus.CANCELLED:
             raise invalid(f"grid {grid_id} was cancelled before it was complete; choose another grid or give "
                           "'grid' to build a new one")
     elif spec.grid is not None:
@@ -71,14 +72,14 @@ def study_out(session: Session, study: Study) -> StudyOut:
 
 def list_studies(session: Session, include_archived: bool = False) -> list[Study]:
     q = select(Study).order_by(Study.id)
-    return list(session.scalars(q if include_archived else q.where(Study.status != "archived")))
+    return list(session.scalars(q if include_archived else q.where(Study.status != StudyStatus.ARCHIVED)))
 
 
 def copy_spec(session: Session, study: Study, name: str) -> StudyCreate:
     """What creates a study with ``study``'s settings under ``name``: the same grid (not rebuilt) and its known
     controllers (its baseline trials' parameters) as baselines; none of its trials."""
     grid = session.get(Grid, study.grid_id) if study.grid_id is not None else None
-    if grid is not None and grid.status == "cancelled":
+    if grid is not None and grid.status == GridStatus.CANCELLED:
         raise conflict(f"study {study.id}'s grid {grid.id} was cancelled before it was complete, so a copy could "
                        "not propose from it; create a new study with a new grid instead", status=grid.status)
     baselines = list(session.scalars(select(Trial.params).where(Trial.study_id == study.id,
@@ -138,10 +139,17 @@ def revision(session: Session, study_id: int) -> str:
     return f"{last_change or 0}.{previews or 0}.{chunks or 0}.{grid_status or ''}.{version}"
 
 
-_REVISION = text("""
+def _sql_in(*statuses: str) -> str:
+    """Statuses as the list of an SQL ``IN (...)``: ``'done', 'failed'``."""
+    return ", ".join(f"'{status}'" for status in statuses)
+
+
+_REVISION = text(f"""
 SELECT (SELECT max(a.id) FROM audit_log AS a WHERE a.study_id = s.id),
-       (SELECT count(*) FROM trials AS t WHERE t.study_id = s.id AND t.preview_status IN ('done', 'failed')),
-       (SELECT count(*) FROM grid_chunks AS c WHERE c.grid_id = s.grid_id AND c.status IN ('done', 'failed')),
+       (SELECT count(*) FROM trials AS t WHERE t.study_id = s.id
+                                         AND t.preview_status IN ({_sql_in(PreviewStatus.DONE, PreviewStatus.FAILED)})),
+       (SELECT count(*) FROM grid_chunks AS c WHERE c.grid_id = s.grid_id
+                                              AND c.status IN ({_sql_in(ChunkStatus.DONE, ChunkStatus.FAILED)})),
        (SELECT g.status FROM grids AS g WHERE g.id = s.grid_id),
        s.version
 FROM studies AS s WHERE s.id = :study

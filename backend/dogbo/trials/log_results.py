@@ -25,6 +25,7 @@ from dogbo.core import files
 from dogbo.core.db import utcnow
 from dogbo.core.errors import invalid
 from dogbo.grids.models import Grid
+from dogbo.statuses import TrialAction
 from dogbo.studies.models import Study
 from dogbo.trials import plausibility, queries, transitions
 from dogbo.trials.log_formats import SUFFIXES, parse_log
@@ -69,7 +70,7 @@ class ScoredLog:
 
 def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: BinaryIO, version: int,
                  fell: bool | None, replay: bytes | None) -> ScoredLog:
-    transitions.check(trial, "complete", version)  # before any file is staged: a stale upload stages nothing
+    transitions.check(trial, TrialAction.COMPLETE, version)  # before any file is staged: a stale upload stages nothing
     study = session.get(Study, trial.study_id)
     spec = trial_spec(study, trial.params)
     # CSV, a ROS 2 bag or a .mat file, told apart by its first bytes; the study's mapping reads the latter two.
@@ -109,7 +110,7 @@ def score_upload(session: Session, data_dir: Path, trial: Trial, log_file: Binar
 
 def complete_with_log(session: Session, scored: ScoredLog, actor: str) -> Trial:
     try:
-        trial = transitions.transition(session, queries.get_trial(session, scored.trial_id), "complete",
+        trial = transitions.transition(session, queries.get_trial(session, scored.trial_id), TrialAction.COMPLETE,
                                        scored.version, actor, **scored.values)
     except BaseException:
         scored.discard()

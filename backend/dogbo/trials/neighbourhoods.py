@@ -18,6 +18,7 @@ from dogbo.core import files
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.proposers.neighbourhood import Neighbourhood
+from dogbo.statuses import JobStatus, SearchStatus, TrialStatus
 from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
 from dogbo.trials.specs import grid_window_spec, trial_spec
@@ -55,7 +56,7 @@ def _note(trial: Trial, **values: object) -> None:
 
 
 def mark_pending(trial: Trial, simulations: int) -> None:
-    _note(trial, status="pending", simulations=simulations)
+    _note(trial, status=SearchStatus.PENDING, simulations=simulations)
 
 
 def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> None:
@@ -64,7 +65,7 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
         tmp.write_text(json.dumps([r.model_dump() for r in rows]))
     walkers = [r.sim_cost for r in rows[1:] if not r.fell]
     trial = session.get(Trial, job.trial_id)
-    _note(trial, status="done", simulations=len(rows), centre_sim_cost=rows[0].sim_cost,
+    _note(trial, status=SearchStatus.DONE, simulations=len(rows), centre_sim_cost=rows[0].sim_cost,
           best_sim_cost=min(walkers) if walkers else None, walkers=len(walkers))
     # Audited: the study page's revision moves, so browsers show the search's end.
     record(session, "simulator", "trial", trial.id, "neighbourhood search done", after=trial.proposal["neighbourhood"])
@@ -73,26 +74,26 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
 def mark_failed(session: Session, job: SimJob, error: str) -> None:
     trial = session.get(Trial, job.trial_id)
     if trial is not None:
-        _note(trial, status="failed", error=error)
+        _note(trial, status=SearchStatus.FAILED, error=error)
         record(session, "simulator", "trial", trial.id, "neighbourhood search failed", after={"error": error})
 
 
-def _searches(study: Study, status: str) -> Select[tuple[Trial]]:
+def _searches(study: Study, status: JobStatus) -> Select[tuple[Trial]]:
     # A rejected baseline is a controller the operator will not run: neither its search nor its neighbours count.
     return (select(Trial).join(SimJob, SimJob.trial_id == Trial.id)
-            .where(Trial.study_id == study.id, Trial.status != "rejected", SimJob.kind == KIND,
+            .where(Trial.study_id == study.id, Trial.status != TrialStatus.REJECTED, SimJob.kind == KIND,
                    SimJob.status == status).order_by(Trial.number))
 
 
 def waiting_for(session: Session, study: Study) -> Trial | None:
     """The first baseline whose search has not finished (pending), if any."""
-    return session.scalars(_searches(study, "pending")).first()
+    return session.scalars(_searches(study, JobStatus.PENDING)).first()
 
 
 def load(session: Session, data_dir: Path, study: Study, tried: list[list[float]]) -> Neighbourhood | None:
     """Every finished search of the study's baselines as one set of neighbours; None without any."""
     rows: list[dict] = []
-    for trial in session.scalars(_searches(study, "done")):
+    for trial in session.scalars(_searches(study, JobStatus.DONE)):
         file = path(data_dir, trial.id)
         if not file.exists():  # e.g. a database restored without its data directory: no neighbours, no error
             log.warning("the neighbourhood search of trial %s has no results file %s", trial.id, file)

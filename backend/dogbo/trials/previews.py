@@ -13,6 +13,7 @@ from dogbo.core import files
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.proposers.walk_model import fold_preview
+from dogbo.statuses import PreviewStatus
 from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
 from dogbo.trials.specs import REPLAY_HZ, grid_window_spec, trial_spec
@@ -74,7 +75,7 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
     if walk and walk.get("preview") is None:  # the preview's runs at the point (walk_model.fold_preview)
         trial.proposal = {**trial.proposal, "walk": fold_preview(walk, runs)}
     trial.preview = {**summary(result, study.cost_kind), "runs": {"walked": sum(runs), "of": len(runs)}}
-    trial.preview_status = "done"
+    trial.preview_status = PreviewStatus.DONE
     trial.preview_path = files.stored(data_dir, path)
     withdraw_if_unsafe(session, study, trial)
 
@@ -82,5 +83,5 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
 def mark_failed(session: Session, job: SimJob, error: str) -> None:
     trial = session.get(Trial, job.trial_id)
     if trial is not None:
-        trial.preview_status = "failed"
+        trial.preview_status = PreviewStatus.FAILED
         trial.preview = {"error": error}

@@ -21,6 +21,7 @@ from dogbo.proposers.base import Proposal
 from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
+from dogbo.statuses import GridStatus, JobStatus, PreviewStatus, StudyStatus, TrialStatus
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.studies.service import revision as study_revision
@@ -48,12 +49,12 @@ class TrialContext:
 
 
 def _enqueue_preview(session: Session, ctx: TrialContext, study: Study, trial: Trial) -> None:
-    trial.preview_status = "pending"
+    trial.preview_status = PreviewStatus.PENDING
     ctx.jobs.enqueue(session, previews.KIND, trial.id, previews.preview_job(session, study, trial).model_dump_json())
 
 
 def _require_active(study: Study) -> None:
-    if study.status != "active":
+    if study.status != StudyStatus.ACTIVE:
         raise conflict(f"study {study.id} is {study.status}; set it active to propose or add trials",
                        status=study.status)
 
@@ -118,7 +119,7 @@ def record_plan(session: Session, ctx: TrialContext, plan: Plan, actor: str) -> 
         nearby = plan.nearby
         row = nearby.grid_rows[nearby.index_of(p.params)] if p.grid_index is None and nearby else None
         trial = Trial(study_id=study.id, number=number + offset, params=p.params, grid_index=p.grid_index,
-                      origin=p.origin, status="proposed", proposal=p.seen, grid_row=row)
+                      origin=p.origin, status=TrialStatus.PROPOSED, proposal=p.seen, grid_row=row)
         session.add(trial)
         session.flush()
         _enqueue_preview(session, ctx, study, trial)
@@ -161,7 +162,7 @@ def create_baselines(session: Session, ctx: TrialContext, study: Study, baseline
         params = space.defaults if b == "default" else space.validate(b)
         why = "the space's hand-tuned defaults" if b == "default" else "a controller the operator knows"
         trial = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=params,
-                      origin="baseline", status="proposed", proposal={"kernel": "baseline", "why": why})
+                      origin="baseline", status=TrialStatus.PROPOSED, proposal={"kernel": "baseline", "why": why})
         session.add(trial)
         session.flush()
         _enqueue_preview(session, ctx, study, trial)
@@ -189,7 +190,7 @@ def create_manual(session: Session, ctx: TrialContext, study: Study, spec: Manua
     if existing >= study.trial_budget:
         raise conflict(f"study {study.id} has used all {study.trial_budget} trials")
     trial = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=params, origin="manual",
-                  status="proposed", notes=spec.notes, proposal={"kernel": "manual"})
+                  status=TrialStatus.PROPOSED, notes=spec.notes, proposal={"kernel": "manual"})
     session.add(trial)
     session.flush()
     _enqueue_preview(session, ctx, study, trial)
@@ -202,7 +203,7 @@ def after_job(writes: WriteQueue, ctx: TrialContext, job_id: int) -> None:
     before its next proposal (the baseline scored meanwhile)."""
     with writes.db.session(write=False) as session:
         job = session.get(SimJob, job_id)
-        if job is None or job.status not in ("done", "failed"):
+        if job is None or job.status not in (JobStatus.DONE, JobStatus.FAILED):
             return
         study_id = session.get(Trial, job.trial_id).study_id
         if queries.unscored_baseline(session, session.get(Study, study_id)) is not None:
@@ -248,10 +249,10 @@ def _propose_or_record(writes: WriteQueue, ctx: TrialContext, study_id: int, who
 def _can_propose(session: Session, study_id: int) -> bool:
     """Active, with a complete grid, within budget and not waiting for a neighbourhood search."""
     study = session.get(Study, study_id)
-    if study.status != "active" or study.grid_id is None or neighbourhoods.waiting_for(session, study):
+    if study.status != StudyStatus.ACTIVE or study.grid_id is None or neighbourhoods.waiting_for(session, study):
         return False
     grid = session.get(Grid, study.grid_id)
-    return queries.count(session, study.id) < study.trial_budget and grid.status == "complete"
+    return queries.count(session, study.id) < study.trial_budget and grid.status == GridStatus.COMPLETE
 
 
 def _wants_proposal(session: Session, study_id: int) -> bool:

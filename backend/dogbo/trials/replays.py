@@ -9,6 +9,7 @@ from sqlalchemy.orm import Session
 
 from dogbo.core import files
 from dogbo.core.errors import ServiceError
+from dogbo.statuses import PreviewStatus
 from dogbo.trials import queries
 
 ReplaySource = Literal["preview", "robot"]
@@ -23,7 +24,7 @@ def replay_of(session: Session, trial_id: int, source: ReplaySource) -> tuple[st
                                     "them with the log)")
         trajectory = Trajectory.model_validate_json(files.resolve_in(session, trial.replay_path).read_text())
     else:
-        if trial.preview_status != "done" or not trial.preview_path:
+        if trial.preview_status != PreviewStatus.DONE or not trial.preview_path:
             raise ServiceError(409, f"trial {trial_id} has no finished preview yet (preview {trial.preview_status})")
         trajectory = JobResult.model_validate_json(files.resolve_in(session, trial.preview_path).read_text()).trajectory
         if trajectory is None:

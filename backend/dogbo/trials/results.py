@@ -10,6 +10,7 @@ from dogbo_sim.profiles import SpeedProfile
 from sqlalchemy.orm import Session
 
 from dogbo.core.db import utcnow
+from dogbo.statuses import TrialAction
 from dogbo.studies.models import Study
 from dogbo.trials import plausibility
 from dogbo.trials.models import Trial
@@ -23,7 +24,7 @@ def abort(session: Session, trial: Trial, body: AbortAction, actor: str) -> Tria
         study = session.get(Study, trial.study_id)  # a fall's distance within what the robot can reach (422)
         values.update(plausibility.summary_values(trial, study.profile, study.seconds, True, body.x_fall, ()))
         values.update(fell=True, x_fall=body.x_fall, cost=hardware_cost(True, body.x_fall), result_source="abort")
-    trial = transition(session, trial, "abort", body.version, actor, **values)
+    trial = transition(session, trial, TrialAction.ABORT, body.version, actor, **values)
     return trial
 
 
@@ -47,6 +48,6 @@ def post_summary(session: Session, trial: Trial, body: ResultSummary, actor: str
                                               body.step_speeds))
     if body.notes is not None:
         values["notes"] = body.notes
-    trial = transition(session, trial, "complete", body.version, actor, **values)
+    trial = transition(session, trial, TrialAction.COMPLETE, body.version, actor, **values)
     return trial
 

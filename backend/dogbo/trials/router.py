@@ -15,6 +15,7 @@ from dogbo.core.bounds import MAX_INT, IdPath, OffsetQuery, Version
 from dogbo.core.errors import ServiceError, not_found
 from dogbo.core.writes import ReadAfter, WriteQueue, WritesDep, transaction
 from dogbo.deps import ReadSessionDep
+from dogbo.statuses import PreviewStatus
 from dogbo.studies.models import Study
 from dogbo.studies.service import get_study
 from dogbo.trials import exclusion, export, log_results, proposing, queries, results, transitions
@@ -147,7 +148,7 @@ def _answer_after(trial_id: int, status_code: int = 200) -> ReadAfter:
 def get_preview(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> dict:
     """The full preview simulation: gait record, DoG, costs and the replay trajectory."""
     trial = queries.get_trial(session, trial_id)
-    if trial.preview_status != "done" or not trial.preview_path:
+    if trial.preview_status != PreviewStatus.DONE or not trial.preview_path:
         raise ServiceError(409, f"the preview of trial {trial_id} is {trial.preview_status}",
                            status=trial.preview_status)
     return json.loads(files.resolve_in(session, trial.preview_path).read_text())

@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 from dogbo.audit.service import record
 from dogbo.core.db import utcnow
 from dogbo.core.errors import conflict, not_found
+from dogbo.statuses import TrialAction
 from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
 
@@ -44,23 +45,23 @@ def transition(session: Session, trial: Trial, action: str, version: int, actor:
 
 
 def approve(session: Session, trial: Trial, version: int, actor: str) -> Trial:
-    return transition(session, trial, "approve", version, actor, approved_by=actor, approved_at=utcnow())
+    return transition(session, trial, TrialAction.APPROVE, version, actor, approved_by=actor, approved_at=utcnow())
 
 
 def reject(session: Session, trial: Trial, version: int, reason: str, actor: str) -> Trial:
-    return transition(session, trial, "reject", version, actor, reason=reason)
+    return transition(session, trial, TrialAction.REJECT, version, actor, reason=reason)
 
 
 def start(session: Session, trial: Trial, version: int, actor: str) -> Trial:
-    return transition(session, trial, "start", version, actor, operator=actor, started_at=utcnow())
+    return transition(session, trial, TrialAction.START, version, actor, operator=actor, started_at=utcnow())
 
 
 def fail(session: Session, trial: Trial, version: int, reason: str, actor: str) -> Trial:
-    return transition(session, trial, "fail", version, actor, reason=reason)
+    return transition(session, trial, TrialAction.FAIL, version, actor, reason=reason)
 
 
 def retry(session: Session, trial: Trial, version: int, actor: str) -> Trial:
-    return transition(session, trial, "retry", version, actor, reason=None)
+    return transition(session, trial, TrialAction.RETRY, version, actor, reason=None)
 
 
 # Built once (their cache keys memoized on them).

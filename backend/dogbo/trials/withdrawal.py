@@ -19,6 +19,7 @@ from __future__ import annotations
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from dogbo.statuses import TrialStatus
 from dogbo.studies.models import Study
 from dogbo.trials import transitions
 from dogbo.trials.models import Trial
@@ -63,7 +64,7 @@ def withdraw_if_unsafe(session: Session, study: Study, trial: Trial) -> bool:
     a proposal and its preview lowered its P(walk) under the study's limit."""
     walk = (trial.proposal or {}).get("walk")
     limit = walk.get("limit") if walk else None
-    if trial.status != "proposed" or walk is None or limit is None or not lowered_under_limit(walk):
+    if trial.status != TrialStatus.PROPOSED or walk is None or limit is None or not lowered_under_limit(walk):
         return False
     if in_a_row(session, study.id, before=trial.number) >= MAX_IN_A_ROW:
         return False
