@@ -5,7 +5,7 @@ from dogbo.auth.models import ApiToken
 from dogbo.core.db import Base
 from dogbo.grids.models import Grid, GridChunk
 from dogbo.jobs.models import SimJob
-from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
+from dogbo.trials.study import Study
 
 __all__ = ["ApiToken", "AuditEntry", "Base", "Grid", "GridChunk", "SimJob", "Study", "Trial"]

@@ -9,9 +9,9 @@ from typing import Any
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from dogbo.trials.robot_logs import MAX_BYTES as MAX_LOG_BYTES
-
 MAX_JSON_BYTES = 1024 * 1024
+# A robot log's cap, every format alike (``trials.robot_logs.MAX_BYTES``, ``check_size``).
+MAX_LOG_BYTES = 64 * 1024 * 1024
 # A robot log and its replay frames (30 s at 100 Hz is about 1 MB of JSON) with room to spare.
 MAX_UPLOAD_BYTES = MAX_LOG_BYTES + 16 * 1024 * 1024
 

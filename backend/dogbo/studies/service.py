@@ -4,19 +4,24 @@ from pathlib import Path
 
 from dogbo_sim.spaces import get_space
 from pydantic import ValidationError
-from sqlalchemy import func, select, text
+from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
-from dogbo.core.errors import conflict, invalid, not_found
+from dogbo.core.errors import conflict, invalid
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid
-from dogbo.statuses import ChunkStatus, GridStatus, PreviewStatus, StudyStatus
+from dogbo.statuses import GridStatus, StudyStatus
 from dogbo.studies.models import Study
 from dogbo.studies.schemas import StudyCreate, StudyOut
 from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
+
+# A study's look-up and its revision live with its row, below the trials domain (``trials.study``); named here too.
+from dogbo.trials.study import _REVISION as _REVISION
+from dogbo.trials.study import get_study as get_study
+from dogbo.trials.study import revision as revision
 
 
 def create_study(session: Session, data_dir: Path, spec: StudyCreate, actor: str, chunk_size: int) -> Study:
@@ -48,13 +53,6 @@ def create_study(session: Session, data_dir: Path, spec: StudyCreate, actor: str
     except IntegrityError:
         raise conflict(f"a study named {spec.name!r} already exists; choose another name") from None
     record(session, actor, "study", study.id, "create", after=spec.model_dump(mode="json"))
-    return study
-
-
-def get_study(session: Session, study_id: int) -> Study:
-    study = session.get(Study, study_id)
-    if study is None:
-        raise not_found("study", study_id)
     return study
 
 
@@ -125,33 +123,3 @@ def set_status(session: Session, study: Study, status: str, version: int, actor:
 def set_fall_risk(session: Session, study: Study, fall_risk: float, version: int, actor: str) -> Study:
     """The risk the study's next proposals may carry (proposals already made keep theirs, as shown)."""
     return _set(session, study, "fall_risk", fall_risk, version, actor)
-
-
-def revision(session: Session, study_id: int) -> str:
-    """The last audited change to this study or one of its trials (other studies' changes do not count),
-    the finished previews and grid chunks, the grid's status and the study's version. One statement of
-    index seeks (``audit_log.study_id``, trials and grid chunks by status): its cost does not grow with the
-    study's history. A 404 for an unknown study."""
-    row = session.execute(_REVISION, {"study": study_id}).first()
-    if row is None:
-        raise not_found("study", study_id)
-    last_change, previews, chunks, grid_status, version = row
-    return f"{last_change or 0}.{previews or 0}.{chunks or 0}.{grid_status or ''}.{version}"
-
-
-def _sql_in(*statuses: str) -> str:
-    """Statuses as the list of an SQL ``IN (...)``: ``'done', 'failed'``."""
-    return ", ".join(f"'{status}'" for status in statuses)
-
-
-_REVISION = text(f"""
-SELECT (SELECT max(a.id) FROM audit_log AS a WHERE a.study_id = s.id),
-       (SELECT count(*) FROM trials AS t WHERE t.study_id = s.id
-                                         AND t.preview_status IN ({_sql_in(PreviewStatus.DONE, PreviewStatus.FAILED)})),
-       (SELECT count(*) FROM grid_chunks AS c WHERE c.grid_id = s.grid_id
-                                              AND c.status IN ({_sql_in(ChunkStatus.DONE, ChunkStatus.FAILED)})),
-       (SELECT g.status FROM grids AS g WHERE g.id = s.grid_id),
-       s.version
-FROM studies AS s WHERE s.id = :study
-""")
-

@@ -14,10 +14,10 @@ from dogbo_sim.spaces import get_space
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
 from dogbo.trials.phis import phis
 from dogbo.trials.schemas import TrialOut
+from dogbo.trials.study import Study
 
 CSV_FIELDS = ("number", "status", "origin", "grid_index", "cost", "fell", "x_fall", "phi_sim", "phi_hw",
               "phi_hw_comparable", "preview_phi", "predicted_cost", "predicted_std", "result_source", "approved_by",

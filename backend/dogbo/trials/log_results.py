@@ -26,12 +26,12 @@ from dogbo.core.db import utcnow
 from dogbo.core.errors import invalid
 from dogbo.grids.models import Grid
 from dogbo.statuses import TrialAction
-from dogbo.studies.models import Study
 from dogbo.trials import plausibility, queries, transitions
 from dogbo.trials.log_formats import SUFFIXES, parse_log
 from dogbo.trials.log_formats.mapping import study_mapping
 from dogbo.trials.models import Trial
 from dogbo.trials.specs import trial_spec
+from dogbo.trials.study import Study
 
 # A runner may log a little before and after the run; more than this past the trial's length is not one run.
 SLACK_SECONDS = 60.0

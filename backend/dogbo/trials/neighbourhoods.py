@@ -19,9 +19,9 @@ from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.statuses import JobStatus, SearchStatus, TrialStatus
-from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
 from dogbo.trials.specs import grid_window_spec, trial_spec
+from dogbo.trials.study import Study
 
 log = logging.getLogger(__name__)
 KIND = "neighbourhood"

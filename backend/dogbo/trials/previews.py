@@ -14,9 +14,9 @@ from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
 from dogbo.proposers.walk_model import fold_preview
 from dogbo.statuses import PreviewStatus
-from dogbo.studies.models import Study
 from dogbo.trials.models import Trial
 from dogbo.trials.specs import REPLAY_HZ, grid_window_spec, trial_spec
+from dogbo.trials.study import Study
 from dogbo.trials.withdrawal import withdraw_if_unsafe
 
 KIND = "preview"  # its SimJob kind

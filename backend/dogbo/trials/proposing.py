@@ -22,12 +22,11 @@ from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.statuses import GridStatus, JobStatus, PreviewStatus, StudyStatus, TrialStatus
-from dogbo.studies.models import Study
-from dogbo.studies.service import get_study
-from dogbo.studies.service import revision as study_revision
 from dogbo.trials import lifecycle, neighbourhoods, previews, queries
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import ManualTrialCreate, TrialOut
+from dogbo.trials.study import Study, get_study
+from dogbo.trials.study import revision as study_revision
 
 if TYPE_CHECKING:
     from dogbo.core.writes import WriteQueue
@@ -61,7 +60,7 @@ def _require_active(study: Study) -> None:
 
 @dataclass(frozen=True)
 class Plan:
-    """The optimizer's next trials for a study as it stood at ``revision`` (``studies.service.revision``)."""
+    """The optimizer's next trials for a study as it stood at ``revision`` (``trials.study.revision``)."""
 
     study_id: int
     revision: str

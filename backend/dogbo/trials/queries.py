@@ -18,10 +18,10 @@ from dogbo.core.errors import conflict, invalid, not_found
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid
 from dogbo.proposers.base import GridTable, Observation
-from dogbo.studies.models import Study
 from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import TrialOut
+from dogbo.trials.study import Study
 
 
 def get_trial(session: Session, trial_id: int) -> Trial:

@@ -13,6 +13,12 @@ from dogbo.statuses import PreviewStatus
 from dogbo.trials import queries
 
 ReplaySource = Literal["preview", "robot"]
+# Where the 3-D view (``dogbo.viewer``) serves a trial's replay: its page and its websocket.
+VIEWER_PATH = "/viewer/trials/{trial_id}/{source}"
+
+
+def viewer_path(trial_id: int, source: ReplaySource) -> str:
+    return VIEWER_PATH.format(trial_id=trial_id, source=source)
 
 
 def replay_of(session: Session, trial_id: int, source: ReplaySource) -> tuple[str, Trajectory]:

@@ -11,10 +11,10 @@ from sqlalchemy.orm import Session
 
 from dogbo.core.db import utcnow
 from dogbo.statuses import TrialAction
-from dogbo.studies.models import Study
 from dogbo.trials import plausibility
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import AbortAction, ResultSummary
+from dogbo.trials.study import Study
 from dogbo.trials.transitions import transition
 
 

@@ -34,10 +34,10 @@ import numpy as np
 from dogbo_sim.gait import GaitLog
 
 from dogbo.core.errors import invalid
+from dogbo.core.limits import MAX_LOG_BYTES as MAX_BYTES  # the cap lives with the upload caps it sets
 
 REQUIRED = ("t", "com_x", "com_z", "pitch", "foot_z_left", "foot_z_right")
 CONTACTS = ("contact_left", "contact_right")
-MAX_BYTES = 64 * 1024 * 1024
 MIN_RATE_HZ = 200.0
 MAX_RATE_HZ = 2000.0
 # Physical ranges of each column (SI): a robot on a boom, on the ground, logged for minutes at most.

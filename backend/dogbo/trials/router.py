@@ -16,13 +16,11 @@ from dogbo.core.errors import ServiceError, not_found
 from dogbo.core.writes import ReadAfter, WriteQueue, WritesDep, transaction
 from dogbo.deps import ReadSessionDep
 from dogbo.statuses import PreviewStatus
-from dogbo.studies.models import Study
-from dogbo.studies.service import get_study
 from dogbo.trials import exclusion, export, log_results, proposing, queries, results, transitions
 from dogbo.trials.deps import TrialContextDep
 from dogbo.trials.models import Trial
 from dogbo.trials.proposing import TrialContext
-from dogbo.trials.replays import ReplaySource, replay_of
+from dogbo.trials.replays import ReplaySource, replay_of, viewer_path
 from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
     AbortAction,
@@ -36,7 +34,7 @@ from dogbo.trials.schemas import (
     TrialPage,
     Versioned,
 )
-from dogbo.viewer.routes import viewer_path
+from dogbo.trials.study import Study, get_study
 
 router = APIRouter(tags=["trials"])
 REPLAY_DOC = ("optional: replay frames of the run for the 3-D view, JSON {hz, columns, frames} with columns "

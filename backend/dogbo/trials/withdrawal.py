@@ -20,9 +20,9 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from dogbo.statuses import TrialStatus
-from dogbo.studies.models import Study
 from dogbo.trials import transitions
 from dogbo.trials.models import Trial
+from dogbo.trials.study import Study
 
 MAX_IN_A_ROW = 8
 ACTOR = "server (the preview)"

@@ -29,7 +29,7 @@ from websockets.typing import Subprotocol
 from dogbo.auth.deps import authorize
 from dogbo.auth.security import SESSION_COOKIE
 from dogbo.core.errors import ServiceError
-from dogbo.trials.replays import ReplaySource, replay_of
+from dogbo.trials.replays import VIEWER_PATH, ReplaySource, replay_of
 
 router = APIRouter(include_in_schema=False)
 VISER_PAGE = Path(viser.__file__).parent / "client" / "build" / "index.html"
@@ -37,10 +37,6 @@ TrialId = Annotated[int, PathParam(ge=1)]
 # A websocket close code of the application range: the sign-in or origin was refused.
 REFUSED = 4403
 RECHECK_S = 5.0  # how often an open view checks that its sign-in still holds
-
-
-def viewer_path(trial_id: int, source: ReplaySource) -> str:
-    return f"/viewer/trials/{trial_id}/{source}"
 
 
 def _token(headers: Headers, cookies: dict[str, str]) -> tuple[str | None, bool]:
@@ -57,7 +53,7 @@ _PAGE = """<!doctype html><html lang="en"><head><meta charset="utf-8">
 <body><p>{message}</p></body></html>"""
 
 
-@router.get("/viewer/trials/{trial_id}/{source}", response_model=None)
+@router.get(VIEWER_PATH, response_model=None)
 def scene_page(trial_id: TrialId, source: ReplaySource, request: Request) -> Response:
     token, _ = _token(request.headers, request.cookies)
     with request.app.state.db.session(write=False) as session:
@@ -71,7 +67,7 @@ def scene_page(trial_id: TrialId, source: ReplaySource, request: Request) -> Res
     return FileResponse(VISER_PAGE, headers={"Cache-Control": "no-cache"})
 
 
-@router.websocket("/viewer/trials/{trial_id}/{source}")
+@router.websocket(VIEWER_PATH)
 async def scene_socket(websocket: WebSocket, trial_id: TrialId, source: ReplaySource) -> None:
     token, from_cookie = _token(websocket.headers, websocket.cookies)
     if (refusal := _refusal(websocket, token)) is not None:
