@@ -7,7 +7,7 @@ On experiment (a)'s robots (``bo_experiments.py``; its evaluation cache is reuse
    evaluations whose controller also walked in the grid: what ranks walkers.
 2. First-trial rules on the first ``--runs`` robots: the grid's best-phi point against the grid walker
    with the lowest simulated cost, and the best predicted cost among the top 0.5% phi.
-3. dog_cost's prior weight (``bo_proposer.PRIOR_WEIGHT``), cold starts, median best cost at 10 and 20.
+3. dog_cost's prior weight (``kernels.PRIOR_WEIGHT``), cold starts, median best cost at 10 and 20.
 """
 
 from __future__ import annotations
@@ -65,12 +65,12 @@ def start_rules(table: dict[str, np.ndarray], runs: int) -> list[str]:
 
 
 def _weight_run(args: tuple[float, int, str]) -> tuple[float, list[dict]]:
-    import dogbo.proposers.bo_proposer as bp
+    import dogbo.proposers.kernels as kernels
     import torch
 
     torch.set_num_threads(1)
     weight, run, grid_path = args
-    bp.PRIOR_WEIGHT = weight
+    kernels.PRIOR_WEIGHT = weight
     table = dict(np.load(grid_path))
     return weight, bx.grid_loop("dog_cost", table, GRID_SECONDS, objective(run), 20, 10_000 + run, warm=False)
 

@@ -10,8 +10,6 @@ import anyio
 from dogbo_sim.contract import Trajectory
 from dogbo_sim.grid_chunk import run_preview_json
 from dogbo_sim.neighbourhood import run_neighbourhood_json
-from dogbo_sim.profiles import NAMED_PROFILES
-from dogbo_sim.spaces import SPACES
 from fastapi import APIRouter, FastAPI, Query, Request
 from pydantic import BaseModel, Field
 
@@ -29,9 +27,8 @@ from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.handlers import JobHandler
 from dogbo.jobs.router import router as jobs_router
 from dogbo.jobs.service import Jobs
-from dogbo.proposers.registry import KERNEL_HELP, KERNELS
+from dogbo.meta import Meta, meta
 from dogbo.studies.router import router as studies_router
-from dogbo.studies.schemas import CHOICE_HELP
 from dogbo.trials import neighbourhoods, previews
 from dogbo.trials.proposing import TrialContext, after_job, after_preview
 from dogbo.trials.replays import ReplaySource, replay_of
@@ -124,18 +121,10 @@ def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = 
         return Health(status="ok", writes_waiting=writes.pending, write_lock_ms=writes.db.held_ms(writes_since))
 
     @api.get("/spaces", tags=["meta"])
-    def spaces() -> dict:
-        """The controller spaces (names, units, what each parameter does, bounds, hand-tuned defaults) and the
-        named speed profiles."""
-        return {"spaces": {name: {"names": sp.names, "units": sp.units,
-                                  "descriptions": [p.description for p in sp.parameters],
-                                  "lower": list(sp.lower), "upper": list(sp.upper),
-                                  "defaults": sp.defaults, "controller": sp.controller,
-                                  "suggested": {"profile": sp.suggested.profile, "seconds": sp.suggested.seconds,
-                                                "grid_seconds": sp.suggested.grid_seconds}}
-                           for name, sp in SPACES.items()},
-                "profiles": NAMED_PROFILES, "kernels": list(KERNELS),
-                "choices": {"kernel": KERNEL_HELP, **CHOICE_HELP}}
+    def spaces() -> Meta:
+        """The controller spaces (names, units, what each parameter does, bounds, hand-tuned defaults), the
+        named speed profiles, and the study form's choices with their help and defaults."""
+        return meta()
 
     for router in (studies_router, trials_router, grids_router, jobs_router, audit_router):
         api.include_router(router)

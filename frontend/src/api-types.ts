@@ -273,6 +273,18 @@ export interface ManualTrialCreate {
   notes?: string;
 }
 
+export interface Meta {
+  spaces: Record<string, SpaceInfo>;
+  /** named speed profiles and what each is */
+  profiles: Record<string, string>;
+  /** the kernels, the default first */
+  kernels: string[];
+  /** for kernel, acquisition, hyper_policy and cost_kind: each option and its line of help */
+  choices: Record<string, Record<string, string>>;
+  /** the option a new study takes of each choice */
+  defaults: Record<string, string>;
+}
+
 /** The grid's candidates binned over two parameters: rows along y, columns along x. */
 export interface ModelMap {
   x: string;
@@ -398,6 +410,20 @@ export interface Revision {
   revision: string;
 }
 
+export interface SpaceInfo {
+  names: string[];
+  /** each parameter's unit; "" for a pure number */
+  units: string[];
+  /** what each parameter does */
+  descriptions: string[];
+  lower: number[];
+  upper: number[];
+  /** the hand-tuned controller */
+  defaults: number[];
+  controller: string;
+  suggested: Suggested;
+}
+
 /** The stand-in robot: a simulator variant (e.g. the paper's perturbed masses) plays the robot. */
 export interface StandInRobot {
   kind?: "stand-in";
@@ -424,7 +450,7 @@ export interface StudyCreate {
   /** time limit of a trial (at least one control tick) */
   seconds?: number;
   cost_kind?: "hardware" | "simulation";
-  /** dog_cost (the default: phi plus the grid's tracking and transport, and the parameters) | dog | dog_adjusted | dog_ard | se | random */
+  /** dog_cost | dog | dog_adjusted | dog_ard | se | random (GET /spaces "choices" says what each compares; the default, dog_cost: phi plus the grid's tracking and transport, and the parameters) */
   kernel?: string;
   acquisition?: "log_ei" | "ucb";
   hyper_policy?: "fixed" | "learned" | "gated";
@@ -513,6 +539,13 @@ export interface StudyStatusChange {
   /** active | paused | done | archived (hidden from the default list) */
   status: StudyStatus;
   version: number;
+}
+
+/** What a new study on the space starts from (the paper's set-up for it). */
+export interface Suggested {
+  profile: string;
+  seconds: number;
+  grid_seconds: number;
 }
 
 export interface TokenCreate {

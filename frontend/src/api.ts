@@ -1,6 +1,6 @@
 // The REST API as the UI uses it: typed records and one fetch wrapper that turns errors into messages.
 
-import type { GridOut, GridPoints, JobsSummary, PoolState, StudyOut, TrialOut } from "./api-types";
+import type { GridOut, GridPoints, JobsSummary, Meta, PoolState, SpaceInfo, StudyOut, TrialOut } from "./api-types";
 
 // The records are the server's own schemas (api-types.ts, generated from the OpenAPI document), refined only
 // where the server sends an untyped dict.
@@ -37,20 +37,9 @@ export interface TrialPage {
   items: Trial[];
 }
 
-export type { GridPoints, PoolState };
+export type { GridPoints, Meta, PoolState, SpaceInfo };
 export type Grid = Omit<GridOut, "failures" | "pool"> & { failures: string[]; pool: PoolState | null };
 
-export interface SpaceInfo {
-  names: string[];
-  units: string[]; // "" for a pure number
-  descriptions: string[];
-  lower: number[];
-  upper: number[];
-  defaults: number[];
-  controller: string;
-  // what a new study on the space starts from (the paper's set-up for it)
-  suggested: { profile: string; seconds: number; grid_seconds: number };
-}
 
 export class ApiError extends Error {
   constructor(
@@ -156,8 +145,7 @@ export const api = {
   gridPoints: (id: number, limit = 5000) => request<GridPoints>("GET", `/grids/${id}/points?limit=${limit}`),
   /** The study's own jobs (its trials', its grid's), with the shared pool's workers and jobs in flight. */
   studyJobs: (id: number) => request<JobsSummary>("GET", `/studies/${id}/jobs`),
-  meta: () => request<{ spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[];
-    choices: Record<string, Record<string, string>> }>("GET", "/spaces"),
+  meta: () => request<Meta>("GET", "/spaces"),
   gridEstimate: (q: { space: string; size: number; seconds: number; variants: number }) =>
     request<{ seconds: number; basis: string }>("GET", `/grids/estimate?${new URLSearchParams(
       Object.entries(q).map(([k, v]) => [k, String(v)]))}`),

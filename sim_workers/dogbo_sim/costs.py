@@ -19,7 +19,10 @@ from dogbo_sim.gait import GaitRecord
 
 FALL_BASE = 100.0
 C_TR = 1e-6
-CostKind = Literal["hardware", "simulation"]  # which of the two a study optimizes
+# Which of the two a study optimizes, each with its line for the study form and the report.
+COST_KINDS = {"hardware": "paper eq. 1: the speed error of a walk; a fall costs 100 minus the distance walked",
+              "simulation": "paper eq. 2: eq. 1 plus the cost of transport"}
+CostKind = Literal[tuple(COST_KINDS)]  # type: ignore[valid-type]
 
 
 class Costs(BaseModel):

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 from dogbo.proposers import acquisition
-from dogbo.proposers import features as feats
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation
-from dogbo.proposers.bo_proposer import LOG_COST_KERNELS, BOProposer, BOSettings, pick, standardize
+from dogbo.proposers.bo_proposer import BOProposer, BOSettings, pick, standardize
+from dogbo.proposers.kernels import get_kernel
 from scipy.linalg import cho_factor, cho_solve
 from scipy.stats import qmc
 
@@ -64,12 +64,12 @@ def reference_posterior(x_train: np.ndarray, y: np.ndarray, hypers: gps.Hypers,
 def reference_values(kernel: str, grid: GridTable, candidates: np.ndarray, obs: list[Observation],
                      hypers: gps.Hypers) -> tuple[np.ndarray, np.ndarray, float, float]:
     """log-EI on every candidate as the proposer defines it, from ``reference_posterior``."""
-    proposer = BOProposer(BOSettings(kernel=kernel))
-    f = feats.build(kernel, grid, obs)
+    model = get_kernel(kernel)
+    f = model.features(grid, obs)
     costs = np.array([o.cost for o in obs])
-    y, y_mean, y_std = standardize(np.log1p(costs) if kernel in LOG_COST_KERNELS else costs)
-    prior = proposer._prior_mean(f.grid[candidates])
-    mean, var = reference_posterior(f.train, y - proposer._prior_mean(f.train), hypers, f.grid[candidates])
+    y, y_mean, y_std = standardize(np.log1p(costs) if model.log_cost else costs)
+    prior = model.prior_mean(f.grid[candidates])
+    mean, var = reference_posterior(f.train, y - model.prior_mean(f.train), hypers, f.grid[candidates])
     std = np.sqrt(np.maximum(var, 1e-12))
     return acquisition.log_ei(mean + prior, std, float(y.min())), mean + prior, y_mean, y_std
 
@@ -91,7 +91,7 @@ def test_the_pick_is_the_float64_references(kernel: str, count: int):
     i = pick(values, np.random.default_rng(3))
     assert p.grid_index == candidates[i]
     assert p.seen["value"] == pytest.approx(values[i], rel=1e-9, abs=1e-9)
-    if kernel not in LOG_COST_KERNELS:
+    if not get_kernel(kernel).log_cost:
         assert p.seen["mean"] == pytest.approx(mean[i] * y_std + y_mean, rel=1e-9, abs=1e-9)
 
 
@@ -126,7 +126,7 @@ def fitted_gps() -> list[tuple[str, object, np.ndarray]]:
     for count in (12, 40):
         obs = observed(grid, cost, count)
         for kernel in ("dog", "dog_adjusted"):
-            f = feats.build(kernel, grid, obs)
+            f = get_kernel(kernel).features(grid, obs)
             y, _, _ = standardize(np.array([o.cost for o in obs]))
             gp = gps.build_gp(f.train, y, BOSettings(kernel=kernel).default_hypers(f.dim))
             assert gps.fit(gp) is None

@@ -16,6 +16,7 @@ from dogbo.proposers import features as feats
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.bo_proposer import WALKING_COST, BOProposer, BOSettings
+from dogbo.proposers.kernels import get_kernel
 from dogbo.proposers.neighbourhood import Neighbourhood, local_proposal
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
@@ -71,25 +72,25 @@ def test_se_kernel_matches_the_formula():
 def test_se_features_are_the_parameters_normalized_by_the_safe_box():
     g = tiny_grid()
     obs = [Observation(None, [1.0, 1.0], 50.0, None)]
-    f = feats.build("se", g, obs)
+    f = get_kernel("se").features(g, obs)
     assert np.allclose(f.grid, [[0, 0], [0.5, 0.5], [1, 1]])
     assert np.allclose(f.train, [[0.5, 0.25]])  # off the grid: its own parameters, not the nearest row's
 
 
 def test_dog_kernel_is_se_on_scaled_phi():
     g = tiny_grid()
-    f = feats.build("dog", g, [Observation(1, [1.0, 2.0], 90.0, None)])
+    f = get_kernel("dog").features(g, [Observation(1, [1.0, 2.0], 90.0, None)])
     # phi clipped at -10, then scaled by the grid's range -10..90.
     assert np.allclose(f.grid[:, 0], [0.0, 0.2, 1.0]) and np.allclose(f.train, [[0.2]])
     k = kernel_value(1, f.grid[1], f.grid[2], (0.2,), 1.0)
     assert k == pytest.approx(math.exp(-((1.0 - 0.2) ** 2) / (2 * 0.2**2)), rel=1e-9)
     # An off-grid trial takes the phi of its nearest row.
-    f2 = feats.build("dog", g, [Observation(None, [1.9, 3.7], 5.0, None)])
+    f2 = get_kernel("dog").features(g, [Observation(None, [1.9, 3.7], 5.0, None)])
     assert np.allclose(f2.train, [[1.0]])
 
 
 def test_dog_ard_features_are_the_per_metric_sums_each_scaled():
-    f = feats.build("dog_ard", tiny_grid(), [Observation(2, [2.0, 4.0], 1.0, None)])
+    f = get_kernel("dog_ard").features(tiny_grid(), [Observation(2, [2.0, 4.0], 1.0, None)])
     assert np.allclose(f.grid, [[0, 0, 0, 0], [0.5, 0.25, 0.5, 0.5], [1, 1, 1, 1]])
     a, b = f.grid[0], f.grid[1]
     ls = (1.0, 0.5, 0.25, 2.0)
@@ -100,7 +101,7 @@ def test_dog_ard_features_are_the_per_metric_sums_each_scaled():
 def test_adjusted_kernel_equals_dog_without_robot_scores():
     g = tiny_grid()
     obs = [Observation(0, [0.0, 0.0], 99.0, None), Observation(2, [2.0, 4.0], 2.0, None)]
-    adj, dog = feats.build("dog_adjusted", g, obs), feats.build("dog", g, obs)
+    adj, dog = get_kernel("dog_adjusted").features(g, obs), get_kernel("dog").features(g, obs)
     assert np.allclose(adj.grid[:, 1], 0.0)
     for i in range(3):
         for j in range(3):
@@ -112,7 +113,7 @@ def test_adjusted_feature_is_the_mismatch_posterior_mean():
     g = tiny_grid()
     # The robot scored 40 where the simulator said 90: d = (90 - 40) / 100 = 0.5 in scaled units.
     obs = [Observation(2, [2.0, 4.0], 3.0, 40.0)]
-    f = feats.build("dog_adjusted", g, obs)
+    f = get_kernel("dog_adjusted").features(g, obs)
     assert f.info["mismatch"] == pytest.approx([0.5])
     # Hand computation of the zero-mean GP's posterior mean: k(x, x2) / (k(x2, x2) + noise) * d.
     ell = feats.MISMATCH_LENGTHSCALE_PER_SQRT_DIM * math.sqrt(2)
@@ -338,14 +339,14 @@ def test_dog_cost_quality_terms_by_hand():
     # 0, 0.5, 1. Transport per step 0.2, 0.4, 0.6: the same. The faller is at 1 (the worst walker's).
     assert q[:, 0] == pytest.approx([0.0, 0.5, 1.0, 1.0])
     assert q[:, 1] == pytest.approx([0.0, 0.5, 1.0, 1.0])
-    f = feats.build("dog_cost", quality_grid(), [])
+    f = get_kernel("dog_cost").features(quality_grid(), [])
     # [phi scaled by the grid's range 0..60, tracking, transport, the parameter over the box 0..4]
     assert f.grid[1] == pytest.approx([40 / 60, 0.5, 0.5, 0.25])
     assert f.dim == 4
 
 
 def test_dog_cost_kernel_matches_the_formula():
-    f = feats.build("dog_cost", quality_grid(), []).grid
+    f = get_kernel("dog_cost").features(quality_grid(), []).grid
     ls = (0.2, 0.3, 0.3, 0.5)
     expected = 1.5 * math.exp(-sum((a - b) ** 2 / (2 * w * w) for a, b, w in zip(f[1], f[2], ls, strict=True)))
     # By hand: phi equal, tracking and transport 0.5 apart (0.5^2 / 0.18 each), parameter 0.25 apart.
@@ -359,7 +360,7 @@ def test_dog_cost_ranks_walkers_that_dog_cannot_tell_apart():
     # Observed: the best walker (row 0, cost 2) and the faller (row 3, cost 99.5). Rows 1 and 2 remain.
     obs = [Observation(0, [0.0], 2.0, None), Observation(3, [3.0], 99.5, None)]
     for kernel, apart in (("dog", False), ("dog_cost", True)):
-        f = feats.build(kernel, grid, obs)
+        f = get_kernel(kernel).features(grid, obs)
         y = np.array([o.cost for o in obs])
         settings = BOSettings(kernel=kernel)
         gp = gps.build_gp(f.train, (y - y.mean()) / y.std(), settings.default_hypers(f.dim))
@@ -396,9 +397,9 @@ def test_an_off_grid_baseline_is_seen_with_its_own_grid_row():
     assert len(extended) == 5 and obs[0].grid_index == 4
     assert extended.phi[4] == 60.0 and extended.points[4].tolist() == [3.5]
     # Its features are its own (phi 60, the best tracking), not its nearest grid row's (row 3, a faller).
-    f = feats.build("dog_cost", extended, obs)
+    f = get_kernel("dog_cost").features(extended, obs)
     assert f.train[0][:3] == pytest.approx([1.0, 0.0, 0.0])
-    assert feats.build("dog_cost", grid, [Observation(None, [3.5], 2.0, None)]).train[0][0] == 0.0
+    assert get_kernel("dog_cost").features(grid, [Observation(None, [3.5], 2.0, None)]).train[0][0] == 0.0
     # The proposer chooses among the grid's own rows only.
     (p,) = get_proposer("dog_cost").propose(grid, np.array([0, 1, 2, 3]), [baseline], [], 1,
                                             np.random.default_rng(0))
@@ -423,7 +424,7 @@ def test_dog_cost_prior_mean_by_hand():
     """One walker observed (row 0, cost 2, quality terms 0): its standardized log cost is 0 and so is its
     residual, so the GP's posterior is its prior: PRIOR_WEIGHT times the mean quality term, on log(1 + cost)
     with mean log(3) and unit scale. Row 1 (terms 0.5): 3 e^(0.5 w) - 1; row 2 (terms 1): 3 e^w - 1."""
-    from dogbo.proposers.bo_proposer import PRIOR_WEIGHT
+    from dogbo.proposers.kernels import PRIOR_WEIGHT
 
     grid, obs = quality_grid(), [Observation(0, [0.0], 2.0, None)]
     for row, q in ((1, 0.5), (2, 1.0)):

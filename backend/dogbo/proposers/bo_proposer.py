@@ -24,28 +24,10 @@ from dogbo.proposers import acquisition
 from dogbo.proposers import features as feats
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal
+from dogbo.proposers.kernels import ACQUISITIONS, HYPER_POLICIES, KERNELS, MODEL_KERNELS, Kernel
 from dogbo.proposers.random_proposer import RandomProposer
 from dogbo.proposers.walk_model import WalkModel
 
-ACQUISITIONS = ("log_ei", "ucb")
-HYPER_POLICIES = ("fixed", "learned", "gated")
-# Defaults before (or instead of) a fit, on standardized costs. Length scales are per feature in [0, 1]:
-# phi-like features are 1-4 dimensions where a fifth of the range is "near"; the parameters' box is 5-9
-# dimensions, where the same share of each axis would make every grid point far from every other.
-DEFAULT_LENGTHSCALE = {"se": 0.5, "dog": 0.2, "dog_adjusted": 0.2, "dog_ard": 0.3, "dog_cost": 0.5}
-# dog_cost: phi and its two quality terms first (a fifth to a third of their range is near), then the
-# parameters at the SE kernel's 0.5.
-DOG_COST_LEADING_LENGTHSCALES = (0.2, 0.3, 0.3)
-# Kernels whose GP models log(1 + cost): a fall (about 100) and a walker (about 2-10) differ by 2-4 units
-# instead of 90, so the differences between walkers are not lost in the standardized scale.
-LOG_COST_KERNELS = ("dog_cost",)
-# dog_cost's prior mean, in standardized log-cost units: PRIOR_WEIGHT times the mean of the two quality
-# terms (0 for the grid's best-tracking, cheapest walkers, 1 for its worst and for fallers). The GP models
-# the rest. Without it the GP has seen only a few walkers, all high-phi ones, and keeps proposing more of
-# them: phi finds walkers, but among walkers the cost rises with phi. Measured on experiment (a) (16,384-point
-# grid, 12 runs, cold): median best cost at trial 20 of 7.2 without the prior (the DoG kernel: 7.1), 4.46
-# with weight 1, 4.38 with 3, 4.63 with 6.
-PRIOR_WEIGHT = 3.0
 # Until a trial walks, every kernel but SE (which knows no simulation) takes the best-phi candidate left. A
 # GP with a constant prior mean knows nothing of phi before it has seen a walker: after one fall at the top
 # of phi it rates the lowest-phi points (sure fallers in simulation) as the most promising, being the
@@ -64,7 +46,7 @@ TIE_TOLERANCE = 1e-9
 
 @dataclass(frozen=True)
 class BOSettings:
-    kernel: str  # se | dog | dog_adjusted | dog_ard
+    kernel: str  # a name of kernels.MODEL_KERNELS
     acquisition: str = "log_ei"
     hyper_policy: str = "gated"
     hyper_threshold: float = 50.0
@@ -78,9 +60,13 @@ class BOSettings:
     def walk_limit(self) -> float | None:
         return 1.0 - self.fall_risk if self.fall_risk < 1.0 else None
 
+    @property
+    def model(self) -> Kernel:
+        return KERNELS[self.kernel]
+
     def __post_init__(self) -> None:
-        if self.kernel not in feats.FEATURE_KERNELS:
-            raise ValueError(f"unknown kernel {self.kernel!r}; known: {', '.join(feats.FEATURE_KERNELS)}")
+        if self.kernel not in MODEL_KERNELS:
+            raise ValueError(f"unknown kernel {self.kernel!r}; known: {', '.join(MODEL_KERNELS)}")
         if self.acquisition not in ACQUISITIONS:
             raise ValueError(f"unknown acquisition {self.acquisition!r}; known: {', '.join(ACQUISITIONS)}")
         if self.hyper_policy not in HYPER_POLICIES:
@@ -88,10 +74,8 @@ class BOSettings:
                              f"{', '.join(HYPER_POLICIES)}")
 
     def default_hypers(self, dim: int) -> gps.Hypers:
-        ls: tuple[float, ...] = (DEFAULT_LENGTHSCALE[self.kernel],) * dim
-        if self.kernel == "dog_cost":
-            ls = DOG_COST_LEADING_LENGTHSCALES + ls[len(DOG_COST_LEADING_LENGTHSCALES):]
-        return gps.Hypers(lengthscale=ls, outputscale=DEFAULT_OUTPUTSCALE, noise=DEFAULT_NOISE)
+        return gps.Hypers(lengthscale=self.model.default_lengthscales(dim), outputscale=DEFAULT_OUTPUTSCALE,
+                          noise=DEFAULT_NOISE)
 
 
 def standardize(costs: np.ndarray) -> tuple[np.ndarray, float, float]:
@@ -181,7 +165,7 @@ class BOProposer:
         """How many of ``count`` proposals take the grid's best phi, and why: all of them until a trial walks,
         for every kernel but SE, unless random starts were asked for and are not all made."""
         s = self.settings
-        if s.kernel == "se" or len(observations) + len(pending) < s.initial_random:
+        if not s.model.simulated or len(observations) + len(pending) < s.initial_random:
             return 0, ""
         if any(o.cost < WALKING_COST for o in observations):
             return 0, ""
@@ -249,8 +233,7 @@ class BOProposer:
                 **{k: v for k, v in f.info.items() if k != "mismatch"},
                 "seconds": round(time.perf_counter() - t0, 4),
             }
-            if s.kernel == "dog_adjusted":
-                seen["g_star"] = float(f.grid[row, 1])
+            seen |= s.model.describe(f.grid[row])
             seen["walk"] = walk.describe(row, s.walk_limit)
             if not within:
                 seen["why"] = "no candidate within the study's fall risk: the likeliest walker"
@@ -265,27 +248,20 @@ class BOProposer:
         """The GP this study's next proposal uses, fitted to ``observations`` (on ``grid`` already holding the
         off-grid observations' own rows, ``GridTable.with_observed_rows``); pending trials not believed yet."""
         s = self.settings
-        f = feats.build(s.kernel, grid, observations)
+        f = s.model.features(grid, observations)
         costs = np.array([o.cost for o in observations], dtype=float)
-        log_cost = s.kernel in LOG_COST_KERNELS
+        log_cost = s.model.log_cost
         y, y_mean, y_std = standardize(np.log1p(np.maximum(costs, 0.0)) if log_cost else costs)
-        y_fit = y - self._prior_mean(f.train)
+        y_fit = y - s.model.prior_mean(f.train)
         gp = gps.build_gp(f.train, y_fit, s.default_hypers(f.dim))
         span = float(np.ptp(costs))
         fit_error = None
         fitted = s.hyper_policy == "learned" or (s.hyper_policy == "gated" and span > s.hyper_threshold)
         if fitted:
             fit_error = gps.fit(gp)
-        return FittedModel(features=f, gp=gp, hypers=gps.hypers_of(gp), prior=self._prior_mean(f.grid),
-                           prior_train=self._prior_mean(f.train), costs=costs, y=y, y_fit=y_fit, y_mean=y_mean,
+        return FittedModel(features=f, gp=gp, hypers=gps.hypers_of(gp), prior=s.model.prior_mean(f.grid),
+                           prior_train=s.model.prior_mean(f.train), costs=costs, y=y, y_fit=y_fit, y_mean=y_mean,
                            y_std=y_std, log_cost=log_cost, span=span, fitted=fitted, fit_error=fit_error)
-
-    def _prior_mean(self, x: np.ndarray) -> np.ndarray:
-        """The GP's prior mean at feature rows ``x``: for dog_cost, PRIOR_WEIGHT times the mean of its two
-        quality terms (the columns after phi, ``features.build``); zero for the other kernels."""
-        if self.settings.kernel != "dog_cost":
-            return np.zeros(len(x))
-        return PRIOR_WEIGHT * x[:, 1:3].mean(axis=1)
 
     def _acquisition(self, gp: object, x: np.ndarray, best_f: float, prior: np.ndarray) -> np.ndarray:
         """The acquisition at every row of ``x``, exact (float64) wherever it decides the pick. The posterior

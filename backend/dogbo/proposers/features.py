@@ -15,7 +15,7 @@
   fallers; the two cost terms rank the walkers; the parameters let the GP tell apart two controllers that
   simulate alike but behave differently on the robot. Each quality term is scaled by the 5th-95th
   percentiles of the grid's walkers; a faller's are set to the worst walker's (1). The proposer also makes
-  the mean of the two terms its GP's prior mean (``bo_proposer.PRIOR_WEIGHT``): with a few trials the GP
+  the mean of the two terms its GP's prior mean (``kernels.PRIOR_WEIGHT``): with a few trials the GP
   alone cannot learn it.
 
 Features are computed for grid rows; a trial off the grid (manual) takes the phi of its nearest row.
@@ -30,7 +30,6 @@ import numpy as np
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import PHI_FLOOR, GridTable, Observation
 
-FEATURE_KERNELS = ("se", "dog", "dog_adjusted", "dog_ard", "dog_cost")
 # The mismatch GP g: fixed hyperparameters (a handful of robot scores cannot fit them). Its length scale
 # is per unit of normalized parameter, scaled by sqrt(d) so that "nearby" means the same share of the box
 # in 5-D and 9-D; its prior variance is that of a mismatch of a fifth of the grid's phi range. The length
@@ -107,24 +106,33 @@ def quality_terms(grid: GridTable) -> np.ndarray:
     return np.nan_to_num(out, nan=1.0)
 
 
-def build(kind: str, grid: GridTable, observations: list[Observation]) -> Features:
-    rows = observation_rows(grid, observations)
-    if kind == "se":
-        return Features(kind, grid.normalized(grid.points),
-                        grid.normalized(np.array([o.params for o in observations]).reshape(len(observations), -1)))
+# One builder a kernel (``kernels.KERNELS`` calls them): the features of every grid row, and of each observation.
+
+def se(grid: GridTable, observations: list[Observation]) -> Features:
+    train = grid.normalized(np.array([o.params for o in observations]).reshape(len(observations), -1))
+    return Features("se", grid.normalized(grid.points), train)
+
+
+def dog(grid: GridTable, observations: list[Observation]) -> Features:
     phi_unit, lo, hi = scaled_phi(grid)
-    if kind == "dog":
-        f = phi_unit[:, None]
-        return Features(kind, f, f[rows], {"phi_range": [lo, hi]})
-    if kind == "dog_adjusted":
-        g_star, info = mismatch_map(grid, observations, phi_unit, lo, hi)
-        f = np.stack([phi_unit, g_star], axis=1)
-        return Features(kind, f, f[rows], {"phi_range": [lo, hi], **info})
-    if kind == "dog_cost":
-        f = np.hstack([phi_unit[:, None], quality_terms(grid), grid.normalized(grid.points)])
-        return Features(kind, f, f[rows], {"phi_range": [lo, hi]})
-    if kind == "dog_ard":
-        m = grid.metrics
-        f = np.stack([_unit(m[:, k], float(m[:, k].min()), float(m[:, k].max())) for k in range(4)], axis=1)
-        return Features(kind, f, f[rows])
-    raise ValueError(f"unknown feature kernel {kind!r}; known: {', '.join(FEATURE_KERNELS)}")
+    f = phi_unit[:, None]
+    return Features("dog", f, f[observation_rows(grid, observations)], {"phi_range": [lo, hi]})
+
+
+def dog_adjusted(grid: GridTable, observations: list[Observation]) -> Features:
+    phi_unit, lo, hi = scaled_phi(grid)
+    g_star, info = mismatch_map(grid, observations, phi_unit, lo, hi)
+    f = np.stack([phi_unit, g_star], axis=1)
+    return Features("dog_adjusted", f, f[observation_rows(grid, observations)], {"phi_range": [lo, hi], **info})
+
+
+def dog_cost(grid: GridTable, observations: list[Observation]) -> Features:
+    phi_unit, lo, hi = scaled_phi(grid)
+    f = np.hstack([phi_unit[:, None], quality_terms(grid), grid.normalized(grid.points)])
+    return Features("dog_cost", f, f[observation_rows(grid, observations)], {"phi_range": [lo, hi]})
+
+
+def dog_ard(grid: GridTable, observations: list[Observation]) -> Features:
+    m = grid.metrics
+    f = np.stack([_unit(m[:, k], float(m[:, k].min()), float(m[:, k].max())) for k in range(4)], axis=1)
+    return Features("dog_ard", f, f[observation_rows(grid, observations)])

@@ -17,6 +17,7 @@ from dogbo.core.errors import conflict, invalid
 from dogbo.proposers import diagnostics as diag
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.bo_proposer import BOProposer
+from dogbo.proposers.kernels import get_kernel
 from dogbo.proposers.registry import get_proposer
 from dogbo.studies import diagnostics_schemas as out
 from dogbo.studies.models import Study
@@ -26,25 +27,6 @@ from dogbo.trials.models import Trial
 MIN_OBSERVATIONS = 2
 MAX_POINTS = 100_000  # the proposer scores this many in well under a second; beyond, a seeded subset
 MAX_MAP_BINS = 16
-QUALITY_FEATURES = ("speed error", "transport per step")
-
-
-def feature_names(kernel: str, parameters: list[str]) -> list[str]:
-    """What each of the kernel's length scales measures (``features.build``'s columns)."""
-    return {"se": parameters, "dog": ["phi"], "dog_adjusted": ["phi", "g* (predicted phi mismatch)"],
-            "dog_ard": ["M1", "M2", "M3", "M4"], "dog_cost": ["phi", *QUALITY_FEATURES, *parameters]}[kernel]
-
-
-def parameter_lengthscales(kernel: str, lengthscale: tuple[float, ...], dim: int) -> list[float | None]:
-    """The length scale over each parameter where the kernel has one (se; dog_cost after its three leading
-    simulated features); None for the DoG kernels, which see phi and not the parameters."""
-    if kernel == "se":
-        return list(lengthscale)
-    if kernel == "dog_cost":
-        return list(lengthscale[3:3 + dim])
-    return [None] * dim
-
-
 def map_bins_for(n: int) -> int:
     """Map bins per axis for ``n`` points: about four points a cell, 4 to ``MAX_MAP_BINS`` bins."""
     return int(min(MAX_MAP_BINS, max(4, round(math.sqrt(n / 4)))))
@@ -65,7 +47,7 @@ def study_model(session: Session, study: Study, x: str | None = None, y: str | N
         _parameter(names, value, axis)
     if x is not None and x == y:
         raise invalid(f"the map needs two different parameters; both are {x!r}")
-    if study.kernel == "random":
+    if not get_kernel(study.kernel).has_model:
         raise conflict(f"study {study.id} proposes at random (kernel random): it has no model to show", status="random")
     scored = queries.scored_trials(session, study)
     if len(scored) < MIN_OBSERVATIONS:
@@ -99,7 +81,7 @@ def describe(study: Study, table: GridTable, rows: np.ndarray, scored: list[Tria
     bins = diag.bins_for(len(rows))
 
     shares = diag.first_order(pred.mean, points, lower, upper, bins)
-    scales = parameter_lengthscales(study.kernel, model.hypers.lengthscale, len(names))
+    scales = get_kernel(study.kernel).parameter_lengthscales(model.hypers.lengthscale, len(names))
     importance = sorted((out.ParameterImportance(parameter=n, index=k, first_order=float(shares[k]),
                                                  lengthscale=scales[k]) for k, n in enumerate(names)),
                         key=lambda p: (-p.first_order, p.index))
@@ -130,7 +112,7 @@ def describe(study: Study, table: GridTable, rows: np.ndarray, scored: list[Tria
     return out.StudyModel(
         study_id=study.id, kernel=study.kernel, scale="log(1 + cost)" if model.log_cost else "cost",
         observations=len(observations), fitted=model.fitted and model.fit_error is None, fit_error=model.fit_error,
-        hypers=model.hypers.as_dict(), feature_names=feature_names(study.kernel, names), parameters=names,
+        hypers=model.hypers.as_dict(), feature_names=get_kernel(study.kernel).feature_names(names), parameters=names,
         points=out.PointsUsed(candidates=candidates, used=len(rows), subsampled=len(rows) < candidates),
         importance=importance, interactions=max(0.0, 1.0 - float(shares.sum())), slices=slices,
         contour=out.ModelMap(x=names[xi], y=names[yi], x_index=xi, y_index=yi, **vars(grid_map)),

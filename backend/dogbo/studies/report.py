@@ -21,7 +21,6 @@ from sqlalchemy.orm import Session
 
 from dogbo.core.errors import ServiceError
 from dogbo.grids.models import Grid
-from dogbo.proposers.registry import KERNEL_HELP
 from dogbo.studies.models import Study
 from dogbo.studies.schemas import CHOICE_HELP
 from dogbo.trials import lifecycle
@@ -88,9 +87,9 @@ def _settings(session: Session, study: Study) -> str:
         f", {_e(k)} {_e(v)}" for k, v in robot.items() if k not in ("kind", "token") and not isinstance(v, dict))
     return _rows([
         ("space", f"{_e(study.space)} ({get_space(study.space).dim} parameters)"),
-        ("kernel", f"{_e(study.kernel)}: <span class=muted>{_e(KERNEL_HELP.get(study.kernel, ''))}</span>"),
         *((label, f"{_e(value)}: <span class=muted>{_e(CHOICE_HELP[field].get(value, ''))}</span>")
-          for label, field, value in (("acquisition", "acquisition", study.acquisition),
+          for label, field, value in (("kernel", "kernel", study.kernel),
+                                      ("acquisition", "acquisition", study.acquisition),
                                       ("hyperparameters", "hyper_policy", study.hyper_policy),
                                       ("cost", "cost_kind", study.cost_kind))),
         ("fall risk", f"at most {study.fall_risk:.0%} predicted fall a proposal"),

@@ -3,6 +3,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
+from dogbo_sim.costs import COST_KINDS, CostKind
 from dogbo_sim.fields import ProfileText, Seconds, SpaceName
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
 from dogbo_sim.spaces import get_space
@@ -11,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from dogbo.core.bounds import INPUT, MAX_INT, Seed, UtcDateTime, Version
 from dogbo.grids.schemas import GridCreate
-from dogbo.proposers.registry import KERNELS
+from dogbo.proposers.kernels import ACQUISITIONS, HYPER_POLICIES, KERNELS
 from dogbo.statuses import StudyStatus
 from dogbo.trials.log_formats.check import LogCheck
 from dogbo.trials.log_formats.mapping import LogMapping
@@ -45,16 +46,13 @@ class StandInRobot(BaseModel):
         return self
 
 
-# A line for each choice of the study form that is not a number (GET /spaces "choices", with the kernels').
+# A line for each choice of the study form that is not a number (GET /spaces "choices"), from their registries.
 CHOICE_HELP: dict[str, dict[str, str]] = {
-    "acquisition": {"log_ei": "expected improvement (log form): the next trial most likely to beat the best so far",
-                    "ucb": "upper confidence bound: explores where the model is unsure, more falls"},
-    "hyper_policy": {"gated": "the GP's hyperparameters fixed until a trial walks, then fitted to the scores",
-                     "learned": "fitted to the scores from the first trial",
-                     "fixed": "never fitted: the defaults throughout"},
-    "cost_kind": {"hardware": "paper eq. 1: the speed error of a walk; a fall costs 100 minus the distance walked",
-                  "simulation": "paper eq. 2: eq. 1 plus the cost of transport"},
+    "kernel": {name: k.help for name, k in KERNELS.items()}, "acquisition": ACQUISITIONS,
+    "hyper_policy": HYPER_POLICIES, "cost_kind": COST_KINDS,
 }
+Acquisition = Literal[tuple(ACQUISITIONS)]  # type: ignore[valid-type]
+HyperPolicy = Literal[tuple(HYPER_POLICIES)]  # type: ignore[valid-type]
 
 
 class StudyCreate(BaseModel):
@@ -66,11 +64,12 @@ class StudyCreate(BaseModel):
     safe_upper: list[float] | None = Field(None, description="defaults to the space's upper bounds")
     profile: ProfileText = Field("paper5d", description="speed profile of the hardware trials")
     seconds: Seconds = Field(30.0, le=120, description="time limit of a trial (at least one control tick)")
-    cost_kind: Literal["hardware", "simulation"] = "hardware"
-    kernel: str = Field("dog_cost", description="dog_cost (the default: phi plus the grid's tracking and "
-                        "transport, and the parameters) | dog | dog_adjusted | dog_ard | se | random")
-    acquisition: Literal["log_ei", "ucb"] = "log_ei"
-    hyper_policy: Literal["fixed", "learned", "gated"] = "gated"
+    cost_kind: CostKind = "hardware"
+    kernel: str = Field("dog_cost", description=f"{' | '.join(KERNELS)} (GET /spaces \"choices\" says what "
+                        "each compares; the default, dog_cost: phi plus the grid's tracking and transport, and the "
+                        "parameters)")
+    acquisition: Acquisition = "log_ei"
+    hyper_policy: HyperPolicy = "gated"
     hyper_threshold: float = Field(50.0, gt=0)
     initial_random: int = Field(0, ge=0, le=100, description="random first trials; 0: with no known controller "
                                 "the first trial is the grid's best-phi point in the safe box")

@@ -1,7 +1,7 @@
 // The studies list and the create-study form.
 
 import { may } from "../access";
-import { ApiError, type SpaceInfo, type Study, api } from "../api";
+import { ApiError, type Meta, type Study, api } from "../api";
 import { type Problems, boundValue, durationText, formProblems, serverProblems, shownBound } from "./studyForm";
 import { errorText, fmt, h } from "../ui";
 
@@ -43,8 +43,7 @@ function studiesTable(studies: Study[]): HTMLElement {
   ));
 }
 
-function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<string, string>; kernels: string[];
-                             choices: Record<string, Record<string, string>> },
+function createForm(meta: Meta,
                     grids: { id: number; space: string; size: number; status: string }[]): HTMLElement {
   const spaceNames = Object.keys(meta.spaces);
   const field = (label: string, input: HTMLElement, hint?: string | HTMLElement) => {
@@ -65,10 +64,13 @@ function createForm(meta: { spaces: Record<string, SpaceInfo>; profiles: Record<
   const profile = h("input", { name: "profile", value: "paper5d", list: "profiles" });
   const profiles = h("datalist", { id: "profiles" }, ...Object.entries(meta.profiles).map(([k, v]) => h("option", { value: k }, v)));
   const seconds = h("input", { name: "seconds", type: "number", value: "30", min: "1", max: "120", step: "any" });
-  const cost = h("select", { name: "cost_kind" }, h("option", { value: "hardware" }, "hardware (eq. 1)"), h("option", { value: "simulation" }, "simulation (eq. 2)"));
-  const kernel = h("select", { name: "kernel" }, ...meta.kernels.map((k) => h("option", { value: k, selected: k === "dog_cost" }, k)));
-  const acquisition = h("select", { name: "acquisition" }, h("option", { value: "log_ei" }, "log-EI"), h("option", { value: "ucb" }, "UCB"));
-  const hyper = h("select", { name: "hyper_policy" }, ...["gated", "learned", "fixed"].map((p) => h("option", { value: p }, p)));
+  // The server's registries (GET /spaces "choices"), its defaults chosen.
+  const choice = (kind: string) => h("select", { name: kind }, ...Object.keys(meta.choices[kind] ?? {}).map((k) =>
+    h("option", { value: k, selected: k === meta.defaults[kind] }, k)));
+  const cost = choice("cost_kind");
+  const kernel = choice("kernel");
+  const acquisition = choice("acquisition");
+  const hyper = choice("hyper_policy");
   const initial = h("input", { name: "initial_random", type: "number", value: "0", min: "0" });
   const startDefaults = h("input", { name: "baseline_default", type: "checkbox", checked: true });
   const baselines = h("input", { name: "baselines", placeholder: "e.g. 0.16,0.3,0.1,-1000,-150; one vector per ';'" });
