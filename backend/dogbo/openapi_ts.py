@@ -1,6 +1,8 @@
 """The UI's TypeScript types, generated from the service's OpenAPI document: every schema of
 ``components.schemas`` as an interface or a type, and each enum (the statuses, ``dogbo.statuses``) also as a
-constant array of its values, so the UI never copies a status list.
+constant array of its values, so the UI never copies a status list; and ``Operations``, each operation of the API
+by ``"METHOD /path"`` (under /api/v1, path parameters in braces) with its request body and its answer, which the
+UI's client (``api.ts``) is typed by.
 
 ``python -m dogbo.openapi_ts`` rewrites ``frontend/src/api-types.ts``; ``tests/backend/test_openapi_ts.py``
 fails while the committed file is not what the document gives. (openapi-typescript needs TypeScript 5's
@@ -99,10 +101,43 @@ def _declaration(name: str, schema: Schema) -> str:
     return f"{doc}export type {name} = {ts_type(schema)};\n"
 
 
+API_PREFIX = "/api/v1"
+
+
+def _body(op: Schema) -> str:
+    """An operation's request body: its JSON schema's type, FormData for a form (a file upload), never for none."""
+    content = op.get("requestBody", {}).get("content", {})
+    if "application/json" in content:
+        return ts_type(content["application/json"].get("schema", {}))
+    return "FormData" if "multipart/form-data" in content else "never"
+
+
+def _response(op: Schema) -> str:
+    """An operation's answer: its JSON schema's type, string for text only (HTML), null for no body."""
+    answers = [v for k, v in sorted(op.get("responses", {}).items()) if k.startswith("2")]
+    content = answers[0].get("content", {}) if answers else {}
+    if "application/json" in content:
+        return ts_type(content["application/json"].get("schema", {}))
+    return "string" if content else "null"
+
+
+def _operations(document: Schema) -> str:
+    lines = ["/** Each operation of the API under /api/v1: its request body and its answer. */",
+             "export interface Operations {"]
+    for path, item in document.get("paths", {}).items():
+        if not path.startswith(API_PREFIX):
+            continue
+        for method, op in item.items():
+            key = f"{method.upper()} {path.removeprefix(API_PREFIX)}"
+            lines.append(f'  "{key}": {{ body: {_body(op)}; response: {_response(op)} }};')
+    return "\n".join([*lines, "}"]) + "\n"
+
+
 def render(document: Schema) -> str:
     """The TypeScript module for an OpenAPI document."""
     schemas: dict[str, Schema] = document.get("components", {}).get("schemas", {})
-    return HEADER + "".join(f"\n{_declaration(name, schemas[name])}" for name in sorted(schemas))
+    return (HEADER + "".join(f"\n{_declaration(name, schemas[name])}" for name in sorted(schemas))
+            + "\n" + _operations(document))
 
 
 def service_document() -> Schema:

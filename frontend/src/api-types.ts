@@ -686,3 +686,54 @@ export interface WorkerOut {
   /** tasks the scheduler has given it now */
   tasks: number;
 }
+
+/** Each operation of the API under /api/v1: its request body and its answer. */
+export interface Operations {
+  "GET /health": { body: never; response: Health };
+  "GET /spaces": { body: never; response: Meta };
+  "POST /studies": { body: StudyCreate; response: StudyOut };
+  "GET /studies": { body: never; response: StudyOut[] };
+  "POST /studies/{study_id}/copy": { body: StudyCopy; response: StudyOut };
+  "GET /studies/{study_id}": { body: never; response: StudyOut };
+  "POST /studies/{study_id}/status": { body: StudyStatusChange; response: StudyOut };
+  "POST /studies/{study_id}/fall-risk": { body: FallRiskChange; response: StudyOut };
+  "GET /studies/{study_id}/log-mapping": { body: never; response: LogMappingOut };
+  "PUT /studies/{study_id}/log-mapping": { body: FormData; response: LogMappingOut };
+  "POST /studies/{study_id}/log-mapping/check": { body: FormData; response: LogCheck };
+  "GET /studies/{study_id}/model": { body: never; response: StudyModel };
+  "GET /studies/{study_id}/jobs": { body: never; response: JobsSummary };
+  "GET /studies/{study_id}/report": { body: never; response: string };
+  "GET /studies/{study_id}/revision": { body: never; response: Revision };
+  "GET /studies/{study_id}/trials": { body: never; response: TrialPage };
+  "POST /studies/{study_id}/trials": { body: ManualTrialCreate; response: TrialOut };
+  "GET /studies/{study_id}/export": { body: never; response: unknown };
+  "POST /trials/{trial_id}/viewer": { body: never; response: ViewerOut };
+  "POST /studies/{study_id}/proposals": { body: ProposeRequest; response: TrialOut[] };
+  "GET /trials/{trial_id}": { body: never; response: TrialOut };
+  "GET /trials/{trial_id}/preview": { body: never; response: Record<string, unknown> };
+  "POST /trials/{trial_id}/approve": { body: Versioned; response: TrialOut };
+  "POST /trials/{trial_id}/reject": { body: ReasonAction; response: TrialOut };
+  "POST /trials/{trial_id}/start": { body: Versioned; response: TrialOut };
+  "POST /trials/{trial_id}/abort": { body: AbortAction; response: TrialOut };
+  "POST /trials/{trial_id}/fail": { body: ReasonAction; response: TrialOut };
+  "POST /trials/{trial_id}/retry": { body: Versioned; response: TrialOut };
+  "POST /trials/{trial_id}/result": { body: ResultSummary; response: TrialOut };
+  "POST /trials/{trial_id}/result/log": { body: FormData; response: TrialOut };
+  "PATCH /trials/{trial_id}/notes": { body: NotesUpdate; response: TrialOut };
+  "POST /trials/{trial_id}/exclusion": { body: ExclusionUpdate; response: TrialOut };
+  "GET /grids": { body: never; response: GridOut[] };
+  "POST /grids": { body: GridCreate; response: GridOut };
+  "GET /grids/estimate": { body: never; response: GridEstimate };
+  "GET /grids/{grid_id}": { body: never; response: GridOut };
+  "POST /grids/{grid_id}/retry": { body: never; response: GridOut };
+  "POST /grids/{grid_id}/cancel": { body: never; response: GridOut };
+  "GET /grids/{grid_id}/points": { body: never; response: GridPoints };
+  "GET /jobs": { body: never; response: JobsSummary };
+  "GET /audit": { body: never; response: AuditOut[] };
+  "GET /tokens": { body: never; response: TokenInfo[] };
+  "POST /tokens": { body: TokenCreate; response: TokenIssued };
+  "DELETE /tokens/{token_id}": { body: never; response: TokenInfo };
+  "POST /logout": { body: never; response: null };
+  "POST /login-links": { body: LoginLink; response: LoginLinkIssued };
+  "GET /me": { body: never; response: WhoAmI };
+}

@@ -1,6 +1,7 @@
 // The REST API as the UI uses it: typed records and one fetch wrapper that turns errors into messages.
 
-import type { GridOut, GridPoints, JobsSummary, Meta, PoolState, SpaceInfo, StudyOut, TrialOut } from "./api-types";
+import type { AbortAction, GridOut, GridPoints, Meta, Operations, PoolState, SpaceInfo, StudyCreate, StudyOut,
+  StudyStatus, TrialOut, TrialPage as TrialPageOut } from "./api-types";
 
 // The records are the server's own schemas (api-types.ts, generated from the OpenAPI document), refined only
 // where the server sends an untyped dict.
@@ -32,12 +33,9 @@ export type Trial = Omit<TrialOut, "proposal" | "preview" | "has_replay"> & {
   has_replay: boolean;
 };
 
-export interface TrialPage {
-  total: number;
-  items: Trial[];
-}
+export type TrialPage = Omit<TrialPageOut, "items"> & { items: Trial[] };
 
-export type { GridPoints, Meta, PoolState, SpaceInfo };
+export type { GridPoints, Meta, PoolState, SpaceInfo, StudyCreate };
 export type Grid = Omit<GridOut, "failures" | "pool"> & { failures: string[]; pool: PoolState | null };
 
 
@@ -85,6 +83,24 @@ export async function request<T>(method: string, path: string, body?: unknown): 
   return data as T;
 }
 
+type Op = keyof Operations;
+type Body<K extends Op> = Operations[K]["body"];
+type Query = Record<string, string | number | boolean | undefined>;
+
+/** One operation of the API, typed by the generated `Operations`: `op` names it ("POST /studies/{study_id}/copy"),
+ * `params` fills its path, `body` is its request body (type-checked), `query` its query string. */
+export function call<K extends Op>(op: K, params: Record<string, number | string> = {},
+  ...rest: [Body<K>] extends [never] ? [body?: undefined, query?: Query] : [body: Body<K>, query?: Query]): Promise<Operations[K]["response"]> {
+  const [method, template] = op.split(" ");
+  const [body, query] = rest;
+  const path = template.replace(/\{(\w+)\}/g, (_, k: string) => {
+    if (!(k in params)) throw new Error(`${op}: no value for {${k}}`);
+    return encodeURIComponent(String(params[k]));
+  });
+  const q = new URLSearchParams(Object.entries(query ?? {}).flatMap(([k, v]) => (v === undefined ? [] : [[k, String(v)]])));
+  return request<Operations[K]["response"]>(method, q.size ? `${path}?${q}` : path, body);
+}
+
 function safeJson(text: string): unknown {
   try {
     return JSON.parse(text);
@@ -94,61 +110,56 @@ function safeJson(text: string): unknown {
 }
 
 export const api = {
-  me: () => request<{ name: string; role: string; permissions: string[] }>("GET", "/me"),
-  logout: () => request<null>("POST", "/logout"),
-  studies: (includeArchived = false) => request<Study[]>("GET", `/studies${includeArchived ? "?include_archived=true" : ""}`),
-  copyStudy: (id: number, name: string) => request<Study>("POST", `/studies/${id}/copy`, { name }),
+  me: () => call("GET /me"),
+  logout: () => call("POST /logout"),
+  studies: (includeArchived = false) => call("GET /studies", {}, undefined, { include_archived: includeArchived || undefined }) as Promise<Study[]>,
+  copyStudy: (id: number, name: string) => call("POST /studies/{study_id}/copy", { study_id: id }, { name }) as Promise<Study>,
   addManualTrial: (id: number, params: number[], notes: string) =>
-    request<Trial>("POST", `/studies/${id}/trials`, { params, notes }),
-  study: (id: number) => request<Study>("GET", `/studies/${id}`),
-  createStudy: (spec: unknown) => request<Study>("POST", "/studies", spec),
-  setStudyStatus: (id: number, status: string, version: number) =>
-    request<Study>("POST", `/studies/${id}/status`, { status, version }),
+    call("POST /studies/{study_id}/trials", { study_id: id }, { params, notes }) as Promise<Trial>,
+  study: (id: number) => call("GET /studies/{study_id}", { study_id: id }) as Promise<Study>,
+  createStudy: (spec: Body<"POST /studies">) => call("POST /studies", {}, spec) as Promise<Study>,
+  setStudyStatus: (id: number, status: StudyStatus, version: number) =>
+    call("POST /studies/{study_id}/status", { study_id: id }, { status, version }) as Promise<Study>,
   /** The predicted fall a proposal may carry (0 < fall_risk <= 1; 1: no limit). */
   setFallRisk: (id: number, fallRisk: number, version: number) =>
-    request<Study>("POST", `/studies/${id}/fall-risk`, { fall_risk: fallRisk, version }),
-  revision: (id: number) => request<{ revision: string }>("GET", `/studies/${id}/revision`),
+    call("POST /studies/{study_id}/fall-risk", { study_id: id }, { fall_risk: fallRisk, version }) as Promise<Study>,
+  revision: (id: number) => call("GET /studies/{study_id}/revision", { study_id: id }),
   trials: (id: number, q: { status?: string; origin?: string; outcome?: string; notes?: string; order?: string; limit?: number;
-                           offset?: number }) => {
-    const p = new URLSearchParams();
-    for (const key of ["status", "origin", "outcome", "notes"] as const) if (q[key]) p.set(key, q[key]!);
-    p.set("order", q.order ?? "number");
-    p.set("limit", String(q.limit ?? 50));
-    p.set("offset", String(q.offset ?? 0));
-    return request<TrialPage>("GET", `/studies/${id}/trials?${p}`);
-  },
-  allTrials: (id: number) => request<Trial[]>("GET", `/studies/${id}/export?format=json`),
-  propose: (id: number, count = 1) => request<Trial[]>("POST", `/studies/${id}/proposals`, { count }),
-  trial: (id: number) => request<Trial>("GET", `/trials/${id}`),
-  preview: (id: number) => request<Record<string, unknown>>("GET", `/trials/${id}/preview`),
-  approve: (t: Trial) => request<Trial>("POST", `/trials/${t.id}/approve`, { version: t.version }),
-  reject: (t: Trial, reason: string) => request<Trial>("POST", `/trials/${t.id}/reject`, { version: t.version, reason }),
-  start: (t: Trial) => request<Trial>("POST", `/trials/${t.id}/start`, { version: t.version }),
-  abort: (t: Trial, reason: string, outcome: string, x_fall: number | null) =>
-    request<Trial>("POST", `/trials/${t.id}/abort`, { version: t.version, reason, outcome, x_fall }),
-  retry: (t: Trial) => request<Trial>("POST", `/trials/${t.id}/retry`, { version: t.version }),
-  postResult: (t: Trial, body: Record<string, unknown>) =>
-    request<Trial>("POST", `/trials/${t.id}/result`, { version: t.version, ...body }),
+                           offset?: number }) =>
+    call("GET /studies/{study_id}/trials", { study_id: id }, undefined, {
+      status: q.status || undefined, origin: q.origin || undefined, outcome: q.outcome || undefined, notes: q.notes || undefined,
+      order: q.order ?? "number", limit: q.limit ?? 50, offset: q.offset ?? 0 }) as Promise<TrialPage>,
+  allTrials: (id: number) => call("GET /studies/{study_id}/export", { study_id: id }, undefined, { format: "json" }) as Promise<Trial[]>,
+  propose: (id: number, count = 1) => call("POST /studies/{study_id}/proposals", { study_id: id }, { count }) as Promise<Trial[]>,
+  trial: (id: number) => call("GET /trials/{trial_id}", { trial_id: id }) as Promise<Trial>,
+  preview: (id: number) => call("GET /trials/{trial_id}/preview", { trial_id: id }),
+  approve: (t: Trial) => call("POST /trials/{trial_id}/approve", { trial_id: t.id }, { version: t.version }) as Promise<Trial>,
+  reject: (t: Trial, reason: string) =>
+    call("POST /trials/{trial_id}/reject", { trial_id: t.id }, { version: t.version, reason }) as Promise<Trial>,
+  start: (t: Trial) => call("POST /trials/{trial_id}/start", { trial_id: t.id }, { version: t.version }) as Promise<Trial>,
+  abort: (t: Trial, reason: string, outcome: AbortAction["outcome"], x_fall: number | null) =>
+    call("POST /trials/{trial_id}/abort", { trial_id: t.id }, { version: t.version, reason, outcome, x_fall }) as Promise<Trial>,
+  retry: (t: Trial) => call("POST /trials/{trial_id}/retry", { trial_id: t.id }, { version: t.version }) as Promise<Trial>,
+  postResult: (t: Trial, body: Omit<Body<"POST /trials/{trial_id}/result">, "version">) =>
+    call("POST /trials/{trial_id}/result", { trial_id: t.id }, { version: t.version, ...body }) as Promise<Trial>,
   postLog: (t: Trial, file: File) => {
     const form = new FormData();
     form.set("version", String(t.version));
     form.set("file", file);
-    return request<Trial>("POST", `/trials/${t.id}/result/log`, form);
+    return call("POST /trials/{trial_id}/result/log", { trial_id: t.id }, form) as Promise<Trial>;
   },
   setExclusion: (t: Trial, excluded: boolean, reason: string) =>
-    request<Trial>("POST", `/trials/${t.id}/exclusion`, { version: t.version, excluded, reason }),
+    call("POST /trials/{trial_id}/exclusion", { trial_id: t.id }, { version: t.version, excluded, reason }) as Promise<Trial>,
   notes: (t: Trial, notes: string, notesVersion: number) =>
-    request<Trial>("PATCH", `/trials/${t.id}/notes`, { notes, notes_version: notesVersion }),
-  grid: (id: number) => request<Grid>("GET", `/grids/${id}`),
-  grids: () => request<Grid[]>("GET", "/grids"),
-  cancelGrid: (id: number) => request<Grid>("POST", `/grids/${id}/cancel`),
-  gridPoints: (id: number, limit = 5000) => request<GridPoints>("GET", `/grids/${id}/points?limit=${limit}`),
+    call("PATCH /trials/{trial_id}/notes", { trial_id: t.id }, { notes, notes_version: notesVersion }) as Promise<Trial>,
+  grid: (id: number) => call("GET /grids/{grid_id}", { grid_id: id }) as Promise<Grid>,
+  grids: () => call("GET /grids") as Promise<Grid[]>,
+  cancelGrid: (id: number) => call("POST /grids/{grid_id}/cancel", { grid_id: id }) as Promise<Grid>,
+  gridPoints: (id: number, limit = 5000) => call("GET /grids/{grid_id}/points", { grid_id: id }, undefined, { limit }),
   /** The study's own jobs (its trials', its grid's), with the shared pool's workers and jobs in flight. */
-  studyJobs: (id: number) => request<JobsSummary>("GET", `/studies/${id}/jobs`),
-  meta: () => request<Meta>("GET", "/spaces"),
-  gridEstimate: (q: { space: string; size: number; seconds: number; variants: number }) =>
-    request<{ seconds: number; basis: string }>("GET", `/grids/estimate?${new URLSearchParams(
-      Object.entries(q).map(([k, v]) => [k, String(v)]))}`),
-  loginLink: (name: string, role: "operator" | "runner" | "viewer" = "operator") =>
-    request<{ path: string }>("POST", "/login-links", { name, role }),
+  studyJobs: (id: number) => call("GET /studies/{study_id}/jobs", { study_id: id }),
+  meta: () => call("GET /spaces"),
+  gridEstimate: (q: { space: string; size: number; seconds: number; variants: number }) => call("GET /grids/estimate", {}, undefined, q),
+  loginLink: (name: string, role: "operator" | "runner" | "viewer" = "operator") => call("POST /login-links", {}, { name, role }),
+  report: (id: number) => call("GET /studies/{study_id}/report", { study_id: id }),
 };

@@ -1,7 +1,7 @@
 // The study's report (#/studies/ID/report): the server's one-page HTML (GET /studies/{id}/report), shown as it
 // prints, with Print and Download. `dogbo study report ID` writes the same page.
 
-import { request } from "../api";
+import { api } from "../api";
 import { errorText, h } from "../ui";
 
 export function reportHash(study: number): string {
@@ -22,7 +22,7 @@ export async function renderReport(root: HTMLElement, id: number): Promise<void>
     h("div", { class: "row" }, print, download)), frame);
   let page: string;
   try {
-    page = await request<string>("GET", `/studies/${id}/report`);
+    page = await api.report(id);
   } catch (err) {
     root.append(h("p", { class: "error", id: "report-error" }, errorText(err)));
     return;

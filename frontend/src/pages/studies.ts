@@ -1,7 +1,7 @@
 // The studies list and the create-study form.
 
 import { may } from "../access";
-import { ApiError, type Meta, type Study, api } from "../api";
+import { ApiError, type Meta, type Study, type StudyCreate, api } from "../api";
 import { type Problems, boundValue, durationText, formProblems, serverProblems, shownBound } from "./studyForm";
 import { errorText, fmt, h } from "../ui";
 
@@ -202,7 +202,7 @@ function createForm(meta: Meta,
     else spec.grid_id = Number(gridChoice.value);
     (submit as HTMLButtonElement).disabled = true;
     try {
-      const study = await api.createStudy(spec);
+      const study = await api.createStudy(spec as unknown as StudyCreate);  // the server checks it, field by field
       location.hash = `#/studies/${study.id}`;
     } catch (err) {
       // The server's problems at their fields, as the form's own (not again in a toast).

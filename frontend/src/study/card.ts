@@ -215,7 +215,7 @@ function actions(t: Trial, ctx: CardContext): HTMLElement {
         { name: "outcome", label: "Score it as", options: ["fall", "abandoned"], value: "fall" },
         { name: "x_fall", label: "Distance before the fall (m, for a fall)", type: "number", value: "0" },
       ]);
-      if (v) await api.abort(t, v.reason, v.outcome, v.outcome === "fall" ? Number(v.x_fall) : null);
+      if (v) await api.abort(t, v.reason, v.outcome === "fall" ? "fall" : "abandoned", v.outcome === "fall" ? Number(v.x_fall) : null);
     }, "danger");
   }
   if (offered.has("retry")) button("Retry", "retry", () => api.retry(t));

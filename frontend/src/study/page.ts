@@ -4,9 +4,10 @@
 // since the last one seen (never the whole export after the first load).
 
 import * as echarts from "echarts/core";
-import { type Grid, type GridPoints, type Study, type Trial, type TrialPage, api, request } from "../api";
+import { type Grid, type GridPoints, type Study, type StudyStatus, type Trial, type TrialPage, api, request } from "../api";
 import { may } from "../access";
 import { gridWindowHelp } from "../numbers";
+import { StudyStatus as STUDY_STATUSES } from "../api-types";
 import { reportHash } from "../pages/report";
 import { act, ask, errorText, fmt, h, toast } from "../ui";
 import { trialCard } from "./card";
@@ -230,14 +231,14 @@ class StudyPage {
     propose.addEventListener("click", async () => {
       if (await act(propose, () => api.propose(this.id, Number(count.value)), "Proposed")) void this.refreshes.run(true);
     });
-    const statusButtons = ["active", "paused", "done", "archived"].filter((s) => s !== study.status).map((s) => this.statusButton(study, s));
+    const statusButtons = STUDY_STATUSES.filter((s) => s !== study.status).map((s) => this.statusButton(study, s));
     // Only an active study takes proposals and new trials (the server refuses them otherwise): none offered.
     const adding = study.status === "active" ? [count, propose, this.manualTrialButton(study)]
       : [h("span", { class: "muted", id: "not-active" }, `${study.status}: no proposals or new trials until resumed`)];
     return [...adding, ...statusButtons, this.copyButton(study), this.inviteButton()];
   }
 
-  private statusButton(study: Study, s: string): HTMLButtonElement {
+  private statusButton(study: Study, s: StudyStatus): HTMLButtonElement {
     const b = h("button", { type: "button", class: "secondary", id: `status-${s}` },
       { active: study.status === "archived" ? "Restore" : "Resume", paused: "Pause", done: "Mark done", archived: "Archive…" }[s]!);
     b.addEventListener("click", async () => {
