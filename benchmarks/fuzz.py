@@ -1,6 +1,6 @@
 """The long random fuzz of the API: schemathesis over every operation of the OpenAPI document against a real
 server (a real SQLite file, one simulation worker), with many more cases than the suite's deterministic fuzz
-(tests/backend/test_fuzz.py) and a new seed each run, printed (``--seed N`` draws the same cases again);
+(tests/fuzz/test_fuzz.py) and a new seed each run, printed (``--seed N`` draws the same cases again);
 then every integer of every operation at its bounds and past them. Counts the cases, the 5xx answers and the
 answers unlike the document (status, content type, body schema), and writes them to BENCHMARKS.md.
 

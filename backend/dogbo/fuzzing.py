@@ -1,6 +1,6 @@
 """Fuzzing the API from its own OpenAPI document, against a real server (``dogbo.testing.start_server``).
 
-Two tools, shared by ``tests/backend/test_fuzz.py`` (deterministic, a few examples) and ``benchmarks/fuzz.py``
+Two tools, shared by ``tests/fuzz/test_fuzz.py`` (deterministic, a few examples) and ``benchmarks/fuzz.py``
 (random, many):
 
 - ``fuzz_operation``: schemathesis cases for one operation; no answer may be a 5xx, and every answer must be

@@ -113,7 +113,7 @@ def _utc(text: str) -> datetime | str:
 # How each ``TrialOut`` field comes from the stored row, as SQLite returns it (JSON as text, timestamps as
 # text, booleans as 0/1): what validating into ``TrialOut`` does to these values (integers in list[float]
 # fields become floats, naive timestamps UTC), so that ``pydantic_core.to_json`` of the dicts is byte for
-# byte the model's JSON (tests/backend/test_api_speed.py holds it to that).
+# byte the model's JSON (tests/api/test_api_speed.py holds it to that).
 _OUT: dict[str, tuple[Any, Callable[[Any], Any] | None]] = {f: (getattr(Trial, f), None) for f in TrialOut.model_fields
                                                             if f not in ("phi_hw_comparable", "has_replay")}
 _OUT.update({"params": (Trial.params, _floats), "step_speeds": (Trial.step_speeds, _floats),

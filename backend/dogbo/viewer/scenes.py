@@ -53,7 +53,7 @@ class SceneServer:
 
     def _requested_path(self, client: viser.ClientHandle) -> str:
         # viser 1.1.1 (pinned) keeps each client's websocket connection, whose request carries the path the
-        # browser asked for; viser's public API does not expose it. tests/backend/test_viewer.py guards this.
+        # browser asked for; viser's public API does not expose it. tests/backend/viewer/test_viewer.py guards this.
         connection = self.server._websock_server._live_connections.get(client.client_id)
         return connection.request.path if connection is not None and connection.request is not None else ""
 

@@ -13,7 +13,7 @@ from dogbo.cli import app
 from dogbo_sim.spaces import get_space
 from typer.testing import CliRunner
 
-from tests.backend.test_model_endpoint import PROFILE_TARGET, STEP_SHARES
+from tests.backend.studies.test_diagnostics import PROFILE_TARGET, STEP_SHARES
 
 NAME = "report <b>knee</b> & co"
 # (parameters as shares of the box, cost or None for a fall)

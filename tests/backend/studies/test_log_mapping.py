@@ -13,8 +13,15 @@ from dogbo.client import ApiError
 from dogbo.trials.log_formats import write_log
 from dogbo.trials.log_formats.mapping import DEFAULT_MAPPING, LogMapping
 from dogbo_sim.contract import JobSpec, evaluate
-from log_samples import STATE_MAPPING, mat_without, running_trial, snapshot, state_bag
 from typer.testing import CliRunner
+
+from tests.backend.trials.log_formats.log_samples import (
+    STATE_MAPPING,
+    mat_without,
+    running_trial,
+    snapshot,
+    state_bag,
+)
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,16 @@ from dogbo.core.errors import ServiceError
 from dogbo.trials.log_formats import FORMATS, detect_format, parse_log, write_log
 from dogbo.trials.log_formats.mapping import LogMapping
 from dogbo_sim.contract import JobSpec, evaluate, score_log
-from log_samples import STATE_MAPPING, joint_bag, mat73, mat_without, running_trial, snapshot, state_bag
+
+from tests.backend.trials.log_formats.log_samples import (
+    STATE_MAPPING,
+    joint_bag,
+    mat73,
+    mat_without,
+    running_trial,
+    snapshot,
+    state_bag,
+)
 
 PHI_TOL, COST_TOL = 0.05, 1e-3
 

@@ -7,7 +7,7 @@ import math
 import pytest
 from dogbo.client import ApiError
 
-from tests.backend.test_grid_hardening import wait_until
+from tests.api.test_grid_hardening import wait_until
 
 
 def total(counts: dict[str, int]) -> int:

@@ -11,7 +11,7 @@ from dogbo.proposers.kernels import KERNELS, MODEL_KERNELS, Dog, get_kernel
 from dogbo.studies.schemas import CHOICE_HELP, StudyCreate
 from pydantic import ValidationError
 
-from tests.backend.test_proposers import synthetic
+from tests.backend.proposers.test_proposers import synthetic
 
 PARAMS = ["a", "b", "c", "d", "e", "f"]
 
