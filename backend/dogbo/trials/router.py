@@ -16,12 +16,11 @@ from dogbo.core.errors import ServiceError, not_found
 from dogbo.core.writes import ReadAfter, WriteQueue, WritesDep, transaction
 from dogbo.deps import ReadSessionDep
 from dogbo.statuses import PreviewStatus
-from dogbo.trials import exclusion, export, log_results, proposing, queries, results, transitions
+from dogbo.trials import exclusion, export, log_results, proposing, queries, results, robot_logs, transitions
 from dogbo.trials.deps import TrialContextDep
 from dogbo.trials.models import Trial
 from dogbo.trials.proposing import TrialContext
 from dogbo.trials.replays import ReplaySource, replay_of, viewer_path
-from dogbo.trials.robot_log_doc import ROBOT_LOG_DOC
 from dogbo.trials.schemas import (
     AbortAction,
     ExclusionUpdate,
@@ -217,7 +216,7 @@ async def _then_propose(writes: WriteQueue, ctx: TrialContext, scored: tuple[int
     return Response(answer, media_type="application/json")
 
 
-@router.post("/trials/{trial_id}/result/log", description=ROBOT_LOG_DOC, response_model=TrialOut)
+@router.post("/trials/{trial_id}/result/log", description=robot_logs.__doc__, response_model=TrialOut)
 async def post_log(trial_id: IdPath, session: ReadSessionDep, who: Runner, writes: WritesDep, ctx: TrialContextDep,
                    file: Annotated[UploadFile, File(description="the robot log: CSV, a ROS 2 bag (MCAP or SQLite3) or "
                                                                   "a MATLAB .mat file (v5 or v7.3)")],
