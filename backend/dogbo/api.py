@@ -34,7 +34,7 @@ from dogbo.trials.proposing import TrialContext, after_job, after_preview
 from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.router import router as trials_router
 from dogbo.viewer.routes import router as viewer_router
-from dogbo.viewer.scenes import SceneServerHolder
+from dogbo.viewer.scene_server import SceneServerHolder
 from dogbo.web import mount_frontend
 
 API_PREFIX = "/api/v1"

@@ -10,8 +10,8 @@ import numpy as np
 import viser
 from browser_helpers import screenshot, signed_in
 from dogbo.testing import free_port
-from dogbo.viewer.scene import CAMERA_FROM_ROBOT, ReplayScene
-from dogbo.viewer.scenes import SceneServer
+from dogbo.viewer.replay_scene import CAMERA_FROM_ROBOT, ReplayScene
+from dogbo.viewer.scene_server import SceneServer
 from dogbo_sim.contract import JobSpec, evaluate
 from playwright.sync_api import expect
 

@@ -1,7 +1,7 @@
 """The 3-D view on the service's own port: viser's page and its websocket, behind the UI's sign-in.
 
 ``GET /viewer/trials/{id}/{source}`` answers viser's page (the study page embeds it); the page opens a
-websocket to the same path, which is relayed to the loopback scene server (``scenes``), where the browser gets
+websocket to the same path, which is relayed to the loopback scene server (``scene_server``), where the browser gets
 a scene of its own. So the view needs no port of its own, works wherever the UI does (the lab network, TLS),
 and nobody without a sign-in sees it.
 """

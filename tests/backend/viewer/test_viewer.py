@@ -11,8 +11,8 @@ import pytest
 import viser
 import websockets
 from dogbo.testing import free_port, in_thread
+from dogbo.viewer.replay_scene import ReplayScene
 from dogbo.viewer.routes import RECHECK_S, REFUSED
-from dogbo.viewer.scene import ReplayScene
 from dogbo_sim.contract import JobSpec, evaluate
 from websockets.asyncio.client import connect
 

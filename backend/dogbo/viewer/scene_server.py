@@ -19,7 +19,7 @@ from dogbo_sim.contract import Trajectory
 
 from dogbo.core.errors import ServiceError
 from dogbo.trials.replays import ReplaySource
-from dogbo.viewer.scene import ReplayScene
+from dogbo.viewer.replay_scene import ReplayScene
 
 SCENE_PATH = re.compile(r"^/trials/(\d+)/(preview|robot)$")
 NO_TRIAL = "Open a trial's 3-D view from its card on the study page."
