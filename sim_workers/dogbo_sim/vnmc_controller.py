@@ -185,6 +185,36 @@ class VnmcController:
         touched down on this tick."""
         g = self.g
         w = self.weight
+        touchdown = self._update_contacts(t, foot_loads)
+        th, thd = q[2], qd[2]
+        xc_rate = qd[0] + self.com_offset * math.cos(th) * thd
+        geo = [_leg_geometry(q, qd, leg) for leg in (0, 1)]
+        # The stance foot's horizontal distance behind the CoM (foot placement's d).
+        st = self.stance
+        _, _, _, _, alpha_st, _, len_st = geo[st]
+        d = len_st * math.cos(alpha_st) * -1.0 + self.com_offset * math.sin(th)
+        alpha_t = g.alpha0 + g.alpha_cd * d + g.alpha_cv * (xc_rate - self.target_speed)
+        shares = [min(max(foot_loads[leg] / w, 0.0), 1.0) for leg in (0, 1)]
+
+        new_stim: list[list[float]] = [[0.0] * 6, [0.0] * 6]
+        for leg in (0, 1):
+            if self.in_contact[leg]:
+                self._stance_stimulation(new_stim[leg], leg, geo[leg], th, thd, shares)
+            else:
+                self._swing_stimulation(new_stim[leg], leg, geo[leg], alpha_t, len_st)
+        self.stim = new_stim
+        self._delay.append(new_stim)
+        delayed = self._delay.pop(0)
+
+        bank = self.muscles
+        angles = np.array((geo[0][0], geo[0][1], geo[1][0], geo[1][1]))
+        _muscle_tick(bank.state, np.array(delayed[0] + delayed[1]), angles, _LENGTH_TERMS, _TORQUE_ARMS, self.dt,
+                     bank.decay, self._torques)
+        return self._torques.tolist(), touchdown
+
+    def _update_contacts(self, t: float, foot_loads: tuple[float, float]) -> bool:
+        """Lift-off and touchdown from the feet's loads; whether a leg touched down on this tick."""
+        w = self.weight
         touchdown = False
         for leg in (0, 1):
             load = foot_loads[leg]
@@ -198,85 +228,71 @@ class VnmcController:
                 self.in_contact[leg] = True
                 self.stance = leg
                 touchdown = True
+        return touchdown
 
-        th, thd = q[2], qd[2]
-        xc_rate = qd[0] + self.com_offset * math.cos(th) * thd
-        geo = [_leg_geometry(q, qd, leg) for leg in (0, 1)]
-        # The stance foot's horizontal distance behind the CoM (foot placement's d).
-        st = self.stance
-        _, _, _, _, alpha_st, _, len_st = geo[st]
-        d = len_st * math.cos(alpha_st) * -1.0 + self.com_offset * math.sin(th)
-        alpha_t = g.alpha0 + g.alpha_cd * d + g.alpha_cv * (xc_rate - self.target_speed)
-        shares = [min(max(foot_loads[leg] / w, 0.0), 1.0) for leg in (0, 1)]
-        double = self.in_contact[0] and self.in_contact[1]
+    def _stance_stimulation(self, s: list[float], leg: int, geo: tuple, th: float, thd: float,
+                            shares: list[float]) -> None:
+        """A stance leg's muscle stimulations ``s`` (the paper's modules M1-M4 and the transition), in place."""
+        g = self.g
+        other = 1 - leg
+        _, phi_k, _, dphi_k, _, _, _ = geo
+        share = shares[leg]
+        s[:] = g.st_pres
+        # M1: compliant leg, VAS positive force feedback (the delay is the stimulation's)
+        s[VAS] += g.st_fgain_vas * float(self.muscles.state[6 * leg + VAS, FORCE])
+        # M2: no hyperextension
+        if phi_k > g.st_phik0 and dphi_k > 0.0:
+            s[VAS] -= g.st_phikgain_vas * (phi_k - g.st_phik0)
+            s[BFSH] += g.st_phikgain_bfsh * (phi_k - g.st_phik0)
+        # M3: trunk balance (lean forward positive)
+        lean = th - g.theta0
+        s[HFL] += max(-(g.st_gainth_hfl * lean + g.st_gaindth_hfl * thd), 0.0) * share
+        glu = max(g.st_gainth_glu * lean + g.st_gaindth_glu * thd, 0.0) * share
+        s[GLU] += glu
+        s[HAM] += g.st_sgain_glu_ham * glu
+        # M4: the swing leg's hip torque, compensated
+        if not self.in_contact[other]:
+            so = self.stim[other]
+            s[HFL] += g.st_sgain_cglu_hfl * so[GLU] + g.st_sgain_cham_hfl * so[HAM]
+            s[GLU] += g.st_sgain_chfl_glu * so[HFL] + g.st_sgain_crf_glu * so[RF]
+        # Transition: the other leg has touched down after this one
+        if self.in_contact[0] and self.in_contact[1] and self.stance == other:
+            fade = max(1.0 - g.tr_st_sup * shares[other], 0.0)
+            s[VAS] *= fade
+            s[GLU] *= fade
+            s[HAM] *= fade
+            s[HFL] += g.tr_sw * 0.5 * shares[other]
+            s[BFSH] += g.tr_sw * 0.5 * shares[other]
 
-        new_stim: list[list[float]] = [[0.0] * 6, [0.0] * 6]
-        for leg in (0, 1):
-            other = 1 - leg
-            _, phi_k, _, dphi_k, alpha, dalpha, length = geo[leg]
-            s = new_stim[leg]
-            if self.in_contact[leg]:
-                share = shares[leg]
-                s[:] = g.st_pres
-                # M1: compliant leg, VAS positive force feedback (the delay is the stimulation's)
-                s[VAS] += g.st_fgain_vas * float(self.muscles.state[6 * leg + VAS, FORCE])
-                # M2: no hyperextension
-                if phi_k > g.st_phik0 and dphi_k > 0.0:
-                    s[VAS] -= g.st_phikgain_vas * (phi_k - g.st_phik0)
-                    s[BFSH] += g.st_phikgain_bfsh * (phi_k - g.st_phik0)
-                # M3: trunk balance (lean forward positive)
-                lean = th - g.theta0
-                s[HFL] += max(-(g.st_gainth_hfl * lean + g.st_gaindth_hfl * thd), 0.0) * share
-                glu = max(g.st_gainth_glu * lean + g.st_gaindth_glu * thd, 0.0) * share
-                s[GLU] += glu
-                s[HAM] += g.st_sgain_glu_ham * glu
-                # M4: the swing leg's hip torque, compensated
-                if not self.in_contact[other]:
-                    so = self.stim[other]
-                    s[HFL] += g.st_sgain_cglu_hfl * so[GLU] + g.st_sgain_cham_hfl * so[HAM]
-                    s[GLU] += g.st_sgain_chfl_glu * so[HFL] + g.st_sgain_crf_glu * so[RF]
-                # Transition: the other leg has touched down after this one
-                if double and self.stance == other:
-                    fade = max(1.0 - g.tr_st_sup * shares[other], 0.0)
-                    s[VAS] *= fade
-                    s[GLU] *= fade
-                    s[HAM] *= fade
-                    s[HFL] += g.tr_sw * 0.5 * shares[other]
-                    s[BFSH] += g.tr_sw * 0.5 * shares[other]
-            else:
-                s[:] = g.sw_pres
-                err = alpha - alpha_t  # > 0: the leg is still behind its target
-                if dalpha < g.sw_da_del:
-                    self.fast_swing[leg] = True
-                if err < g.sw_a_del or (self.fast_swing[leg] and dalpha > g.sw_da_del):
-                    self.late_swing[leg] = True
-                # swing hip
-                s[HFL] += max(g.sw_alpgain_hfl * err + g.sw_dalpgain_hfl * dalpha, 0.0)
-                s[GLU] += max(-g.sw_alpgain_glu * err - g.sw_dalpgain_glu * dalpha, 0.0)
-                if not self.late_swing[leg]:
-                    # knee i: flex while the leg is long and swinging forward
-                    if length > g.l_clr * len_st:
-                        s[BFSH] += g.sw_dalpgain_bfsh * max(-dalpha, 0.0)
-                    # knee ii: damp the knee
-                    s[RF] += g.sw_dphikgain_rf * max(-dphi_k, 0.0)
-                    s[BFSH] += g.sw_dphikgain_bfsh * max(dphi_k, 0.0)
-                    s[VAS] += g.sw_sgain_rf_vas * max(s[RF] - g.sw_srf_thr, 0.0)
-                else:
-                    # knee iii: brake the leg past its target
-                    s[HAM] += g.sw_alpgain_ham * max(-err, 0.0)
-                    s[BFSH] += g.sw_sgain_ham_bfsh * max(s[HAM] - g.sw_sham_thr, 0.0)
-                    # stance preparation: hold the hip where the leg meets alpha_t, extend the knee
-                    # (with the knee's bend and the trunk's pitch held, the hip's error is the leg's, err)
-                    s[HFL] += g.sw_phihgain_hfl * max(err, 0.0)
-                    s[GLU] += g.sw_phihgain_glu * max(-err, 0.0)
-                    s[VAS] += g.sw_phikgain_vas * max(g.sw_phik0 - phi_k, 0.0)
-        self.stim = new_stim
-        self._delay.append(new_stim)
-        delayed = self._delay.pop(0)
-
-        bank = self.muscles
-        angles = np.array((geo[0][0], geo[0][1], geo[1][0], geo[1][1]))
-        _muscle_tick(bank.state, np.array(delayed[0] + delayed[1]), angles, _LENGTH_TERMS, _TORQUE_ARMS, self.dt,
-                     bank.decay, self._torques)
-        return self._torques.tolist(), touchdown
+    def _swing_stimulation(self, s: list[float], leg: int, geo: tuple, alpha_t: float, len_st: float) -> None:
+        """A swing leg's muscle stimulations ``s`` (hip to the target angle ``alpha_t``, the knee's three phases),
+        in place."""
+        g = self.g
+        _, phi_k, _, dphi_k, alpha, dalpha, length = geo
+        s[:] = g.sw_pres
+        err = alpha - alpha_t  # > 0: the leg is still behind its target
+        if dalpha < g.sw_da_del:
+            self.fast_swing[leg] = True
+        if err < g.sw_a_del or (self.fast_swing[leg] and dalpha > g.sw_da_del):
+            self.late_swing[leg] = True
+        # swing hip
+        s[HFL] += max(g.sw_alpgain_hfl * err + g.sw_dalpgain_hfl * dalpha, 0.0)
+        s[GLU] += max(-g.sw_alpgain_glu * err - g.sw_dalpgain_glu * dalpha, 0.0)
+        if not self.late_swing[leg]:
+            # knee i: flex while the leg is long and swinging forward
+            if length > g.l_clr * len_st:
+                s[BFSH] += g.sw_dalpgain_bfsh * max(-dalpha, 0.0)
+            # knee ii: damp the knee
+            s[RF] += g.sw_dphikgain_rf * max(-dphi_k, 0.0)
+            s[BFSH] += g.sw_dphikgain_bfsh * max(dphi_k, 0.0)
+            s[VAS] += g.sw_sgain_rf_vas * max(s[RF] - g.sw_srf_thr, 0.0)
+        else:
+            # knee iii: brake the leg past its target
+            s[HAM] += g.sw_alpgain_ham * max(-err, 0.0)
+            s[BFSH] += g.sw_sgain_ham_bfsh * max(s[HAM] - g.sw_sham_thr, 0.0)
+            # stance preparation: hold the hip where the leg meets alpha_t, extend the knee
+            # (with the knee's bend and the trunk's pitch held, the hip's error is the leg's, err)
+            s[HFL] += g.sw_phihgain_hfl * max(err, 0.0)
+            s[GLU] += g.sw_phihgain_glu * max(-err, 0.0)
+            s[VAS] += g.sw_phikgain_vas * max(g.sw_phik0 - phi_k, 0.0)
 
