@@ -8,8 +8,8 @@ from contextlib import asynccontextmanager
 
 import anyio
 from dogbo_sim.contract import Trajectory
-from dogbo_sim.grid_chunk import run_preview_json
 from dogbo_sim.neighbourhood import run_neighbourhood_json
+from dogbo_sim.preview import run_preview_json
 from fastapi import APIRouter, FastAPI, Query, Request
 from pydantic import BaseModel, Field
 

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 from dogbo_sim.contract import JobSpec, evaluate
-from dogbo_sim.grid_chunk import COLUMNS, ROBUST_COLUMNS, PreviewJob, PreviewOutcome, run_grid_chunk, run_preview_json
+from dogbo_sim.grid_chunk import COLUMNS, ROBUST_COLUMNS, run_grid_chunk
 from dogbo_sim.landscape import sobol_points
-from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import UNCERTAIN_RANGES, ModelVariant, uncertain_variants, unlike_robot
 
 
@@ -28,20 +27,6 @@ def test_the_share_of_walking_variants_matches_a_direct_simulation_of_each():
     assert np.all(table["variants"] == 3)
     plain = run_grid_chunk("raibert5d", points, "0.5", 2.0)
     assert set(plain) == set(COLUMNS) and np.array_equal(plain["phi"], table["phi"])
-
-
-def test_a_robust_preview_runs_the_trials_own_spec_on_the_tables_variants():
-    space = get_space("raibert5d")
-    # The defaults walk the nominal model; the variants (weaker motors, slipperier floors) do not all hold them.
-    spec = JobSpec(space="raibert5d", params=space.defaults, profile="0.4x4", seconds=4.0, trajectory_hz=30.0)
-    out = PreviewOutcome.model_validate_json(run_preview_json(
-        PreviewJob(preview=spec, variants=4, variants_seed=7).model_dump_json()))
-    direct = [evaluate(spec.model_copy(update={"variant": v, "trajectory_hz": None}))
-              for v in uncertain_variants(4, 7)]
-    assert out.variants_walked == [not r.record.fell for r in direct]
-    assert out.preview.record.fell == evaluate(spec).record.fell and out.preview.trajectory  # kept for the replay
-    plain = PreviewOutcome.model_validate_json(run_preview_json(PreviewJob(preview=spec).model_dump_json()))
-    assert plain.variants_walked == []
 
 
 def test_the_variants_span_every_uncertain_range_and_are_the_same_for_a_seed():

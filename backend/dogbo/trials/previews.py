@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dogbo_sim.contract import JobResult
-from dogbo_sim.grid_chunk import PreviewJob, PreviewOutcome
+from dogbo_sim.preview import PreviewJob, PreviewOutcome
 from sqlalchemy.orm import Session
 
 from dogbo.core import files

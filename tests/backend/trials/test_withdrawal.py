@@ -12,7 +12,7 @@ from dogbo.studies.models import Study
 from dogbo.trials import previews, queries, withdrawal
 from dogbo.trials.models import Trial
 from dogbo_sim.contract import JobSpec
-from dogbo_sim.grid_chunk import PreviewJob, PreviewOutcome, run_preview_json
+from dogbo_sim.preview import PreviewJob, PreviewOutcome, run_preview_json
 from dogbo_sim.spaces import get_space
 
 FALLS = [1.0, 0.7, 0.1, -200.0, -50.0]  # a box corner: falls within a second
