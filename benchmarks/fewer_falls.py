@@ -13,7 +13,8 @@ dog_cost, DoG, SE, and peers given "fell" as a constraint, on two families of st
 
 The default, as the service, withdraws a proposal whose simulated preview (the nominal model on the trial's own
 profile) fell and took its P(walk) under the limit, and proposes again (``trials.withdrawal``; at most 8 in a
-row); a withdrawn proposal is no robot trial.
+row, then the next stays near a walker if it can); a withdrawn proposal is no robot trial. A cold study of the
+default gets the simulator's search around its first walker, as the service's.
 
 Every method runs on the same robust table (``--variants`` model variants per nominal walker; the methods
 other than the default ignore its extra columns, so for them it is the nominal table) and the same 30 s
@@ -30,6 +31,7 @@ after changing it).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import itertools
 import json
 import os
@@ -57,6 +59,8 @@ from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.proposers.walk_model import fold_preview
 from dogbo.trials.withdrawal import MAX_IN_A_ROW, lowered_under_limit
+from dogbo_sim.contract import JobSpec
+from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS, NeighbourhoodJob, search
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant, uncertain_variants, unlike_robot
 from tqdm import tqdm
@@ -96,9 +100,15 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
             rows = defaults_neighbourhood(SPACE, PROFILE, SECONDS, GRID_SECONDS, k)
             nb = Neighbourhood.from_rows(rows, [space.defaults])
     for t in range(len(out), trials):
+        if walk_limited and nb is None and out and not out[-1]["fell"]:
+            # A cold study's first walker: the simulator searches around it (trials.neighbourhoods), as the service.
+            k = int(np.nanmax(grid.columns["variants"])) if "variants" in grid.columns else 0
+            nb = Neighbourhood.from_rows(walker_neighbourhood(obs[-1].params, k), [o.params for o in obs])
         withdrawn = 0
         while True:  # the default withdraws a proposal whose preview fell under the limit, as the service does
-            (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t, withdrawn]), nb)
+            # After as many withdrawals in a row as the server makes, the next stays near a walker if it can.
+            (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t, withdrawn]), nb,
+                           stay_near=walk_limited and withdrawn >= MAX_IN_A_ROW)
             walk = p.seen.get("walk")
             # Previews (for the withdrawals and the calibration figures) of the walk-limited methods' and dog_cost's
             # proposals; a neighbour's card holds its trial runs already.
@@ -131,6 +141,21 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
             obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"], trial_runs=runs))
         out.append(row)
     return out
+
+
+def walker_neighbourhood(centre: list[float], variants: int) -> list[dict]:
+    """The simulator's search around a cold study's first walker (the service's, ``trials.neighbourhoods``): on the
+    nominal model, so the same for every robot whose first walker it is; cached by the centre."""
+    key = hashlib.sha1(json.dumps([round(v, 12) for v in centre]).encode()).hexdigest()[:16]
+    path = RESULTS / "neighbourhoods" / f"{SPACE}_{PROFILE}_{SECONDS:g}s_{DEFAULT_EVALUATIONS}_v{variants}_{key}.json"
+    if not path.exists():
+        s = get_space(SPACE)
+        job = NeighbourhoodJob(centre=centre, trial=JobSpec(space=SPACE, profile=PROFILE, seconds=SECONDS),
+                               grid_window=JobSpec(space=SPACE, profile="0.5", seconds=GRID_SECONDS),
+                               lower=list(s.lower), upper=list(s.upper), variants=variants)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps([r.model_dump() for r in search(job)]))
+    return json.loads(path.read_text())
 
 
 def ax_constrained(robot: Objective, trials: int, seed: int, warm: bool) -> list[dict]:

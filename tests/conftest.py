@@ -40,12 +40,13 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> RunningServer:
 
 @pytest.fixture(scope="session")
 def ready_study(server: RunningServer) -> dict:
-    """A stand-in-robot study with a small finished grid."""
+    """A stand-in-robot study with a small finished grid; no search around its first walker (its tests propose
+    from the grid; the search: tests/api/test_service_loop.py)."""
     with server.client() as api:
         study = api.create_study({
             "name": "shared: 5-D stand-in", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
             "grid": {"space": "raibert5d", "size": 96, "seconds": 2.0},
-            "robot": {"kind": "stand-in", "perturbed_seed": 7}, "trial_budget": 200,
+            "robot": {"kind": "stand-in", "perturbed_seed": 7}, "trial_budget": 200, "neighbourhood": 0,
         })
         grid = api.wait_for_grid(study.grid_id, timeout=300)
         assert grid.status == "complete", grid

@@ -205,11 +205,11 @@ class DogboClient:
         return self._call("GET", f"/trials/{trial_id}/preview")
 
     def wait_for_searches(self, study_id: int, timeout: float = 1800.0, poll: float = 1.0) -> list[TrialOut]:
-        """Wait until the simulator's search around each baseline of the study has finished (done or failed;
-        proposals wait for it); returns the baselines."""
+        """Wait until the simulator's search around each baseline of the study (and around a cold study's first
+        walker) has finished (done or failed; proposals wait for it); returns the trials searched around."""
         deadline = time.monotonic() + timeout
         while True:
-            bases = [t for t in self.trials(study_id, limit=100).items if t.origin == "baseline"]
+            bases = [t for t in self.trials(study_id, limit=1000).items if "neighbourhood" in t.proposal]
             if all(t.proposal.get("neighbourhood", {}).get("status") != SearchStatus.PENDING for t in bases):
                 return bases
             if time.monotonic() > deadline:

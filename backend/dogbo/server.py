@@ -82,6 +82,9 @@ def demo_study_spec(grid_size: int = 1024) -> dict:
     }
 
 
+STAND_IN_TOKEN, DEMO_SETUP_TOKEN = "stand-in robot", "demo setup"
+
+
 def start_demo(app: FastAPI, settings: Settings, base_url: str, verify: bool = True) -> None:
     """Create the demo study once, and run the stand-in robot for it in a background thread. ``verify=False``
     for an https server reached over loopback (its certificate names the lab's address, from a lab's CA).
@@ -93,8 +96,12 @@ def start_demo(app: FastAPI, settings: Settings, base_url: str, verify: bool = T
 
     with app.state.db.session() as s:
         existing = s.scalar(select(Study.id).where(Study.name == DEMO_STUDY))
-        runner = issue_token(s, "stand-in robot", "runner")
-        operator = issue_token(s, "demo setup", "operator") if existing is None else None
+        # One live token each: the last start's stand-in robot, and a demo-setup token past its use, are revoked.
+        for t in list_tokens(s):
+            if t.name in (STAND_IN_TOKEN, DEMO_SETUP_TOKEN) and not t.revoked:
+                t.revoked = True
+        runner = issue_token(s, STAND_IN_TOKEN, "runner")
+        operator = issue_token(s, DEMO_SETUP_TOKEN, "operator") if existing is None else None
     stop = app.state.demo_stop = threading.Event()
 
     def run() -> None:
@@ -103,6 +110,10 @@ def start_demo(app: FastAPI, settings: Settings, base_url: str, verify: bool = T
         try:
             if operator is not None:
                 study_id = _create_demo(DogboClient(base_url, operator, verify=verify), settings, stop)
+                with app.state.db.session() as s:  # its one use is done
+                    for t in list_tokens(s):
+                        if t.name == DEMO_SETUP_TOKEN:
+                            t.revoked = True
             with DogboClient(base_url, runner, verify=verify) as api:
                 while not stop.is_set():
                     try:

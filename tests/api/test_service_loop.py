@@ -152,6 +152,48 @@ def test_the_simulators_search_around_a_known_controller(server):
         assert row["sim_cost"] < rows[0]["sim_cost"]
 
 
+def test_a_cold_study_searches_around_its_first_walker_before_its_next_proposal(server):
+    """No baseline: the trials are jumps on the grid until one walks on the robot; then the simulator searches around
+    that one (a proposal asked for meanwhile is a 409 that says so), and its neighbours join the proposals."""
+    with server.client() as api:
+        study = api.create_study({"name": "cold, search around the first walker", "space": "raibert5d",
+                                  "profile": "0.4x10", "seconds": 6, "neighbourhood": 10, "cost_kind": "simulation",
+                                  "grid": {"space": "raibert5d", "size": 48, "seconds": 2.0},
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 3}})
+        assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
+        for _ in range(6):  # until a trial walks on the robot
+            assert not [t for t in api.trials(study.id).items if "neighbourhood" in t.proposal]
+            (t,) = api.trials(study.id, status="proposed").items or api.propose(study.id)
+            api.approve(t.id, api.wait_for_preview(t.id).version)
+            assert run_one(api, study.id) == t.id
+            walker = api.trial(t.id)
+            if not walker.fell:
+                break
+        assert walker.fell is False, "no walker in 6 trials (the test needs one)"
+        assert walker.proposal["neighbourhood"]["simulations"] == 10
+        assert not api.trials(study.id, status="proposed").items  # the proposal waits for the search
+        if walker.proposal["neighbourhood"]["status"] == "pending":
+            with pytest.raises(ApiError) as err:
+                api.propose(study.id)
+            assert err.value.status == 409 and f"searching around {walker.origin} trial #{walker.number}" in str(
+                err.value)
+        (searched,) = api.wait_for_searches(study.id, timeout=300)
+        assert searched.id == walker.id and searched.proposal["neighbourhood"]["status"] == "done"
+        rows = __import__("json").loads((server.data_dir / "neighbourhoods" / f"trial_{walker.id}.json").read_text())
+        assert len(rows) == 10 and rows[0]["params"] == walker.params
+        deadline = time.monotonic() + 60
+        while not api.trials(study.id, status="proposed").items:
+            assert time.monotonic() < deadline, "no automatic proposal after the search"
+            time.sleep(0.3)
+        audit = api.audit("trial", walker.id)
+        assert any(a["action"] == "neighbourhood search" and a["actor"] == "server" for a in audit)
+        # One search a study: the next walker starts none.
+        (nxt,) = api.trials(study.id, status="proposed").items
+        api.approve(nxt.id, api.wait_for_preview(nxt.id).version)
+        run_one(api, study.id)
+        assert len([t for t in api.trials(study.id).items if "neighbourhood" in t.proposal]) == 1
+
+
 def test_a_rejected_baseline_neither_blocks_nor_lends_its_neighbours(server):
     with server.client() as api:
         study = api.create_study({"name": "rejected baseline", "space": "raibert5d", "profile": "0.4x10",

@@ -203,3 +203,13 @@ def test_serve_says_what_the_demo_does_and_stops_on_ctrl_c_without_a_traceback(t
     assert "DoG-BO stopped" in text and not address.exists()
     assert "Traceback" not in text, text
     assert "viser" not in text.lower(), text  # its banner with a loopback address nobody should open
+    # A restart leaves one live stand-in robot token, and the demo's setup token is revoked once the study exists.
+    again = start_server(tmp_path / "data", workers=1, demo=True, extra_env={"DOGBO_DEMO_GRID_SIZE": "32"},
+                         timeout=180)
+    again.stop()
+    import sqlite3
+
+    with sqlite3.connect(tmp_path / "data" / "dogbo.sqlite") as con:
+        rows = con.execute("SELECT name, revoked FROM api_tokens WHERE name IN ('stand-in robot', 'demo setup') "
+                           "ORDER BY id").fetchall()
+    assert rows == [("stand-in robot", 1), ("demo setup", 1), ("stand-in robot", 0)], rows

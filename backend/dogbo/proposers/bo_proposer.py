@@ -26,7 +26,7 @@ from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal
 from dogbo.proposers.kernels import ACQUISITIONS, HYPER_POLICIES, KERNELS, MODEL_KERNELS, Kernel
 from dogbo.proposers.random_proposer import RandomProposer
-from dogbo.proposers.walk_model import WalkModel
+from dogbo.proposers.walk_model import OVER_LIMIT_BAND, WalkModel
 
 # Until a trial walks, every kernel but SE (which knows no simulation) takes the best-phi candidate left. A
 # GP with a constant prior mean knows nothing of phi before it has seen a walker: after one fall at the top
@@ -36,9 +36,6 @@ from dogbo.proposers.walk_model import WalkModel
 # Paper eq. 1: a fall costs 100 - the distance walked, a walker its speed error (a few units). Below this
 # is a walker for any trial shorter than 50 m.
 WALKING_COST = 50.0
-# With no candidate within the study's fall risk, those this close to the likeliest walker's probability count as
-# as safe, and the acquisition chooses among them: "the safest" should not mean the one best guess to 1e-9.
-OVER_LIMIT_BAND = 0.02
 DEFAULT_OUTPUTSCALE = 1.0
 DEFAULT_NOISE = 0.01
 TIE_TOLERANCE = 1e-9

@@ -25,7 +25,7 @@ import numpy as np
 from dogbo.proposers import acquisition
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
-from dogbo.proposers.walk_model import WalkModel, fold_preview
+from dogbo.proposers.walk_model import OVER_LIMIT_BAND, WalkModel, fold_preview
 
 # The residual GP's fixed hyperparameters (a handful of robot trials cannot fit them), in log(1 + cost):
 # correlated over twice the search's step (dogbo_sim.neighbourhood.DEFAULT_SIGMA, a share of each axis),
@@ -80,10 +80,14 @@ class Neighbourhood:
 
 
 def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: list[Observation],
-                   walk_limit: float | None = None) -> Proposal | None:
+                   walk_limit: float | None = None, least_walk: float | None = None) -> Proposal | None:
     """The neighbour with the largest expected improvement, if that is at least ``MIN_EXPECTED_GAIN``, among
     those the walk model puts within ``walk_limit`` (the least P(walk) the study accepts; None: any). A
-    neighbour's simulated run is the trial's own on the nominal model, its preview: it is folded in at once."""
+    neighbour's simulated run is the trial's own on the nominal model, its preview: it is folded in at once.
+
+    With ``least_walk`` (the grid's proposal is over the limit, or the grid's proposals keep being withdrawn),
+    the neighbour of the largest expected improvement whatever its size among those at least that likely to walk,
+    within ``OVER_LIMIT_BAND`` of the likeliest: near a controller that walked on this robot before a jump."""
     nb = neighbourhood
     matched = [(o, i) for o in observations if (i := nb.index_of(o.params)) is not None]
     free = np.flatnonzero(~nb.tried & ~nb.fell)
@@ -92,8 +96,14 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     walk_grid, walk_obs = grid.with_observed_rows(observations)
     walk = WalkModel.fit(walk_grid, walk_obs)
     cards = {int(i): _card(walk, nb, int(i), walk_limit) for i in free}
-    if walk_limit is not None:
-        free = np.array([i for i in free if cards[int(i)]["probability"] >= walk_limit], dtype=int)
+    p_walk = np.array([cards[int(i)]["probability"] for i in free])
+    if least_walk is not None:
+        keep = (p_walk >= least_walk) & (p_walk >= p_walk.max() - OVER_LIMIT_BAND)
+    elif walk_limit is not None:
+        keep = p_walk >= walk_limit
+    else:
+        keep = np.ones(len(free), dtype=bool)
+    free = free[keep]
     if not len(free):
         return None
     x_obs = grid.normalized(np.array([nb.points[i] for _, i in matched]))
@@ -106,10 +116,14 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     best = float(np.log1p(max(min(o.cost for o in observations), 0.0)))
     log_values = acquisition.log_ei(mean, r_std, best)
     k = int(np.argmax(log_values))
-    if float(np.exp(log_values[k])) < MIN_EXPECTED_GAIN:
+    if least_walk is None and float(np.exp(log_values[k])) < MIN_EXPECTED_GAIN:
         return None
     row = int(free[k])
-    seen = {"kernel": "neighbourhood", "why": "the simulator's search around a known controller",
+    why = "the simulator's search around a known controller"
+    if least_walk is not None:
+        why += ("; the likeliest walker near controllers that walked on this robot, rather than a jump on the grid "
+                "the walk model trusts less")
+    seen = {"kernel": "neighbourhood", "why": why,
             "sim_cost": float(nb.sim_cost[row]), "mean": float(np.expm1(mean[k])),
             "std": float(np.exp(mean[k]) * r_std[k]), "model": "log(1 + sim_cost) + residual",
             "expected_gain": float(np.exp(log_values[k])), "residual_offset": offset,
@@ -136,15 +150,22 @@ def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> di
 
 def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
             pending: list[int], count: int, rng: np.random.Generator,
-            neighbourhood: Neighbourhood | None = None) -> list[Proposal]:
-    """A study's next ``count`` proposals: at most one from the neighbourhood (when it promises a gain),
-    the rest from ``proposer`` over the grid."""
+            neighbourhood: Neighbourhood | None = None, stay_near: bool = False) -> list[Proposal]:
+    """A study's next ``count`` proposals: at most one from the neighbourhood (when it promises a gain, or when the
+    grid's proposal is less likely to walk than a neighbour, or with ``stay_near``: the grid's proposals keep
+    being withdrawn by their previews), the rest from ``proposer`` over the grid."""
     made: list[Proposal] = []
+    limit = getattr(getattr(proposer, "settings", None), "walk_limit", None)
     if neighbourhood is not None:
-        settings = getattr(proposer, "settings", None)
-        local = local_proposal(grid, neighbourhood, observations, getattr(settings, "walk_limit", None))
+        local = local_proposal(grid, neighbourhood, observations, limit, 0.0 if stay_near else None)
         if local is not None:
             made.append(local)
     if len(made) < count:
         made.extend(proposer.propose(grid, candidates, observations, pending, count - len(made), rng))
+    if neighbourhood is not None and limit is not None and made and made[0].origin != "neighbourhood":
+        walk = made[0].seen.get("walk") or {}
+        if walk.get("over_limit"):  # no grid candidate within the limit: a likelier neighbour, if there is one
+            local = local_proposal(grid, neighbourhood, observations, limit, walk["probability"])
+            if local is not None:
+                made[0] = local
     return made

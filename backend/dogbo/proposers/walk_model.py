@@ -27,6 +27,14 @@ Three sources, in order of how much they know about the robot:
    that had such runs, and at most ``TRIAL_RUNS_MAX``. It counts as ``TRIAL_RUNS_STRENGTH`` robot trials at the
    point against the nearby ones.
    A preview on the nominal model only (a nominal table) is one more run at the point, with weight 1.
+5. **This robot against every simulated estimate** (``robot_factor``). Steps 2 and 4 recalibrate on a logit
+   scale, where a share near 1 barely moves: a robot weaker than every variant (its motors, its floor) falls on
+   controllers that walked on all nine runs, and no logistic offset learnt from a few trials says so. So the
+   simulated part of every estimate (the table's, the trial runs') is multiplied by rho = min(1, (W + S) / (E + S)),
+   W the robot's walks among its scored trials, E the walks the estimates without the nearby term expected of
+   them, S = ``ROBOT_FACTOR_STRENGTH`` trials' worth of belief in the simulation: a robot that walks as predicted
+   keeps rho = 1, one that fell twice in six trials predicted at 97% gets 0.78, and every point far from its
+   walkers drops under a 10% risk limit: the study stays near the controllers that walked on it.
 """
 
 from __future__ import annotations
@@ -45,6 +53,10 @@ CALIBRATION_PRIOR_STD = np.array([0.5, 0.25])
 TRIAL_RUNS_PRIOR_MEAN = np.array([2.36, 2.4])
 TRIAL_RUNS_PRIOR_STD = np.array([1.0, 0.5])
 TRIAL_RUNS_STRENGTH = 2.0
+ROBOT_FACTOR_STRENGTH = 3.0
+# With no candidate within the study's fall risk, those this close to the likeliest walker's probability count as
+# as safe, and the acquisition chooses among them: "the safest" should not mean the one best guess to 1e-9.
+OVER_LIMIT_BAND = 0.02
 # The most the trial's runs in simulation vouch for: the probe's best band (7 or more of 9 walking) walked 99% of
 # the time on (a)'s robots. Beyond it only the robot's own trials nearby can raise a point.
 TRIAL_RUNS_MAX = 0.99
@@ -106,6 +118,7 @@ class WalkModel:
     table: np.ndarray  # (N,) the table's estimate at every row
     theta: np.ndarray  # [a, b], calibration to this robot
     trial_theta: np.ndarray  # [c, e], the trial's own runs' calibration to this robot
+    robot_factor: float  # rho: how often this robot walks where the simulation said it would (step 5)
     x_obs: np.ndarray  # (n, d) the scored trials, normalized
     y_obs: np.ndarray  # (n,) 1 walked, 0 fell
     lengthscale: float
@@ -124,9 +137,15 @@ class WalkModel:
         runs = [(i, o.trial_runs) for i, o in enumerate(observations) if o.trial_runs and o.trial_runs[1] > 1]
         trial_theta = calibrate(share_estimate(*np.array([r for _, r in runs]).T) if runs else np.zeros(0),
                                 walked[[i for i, _ in runs]], mean=TRIAL_RUNS_PRIOR_MEAN, std=TRIAL_RUNS_PRIOR_STD)
+        rows = np.array([grid.nearest(o.params) if o.grid_index is None else o.grid_index for o in observations],
+                        dtype=int)
+        expected = _sigmoid(theta[0] + theta[1] * _logit(table[rows])) if len(rows) else np.zeros(0)
+        for i, (s, n) in runs:
+            expected[i] = trial_runs_estimate(trial_theta, s, n)
         d = grid.points.shape[1]
         x = grid.normalized(np.array([o.params for o in observations], dtype=float).reshape(len(observations), d))
-        return cls(grid, table, theta, trial_theta, x, walked, LENGTHSCALE_PER_SQRT_DIM * float(np.sqrt(d)))
+        return cls(grid, table, theta, trial_theta, robot_walk_factor(walked, expected), x, walked,
+                   LENGTHSCALE_PER_SQRT_DIM * float(np.sqrt(d)))
 
     def calibrated(self, rows: np.ndarray) -> np.ndarray:
         return _sigmoid(self.theta[0] + self.theta[1] * _logit(self.table[rows]))
@@ -145,7 +164,7 @@ class WalkModel:
         return self._evidence(self.grid.points[rows], self.table[rows])
 
     def _evidence(self, points: np.ndarray, table: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        p = _sigmoid(self.theta[0] + self.theta[1] * _logit(table))
+        p = self.robot_factor * _sigmoid(self.theta[0] + self.theta[1] * _logit(table))
         w = self.weights(points)
         return p, w @ self.y_obs, w @ (1.0 - self.y_obs)
 
@@ -170,15 +189,29 @@ class WalkModel:
         table = {"walked": round(s), "runs": round(n)}
         parts = [f"{table['walked']} of {table['runs']} simulated runs walked"
                  + (f" (the model and {table['runs'] - 1} variants)" if n > 1 else " (the model only)")]
-        if abs(self.theta[0]) > 0.05 or abs(self.theta[1] - 1.0) > 0.05:
+        if abs(self.theta[0]) > 0.05 or abs(self.theta[1] - 1.0) > 0.05 or self.robot_factor < 0.995:
             parts.append(f"this robot's trials recalibrate it to {p:.0%}")
+        if self.robot_factor < 0.995:
+            parts.append(f"this robot walked less often than simulated: every simulated estimate x "
+                         f"{self.robot_factor:.2f}")
         if walks + falls > 0.05:
             parts.append(f"nearby robot trials: {walks:.1f} walked, {falls:.1f} fell (weighted by distance)")
         return {"probability": prob, "limit": limit, "over_limit": limit is not None and prob < limit,
                 "reason": "; ".join(parts), "table": table, "calibrated": p,
                 "nearby": {"walked": walks, "fell": falls}, "prior_strength": PRIOR_STRENGTH,
-                "trial_calibration": [float(v) for v in self.trial_theta],
+                "trial_calibration": [float(v) for v in self.trial_theta], "robot_factor": self.robot_factor,
                 "preview": None, "probability_before_preview": None, "trial_runs": None}
+
+
+def trial_runs_estimate(trial_theta: np.ndarray | Sequence[float], walked: float, runs: float) -> float:
+    """P(walk) from the trial's own runs in simulation, ``walked`` of ``runs`` (step 4), before the robot factor."""
+    c, e = trial_theta
+    return min(TRIAL_RUNS_MAX, float(_sigmoid(c + e * _logit(share_estimate(walked, runs)))))
+
+
+def robot_walk_factor(walked: np.ndarray, expected: np.ndarray) -> float:
+    """rho (step 5): the robot's walks ``walked`` (1/0 per trial) against the estimates ``expected`` of them."""
+    return float(min(1.0, (walked.sum() + ROBOT_FACTOR_STRENGTH) / (expected.sum() + ROBOT_FACTOR_STRENGTH)))
 
 
 def _combine(p: np.ndarray, walks: np.ndarray, falls: np.ndarray) -> np.ndarray:
@@ -194,8 +227,8 @@ def fold_preview(walk: dict, runs: Sequence[bool]) -> dict:
     walks, falls = walk["nearby"]["walked"], walk["nearby"]["fell"]
     walked, n = sum(map(bool, runs)), len(runs)
     if n > 1:
-        c, e = walk.get("trial_calibration") or TRIAL_RUNS_PRIOR_MEAN
-        p_runs = min(TRIAL_RUNS_MAX, float(_sigmoid(c + e * _logit(share_estimate(walked, n)))))
+        p_runs = walk.get("robot_factor", 1.0) * trial_runs_estimate(
+            walk.get("trial_calibration") or TRIAL_RUNS_PRIOR_MEAN, walked, n)
         prob = (TRIAL_RUNS_STRENGTH * p_runs + walks) / (TRIAL_RUNS_STRENGTH + walks + falls)
     else:
         prob = (a0 * p + walks + float(walked)) / (a0 + walks + falls + 1.0)

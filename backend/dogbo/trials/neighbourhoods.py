@@ -1,6 +1,10 @@
 """The simulator's search around each baseline trial (``dogbo_sim.neighbourhood``): one job per baseline,
 run by the worker pool while the operator runs the baseline on the robot; its rows are a file in the data
-directory, and they join the study's proposals (``proposers.neighbourhood``) once the job is done."""
+directory, and they join the study's proposals (``proposers.neighbourhood``) once the job is done.
+
+A study without a baseline (a cold start) gets one search too, around its first controller that walked on the
+robot (``search_around_walker``): before it, every proposal is a jump on the grid; after it, the study can stay
+near a controller this robot walks with whenever the grid's candidates are riskier."""
 
 from __future__ import annotations
 
@@ -17,6 +21,7 @@ from dogbo.audit.service import record
 from dogbo.core import files
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
+from dogbo.jobs.service import Jobs
 from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.statuses import JobStatus, SearchStatus, TrialStatus
 from dogbo.trials.models import Trial
@@ -59,6 +64,30 @@ def mark_pending(trial: Trial, simulations: int) -> None:
     _note(trial, status=SearchStatus.PENDING, simulations=simulations)
 
 
+def has_search(session: Session, study: Study) -> bool:
+    """Whether any search of the study exists, of any status."""
+    return session.scalar(select(SimJob.id).join(Trial, SimJob.trial_id == Trial.id)
+                          .where(Trial.study_id == study.id, SimJob.kind == KIND).limit(1)) is not None
+
+
+def search_around_walker(session: Session, jobs: Jobs, study: Study) -> Trial | None:
+    """Enqueue the search around the study's best scored walker, if the study searches (``study.neighbourhood``
+    > 0) and has no search yet, of any status; the trial searched around, or None."""
+    if study.neighbourhood <= 0 or has_search(session, study):
+        return None
+    walker = session.scalars(select(Trial).where(
+        Trial.study_id == study.id, Trial.status == TrialStatus.COMPLETED, Trial.fell.is_(False),
+        Trial.excluded.is_(False), Trial.cost.is_not(None)).order_by(Trial.cost, Trial.number)).first()
+    if walker is None:
+        return None
+    spec = job_spec(session, study, walker)
+    mark_pending(walker, spec.evaluations)
+    jobs.enqueue(session, KIND, walker.id, spec.model_dump_json())
+    record(session, "server", "trial", walker.id, "neighbourhood search",
+           after={"why": "the study's first controller that walked on the robot", "simulations": spec.evaluations})
+    return walker
+
+
 def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> None:
     rows = ROWS.validate_json(result_json)
     with files.written_whole(path(data_dir, job.trial_id)) as tmp:
@@ -86,7 +115,7 @@ def _searches(study: Study, status: JobStatus) -> Select[tuple[Trial]]:
 
 
 def waiting_for(session: Session, study: Study) -> Trial | None:
-    """The first baseline whose search has not finished (pending), if any."""
+    """The first trial (a baseline, or the first walker of a cold study) whose search has not finished, if any."""
     return session.scalars(_searches(study, JobStatus.PENDING)).first()
 
 

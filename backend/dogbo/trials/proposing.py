@@ -22,7 +22,7 @@ from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.statuses import GridStatus, JobStatus, PreviewStatus, StudyStatus, TrialStatus
-from dogbo.trials import lifecycle, neighbourhoods, previews, queries
+from dogbo.trials import lifecycle, neighbourhoods, previews, queries, withdrawal
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import ManualTrialCreate, TrialOut
 from dogbo.trials.study import Study, get_study
@@ -83,7 +83,7 @@ def plan(session: Session, ctx: TrialContext, study: Study, count: int) -> Plan:
                        "that the optimizer starts from it", status=waiting.status)
     searching = neighbourhoods.waiting_for(session, study)
     if searching is not None:
-        raise conflict(f"the simulator is still searching around baseline trial #{searching.number} "
+        raise conflict(f"the simulator is still searching around {searching.origin} trial #{searching.number} "
                        f"({study.neighbourhood} simulations); propose again when it is done",
                        status="searching")
     grid, table = queries.grid_table(session, study)
@@ -101,7 +101,10 @@ def plan(session: Session, ctx: TrialContext, study: Study, count: int) -> Plan:
     neighbour_pending = any(t.origin == "neighbourhood" and t.status in lifecycle.PENDING for t in held)
     nearby = None if neighbour_pending else neighbourhoods.load(session, ctx.data_dir, study, [t.params for t in held])
     seen = queries.observations(session, study, grid)
-    proposals = neighbourhood_propose(proposer, table, cands, seen, pending, count, rng, nearby)
+    # The grid's proposals withdrawn by their previews as many times in a row as the server withdraws: the next stays
+    # near the controllers that walked on the robot, if the study has searched around one.
+    stay_near = withdrawal.in_a_row(session, study.id) >= withdrawal.MAX_IN_A_ROW
+    proposals = neighbourhood_propose(proposer, table, cands, seen, pending, count, rng, nearby, stay_near)
     return Plan(study.id, revision, proposals, nearby)
 
 
@@ -130,7 +133,10 @@ def record_plan(session: Session, ctx: TrialContext, plan: Plan, actor: str) -> 
 def propose(writes: WriteQueue, ctx: TrialContext, study_id: int, count: int, actor: str) -> list[TrialOut]:
     """The next ``count`` trials: planned on a read session, recorded in a short write that checks the study
     has not changed meanwhile (planned again if it has, up to ``PLAN_TRIES`` times; then planned and recorded
-    in one transaction, which holds the write lock for the fit). From a thread, not the event loop."""
+    in one transaction, which holds the write lock for the fit). A study that has a walker and no search yet
+    starts the search around it first (``neighbourhoods.search_around_walker``): then the answer is 409,
+    "searching", and the proposal follows the search. From a thread, not the event loop."""
+    start_walker_search(writes, ctx, study_id)
     for _ in range(PLAN_TRIES):
         with writes.db.session(write=False) as read:
             made_plan = plan(read, ctx, get_study(read, study_id), count)
@@ -149,6 +155,21 @@ def propose(writes: WriteQueue, ctx: TrialContext, study_id: int, count: int, ac
         return [queries.trial_out(session, t) for t in trials]
 
     return writes.run_sync(plan_and_write)
+
+
+def start_walker_search(writes: WriteQueue, ctx: TrialContext, study_id: int) -> bool:
+    """Whether a search around the study's first walker was enqueued now."""
+    with writes.db.session(write=False) as read:
+        study = read.get(Study, study_id)
+        if study is None or study.neighbourhood <= 0 or neighbourhoods.has_search(read, study):
+            return False
+
+    def write(session: Session) -> bool:
+        study = session.get(Study, study_id)
+        return study.status == StudyStatus.ACTIVE and neighbourhoods.search_around_walker(
+            session, ctx.jobs, study) is not None
+
+    return writes.run_sync(write)
 
 
 def create_baselines(session: Session, ctx: TrialContext, study: Study, baselines: list, actor: str) -> list[Trial]:
@@ -231,6 +252,8 @@ def auto_propose(writes: WriteQueue, ctx: TrialContext, study_id: int, actor: st
     with writes.db.session(write=False) as session:
         if not _wants_proposal(session, study_id):
             return
+    if start_walker_search(writes, ctx, study_id):
+        return  # the proposal follows the search (``after_job``)
     _propose_or_record(writes, ctx, study_id, f"auto (after {actor})")
 
 

@@ -475,3 +475,27 @@ def test_a_disappointing_neighbour_moves_the_rest_and_then_the_grid_takes_over()
     assert len(made) == 1 and made[0].grid_index in (0, 1) and made[0].origin == "bo"
     # Without the robot's disappointment the same neighbour would have been proposed.
     assert local_proposal(grid, nb, [centre]).params == [0.5, 0.53]
+
+
+def test_with_the_grid_over_the_limit_the_likelier_neighbour_is_proposed_whatever_its_gain():
+    """The neighbours promise under 1% (the grid would take over), but every grid candidate is under the study's
+    10% fall risk while the neighbour next to two walkers is within it: the study stays near the walkers."""
+    grid, nb = neighbourhood_fixture()
+    centre, worse = Observation(None, [0.5, 0.5], 4.5, None), Observation(None, [0.52, 0.5], 4.6, None)
+    nb = nb.with_tried([[0.52, 0.5]])
+    risky = get_proposer("dog_cost", fall_risk=0.1)
+    (grid_pick,) = risky.propose(grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0))
+    assert grid_pick.seen["walk"]["over_limit"] is True  # 1 of 1 runs walked, far from any trial: 75% or less
+    (made,) = neighbourhood_propose(risky, grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0), nb)
+    assert made.origin == "neighbourhood" and made.params == [0.5, 0.53]
+    assert made.seen["walk"]["probability"] > grid_pick.seen["walk"]["probability"]
+    assert made.seen["walk"]["over_limit"] is False and made.seen["expected_gain"] < 0.01
+    assert "rather than a jump on the grid" in made.seen["why"]
+    # Without a limit the grid takes over, as before; with ``stay_near`` (the grid's proposals kept being withdrawn
+    # by their previews) the neighbour again.
+    free = get_proposer("dog", hyper_policy="fixed")
+    (jump,) = neighbourhood_propose(free, grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0), nb)
+    assert jump.origin == "bo"
+    (near,) = neighbourhood_propose(free, grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0), nb,
+                                    stay_near=True)
+    assert near.origin == "neighbourhood" and near.params == [0.5, 0.53]

@@ -12,6 +12,7 @@ from dogbo.proposers.walk_model import (
     CALIBRATION_PRIOR_MEAN,
     LENGTHSCALE_PER_SQRT_DIM,
     PRIOR_STRENGTH,
+    ROBOT_FACTOR_STRENGTH,
     TRIAL_RUNS_MAX,
     TRIAL_RUNS_PRIOR_MEAN,
     TRIAL_RUNS_STRENGTH,
@@ -52,7 +53,10 @@ def test_an_off_grid_walker_and_faller_update_a_candidate_as_computed_by_hand():
     assert np.allclose(model.theta, CALIBRATION_PRIOR_MEAN)
     ell = LENGTHSCALE_PER_SQRT_DIM * 1.0
     w_walk, w_fall = math.exp(-(0.5 - 0.2) ** 2 / (2 * ell**2)), math.exp(-(0.5 - 0.45) ** 2 / (2 * ell**2))
-    expected = (PRIOR_STRENGTH * 0.45 + w_walk) / (PRIOR_STRENGTH + w_walk + w_fall)
+    # Each off-grid row (a nominal walker, no variants) expected (1 + 1/2) / 2 = 0.75; one of the two walked.
+    rho = (1 + ROBOT_FACTOR_STRENGTH) / (2 * 0.75 + ROBOT_FACTOR_STRENGTH)
+    assert model.robot_factor == pytest.approx(rho, rel=1e-12)
+    expected = (PRIOR_STRENGTH * rho * 0.45 + w_walk) / (PRIOR_STRENGTH + w_walk + w_fall)
     assert model.probability(np.array([1]))[0] == pytest.approx(expected, rel=1e-9)
     card = model.describe(1, 0.9)
     assert card["probability"] == pytest.approx(expected, rel=1e-9)
@@ -63,11 +67,35 @@ def test_an_off_grid_walker_and_faller_update_a_candidate_as_computed_by_hand():
 def test_a_fall_next_to_a_candidate_lowers_it_more_than_one_far_away():
     grid = robust_grid([0.1, 0.12, 0.9], [True, True, True], [8, 8, 8])
     before = WalkModel.fit(grid, []).probability(np.array([1, 2]))
-    after = WalkModel.fit(grid, [Observation(0, [0.1], 96.0, None)]).probability(np.array([1, 2]))
+    model = WalkModel.fit(grid, [Observation(0, [0.1], 96.0, None)])
+    after = model.probability(np.array([1, 2]))
     assert before[0] == before[1] == pytest.approx(0.95)
-    assert after[0] < 0.55  # the neighbour of the fall: about halved
-    assert after[0] < after[1] < before[1]  # far away only the recalibration lowers it
-    assert after[1] > 0.85
+    assert after[0] < 0.45  # the neighbour of the fall: more than halved
+    assert after[0] < after[1] < before[1]  # far away only the recalibration and the robot factor lower it
+    a, b = model.theta
+    recalibrated = 1 / (1 + math.exp(-(a + b * math.log(0.95 / 0.05))))
+    rho = ROBOT_FACTOR_STRENGTH / (recalibrated + ROBOT_FACTOR_STRENGTH)  # no walk, one fall expected to walk
+    assert after[1] == pytest.approx(rho * recalibrated, rel=1e-9)
+    assert 0.65 < after[1] < 0.75  # one fall where the table said 95%: the whole table is doubted
+
+
+def test_a_robot_that_falls_where_every_run_walked_lowers_the_whole_table_by_its_walk_rate():
+    """The robot factor: falls on controllers that walked on all nine runs, which a logit offset barely moves, lower
+    every simulated estimate by (W + S) / (E + S); walks as predicted keep it at 1."""
+    grid = robust_grid([0.05, 0.3, 0.55, 0.95], [True] * 4, [8] * 4)
+    walks = [Observation(0, [0.05], 4.0, None), Observation(1, [0.3], 4.2, None)]
+    assert WalkModel.fit(grid, walks).robot_factor == 1.0
+    falls = [Observation(0, [0.05], 96.0, None), Observation(1, [0.3], 95.0, None), Observation(2, [0.55], 4.5, None)]
+    model = WalkModel.fit(grid, falls)
+    a, b = model.theta
+    each = 1 / (1 + math.exp(-(a + b * math.log(0.95 / 0.05))))
+    rho = (1 + ROBOT_FACTOR_STRENGTH) / (3 * each + ROBOT_FACTOR_STRENGTH)
+    assert model.robot_factor == pytest.approx(rho, rel=1e-12)
+    far = model.probability(np.array([3]))[0]  # 0.4 from the nearest trial: the nearby term is small there
+    assert far < 0.8 < WalkModel.fit(grid, []).probability(np.array([3]))[0]
+    card = model.describe(3, 0.9)
+    assert card["robot_factor"] == pytest.approx(rho) and card["over_limit"] is True
+    assert f"x {rho:.2f}" in card["reason"]
 
 
 def test_calibration_is_the_posterior_mode():
@@ -115,7 +143,9 @@ def test_a_robust_preview_replaces_the_tables_estimate_by_its_own_calibrated_sha
     folded = fold_preview(near, [False] + [True] * 6 + [False] * 2)
     w, p6 = near["nearby"]["fell"], _sig(near["trial_calibration"][0] + near["trial_calibration"][1]
                                          * math.log(0.65 / 0.35))
-    assert w == pytest.approx(1.0)
+    p6 *= near["robot_factor"]  # the fall, predicted at 95%, lowers every simulated estimate too
+    assert w == pytest.approx(1.0) and near["robot_factor"] == pytest.approx(
+        ROBOT_FACTOR_STRENGTH / (near["calibrated"] / near["robot_factor"] + ROBOT_FACTOR_STRENGTH))
     assert folded["probability"] == pytest.approx(TRIAL_RUNS_STRENGTH * p6 / (TRIAL_RUNS_STRENGTH + w))
 
 
