@@ -82,6 +82,32 @@ export interface ColumnMissing {
   problem: string;
 }
 
+export interface Costs {
+  hardware: number;
+  simulation: number;
+  speed_error: number;
+  transport: number;
+}
+
+export interface DogScore {
+  phi: number;
+  m1: number;
+  m2: number;
+  m3: number;
+  m4: number;
+  steps_counted: number;
+  time_fraction: number;
+}
+
+export interface DogThresholds {
+  /** M1, m */
+  swing_rise?: number;
+  /** M2, m */
+  com_height?: number;
+  /** M3, rad */
+  trunk_lean?: number;
+}
+
 /** Every error answer: what to fix, and for some the state it met (a 409 says the version it found). */
 export interface ErrorOut {
   /** what went wrong and what to do about it */
@@ -103,6 +129,29 @@ export interface FallRiskChange {
   /** the predicted fall probability a proposal may carry (the walk model, proposers.walk_model): 0.1 offers only controllers at least 90% likely to walk on this robot, unless none is left, and then the card says so; 1: no limit */
   fall_risk: number;
   version: number;
+}
+
+/** Columns of a run; lengths must agree. ``contact`` may be omitted for logs with foot heights. */
+export interface GaitLog {
+  t: number[];
+  com_x: number[];
+  com_z: number[];
+  pitch: number[];
+  foot_z: [number[], number[]];
+  contact?: [number[], number[]] | null;
+}
+
+export interface GaitRecord {
+  steps: StepRecord[];
+  fell: boolean;
+  fall_time: number | null;
+  x_fall: number | null;
+  distance: number;
+  duration: number;
+  t_max: number;
+  torque_sq_integral?: number;
+  torque_abs_integral?: number;
+  end_reason?: string;
 }
 
 export interface GridCreate {
@@ -187,6 +236,31 @@ export interface InitialOffsets {
   hip_height?: number;
   pitch?: number;
   forward_speed?: number;
+}
+
+export interface JobResult {
+  spec: JobSpec;
+  record: GaitRecord;
+  dog: DogScore;
+  costs: Costs;
+  trajectory?: Trajectory | null;
+  log?: GaitLog | null;
+}
+
+export interface JobSpec {
+  /** controller parameter space, e.g. raibert5d */
+  space: string;
+  params?: number[] | "default";
+  /** speed profile, e.g. '0.4x15,1.0x15,0.2x15,0x5' or '0.5' */
+  profile?: string;
+  /** simulated seconds, at least 0.001 (one control tick) */
+  seconds?: number;
+  variant?: ModelVariant;
+  thresholds?: DogThresholds;
+  /** keep replay frames at this rate */
+  trajectory_hz?: number | null;
+  /** return the 1 kHz run log (the columns a robot log has) */
+  keep_log?: boolean;
 }
 
 export interface JobsSummary {
@@ -432,6 +506,20 @@ export interface StandInRobot {
   perturbed_seed?: number | null;
 }
 
+export interface StepRecord {
+  index: number;
+  start: number;
+  end: number;
+  stance_leg: number;
+  com_z_start: number;
+  com_z_end: number;
+  pitch_start: number;
+  pitch_end: number;
+  swing_rise: number;
+  speed: number;
+  target_speed: number;
+}
+
 /** A new study with another study's settings: space, safe box, profile, length, cost, kernel and its settings, seed, grid (the same one, not rebuilt), robot, budget and known controllers; no trials. */
 export interface StudyCopy {
   /** the new study's name (names are unique) */
@@ -576,6 +664,15 @@ export interface TokenIssued {
   token: string;
 }
 
+/** Downsampled replay frames: time, base (x, z, pitch) and the four leg joints. */
+export interface Trajectory {
+  hz: number;
+  columns?: string[];
+  frames: number[][];
+  /** VNMC: when it took over from the start-up controller (s) */
+  switch_time?: number | null;
+}
+
 /** The moves of the trial state machine; which ones a state allows is ``trials.lifecycle.ACTIONS``. */
 export const TrialAction = ["approve", "reject", "start", "abort", "fail", "retry", "complete"] as const;
 export type TrialAction = (typeof TrialAction)[number];
@@ -710,7 +807,7 @@ export interface Operations {
   "POST /trials/{trial_id}/viewer": { body: never; response: ViewerOut };
   "POST /studies/{study_id}/proposals": { body: ProposeRequest; response: TrialOut[] };
   "GET /trials/{trial_id}": { body: never; response: TrialOut };
-  "GET /trials/{trial_id}/preview": { body: never; response: Record<string, unknown> };
+  "GET /trials/{trial_id}/preview": { body: never; response: JobResult };
   "POST /trials/{trial_id}/approve": { body: Versioned; response: TrialOut };
   "POST /trials/{trial_id}/reject": { body: ReasonAction; response: TrialOut };
   "POST /trials/{trial_id}/start": { body: Versioned; response: TrialOut };

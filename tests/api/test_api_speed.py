@@ -84,7 +84,7 @@ def varied(server: RunningServer, ready_study: dict) -> dict:
     h = {"Authorization": f"Bearer {server.token}"}
     with httpx.Client(base_url=f"{server.url}/api/v1", headers=h, timeout=120) as c:
         spec = {"name": "api speed: varied", "space": "raibert5d", "profile": "0.4x10", "seconds": 2,
-                "grid_id": ready_study["grid_id"], "trial_budget": 50}
+                "grid_id": ready_study["grid_id"], "trial_budget": 50, "neighbourhood": 0}
         sid = c.post("/studies", json=spec).json()["id"]
 
         def act(t: dict, action: str, **body: object) -> dict:

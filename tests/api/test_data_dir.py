@@ -79,7 +79,7 @@ def test_a_data_directory_serves_the_same_moved_and_restored(tmp_path: Path, mon
         with srv.client() as api:
             study = api.create_study({"name": "moves house", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
                                       "grid": {"space": "raibert5d", "size": 48, "seconds": 1.0},
-                                      "robot": {"kind": "stand-in", "perturbed_seed": 2}})
+                                      "robot": {"kind": "stand-in", "perturbed_seed": 2}, "neighbourhood": 0})
             assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
             (first,) = api.propose(study.id)
             api.approve(first.id, api.wait_for_preview(first.id).version)

@@ -161,7 +161,8 @@ def start_walker_search(writes: WriteQueue, ctx: TrialContext, study_id: int) ->
     """Whether a search around the study's first walker was enqueued now."""
     with writes.db.session(write=False) as read:
         study = read.get(Study, study_id)
-        if study is None or study.neighbourhood <= 0 or neighbourhoods.has_search(read, study):
+        if (study is None or study.grid_id is None or study.neighbourhood <= 0
+                or neighbourhoods.has_search(read, study)):
             return False
 
     def write(session: Session) -> bool:
@@ -252,14 +253,17 @@ def auto_propose(writes: WriteQueue, ctx: TrialContext, study_id: int, actor: st
     with writes.db.session(write=False) as session:
         if not _wants_proposal(session, study_id):
             return
-    if start_walker_search(writes, ctx, study_id):
-        return  # the proposal follows the search (``after_job``)
-    _propose_or_record(writes, ctx, study_id, f"auto (after {actor})")
+    _propose_or_record(writes, ctx, study_id, f"auto (after {actor})", after_search=True)
 
 
-def _propose_or_record(writes: WriteQueue, ctx: TrialContext, study_id: int, who: str) -> None:
-    """One proposal by the server; one that cannot be made is recorded in the audit log instead."""
+def _propose_or_record(writes: WriteQueue, ctx: TrialContext, study_id: int, who: str,
+                       after_search: bool = False) -> None:
+    """One proposal by the server; one that cannot be made is recorded in the audit log instead. With
+    ``after_search``, none now if this starts the search around the study's first walker: it follows the search
+    (``after_job``)."""
     try:
+        if after_search and start_walker_search(writes, ctx, study_id):
+            return
         propose(writes, ctx, study_id, 1, who)
     except Exception as exc:
         log.warning("study %s: no automatic proposal (%s): %s", study_id, who, exc)

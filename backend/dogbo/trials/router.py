@@ -1,9 +1,9 @@
 from __future__ import annotations
 
-import json
 from typing import Annotated
 
 import anyio
+from dogbo_sim.contract import JobResult
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from pydantic import BaseModel, Field
 from sqlalchemy import select
@@ -141,14 +141,15 @@ def _answer_after(trial_id: int, status_code: int = 200) -> ReadAfter:
     return ReadAfter(lambda read: _answer(read, trial_id, status_code))
 
 
-@router.get("/trials/{trial_id}/preview")
-def get_preview(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> dict:
-    """The full preview simulation: gait record, DoG, costs and the replay trajectory."""
+@router.get("/trials/{trial_id}/preview", response_model=JobResult)
+def get_preview(trial_id: IdPath, session: ReadSessionDep, _: Viewer) -> Response:
+    """The full preview simulation: gait record, DoG, costs and the replay trajectory (the stored file, a
+    ``JobResult`` as the worker wrote it)."""
     trial = queries.get_trial(session, trial_id)
     if trial.preview_status != PreviewStatus.DONE or not trial.preview_path:
         raise ServiceError(409, f"the preview of trial {trial_id} is {trial.preview_status}",
                            status=trial.preview_status)
-    return json.loads(files.resolve_in(session, trial.preview_path).read_text())
+    return Response(files.resolve_in(session, trial.preview_path).read_bytes(), media_type="application/json")
 
 
 @router.post("/trials/{trial_id}/approve", response_model=TrialOut)

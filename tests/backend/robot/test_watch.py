@@ -121,7 +121,7 @@ def test_three_trials_in_a_row_scored_from_a_folder(server, ready_study, tmp_pat
             ("run3.csv", write_log(run.log, "csv"))]
     with server.client() as api:
         study = api.create_study({"name": "watched folder", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
-                                  "grid_id": ready_study["grid_id"], "trial_budget": 200})
+                                  "grid_id": ready_study["grid_id"], "trial_budget": 200, "neighbourhood": 0})
     folder = tmp_path / "logs"
     folder.mkdir()
     (folder / "old.csv").write_bytes(logs[2][1])  # there before the watcher: never uploaded
@@ -179,7 +179,8 @@ def test_from_python_the_operator_declines_a_log_and_takes_the_next(server, read
     run = evaluate(JobSpec(space="raibert5d", profile="0.4x10", seconds=6, keep_log=True))
     with server.client() as api:
         study = api.create_study({"name": "watched with confirmation", "space": "raibert5d", "profile": "0.4x10",
-                                  "seconds": 6, "grid_id": ready_study["grid_id"], "trial_budget": 200})
+                                  "seconds": 6, "grid_id": ready_study["grid_id"], "trial_budget": 200,
+                                  "neighbourhood": 0})
         t = api.add_manual_trial(study.id, [0.5, 0.3, 0.0, -1000, -150])
         t = api.start(t.id, api.approve(t.id, t.version).version)
     asked: list[tuple[int, str]] = []

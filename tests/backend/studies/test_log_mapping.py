@@ -33,7 +33,7 @@ def run():
 def study(server, ready_study) -> int:
     with server.client() as api:
         return api.create_study({"name": "log mapping", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
-                                 "grid_id": ready_study["grid_id"], "trial_budget": 200}).id
+                                 "grid_id": ready_study["grid_id"], "trial_budget": 200, "neighbourhood": 0}).id
 
 
 def test_mapping_saved_against_a_sample_then_scores_the_robots_bags(server, study, run):

@@ -45,7 +45,8 @@ def study(server, ready_study) -> int:
     """A hardware study of its own (its mapping is changed here), on the shared study's grid."""
     with server.client() as api:
         return api.create_study({"name": "robot's own logs", "space": "raibert5d", "profile": "0.4x10",
-                                 "seconds": 6, "grid_id": ready_study["grid_id"], "trial_budget": 200}).id
+                                 "seconds": 6, "grid_id": ready_study["grid_id"], "trial_budget": 200,
+                                 "neighbourhood": 0}).id
 
 
 def upload(server, trial, data: bytes, name: str = "run.bin") -> httpx.Response:
