@@ -85,9 +85,11 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     those the walk model puts within ``walk_limit`` (the least P(walk) the study accepts; None: any). A
     neighbour's simulated run is the trial's own on the nominal model, its preview: it is folded in at once.
 
-    With ``least_walk`` (the grid's proposal is over the limit, or the grid's proposals keep being withdrawn),
-    the neighbour of the largest expected improvement whatever its size among those at least that likely to walk,
-    within ``OVER_LIMIT_BAND`` of the likeliest: near a controller that walked on this robot before a jump."""
+    With ``least_walk`` (the grid's proposal is over the limit: its P(walk); 0 when the grid's proposals keep being
+    withdrawn), the neighbour of the largest expected improvement whatever its size, among those within the limit
+    if any is, else among those at least ``least_walk`` likely to walk (with 0: within ``OVER_LIMIT_BAND`` of the
+    likeliest): near a controller that walked on this robot rather than a jump the walk model trusts less, and
+    still the one that promises most there."""
     nb = neighbourhood
     matched = [(o, i) for o in observations if (i := nb.index_of(o.params)) is not None]
     free = np.flatnonzero(~nb.tried & ~nb.fell)
@@ -97,8 +99,11 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     walk = WalkModel.fit(walk_grid, walk_obs)
     cards = {int(i): _card(walk, nb, int(i), walk_limit) for i in free}
     p_walk = np.array([cards[int(i)]["probability"] for i in free])
-    if least_walk is not None:
-        keep = (p_walk >= least_walk) & (p_walk >= p_walk.max() - OVER_LIMIT_BAND)
+    if least_walk is not None:  # as likely to walk as the grid's proposal, or within the limit where some are
+        within = p_walk >= (walk_limit if walk_limit is not None else 1.0)
+        keep = within if within.any() else (p_walk >= least_walk) & (p_walk > 0.0)
+        if least_walk <= 0.0 and not within.any():  # stay_near: the likeliest
+            keep = p_walk >= p_walk.max() - OVER_LIMIT_BAND
     elif walk_limit is not None:
         keep = p_walk >= walk_limit
     else:

@@ -166,7 +166,7 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
   if (t.origin === "neighbourhood") {
     const sim = typeof t.proposal.sim_cost === "number" ? ` It cost ${fmt(t.proposal.sim_cost)} in simulation; with the robot's offset so far the model expects ${fmt(t.proposal.mean)}.` : "";
     const stay = typeof t.proposal.why === "string" && t.proposal.why.includes("rather than a jump")
-      ? " Proposed although it promises little: every grid candidate is less likely to walk on this robot." : "";
+      ? " Proposed rather than a grid point: every grid candidate is less likely to walk on this robot." : "";
     out.push(`Neighbour of a known controller: the simulator's search around a baseline (or a cold study's first walker) found this change to it.${sim}${stay}`);
   }
   return out;
