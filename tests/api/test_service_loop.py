@@ -61,8 +61,14 @@ def test_propose_preview_approve_run_score(server):
         assert done.step_speeds
         actions = [a["action"] for a in api.audit("trial", trial.id)]
         assert actions[::-1][:4] == ["propose", "approve", "start", "complete"]
-        # After the result, the next trial was proposed automatically.
-        proposed = api.trials(study_id, status="proposed")
+        # After the result, the next trial is proposed automatically: at once after a fall; after a cold study's
+        # first walker, once the simulator's search around it is done.
+        if not done.fell:
+            (searched,) = api.wait_for_searches(study_id, timeout=300)
+            assert searched.id == trial.id and searched.proposal["neighbourhood"]["status"] == "done"
+        deadline = time.monotonic() + 60
+        while (proposed := api.trials(study_id, status="proposed")).total == 0 and time.monotonic() < deadline:
+            time.sleep(0.3)
         assert proposed.total == 1
         assert api.study(study_id).trial_counts == {"completed": 1, "proposed": 1}
 
