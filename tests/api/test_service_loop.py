@@ -257,7 +257,7 @@ def test_five_bo_trials_through_the_api(server):
     with server.client() as api:
         study = api.create_study({"name": "bo loop", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
                                   "kernel": "dog_adjusted", "initial_random": 2, "trial_budget": 7, "seed": 3,
-                                  "grid": {"space": "raibert5d", "size": 256, "seconds": 2.0},
+                                  "grid": {"space": "raibert5d", "size": 256, "seconds": 2.0}, "neighbourhood": 0,
                                   "robot": {"kind": "stand-in", "perturbed_seed": 4}})
         assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
         api.propose(study.id)
@@ -347,10 +347,16 @@ def test_the_demo_of_dogbo_serve(tmp_path):
             (first,) = api.trials(study.id, status="proposed").items
             api.approve(first.id, first.version)
             for _ in range(600):
-                if api.trial(first.id).status == "completed" and api.trials(study.id, status="proposed").total:
+                if api.trial(first.id).status == "completed":
                     break
                 time.sleep(0.2)
             assert api.trial(first.id).status == "completed"
+            if not api.trial(first.id).fell:  # the demo's first walker: the simulator searches around it first
+                api.wait_for_searches(study.id, timeout=600)
+            for _ in range(600):
+                if api.trials(study.id, status="proposed").total:
+                    break
+                time.sleep(0.2)
             assert api.trials(study.id, status="proposed").total == 1
     finally:
         srv.stop()
