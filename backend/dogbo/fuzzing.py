@@ -54,7 +54,7 @@ def seed_server(srv: RunningServer, name: str = "fuzz") -> None:
     with srv.client() as api:
         study = api.create_study({"name": name, "space": "raibert5d", "profile": "0.4x10", "seconds": 2,
                                   "grid": {"space": "raibert5d", "size": 32, "seconds": 1.0},
-                                  "robot": {"kind": "stand-in", "perturbed_seed": 3}})
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 3}, "neighbourhood": 0})
         for i in range(3):
             t = api.add_manual_trial(study.id, [0.5, 0.3, 0.0, -1000, -150 + i])
             if i:
