@@ -21,7 +21,8 @@ def test_a_vnmc50_study_runs_end_to_end(server):
     with server.client() as api:
         study = api.create_study({"name": "VNMC 50-D", "space": "vnmc50", "profile": "0.5", "seconds": 3,
                                   "grid": {"space": "vnmc50", "size": 16, "seconds": 2.0},
-                                  "robot": {"kind": "stand-in", "perturbed_seed": 5}, "seed": 1})
+                                  "robot": {"kind": "stand-in", "perturbed_seed": 5}, "seed": 1,
+                                  "fall_risk": 1})  # no limit: the first proposal stays, whatever its robust preview
         grid = api.wait_for_grid(study.grid_id, timeout=300)
         assert grid.status == "complete" and grid.size == 16
         (trial,) = api.propose(study.id)
