@@ -16,7 +16,7 @@ def scored_study(ui_server) -> int:
     with ui_server.client() as api:
         study = api.create_study({"name": "layout: a study with history", "space": "raibert5d", "profile": "0.5",
                                   "seconds": 2.0, "grid": {"space": "raibert5d", "size": 48, "seconds": 1.0},
-                                  "neighbourhood": 0})
+                                  "neighbourhood": 0, "fall_risk": 1})  # no proposal withdrawn by its preview
         assert api.wait_for_grid(study.grid_id, timeout=300).status == "complete"
         for outcome in ({"fell": False, "x_fall": None, "step_speeds": [0.45, 0.5, 0.52, 0.49]},
                         {"fell": True, "x_fall": 0.8, "step_speeds": [0.3, 0.6]}):
