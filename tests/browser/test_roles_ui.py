@@ -18,7 +18,7 @@ def scored_study(api, name: str):
     """A study whose trial 1 (the defaults) is scored, and trial 2 proposed after it; trial 1 carries a note."""
     study = api.create_study({"name": name, "space": "raibert5d", "profile": "0.4x10", "seconds": 3,
                               "grid": {"space": "raibert5d", "size": 16, "seconds": 1.0},
-                              "baselines": ["default"], "neighbourhood": 0})
+                              "baselines": ["default"], "neighbourhood": 0, "fall_risk": 1})
     api.wait_for_grid(study.grid_id, timeout=300)
     (first,) = api.trials(study.id).items
     first = api.approve(first.id, first.version)
