@@ -64,6 +64,8 @@ class ReplayScene:
         # so a camera report that is late (the browser's, sent before it had our last move) loses nothing.
         self._from_robot = (CAMERA_FROM_ROBOT[0].copy(), CAMERA_FROM_ROBOT[1].copy())
         self._aimed: deque[np.ndarray] = deque(maxlen=64)  # positions this scene set: their echoes are not moves
+        # Until the browser echoes a position this scene set, its reports are its own start-up camera, not a move.
+        self._echoed = False
         if isinstance(target, viser.ClientHandle):
             # A small panel that folds away: the embedded view is the robot's, not the controls'.
             target.gui.configure_theme(control_layout="collapsible", control_width="small", show_logo=False,
@@ -76,6 +78,9 @@ class ReplayScene:
         position = np.asarray(camera.position, dtype=float)
         with self._lock:
             if any(np.allclose(position, p, atol=1e-4) for p in self._aimed):
+                self._echoed = True
+                return
+            if not self._echoed:
                 return
             base = np.array([self._followed_x, 0.0, 0.0])
             self._from_robot = (position - base, np.asarray(camera.look_at, dtype=float) - base)
