@@ -172,7 +172,8 @@ def study_jobs(study_id: IdPath, session: ReadSessionDep, _: Viewer, sim_jobs: J
 
 
 @router.get("/{study_id}/report", response_class=HTMLResponse,
-            responses={200: {"content": {"text/html": {}}, "description": "the report, one self-contained page"}})
+            responses={200: {"content": {"text/html": {}}, "description": "the report, one self-contained page"},
+                       404: {"content": {"application/json": {}}, "description": "no such study"}})
 def study_report(study_id: IdPath, session: ReadSessionDep, _: Viewer,
                  download: bool = Query(False, description="as an attachment named study_ID_NAME_report.html")
                  ) -> HTMLResponse:
