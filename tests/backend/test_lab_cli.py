@@ -38,6 +38,9 @@ def cli_study(server: RunningServer, tmp_path_factory: pytest.TempPathFactory) -
         "name": "lab cli: 5-D stand-in", "space": "raibert5d", "profile": "0.4x10", "seconds": 6,
         "grid": {"space": "raibert5d", "size": 48, "seconds": 2.0},
         "robot": {"kind": "stand-in", "perturbed_seed": 3}, "trial_budget": 50,
+        # No simulator search around a walker: an earlier test's scored walker would start one, and the
+        # proposals these tests ask for would wait on it (409 "searching").
+        "neighbourhood": 0,
     }))
     created = dogbo(server, "study", "create", str(spec), "--wait")
     assert created.exit_code == 0, created.output
