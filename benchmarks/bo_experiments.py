@@ -180,11 +180,19 @@ def defaults_neighbourhood(space: str, profile: str, seconds: float, grid_second
     table of that many variants (seed 0), its cheapest walkers also run on them."""
     suffix = f"_v{variants}" if variants else ""
     path = RESULTS / f"neighbourhood_{space}_{profile}_{seconds:g}s_{DEFAULT_EVALUATIONS}{suffix}.json"
+    return neighbourhood_rows(space, profile, seconds, grid_seconds, get_space(space).defaults, variants, path)
+
+
+def neighbourhood_rows(space: str, profile: str, seconds: float, grid_seconds: float, centre: list[float],
+                       variants: int, path: Path) -> list[dict]:
+    """The simulator's search around ``centre`` over the whole box (``dogbo_sim.neighbourhood``), cached in
+    ``path``: it runs on the nominal model (and the table's variants), so it is the same for every robot."""
     if not path.exists():
         s = get_space(space)
-        job = NeighbourhoodJob(centre=s.defaults, trial=JobSpec(space=space, profile=profile, seconds=seconds),
+        job = NeighbourhoodJob(centre=centre, trial=JobSpec(space=space, profile=profile, seconds=seconds),
                                grid_window=JobSpec(space=space, profile="0.5", seconds=grid_seconds),
                                lower=list(s.lower), upper=list(s.upper), variants=variants)
+        path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps([r.model_dump() for r in search(job)]))
     return json.loads(path.read_text())
 

@@ -52,6 +52,7 @@ from bo_experiments import (
     build_grid,
     defaults_grid_row,
     defaults_neighbourhood,
+    neighbourhood_rows,
     optuna_loop,
 )
 from dogbo.proposers.base import GridTable, Observation
@@ -59,8 +60,7 @@ from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.proposers.walk_model import awaits_runs, fold_preview
 from dogbo.trials.withdrawal import MAX_IN_A_ROW, lowered_under_limit
-from dogbo_sim.contract import JobSpec
-from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS, NeighbourhoodJob, search
+from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant, uncertain_variants, unlike_robot
 from tqdm import tqdm
@@ -147,18 +147,11 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
 
 
 def walker_neighbourhood(centre: list[float], variants: int) -> list[dict]:
-    """The simulator's search around a cold study's first walker (the service's, ``trials.neighbourhoods``): on the
-    nominal model, so the same for every robot whose first walker it is; cached by the centre."""
+    """The simulator's search around a cold study's first walker (the service's, ``trials.neighbourhoods``); cached
+    by the centre."""
     key = hashlib.sha1(json.dumps([round(v, 12) for v in centre]).encode()).hexdigest()[:16]
     path = RESULTS / "neighbourhoods" / f"{SPACE}_{PROFILE}_{SECONDS:g}s_{DEFAULT_EVALUATIONS}_v{variants}_{key}.json"
-    if not path.exists():
-        s = get_space(SPACE)
-        job = NeighbourhoodJob(centre=centre, trial=JobSpec(space=SPACE, profile=PROFILE, seconds=SECONDS),
-                               grid_window=JobSpec(space=SPACE, profile="0.5", seconds=GRID_SECONDS),
-                               lower=list(s.lower), upper=list(s.upper), variants=variants)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps([r.model_dump() for r in search(job)]))
-    return json.loads(path.read_text())
+    return neighbourhood_rows(SPACE, PROFILE, SECONDS, GRID_SECONDS, centre, variants, path)
 
 
 def ax_constrained(robot: Objective, trials: int, seed: int, warm: bool) -> list[dict]:

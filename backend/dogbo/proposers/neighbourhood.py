@@ -79,18 +79,24 @@ class Neighbourhood:
                              self.variants)
 
 
-def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: list[Observation],
-                   walk_limit: float | None = None, least_walk: float | None = None) -> Proposal | None:
-    """The neighbour with the largest expected improvement, if that is at least ``MIN_EXPECTED_GAIN``, among
-    those the walk model puts within ``walk_limit`` (the least P(walk) the study accepts; None: any). A
-    neighbour's simulated run is the trial's own on the nominal model, its preview: it is folded in at once.
+@dataclass(frozen=True)
+class _Scored:
+    """Every untried neighbour that walked in simulation, with its walk card and the residual model's prediction."""
 
-    With ``least_walk`` (the grid's proposal is over the limit: its P(walk); 0 when the grid's proposals keep being
-    withdrawn), the neighbour of the largest expected improvement whatever its size, among those within the limit
-    if any is, else among those at least ``least_walk`` likely to walk (with 0: within ``OVER_LIMIT_BAND`` of the
-    likeliest): near a controller that walked on this robot rather than a jump the walk model trusts less, and
-    still the one that promises most there."""
-    nb = neighbourhood
+    rows: np.ndarray  # (m,) indices into the neighbourhood
+    cards: list[dict]
+    p_walk: np.ndarray
+    mean: np.ndarray  # predicted log(1 + cost)
+    std: np.ndarray
+    log_ei: np.ndarray
+    best: float  # the study's best log(1 + cost)
+    offset: float
+    robot_neighbours: int
+
+
+def _score(grid: GridTable, nb: Neighbourhood, observations: list[Observation],
+           walk_limit: float | None) -> _Scored | None:
+    """The walk model and the residual GP, fitted once for a proposal, over every candidate neighbour."""
     matched = [(o, i) for o in observations if (i := nb.index_of(o.params)) is not None]
     free = np.flatnonzero(~nb.tried & ~nb.fell)
     if not matched or not len(free) or not observations:
@@ -99,20 +105,7 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     walk = WalkModel.fit(walk_grid, walk_obs)
     k = grid.columns.get("variants")
     table_variants = int(np.nanmax(k)) if k is not None and len(k) and np.any(np.isfinite(k)) else 0
-    cards = {int(i): _card(walk, nb, int(i), walk_limit, table_variants) for i in free}
-    p_walk = np.array([cards[int(i)]["probability"] for i in free])
-    if least_walk is not None:  # as likely to walk as the grid's proposal, or within the limit where some are
-        within = p_walk >= (walk_limit if walk_limit is not None else 1.0)
-        keep = within if within.any() else (p_walk >= least_walk) & (p_walk > 0.0)
-        if least_walk <= 0.0 and not within.any():  # stay_near: the likeliest
-            keep = p_walk >= p_walk.max() - OVER_LIMIT_BAND
-    elif walk_limit is not None:
-        keep = p_walk >= walk_limit
-    else:
-        keep = np.ones(len(free), dtype=bool)
-    free = free[keep]
-    if not len(free):
-        return None
+    cards = [_card(walk, nb, int(i), walk_limit, table_variants) for i in free]
     x_obs = grid.normalized(np.array([nb.points[i] for _, i in matched]))
     residual = np.array([np.log1p(max(o.cost, 0.0)) - np.log1p(nb.sim_cost[i]) for o, i in matched])
     offset = float(residual.mean())
@@ -121,21 +114,53 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     r_mean, r_std = gps.posterior(model, grid.normalized(nb.points[free]))
     mean = np.log1p(nb.sim_cost[free]) + offset + r_mean
     best = float(np.log1p(max(min(o.cost for o in observations), 0.0)))
-    log_values = acquisition.log_ei(mean, r_std, best)
-    k = int(np.argmax(log_values))
-    if least_walk is None and float(np.exp(log_values[k])) < MIN_EXPECTED_GAIN:
+    return _Scored(free, cards, np.array([c["probability"] for c in cards]), mean, r_std,
+                   acquisition.log_ei(mean, r_std, best), best, offset, len(matched))
+
+
+def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: list[Observation],
+                   walk_limit: float | None = None, least_walk: float | None = None,
+                   scored: _Scored | None = None) -> Proposal | None:
+    """The neighbour with the largest expected improvement, if that is at least ``MIN_EXPECTED_GAIN``, among
+    those the walk model puts within ``walk_limit`` (the least P(walk) the study accepts; None: any). A
+    neighbour's simulated run is the trial's own on the nominal model, its preview: it is folded in at once.
+
+    With ``least_walk`` (the grid's proposal is over the limit: its P(walk); 0 when the grid's proposals keep being
+    withdrawn), the neighbour of the largest expected improvement whatever its size, among those within the limit
+    if any is, else among those at least ``least_walk`` likely to walk (with 0: within ``OVER_LIMIT_BAND`` of the
+    likeliest): near a controller that walked on this robot rather than a jump the walk model trusts less, and
+    still the one that promises most there. ``scored``: ``_score``'s, when the caller has it already."""
+    nb = neighbourhood
+    sc = scored if scored is not None else _score(grid, nb, observations, walk_limit)
+    if sc is None:
         return None
-    row = int(free[k])
+    p_walk = sc.p_walk
+    if least_walk is not None:  # as likely to walk as the grid's proposal, or within the limit where some are
+        within = p_walk >= (walk_limit if walk_limit is not None else 1.0)
+        keep = within if within.any() else (p_walk >= least_walk) & (p_walk > 0.0)
+        if least_walk <= 0.0 and not within.any():  # stay_near: the likeliest
+            keep = p_walk >= p_walk.max() - OVER_LIMIT_BAND
+    elif walk_limit is not None:
+        keep = p_walk >= walk_limit
+    else:
+        keep = np.ones(len(sc.rows), dtype=bool)
+    kept = np.flatnonzero(keep)
+    if not len(kept):
+        return None
+    k = int(kept[np.argmax(sc.log_ei[kept])])
+    if least_walk is None and float(np.exp(sc.log_ei[k])) < MIN_EXPECTED_GAIN:
+        return None
+    row = int(sc.rows[k])
     why = "the simulator's search around a known controller"
     if least_walk is not None:
         why += ("; the likeliest walker near controllers that walked on this robot, rather than a jump on the grid "
                 "the walk model trusts less")
     seen = {"kernel": "neighbourhood", "why": why,
-            "sim_cost": float(nb.sim_cost[row]), "mean": float(np.expm1(mean[k])),
-            "std": float(np.exp(mean[k]) * r_std[k]), "model": "log(1 + sim_cost) + residual",
-            "expected_gain": float(np.exp(log_values[k])), "residual_offset": offset,
-            "best_cost": float(np.expm1(best)), "robot_neighbours": len(matched),
-            "neighbours_left": len(free) - 1, "walk": cards[row]}
+            "sim_cost": float(nb.sim_cost[row]), "mean": float(np.expm1(sc.mean[k])),
+            "std": float(np.exp(sc.mean[k]) * sc.std[k]), "model": "log(1 + sim_cost) + residual",
+            "expected_gain": float(np.exp(sc.log_ei[k])), "residual_offset": sc.offset,
+            "best_cost": float(np.expm1(sc.best)), "robot_neighbours": sc.robot_neighbours,
+            "neighbours_left": len(kept) - 1, "walk": sc.cards[k]}
     if nb.grid_rows[row] is not None:
         seen["phi_sim"] = nb.grid_rows[row].get("phi")
     return Proposal(None, [float(v) for v in nb.points[row]], "neighbourhood", seen)
@@ -169,8 +194,10 @@ def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observa
     being withdrawn by their previews), the rest from ``proposer`` over the grid."""
     made: list[Proposal] = []
     limit = getattr(getattr(proposer, "settings", None), "walk_limit", None)
+    scored = None
     if neighbourhood is not None:
-        local = local_proposal(grid, neighbourhood, observations, limit, 0.0 if stay_near else None)
+        scored = _score(grid, neighbourhood, observations, limit)
+        local = local_proposal(grid, neighbourhood, observations, limit, 0.0 if stay_near else None, scored)
         if local is not None:
             made.append(local)
     if len(made) < count:
@@ -178,7 +205,7 @@ def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observa
     if neighbourhood is not None and limit is not None and made and made[0].origin != "neighbourhood":
         walk = made[0].seen.get("walk") or {}
         if walk.get("over_limit"):  # no grid candidate within the limit: a likelier neighbour, if there is one
-            local = local_proposal(grid, neighbourhood, observations, limit, walk["probability"])
+            local = local_proposal(grid, neighbourhood, observations, limit, walk["probability"], scored)
             if local is not None:
                 made[0] = local
     return made
