@@ -58,7 +58,7 @@ from bo_experiments import (
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
-from dogbo.proposers.walk_model import awaits_runs, fold_preview
+from dogbo.proposers.walk_model import fold_preview
 from dogbo.trials.withdrawal import MAX_IN_A_ROW, lowered_under_limit
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
 from dogbo_sim.spaces import get_space
@@ -111,18 +111,15 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
                            stay_near=walk_limited and withdrawn >= MAX_IN_A_ROW)
             walk = p.seen.get("walk")
             # Previews (for the withdrawals and the calibration figures) of the walk-limited methods' and dog_cost's
-            # proposals; a neighbour's card holds its trial runs already, the variants' too where its search ran
-            # them (else the robust preview runs them, as the service's).
+            # proposals; a neighbour's card holds its trial runs already.
             sim = None
-            robust = method == "default" and walk is not None and awaits_runs(walk)
             if walk is not None and method in (*WALK_METHODS, "dog_cost"):
-                sim = [not m(p.params)["fell"] for m in (previews if robust else previews[:1])]
-            after = walk if sim is None or not (robust or walk.get("preview") is None) else fold_preview(walk, sim)
-            if walk_limited and lowered_under_limit(after) and withdrawn < MAX_IN_A_ROW:
-                if p.grid_index is None:
-                    nb = nb.with_tried([p.params])
-                else:
-                    candidates = candidates[candidates != p.grid_index]
+                models = previews if method == "default" and walk.get("preview") is None else previews[:1]
+                sim = [not m(p.params)["fell"] for m in models]
+            after = walk if sim is None or walk.get("preview") else fold_preview(walk, sim)
+            if (walk_limited and p.grid_index is not None and lowered_under_limit(after)
+                    and withdrawn < MAX_IN_A_ROW):
+                candidates = candidates[candidates != p.grid_index]
                 withdrawn += 1
                 continue
             break

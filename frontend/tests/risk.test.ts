@@ -7,7 +7,7 @@ import { trial } from "./trials";
 const walk = (fields: Record<string, unknown> = {}) => ({
   probability: 0.93, limit: 0.9, over_limit: false, reason: "7 of 8 table variants walked; nearby robot trials: 2 walked, 0 fell",
   table: { walked: 7, variants: 8 }, nearby: { walked: 2.0, fell: 0.0 }, preview: null, probability_before_preview: null,
-  trial_runs: null, variants_pending: 0, ...fields,
+  trial_runs: null, ...fields,
 });
 const proposed = (fields: Record<string, unknown>) => trial({ id: 3, status: "proposed", actions: ["approve", "reject"], ...fields });
 
@@ -85,13 +85,6 @@ describe("the risk warning", () => {
     assert.equal(riskWarning(robust),
       "Over the study's risk limit: predicted fall 38% > 10% allowed: the simulated preview walked on 3 of 9 runs (95% before it).");
     assert.match(walkDetails(robust), /walked on 3 of 9 runs: the model and 8 variants/);
-  });
-  test("a neighbour whose search ran it on the model only: its variants' runs are still to come", () => {
-    const pending = walkPrediction({ walk: walk({ preview: "walked", probability: 0.92, probability_before_preview: 0.87,
-      trial_runs: { walked: 1, of: 1 }, variants_pending: 8 }) })!;
-    assert.equal(pending.variants_pending, 8);
-    assert.equal(previewEffect(pending), "the search's run on the model walked; the preview runs it on the table's 8 variants");
-    assert.equal(walkPrediction({ walk: { probability: 0.9 } })!.variants_pending, 0);
   });
 });
 

@@ -103,9 +103,7 @@ def _score(grid: GridTable, nb: Neighbourhood, observations: list[Observation],
         return None
     walk_grid, walk_obs = grid.with_observed_rows(observations)
     walk = WalkModel.fit(walk_grid, walk_obs)
-    k = grid.columns.get("variants")
-    table_variants = int(np.nanmax(k)) if k is not None and len(k) and np.any(np.isfinite(k)) else 0
-    cards = [_card(walk, nb, int(i), walk_limit, table_variants) for i in free]
+    cards = [_card(walk, nb, int(i), walk_limit) for i in free]
     x_obs = grid.normalized(np.array([nb.points[i] for _, i in matched]))
     residual = np.array([np.log1p(max(o.cost, 0.0)) - np.log1p(nb.sim_cost[i]) for o, i in matched])
     offset = float(residual.mean())
@@ -166,11 +164,9 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     return Proposal(None, [float(v) for v in nb.points[row]], "neighbourhood", seen)
 
 
-def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None, table_variants: int) -> dict:
+def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> dict:
     """A neighbour's walk card: its grid-window row on the nominal model, with its trial runs folded in as the
-    preview: the nominal one (it walked: the search keeps walkers) and, where the search ran it on the robust
-    table's variants, the variants'. A neighbour the search did not run on them (beyond its cheapest) says
-    ``variants_pending``: its preview runs them, and folds them in (and may withdraw it) as for a grid point."""
+    preview: the nominal one (it walked: the search keeps walkers) and, on a robust table, the variants'."""
     params = [float(v) for v in nb.points[i]]
     row = nb.grid_rows[i]
     walked = not bool(row.get("fell")) if row is not None and row.get("fell") is not None else not bool(nb.fell[i])
@@ -179,11 +175,7 @@ def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None, table
     if k > 0:
         s = int(nb.variants_walked[i])  # type: ignore[index]
         return fold_preview(card, [True] + [True] * s + [False] * (k - s))
-    folded = fold_preview(card, [True])
-    if not table_variants:
-        return folded
-    return {**folded, "variants_pending": table_variants,
-            "reason": f"{folded['reason']}; its preview runs it on the table's {table_variants} variants"}
+    return fold_preview(card, [True])
 
 
 def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],

@@ -214,21 +214,11 @@ def _combine(p: np.ndarray, walks: np.ndarray, falls: np.ndarray) -> np.ndarray:
     return (PRIOR_STRENGTH * p + walks) / (PRIOR_STRENGTH + walks + falls)
 
 
-def awaits_runs(walk: dict) -> bool:
-    """Whether a walk card waits for its preview's runs: none folded in yet, or only a neighbour's nominal run."""
-    return walk.get("preview") is None or bool(walk.get("variants_pending"))
-
-
 def fold_preview(walk: dict, runs: Sequence[bool]) -> dict:
     """``WalkModel.describe``'s output with the trial's own simulated runs at the point, whether each walked:
     the nominal model's first, then the variants'. One run (a nominal-only preview) counts as one more run at
     the point, with weight 1; the nominal and K variants replace the table's estimate by their own calibrated
-    share (the module's step 4).
-
-    A card folded already (a neighbour's, with its search's nominal run, ``variants_pending``) folds again: the new
-    runs replace the old, on the card as described, and the probability before is the one the card showed."""
-    if walk.get("trial_runs") is not None:
-        walk = {**walk, "reason": walk.get("reason_before_preview", walk["reason"])}
+    share (the module's step 4)."""
     a0, p = walk["prior_strength"], walk["calibrated"]
     walks, falls = walk["nearby"]["walked"], walk["nearby"]["fell"]
     walked, n = sum(map(bool, runs)), len(runs)
@@ -241,8 +231,7 @@ def fold_preview(walk: dict, runs: Sequence[bool]) -> dict:
     limit = walk.get("limit")
     said = (f"the trial's own run in simulation walked on {walked} of {n} (the model and {n - 1} variants)" if n > 1
             else f"the trial's own run in simulation {'walked' if walked else 'fell'}")
-    pending = {"variants_pending": 0} if "variants_pending" in walk else {}
     return {**walk, "probability": prob, "probability_before_preview": walk["probability"],
-            "reason": f"{walk['reason']}; {said}", "reason_before_preview": walk["reason"],
-            "preview": "walked" if runs[0] else "fell", "trial_runs": {"walked": walked, "of": n},
-            "over_limit": limit is not None and prob < limit, **pending}
+            "reason": f"{walk['reason']}; {said}", "preview": "walked" if runs[0] else "fell",
+            "trial_runs": {"walked": walked, "of": n},
+            "over_limit": limit is not None and prob < limit}

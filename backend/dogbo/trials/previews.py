@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 from dogbo.core import files
 from dogbo.grids.models import Grid
 from dogbo.jobs.models import SimJob
-from dogbo.proposers.walk_model import awaits_runs, fold_preview
+from dogbo.proposers.walk_model import fold_preview
 from dogbo.statuses import PreviewStatus
 from dogbo.trials.models import Trial
 from dogbo.trials.specs import REPLAY_HZ, grid_window_spec, trial_spec
@@ -28,10 +28,9 @@ def preview_job(session: Session, study: Study, trial: Trial) -> PreviewJob:
     if trial.grid_index is None and trial.grid_row is None and grid is not None:
         window = grid_window_spec(study, grid, trial.params)
     # A robust preview (the trial's run on the table's variants too) where the walk model will fold it in: a
-    # proposal whose card waits for its preview, on a robust table. A neighbour's card holds those runs already
-    # when its search ran it on the variants; otherwise it says so (``variants_pending``).
+    # proposal whose card waits for its preview, on a robust table. A neighbour's card already holds those runs.
     walk = (trial.proposal or {}).get("walk")
-    robust = grid is not None and grid.variants > 0 and walk is not None and awaits_runs(walk)
+    robust = grid is not None and grid.variants > 0 and walk is not None and walk.get("preview") is None
     return PreviewJob(preview=trial_spec(study, trial.params, trajectory_hz=REPLAY_HZ), grid_window=window,
                       variants=grid.variants if robust else 0, variants_seed=grid.seed if robust else 0)
 
@@ -73,7 +72,7 @@ def store(session: Session, data_dir: Path, job: SimJob, result_json: str) -> No
         trial.proposal = {**trial.proposal, "phi_sim": outcome.grid_row["phi"]}
     runs = [not result.record.fell, *outcome.variants_walked]
     walk = trial.proposal.get("walk")
-    if walk and awaits_runs(walk):  # the preview's runs at the point (walk_model.fold_preview)
+    if walk and walk.get("preview") is None:  # the preview's runs at the point (walk_model.fold_preview)
         trial.proposal = {**trial.proposal, "walk": fold_preview(walk, runs)}
     trial.preview = {**summary(result, study.cost_kind), "runs": {"walked": sum(runs), "of": len(runs)}}
     trial.preview_status = PreviewStatus.DONE

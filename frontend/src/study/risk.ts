@@ -18,9 +18,6 @@ export interface WalkPrediction {
   probability_before_preview: number | null;
   // the trial's own run in simulation: on the nominal model and, for a robust preview, the table's variants
   trial_runs: { walked: number; of: number } | null;
-  // a neighbour of a known controller whose search ran it on the nominal model only: its preview runs it on this
-  // many of the table's variants (0: nothing pending)
-  variants_pending: number;
 }
 
 const num = (v: unknown): number | null => (typeof v === "number" && Number.isFinite(v) ? v : null);
@@ -45,7 +42,6 @@ export function walkPrediction(proposal: Record<string, unknown>): WalkPredictio
     preview: r.preview === "walked" || r.preview === "fell" ? r.preview : null,
     probability_before_preview: num(r.probability_before_preview),
     trial_runs: runCounts(r.trial_runs),
-    variants_pending: num(r.variants_pending) ?? 0,
   };
 }
 
@@ -125,12 +121,8 @@ export function riskWarning(w: WalkPrediction): string | null {
 }
 
 /** What the simulated preview did to the prediction, once it is known: "preview fell: 95% → 61%", or for a
- * robust preview "preview walked on 4 of 9 runs: 95% → 87%"; for a neighbour whose variants' runs are still to
- * come, that they are. */
+ * robust preview "preview walked on 4 of 9 runs: 95% → 87%". */
 export function previewEffect(w: WalkPrediction): string | null {
-  if (w.variants_pending > 0) {
-    return `the search's run on the model walked; the preview runs it on the table's ${w.variants_pending} variants`;
-  }
   const said = previewSaid(w);
   if (said === null) return null;
   if (w.probability_before_preview === null) return `preview ${said}`;

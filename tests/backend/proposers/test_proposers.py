@@ -20,7 +20,6 @@ from dogbo.proposers.kernels import get_kernel
 from dogbo.proposers.neighbourhood import Neighbourhood, local_proposal
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
-from dogbo.proposers.walk_model import TRIAL_RUNS_STRENGTH, awaits_runs, fold_preview, trial_runs_estimate
 from gpytorch.mlls import ExactMarginalLogLikelihood
 from scipy.stats import qmc
 
@@ -500,35 +499,3 @@ def test_with_the_grid_over_the_limit_the_likelier_neighbour_is_proposed_whateve
     (near,) = neighbourhood_propose(free, grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0), nb,
                                     stay_near=True)
     assert near.origin == "neighbourhood" and near.params == [0.5, 0.53]
-
-
-def test_on_a_robust_table_a_neighbour_not_run_on_the_variants_awaits_its_robust_preview():
-    """The search runs only its cheapest walkers on the table's variants: a neighbour beyond them carries its
-    nominal run and ``variants_pending``; the robust preview's runs then replace that run on its card."""
-    base, _ = neighbourhood_fixture()
-    n = len(base)
-    metrics = {f"m{j}": np.zeros(n) for j in (1, 2, 3, 4)}
-    grid = GridTable.from_arrays({"points": base.points, "phi": base.phi, **metrics,
-                                  "duration": np.full(n, 5.0), "fell": np.zeros(n), "variants": np.full(n, 8.0),
-                                  "variants_walked": np.full(n, 8.0), "phi_spread": np.zeros(n), "phi_low": base.phi},
-                                 np.zeros(2), np.ones(2), 5.0)
-    rows = [{"params": [0.5, 0.5], "sim_cost": 4.4, "fell": False, "grid_row": {"phi": 50.0}},
-            {"params": [0.52, 0.5], "sim_cost": 4.0, "fell": False, "grid_row": {"phi": 48.0}, "variants_walked": 7,
-             "variants": 8},
-            {"params": [0.5, 0.53], "sim_cost": 4.3, "fell": False, "grid_row": {"phi": 49.0}}]
-    nb = Neighbourhood.from_rows(rows, [[0.5, 0.5]])
-    centre = Observation(None, [0.5, 0.5], 4.5, None)
-    run = local_proposal(grid, nb, [centre], 0.5).seen["walk"]
-    assert run["trial_runs"] == {"walked": 8, "of": 9} and not awaits_runs(run)
-    card = local_proposal(grid, nb.with_tried([[0.52, 0.5]]), [centre], 0.5).seen["walk"]
-    assert card["trial_runs"] == {"walked": 1, "of": 1} and card["variants_pending"] == 8 and awaits_runs(card)
-    assert "its preview runs it on the table's 8 variants" in card["reason"]
-    folded = fold_preview(card, [True] * 3 + [False] * 6)
-    p3 = card["robot_factor"] * trial_runs_estimate(card["trial_calibration"], 3, 9)
-    walks, falls = card["nearby"]["walked"], card["nearby"]["fell"]
-    assert walks > 0.5  # the centre, a walker, close by
-    assert folded["probability"] == pytest.approx((TRIAL_RUNS_STRENGTH * p3 + walks)
-                                                  / (TRIAL_RUNS_STRENGTH + walks + falls))
-    assert folded["probability_before_preview"] == pytest.approx(card["probability"]) and not awaits_runs(folded)
-    assert folded["reason"].count("the trial's own run in simulation") == 1
-    assert "its preview runs" not in folded["reason"]

@@ -121,37 +121,3 @@ def test_past_eight_in_a_row_the_proposal_is_offered_with_its_risk(db, tmp_path,
         assert trials[-1].status == "proposed" and trials[-1].proposal["walk"]["over_limit"] is True
         assert withdrawal.in_a_row(s, study.id) == 0
         assert withdrawal.in_a_row(s, study.id, before=trials[-1].number) == withdrawal.MAX_IN_A_ROW
-
-
-def test_a_neighbour_the_search_ran_on_the_model_only_gets_a_robust_preview_that_can_withdraw_it(db, tmp_path,
-                                                                                                fallen_preview):
-    """A neighbour's card holds its search's nominal run; beyond the search's cheapest walkers it was never run on
-    the robust table's variants (``variants_pending``): its preview runs them, folds them in, and withdraws it
-    when they take it under the limit, as for a grid point."""
-    from dogbo.grids.models import Grid
-    from dogbo.proposers.walk_model import fold_preview
-
-    with db.session() as s:
-        grid = Grid(space="raibert5d", size=16, seed=7, seconds=2.0, profile="0.5", variants=8, chunk_size=16,
-                    status="complete")
-        s.add(grid)
-        s.flush()
-        card = {**fold_preview(_walk(0.93, 0.9), [True]), "variants_pending": 8}
-        verified = fold_preview(_walk(0.93, 0.9), [True] * 9)
-        study, (pending, known) = _study_with_trials(s, [card, verified])
-        study.grid_id = grid.id
-        for t in (pending, known):
-            t.origin, t.grid_index = "neighbourhood", None
-        s.flush()
-        job = previews.preview_job(s, study, pending)
-        assert job.variants == 8 and job.variants_seed == 7  # the table's variants, the table's seed
-        assert previews.preview_job(s, study, known).variants == 0  # its search ran them already
-        shown = pending.proposal["walk"]["probability"]
-        _store(s, tmp_path, pending, _with_variants(fallen_preview, [True, True] + [False] * 6))  # 2 of 9 walked
-        walk = pending.proposal["walk"]
-        assert pending.status == "rejected" and pending.withdrawn is True
-        assert walk["trial_runs"] == {"walked": 2, "of": 9} and walk["variants_pending"] == 0
-        assert walk["probability_before_preview"] == pytest.approx(shown) and walk["probability"] < 0.9
-        assert f"from {100 * shown:.0f}%" in pending.reason and "walked on 2 of 9 runs" in pending.reason
-        # The search's nominal run is replaced, not counted twice, on the card's words too.
-        assert walk["reason"].count("the trial's own run in simulation") == 1
