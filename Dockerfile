@@ -23,7 +23,7 @@ COPY backend backend
 COPY sim_workers sim_workers
 COPY migrations migrations
 RUN pip install -e .
-# The server serves frontend/dist beside the editable install (dogbo.web).
+# The server serves frontend/dist beside the editable install (dogbo.service.web_ui).
 COPY --from=ui /app/frontend/dist frontend/dist
 EXPOSE 8000
 CMD ["dogbo", "serve", "--host", "0.0.0.0"]

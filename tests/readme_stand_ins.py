@@ -50,7 +50,7 @@ def serve(args: list[str]) -> int:
         elif arg == "--port":
             skip = True
         elif arg == "--lan":
-            from dogbo.serving import lan_address
+            from dogbo.service.addresses import lan_address
 
             # Servers in tests bind 127.0.0.1 only: the links still carry the LAN address, as --lan prints them.
             scheme = "https" if "--certfile" in args else "http"

@@ -95,7 +95,7 @@ def test_the_ui_stage_builds_the_ui_here(tmp_path: Path):
     built = image / source.lstrip("/")
     assert (built / "index.html").is_file() and any((built / "assets").glob("*.js"))
     assert (built / "api-docs" / "swagger-ui-bundle.js").is_file()  # /docs without internet
-    assert dest == "frontend/dist"  # where dogbo.web serves it from, beside the editable install
+    assert dest == "frontend/dist"  # where dogbo.service.web_ui serves it from, beside the editable install
 
 
 def test_the_runtime_stage_installs_cpu_torch_then_the_project_as_the_readme_says():

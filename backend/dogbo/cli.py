@@ -215,9 +215,9 @@ def serve(
     """Run migrations, start the simulation workers, and serve the API, the UI and the 3-D view (one port)."""
     import uvicorn
 
-    from dogbo.api import create_app
-    from dogbo.server import start_demo
-    from dogbo.serving import serve_plan
+    from dogbo.service.addresses import serve_plan
+    from dogbo.service.app import create_app
+    from dogbo.service.demo import start_demo
 
     settings = _settings(data_dir, host=host, port=port, scheduler=scheduler, n_workers=workers)
     port = settings.port
@@ -371,7 +371,7 @@ def tls_certs(
     from pathlib import Path
 
     from dogbo.core.tls import make_certificates
-    from dogbo.serving import lan_address
+    from dogbo.service.addresses import lan_address
 
     names = host or list(dict.fromkeys([lan_address(), socket.gethostname()]))
     make_certificates(Path(out), names)
@@ -393,8 +393,8 @@ def token(
     revoke: Annotated[int | None, typer.Option(help="revoke the token or session with this id")] = None,
 ) -> None:
     """Create an API token (printed once; only its hash is stored), or list and revoke them."""
+    from dogbo.auth.offline import issue, revoke_token, token_table
     from dogbo.core.errors import ServiceError
-    from dogbo.server import issue, revoke_token, token_table
 
     settings = _settings(data_dir)
     try:
@@ -467,9 +467,9 @@ def login_url(
         help="the service's data directory (default: ./data, or DOGBO_DATA_DIR)", show_default=False)] = None,
 ) -> None:
     """Print a one-time browser sign-in link (run it where the server's data directory is)."""
+    from dogbo.auth.offline import issue
     from dogbo.auth.security import LOGIN_TTL
     from dogbo.core.errors import ServiceError
-    from dogbo.server import issue
 
     settings = _settings(data_dir)
     try:

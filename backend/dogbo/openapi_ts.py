@@ -141,8 +141,8 @@ def render(document: Schema) -> str:
 
 
 def service_document() -> Schema:
-    from dogbo.api import create_app
     from dogbo.core.config import Settings
+    from dogbo.service.app import create_app
 
     return create_app(Settings(data_dir=Path("/nonexistent"))).openapi()
 

@@ -6,8 +6,8 @@ import re
 
 import httpx
 import pytest
-from dogbo.api import create_app
 from dogbo.core.config import Settings
+from dogbo.service.app import create_app
 
 MUTATING = {"POST", "PUT", "PATCH", "DELETE"}
 

@@ -330,7 +330,7 @@ def test_a_result_stands_when_no_next_proposal_can_be_made(server):
 def test_the_demo_of_dogbo_serve(tmp_path):
     """What `make serve` shows: the demo study on the stand-in robot, its first proposal waiting once the
     grid is built; approving it is all the operator does, the stand-in runs it and the next is proposed."""
-    from dogbo.server import DEMO_STUDY
+    from dogbo.service.demo import DEMO_STUDY
     from dogbo.testing import start_server
 
     srv = start_server(tmp_path / "data", workers=2, chunk_size=16, demo=True,

@@ -6,8 +6,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from dogbo.service.web_ui import FRONTEND_DIST
 from dogbo.testing import RunningServer, start_server
-from dogbo.web import FRONTEND_DIST
 from playwright.sync_api import Browser, sync_playwright
 
 CHROMIUM = "/usr/bin/chromium"

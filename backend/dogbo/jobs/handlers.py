@@ -1,5 +1,5 @@
 """What the dispatcher needs of each kind of simulation job (a ``SimJob`` row). The domains that make such jobs
-register a handler per kind where the app is wired (``api.py``): ``jobs`` imports none of them."""
+register a handler per kind where the app is wired (``service/app.py``): ``jobs`` imports none of them."""
 
 from __future__ import annotations
 

@@ -13,7 +13,7 @@ import httpx
 import pytest
 import viser
 from dogbo.core.tls import make_certificates
-from dogbo.serving import lan_address, serve_plan
+from dogbo.service.addresses import lan_address, serve_plan
 from dogbo.testing import free_port, in_thread, start_server
 from websockets.asyncio.client import connect
 

@@ -11,7 +11,7 @@ from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
-FRONTEND_DIST = Path(__file__).resolve().parents[2] / "frontend" / "dist"
+FRONTEND_DIST = Path(__file__).resolve().parents[3] / "frontend" / "dist"
 NOT_BUILT = """<!doctype html><title>DoG-BO</title><body style="font-family:sans-serif;margin:3em">
 <h1>DoG-BO</h1><p>The web UI is not built. Run <code>make setup</code> (it runs <code>npm ci</code> and
 <code>npm run build</code> in <code>frontend/</code>), then reload. The API works meanwhile:

@@ -28,6 +28,7 @@ from dogbo.jobs.handlers import JobHandler
 from dogbo.jobs.router import router as jobs_router
 from dogbo.jobs.service import Jobs
 from dogbo.meta import Meta, meta
+from dogbo.service.web_ui import mount_frontend
 from dogbo.studies.router import router as studies_router
 from dogbo.trials import neighbourhoods, previews
 from dogbo.trials.proposing import TrialContext, after_job, after_preview
@@ -35,7 +36,6 @@ from dogbo.trials.replays import ReplaySource, replay_of
 from dogbo.trials.router import router as trials_router
 from dogbo.viewer.routes import router as viewer_router
 from dogbo.viewer.scene_server import SceneServerHolder
-from dogbo.web import mount_frontend
 
 API_PREFIX = "/api/v1"
 CHECKPOINT_EVERY_S = 1.0  # the WAL copied back into the database file off the write path (core/db.py)
