@@ -146,7 +146,7 @@ def test_the_compose_commands_options_are_the_cli_s():
     """Every option the compose file passes to ``dogbo serve`` and ``dogbo worker`` exists (a renamed or removed
     option would stop the container at start)."""
     import typer
-    from dogbo.cli import app
+    from dogbo.cli.main import app
 
     group = typer.main.get_command(app)
     for name, service in compose()["services"].items():

@@ -76,7 +76,7 @@ def test_compose_has_server_scheduler_and_scalable_workers():
     assert all(p.startswith("127.0.0.1:") for p in server["ports"])  # the API only on the host's loopback
     assert any(v.endswith(":/data") for v in server["volumes"])
     # Every command the compose file runs exists in the CLI.
-    from dogbo.cli import app
+    from dogbo.cli.main import app
 
     commands = {c.name or c.callback.__name__ for c in app.registered_commands}
     assert {"serve", "worker"} <= commands

@@ -132,7 +132,7 @@ def test_the_served_connections_send_small_answers_at_once():
     client's delayed ACK: one client made 20 notes edits a second instead of 300)."""
     import socket
 
-    from dogbo.cli import _listen
+    from dogbo.cli.main import _listen
 
     listener = _listen("127.0.0.1", free_port())
     nodelay: list[int] = []

@@ -8,7 +8,7 @@ import math
 
 import httpx
 import pytest
-from dogbo.cli import app
+from dogbo.cli.main import app
 from dogbo.client import ApiError
 from dogbo.trials.log_formats import write_log
 from dogbo.trials.log_formats.mapping import DEFAULT_MAPPING, LogMapping

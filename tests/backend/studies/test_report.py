@@ -9,7 +9,7 @@ from html.parser import HTMLParser
 import httpx
 import numpy as np
 import pytest
-from dogbo.cli import app
+from dogbo.cli.main import app
 from dogbo_sim.spaces import get_space
 from typer.testing import CliRunner
 

@@ -252,7 +252,7 @@ def test_pose_joint_states_and_force_contacts_from_a_bag(run):
 
 
 def test_dogbo_sim_writes_a_sample_log_in_each_format(run, tmp_path):
-    from dogbo.cli import app
+    from dogbo.cli.main import app
     from typer.testing import CliRunner
 
     runner = CliRunner()

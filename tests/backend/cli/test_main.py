@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from dogbo.cli import app
+from dogbo.cli.main import app
 from dogbo.core.db import upgrade
 from typer.testing import CliRunner
 

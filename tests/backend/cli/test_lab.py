@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from dogbo.cli import app
+from dogbo.cli.main import app
 from dogbo.client import ApiError
 from dogbo.testing import RunningServer
 from typer.testing import CliRunner
@@ -205,7 +205,7 @@ def _server_message(server: RunningServer, method: str, path: str, token: str) -
 
 def test_the_lab_commands_load_no_optimizer_and_print_the_version(server: RunningServer):
     """A robot-side script's commands stay light: run in a fresh process, ``study list`` loads no torch."""
-    code = ("import sys\nfrom typer.testing import CliRunner\nfrom dogbo.cli import app\n"
+    code = ("import sys\nfrom typer.testing import CliRunner\nfrom dogbo.cli.main import app\n"
             f"r = CliRunner().invoke(app, ['study', 'list', '--url', {server.url!r}, '--token', {server.token!r}])\n"
             "assert r.exit_code == 0, r.output\n"
             "print(sorted(m for m in ('torch', 'botorch', 'gpytorch', 'cma') if m in sys.modules))")

@@ -13,9 +13,9 @@ import typer
 from pydantic import ValidationError
 from tqdm import tqdm
 
-from dogbo import log_cli  # noqa: F401 - registers `study log-mapping` and `trial watch`
+from dogbo.cli import logs  # noqa: F401 - registers `study log-mapping` and `trial watch`
+from dogbo.cli.lab import study_app, trial_app
 from dogbo.core.config import Settings
-from dogbo.lab_cli import study_app, trial_app
 
 app = typer.Typer(help="DoG-BO: tune walking controllers with the Determinants-of-Gait kernel.", no_args_is_help=True)
 app.add_typer(study_app, name="study")
@@ -485,7 +485,3 @@ def login_url(
                        err=True)
     typer.echo(f"{url.rstrip('/')}/login?token={token}")
     typer.echo(f"  one sign-in, within {int(LOGIN_TTL.total_seconds() // 60)} min", err=True)
-
-
-if __name__ == "__main__":
-    app()

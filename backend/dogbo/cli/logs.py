@@ -1,6 +1,6 @@
 """``dogbo study log-mapping`` and ``dogbo trial watch``: the robot's own logs, from the shell.
 
-Registered on the ``study`` and ``trial`` commands of ``dogbo.lab_cli`` (same ``--url``/``--token``, same
+Registered on the ``study`` and ``trial`` commands of ``dogbo.cli.lab`` (same ``--url``/``--token``, same
 ``error: ...`` and exit 2 on a refusal).
 """
 
@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from dogbo.lab_cli import AsJson, Token, Url, _api, _fail, _print_json, study_app, trial_app
+from dogbo.cli.lab import AsJson, Token, Url, _api, _fail, _print_json, study_app, trial_app
 
 if TYPE_CHECKING:
     from dogbo.trials.log_formats.check import LogCheck
