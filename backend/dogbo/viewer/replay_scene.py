@@ -18,6 +18,8 @@ from dogbo_sim.robot_model import RobotParams, urdf_path
 from viser.extras import ViserUrdf
 
 SPEEDS = ("0.25", "0.5", "1", "2")
+# Further than this behind its frame's time, playback goes on from the next frame rather than catching up.
+RESYNC_S = 0.5
 # Where the camera starts, from the robot's base x on the boom: from the side, level with the boom, a few metres back
 # (the planar gait reads best there), looking at the torso's height.
 CAMERA_FROM_ROBOT = (np.array([0.0, -4.0, 1.2]), np.array([0.0, 0.0, 0.8]))
@@ -149,13 +151,19 @@ class ReplayScene:
             return cfg
 
     def advance(self, now: float) -> None:
-        """Playback: the next frame once its time has come (called by the scene server's clock)."""
+        """Playback: the frame whose time has come (called by the scene server's clock, every 10 ms or so)."""
         with self._lock:
             traj = self.trajectory
             if traj is None or not self.playing.value or now < self._due:
                 return
-            self._due = now + 1.0 / (traj.hz * float(self.speed.value))
-            nxt = int(self.frame.value) + 1
+            step = 1.0 / (traj.hz * float(self.speed.value))
+            late = now - self._due
+            if late > RESYNC_S:  # playback (re)starts, or the clock stalled: from here, a frame at a time
+                owed, self._due = 1, now + step
+            else:  # a clock slower than the frames (2x of 50 Hz is a frame every 10 ms; a busy machine) skips
+                owed = 1 + int(late / step + 1e-9)  # frames to keep the replay's time, as a video player drops them
+                self._due += owed * step
+            nxt = int(self.frame.value) + owed
             self.frame.value = nxt if nxt < len(traj.frames) else 0  # its on_update shows the frame
 
     def joint_transforms(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -63,6 +63,31 @@ def test_replayed_frames_match_the_stored_trajectory(viewer):
     assert viewer.shown == 5
 
 
+def test_playback_keeps_the_replays_time_when_its_clock_ticks_slower_than_the_frames(viewer):
+    """At 2x of 50 Hz a frame is due every 10 ms; a clock that ticks every 40 ms (a busy machine) skips frames to
+    keep the replay's time, and one that stalls goes on from the next frame rather than racing to catch up."""
+    traj = evaluate(JobSpec(space="raibert5d", params="default", profile="0.5", seconds=4.0, trajectory_hz=50)
+                    ).trajectory
+    viewer.load("clock test", traj)
+    viewer.speed.value = "2"
+    viewer.playing.value = True
+    try:
+        viewer.advance(100.0)  # playback starts: one frame
+        assert viewer.shown == 1
+        for tick in range(1, 26):  # a second of ticks, 40 ms apart: 100 frames of the replay's time
+            viewer.advance(100.0 + 0.04 * tick)
+        assert viewer.shown == 101
+        viewer.advance(100.0 + 0.04 * 25 + 5.0)  # a 5 s stall
+        assert viewer.shown == 102
+        viewer.advance(100.0 + 0.04 * 25 + 5.005)  # not due yet: the same frame
+        assert viewer.shown == 102
+        viewer.playing.value = False
+        viewer.advance(200.0)
+        assert viewer.shown == 102  # paused
+    finally:
+        viewer.playing.value = False
+
+
 def test_the_service_opens_a_trials_preview_in_the_view(server, ready_study):
     headers = {"Authorization": f"Bearer {server.token}"}
     with server.client() as api:
