@@ -70,6 +70,27 @@ def _offset(scene) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-
         return np.asarray(scene._camera.position) - base, np.asarray(scene._camera.look_at) - base
 
 
+def _settled_offset(scene) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """``_offset`` of a paused scene once the browser's camera reports have caught up: the same for 3 reads in a
+    row, 0.6 s."""
+    before, steady = _offset(scene), 0
+    deadline = time.monotonic() + 10.0
+    while steady < 3 and time.monotonic() < deadline:
+        time.sleep(0.2)
+        now = _offset(scene)
+        same = np.allclose(now[0], before[0], atol=1e-6) and np.allclose(now[1], before[1], atol=1e-6)
+        steady, before = (steady + 1 if same else 0), now
+    return before
+
+
+def _paused_offset(scene) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """``_settled_offset`` at a pause in playback, which then goes on."""
+    scene.playing.value = False
+    offset = _settled_offset(scene)
+    scene.playing.value = True
+    return offset
+
+
 def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(browser):
     traj = evaluate(JobSpec(space="raibert5d", params="default", profile="0.5", seconds=10.0, trajectory_hz=50)
                     ).trajectory
@@ -84,13 +105,16 @@ def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(
             time.sleep(0.1)
         (scene,) = scenes.scenes.values()
         scene.load("follow test", traj)
+        deadline = time.monotonic() + 30  # the browser's camera has taken the scene's first aim
+        while not np.allclose(_offset(scene)[0], CAMERA_FROM_ROBOT[0], atol=0.1) and time.monotonic() < deadline:
+            time.sleep(0.1)
         scene.speed.value = "2"
         scene.playing.value = True
-        # Played at twice real time, over 4 m: the camera stays where it started from the robot (the browser's
-        # report trails a frame or two: 2 cm a frame at this speed).
-        for _ in range(6):
+        # Played at twice real time, over 4 m: the camera stays where it started from the robot. Read at a pause:
+        # while playing, the browser's report trails the robot by its round trip (2 m/s at this speed).
+        for _ in range(3):
             time.sleep(0.5)
-            position, look_at = _offset(scene)
+            position, look_at = _paused_offset(scene)
             assert np.allclose(position, CAMERA_FROM_ROBOT[0], atol=0.1), position
             assert np.allclose(look_at, CAMERA_FROM_ROBOT[1], atol=0.1), look_at
         assert scene.shown > 100
@@ -103,13 +127,12 @@ def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(
         page.mouse.down()
         page.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.4, steps=8)
         page.mouse.up()
-        time.sleep(0.5)
-        turned, _ = _offset(scene)
+        turned, _ = _settled_offset(scene)
         assert not np.allclose(turned, CAMERA_FROM_ROBOT[0], atol=0.1)
         scene.playing.value = True
-        for _ in range(4):
+        for _ in range(3):
             time.sleep(0.5)
-            position, _ = _offset(scene)
+            position, _ = _paused_offset(scene)
             assert np.allclose(position, turned, atol=0.1), (position, turned)
     finally:
         page.close()

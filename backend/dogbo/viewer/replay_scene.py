@@ -154,7 +154,10 @@ class ReplayScene:
         """Playback: the frame whose time has come (called by the scene server's clock, every 10 ms or so)."""
         with self._lock:
             traj = self.trajectory
-            if traj is None or not self.playing.value or now < self._due:
+            if traj is None or not self.playing.value:
+                self._due = 0.0  # paused: played again, it goes on from the next frame, in time from then
+                return
+            if now < self._due:
                 return
             step = 1.0 / (traj.hz * float(self.speed.value))
             late = now - self._due

@@ -82,8 +82,11 @@ def test_playback_keeps_the_replays_time_when_its_clock_ticks_slower_than_the_fr
         viewer.advance(100.0 + 0.04 * 25 + 5.005)  # not due yet: the same frame
         assert viewer.shown == 102
         viewer.playing.value = False
-        viewer.advance(200.0)
+        viewer.advance(106.2)
         assert viewer.shown == 102  # paused
+        viewer.playing.value = True  # played on 0.2 s later: the next frame, not the 0.2 s it was paused for
+        viewer.advance(106.4)
+        assert viewer.shown == 103
     finally:
         viewer.playing.value = False
 
