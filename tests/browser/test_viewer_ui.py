@@ -83,14 +83,6 @@ def _settled_offset(scene) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-
     return before
 
 
-def _paused_offset(scene) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
-    """``_settled_offset`` at a pause in playback, which then goes on."""
-    scene.playing.value = False
-    offset = _settled_offset(scene)
-    scene.playing.value = True
-    return offset
-
-
 def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(browser):
     traj = evaluate(JobSpec(space="raibert5d", params="default", profile="0.5", seconds=10.0, trajectory_hz=50)
                     ).trajectory
@@ -108,16 +100,16 @@ def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(
         deadline = time.monotonic() + 30  # the browser's camera has taken the scene's first aim
         while not np.allclose(_offset(scene)[0], CAMERA_FROM_ROBOT[0], atol=0.1) and time.monotonic() < deadline:
             time.sleep(0.1)
-        scene.speed.value = "2"
+        scene.speed.value = "1"
         scene.playing.value = True
-        # Played at twice real time, over 4 m: the camera stays where it started from the robot. Read at a pause:
-        # while playing, the browser's report trails the robot by its round trip (2 m/s at this speed).
-        for _ in range(3):
+        # Played in real time, over 3 m: the camera stays where it started from the robot (the browser's report
+        # trails the robot by its round trip, at about 1 m/s).
+        for _ in range(6):
             time.sleep(0.5)
-            position, look_at = _paused_offset(scene)
+            position, look_at = _offset(scene)
             assert np.allclose(position, CAMERA_FROM_ROBOT[0], atol=0.1), position
             assert np.allclose(look_at, CAMERA_FROM_ROBOT[1], atol=0.1), look_at
-        assert scene.shown > 100
+        assert scene.shown > 100  # playback keeps the replay's time: about 150 frames of 50 Hz in 3 s
         # The operator turns the camera while paused; played on, it follows from there.
         scene.playing.value = False
         time.sleep(0.3)
@@ -130,9 +122,9 @@ def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(
         turned, _ = _settled_offset(scene)
         assert not np.allclose(turned, CAMERA_FROM_ROBOT[0], atol=0.1)
         scene.playing.value = True
-        for _ in range(3):
+        for _ in range(4):
             time.sleep(0.5)
-            position, _ = _paused_offset(scene)
+            position, _ = _offset(scene)
             assert np.allclose(position, turned, atol=0.1), (position, turned)
     finally:
         page.close()
