@@ -58,7 +58,7 @@ from bo_experiments import (
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
-from dogbo.proposers.walk_model import fold_preview
+from dogbo.proposers.walk_model import fold_preview, offered_walk
 from dogbo.trials.withdrawal import MAX_IN_A_ROW, lowered_under_limit
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
 from dogbo_sim.spaces import get_space
@@ -133,12 +133,14 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
                     "trial_runs": after.get("trial_runs")}
         runs = (after or {}).get("trial_runs")
         runs = (runs["walked"], runs["of"]) if runs and runs["of"] > 1 else None
+        offered = offered_walk(after) if after else None
         if p.grid_index is None:  # a neighbour: off the grid, with its own grid-window row
             nb = nb.with_tried([p.params])
-            obs.append(Observation(None, p.params, r["cost"], r["phi_hw"], nb.grid_rows[nb.index_of(p.params)], runs))
+            obs.append(Observation(None, p.params, r["cost"], r["phi_hw"], nb.grid_rows[nb.index_of(p.params)], runs,
+                                   p.origin, offered))
         else:
             candidates = candidates[candidates != p.grid_index]
-            obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"], trial_runs=runs))
+            obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"], None, runs, p.origin, offered))
         out.append(row)
     return out
 

@@ -71,6 +71,8 @@ class Observation:
     # (walked, runs) of the trial's own run in simulation on the nominal model and the table's variants (its robust
     # preview, or a neighbour's search), when it had more than the nominal one (``walk_model.fold_preview``)
     trial_runs: tuple[int, int] | None = None
+    origin: str | None = None  # the proposal's: bo | grid | random | neighbourhood | baseline | manual
+    p_walk: float | None = None  # the P(walk) its card offered, its preview folded in (``walk_model.offered_walk``)
 
 
 @dataclass(frozen=True)

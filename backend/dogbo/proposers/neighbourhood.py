@@ -25,7 +25,16 @@ import numpy as np
 from dogbo.proposers import acquisition
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
-from dogbo.proposers.walk_model import OVER_LIMIT_BAND, WalkModel, fold_preview
+from dogbo.proposers.walk_model import (
+    NEIGHBOUR_ORIGIN,
+    WalkModel,
+    as_if_preview_fell,
+    fold_preview,
+    offered_record,
+    origin_offset,
+    recalibrate,
+    recalibrated_card,
+)
 
 # The residual GP's fixed hyperparameters (a handful of robot trials cannot fit them), in log(1 + cost):
 # correlated over twice the search's step (dogbo_sim.neighbourhood.DEFAULT_SIGMA, a share of each axis),
@@ -103,7 +112,8 @@ def _score(grid: GridTable, nb: Neighbourhood, observations: list[Observation],
         return None
     walk_grid, walk_obs = grid.with_observed_rows(observations)
     walk = WalkModel.fit(walk_grid, walk_obs)
-    cards = [_card(walk, nb, int(i), walk_limit) for i in free]
+    offered, walked = offered_record(observations, neighbours=True)
+    cards = [recalibrated_card(_card(walk, nb, int(i), walk_limit), offered, walked, "neighbour") for i in free]
     x_obs = grid.normalized(np.array([nb.points[i] for _, i in matched]))
     residual = np.array([np.log1p(max(o.cost, 0.0)) - np.log1p(nb.sim_cost[i]) for o, i in matched])
     offset = float(residual.mean())
@@ -123,11 +133,11 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     those the walk model puts within ``walk_limit`` (the least P(walk) the study accepts; None: any). A
     neighbour's simulated run is the trial's own on the nominal model, its preview: it is folded in at once.
 
-    With ``least_walk`` (the grid's proposal is over the limit: its P(walk); 0 when the grid's proposals keep being
-    withdrawn), the neighbour of the largest expected improvement whatever its size, among those within the limit
-    if any is, else among those at least ``least_walk`` likely to walk (with 0: within ``OVER_LIMIT_BAND`` of the
-    likeliest): near a controller that walked on this robot rather than a jump the walk model trusts less, and
-    still the one that promises most there. ``scored``: ``_score``'s, when the caller has it already."""
+    With ``least_walk`` (the grid's proposal is over the limit, or likely to be withdrawn again: its recalibrated
+    P(walk)), the neighbour of the largest expected improvement whatever its size, among those within the limit if
+    any is, else among those at least ``least_walk`` likely to walk: near a controller that walked on this robot
+    rather than a jump the walk model trusts less, and still the one that promises most there. ``scored``:
+    ``_score``'s, when the caller has it already."""
     nb = neighbourhood
     sc = scored if scored is not None else _score(grid, nb, observations, walk_limit)
     if sc is None:
@@ -136,8 +146,6 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     if least_walk is not None:  # as likely to walk as the grid's proposal, or within the limit where some are
         within = p_walk >= (walk_limit if walk_limit is not None else 1.0)
         keep = within if within.any() else (p_walk >= least_walk) & (p_walk > 0.0)
-        if least_walk <= 0.0 and not within.any():  # stay_near: the likeliest
-            keep = p_walk >= p_walk.max() - OVER_LIMIT_BAND
     elif walk_limit is not None:
         keep = p_walk >= walk_limit
     else:
@@ -161,7 +169,7 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
             "neighbours_left": len(kept) - 1, "walk": sc.cards[k]}
     if nb.grid_rows[row] is not None:
         seen["phi_sim"] = nb.grid_rows[row].get("phi")
-    return Proposal(None, [float(v) for v in nb.points[row]], "neighbourhood", seen)
+    return Proposal(None, [float(v) for v in nb.points[row]], NEIGHBOUR_ORIGIN, seen)
 
 
 def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> dict:
@@ -181,23 +189,29 @@ def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> di
 def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
             pending: list[int], count: int, rng: np.random.Generator,
             neighbourhood: Neighbourhood | None = None, stay_near: bool = False) -> list[Proposal]:
-    """A study's next ``count`` proposals: at most one from the neighbourhood (when it promises a gain, or when the
-    grid's proposal is less likely to walk than a neighbour, or with ``stay_near``: the grid's proposals keep
-    being withdrawn by their previews), the rest from ``proposer`` over the grid."""
+    """A study's next ``count`` proposals: at most one from the neighbourhood, the rest from ``proposer`` over the
+    grid. The neighbour comes first when it promises a gain within the limit; it takes the grid's place when the
+    grid's proposal is over the limit, or (``stay_near``) the grid's proposals keep being withdrawn by their
+    previews, and a neighbour is at least as likely to walk as the grid's proposal (with ``stay_near``: as it would
+    be once its preview fell too). Both sides' P(walk) are recalibrated by this robot's trials of their kind
+    (``walk_model.origin_offset``): the simulator's search and the grid each err their own way."""
     made: list[Proposal] = []
     limit = getattr(getattr(proposer, "settings", None), "walk_limit", None)
     scored = None
     if neighbourhood is not None:
         scored = _score(grid, neighbourhood, observations, limit)
-        local = local_proposal(grid, neighbourhood, observations, limit, 0.0 if stay_near else None, scored)
+        local = None if stay_near else local_proposal(grid, neighbourhood, observations, limit, None, scored)
         if local is not None:
             made.append(local)
     if len(made) < count:
         made.extend(proposer.propose(grid, candidates, observations, pending, count - len(made), rng))
-    if neighbourhood is not None and limit is not None and made and made[0].origin != "neighbourhood":
-        walk = made[0].seen.get("walk") or {}
-        if walk.get("over_limit"):  # no grid candidate within the limit: a likelier neighbour, if there is one
-            local = local_proposal(grid, neighbourhood, observations, limit, walk["probability"], scored)
-            if local is not None:
-                made[0] = local
+    if neighbourhood is None or not made or made[0].origin == NEIGHBOUR_ORIGIN:
+        return made
+    walk = made[0].seen.get("walk") or {}
+    if walk and (stay_near or (limit is not None and walk.get("over_limit"))):
+        grid_p = (as_if_preview_fell(walk) if stay_near else walk)["probability"]
+        least = recalibrate(grid_p, origin_offset(*offered_record(observations, neighbours=False)))
+        local = local_proposal(grid, neighbourhood, observations, limit, least, scored)
+        if local is not None:
+            made[0] = local
     return made

@@ -35,6 +35,14 @@ Three sources, in order of how much they know about the robot:
    them, S = ``ROBOT_FACTOR_STRENGTH`` trials' worth of belief in the simulation: a robot that walks as predicted
    keeps rho = 1, one that fell twice in six trials predicted at 97% gets 0.78, and every point far from its
    walkers drops under a 10% risk limit: the study stays near the controllers that walked on it.
+6. **Each kind of proposal against what it offered** (``origin_offset``). The simulator's search around a known
+   controller and the grid are two sources with two biases: the search is CMA-ES on the nominal model's cost, so
+   it drives toward controllers the nominal model flatters, and a neighbour's card (its nominal run walked, a
+   walker nearby) cannot see that (on (a)'s robots, neighbours offered at 0.83 walked 65% of the time, grid
+   proposals offered at 0.92 walked 97%). So where a study chooses between the two (a grid proposal over the limit,
+   the grid's proposals withdrawn by their previews), each side's P(walk) is recalibrated by what its own kind of
+   trial offered on this robot and how those trials went: logit P' = c + logit P, c at its posterior mode under
+   c ~ N(0, ``ORIGIN_PRIOR_STD``^2), given this robot's trials of that kind (their offered P(walk) and outcomes).
 """
 
 from __future__ import annotations
@@ -60,6 +68,10 @@ OVER_LIMIT_BAND = 0.02
 # The most the trial's runs in simulation vouch for: the probe's best band (7 or more of 9 walking) walked 99% of
 # the time on (a)'s robots. Beyond it only the robot's own trials nearby can raise a point.
 TRIAL_RUNS_MAX = 0.99
+# In logit units: two falls of proposals offered at 90% take the next one's 90% to 69%; five walks in five
+# at 80% raise it to about 88%.
+ORIGIN_PRIOR_STD = 1.0
+NEIGHBOUR_ORIGIN = "neighbourhood"  # a proposal of the simulator's search around a known controller
 WALKING_COST = 50.0  # as bo_proposer: a walker's cost is its speed error, a fall's 100 - the distance
 EPS = 1e-6
 
@@ -199,6 +211,52 @@ class WalkModel:
                 "preview": None, "probability_before_preview": None, "trial_runs": None}
 
 
+def origin_offset(offered: Sequence[float], walked: Sequence[bool], iterations: int = 25) -> float:
+    """c (step 6): the posterior mode of logit P(walk) = c + logit(offered) given the outcomes ``walked`` (Newton's
+    method; the log posterior is concave), under c ~ N(0, ORIGIN_PRIOR_STD^2)."""
+    z = _logit(np.asarray(offered, dtype=float))
+    y = np.asarray(walked, dtype=float)
+    c = 0.0
+    for _ in range(iterations if len(z) else 0):
+        p = _sigmoid(c + z)
+        precision = 1.0 / ORIGIN_PRIOR_STD**2
+        step = (float((y - p).sum()) - c * precision) / (float((p * (1 - p)).sum()) + precision)
+        c += step
+        if abs(step) < 1e-10:
+            break
+    return c
+
+
+def offered_walk(card: dict) -> float:
+    """The P(walk) a trial's card offered before step 6: what ``origin_offset`` learns from, and applies to."""
+    return float(card.get("probability_before_origin_offset", card["probability"]))
+
+
+def offered_record(observations: Sequence[Observation], neighbours: bool) -> tuple[list[float], list[bool]]:
+    """What this robot's trials of one kind offered (``offered_walk``) and whether each walked: the simulator's
+    search's (``neighbours``) or the grid's."""
+    kept = [o for o in observations if o.p_walk is not None
+            and (o.origin == NEIGHBOUR_ORIGIN if neighbours else o.grid_index is not None)]
+    return [float(o.p_walk) for o in kept], [o.cost < WALKING_COST for o in kept]  # type: ignore[arg-type]
+
+
+def recalibrate(probability: float, offset: float) -> float:
+    return float(_sigmoid(offset + _logit(np.array(probability))))
+
+
+def recalibrated_card(card: dict, offered: Sequence[float], walked: Sequence[bool], kind: str) -> dict:
+    """``card`` with its P(walk) recalibrated by this robot's trials of its kind (step 6), saying so when it moves."""
+    offset = origin_offset(offered, walked)
+    prob = recalibrate(card["probability"], offset)
+    out = {**card, "probability": prob, "origin_offset": offset,
+           "probability_before_origin_offset": card["probability"],
+           "over_limit": card.get("limit") is not None and prob < card["limit"]}
+    if abs(prob - card["probability"]) >= 0.005:
+        out["reason"] = (f"{card['reason']}; this robot's {len(walked)} {kind} trials walked {sum(walked)} times where "
+                         f"their cards said {sum(offered):.1f}: {card['probability']:.0%} becomes {prob:.0%}")
+    return out
+
+
 def trial_runs_estimate(trial_theta: np.ndarray | Sequence[float], walked: float, runs: float) -> float:
     """P(walk) from the trial's own runs in simulation, ``walked`` of ``runs`` (step 4), before the robot factor."""
     c, e = trial_theta
@@ -212,6 +270,16 @@ def robot_walk_factor(walked: np.ndarray, expected: np.ndarray) -> float:
 
 def _combine(p: np.ndarray, walks: np.ndarray, falls: np.ndarray) -> np.ndarray:
     return (PRIOR_STRENGTH * p + walks) / (PRIOR_STRENGTH + walks + falls)
+
+
+def as_if_preview_fell(walk: dict) -> dict:
+    """A grid proposal's card as it would read once its preview fell on the nominal model, its variants walking as
+    the table's did (a card with its preview known is returned as it is)."""
+    if walk.get("preview") is not None:
+        return walk
+    s, n = walk["table"]["walked"], walk["table"]["runs"]
+    variants_walked = max(s - 1, 0)  # the table runs the variants only on its nominal walkers
+    return fold_preview(walk, [False] + [True] * variants_walked + [False] * (n - 1 - variants_walked))
 
 
 def fold_preview(walk: dict, runs: Sequence[bool]) -> dict:

@@ -18,6 +18,7 @@ from dogbo.core.errors import conflict, invalid, not_found
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid
 from dogbo.proposers.base import GridTable, Observation
+from dogbo.proposers.walk_model import offered_walk
 from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import TrialOut
@@ -203,8 +204,14 @@ def scored_trials(session: Session, study: Study) -> list[Trial]:
 
 def observations(session: Session, study: Study, grid: Grid) -> list[Observation]:
     """Scored trials (completed, and aborts scored as falls), the robot's phi on the grid's window."""
-    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw_window, t.grid_row, _trial_runs(t))
-            for t in scored_trials(session, study)]
+    return [Observation(t.grid_index, t.params, t.cost, t.phi_hw_window, t.grid_row, _trial_runs(t), t.origin,
+                        _offered_walk(t)) for t in scored_trials(session, study)]
+
+
+def _offered_walk(trial: Trial) -> float | None:
+    """The P(walk) the trial's card offered, its preview folded in (``walk_model.offered_walk``)."""
+    walk = (trial.proposal or {}).get("walk")
+    return offered_walk(walk) if walk and walk.get("probability") is not None else None
 
 
 def _trial_runs(trial: Trial) -> tuple[int, int] | None:

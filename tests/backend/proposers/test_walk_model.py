@@ -11,14 +11,18 @@ from dogbo.proposers.registry import get_proposer
 from dogbo.proposers.walk_model import (
     CALIBRATION_PRIOR_MEAN,
     LENGTHSCALE_PER_SQRT_DIM,
+    ORIGIN_PRIOR_STD,
     PRIOR_STRENGTH,
     ROBOT_FACTOR_STRENGTH,
     TRIAL_RUNS_MAX,
     TRIAL_RUNS_PRIOR_MEAN,
     TRIAL_RUNS_STRENGTH,
     WalkModel,
+    as_if_preview_fell,
     calibrate,
     fold_preview,
+    offered_record,
+    origin_offset,
 )
 
 
@@ -108,6 +112,32 @@ def test_calibration_is_the_posterior_mode():
     grad -= np.array([a / 0.5**2, (b - 1.0) / 0.25**2])
     assert np.abs(grad).max() < 1e-8
     assert a < 0  # two falls of 95% points: the robot is harder than the table
+
+
+def test_a_kinds_offset_is_the_posterior_mode_of_its_trials_offered_probabilities():
+    offered, walked = np.array([0.95, 0.9, 0.8, 0.6]), np.array([0.0, 1.0, 0.0, 1.0])
+    c = origin_offset(offered, walked)
+    p = 1 / (1 + np.exp(-(c + np.log(offered / (1 - offered)))))
+    assert abs(np.sum(walked - p) - c / ORIGIN_PRIOR_STD**2) < 1e-9  # the mode's equation
+    assert c < 0  # two falls where 3.25 walks were offered
+    assert origin_offset([], []) == 0.0  # no trial of the kind: the cards as they are
+    assert origin_offset([0.8] * 5, [True] * 5) > 0  # walking more often than offered raises them
+    # Which trials are of which kind: the search's by origin, the grid's by their row; none without an offered P.
+    obs = [Observation(None, [0.5], 90.0, None, origin="neighbourhood", p_walk=0.9),
+           Observation(3, [0.2], 4.0, None, origin="bo", p_walk=0.8),
+           Observation(None, [0.4], 4.0, None, origin="baseline", p_walk=None)]
+    assert offered_record(obs, neighbours=True) == ([0.9], [False])
+    assert offered_record(obs, neighbours=False) == ([0.8], [True])
+
+
+def test_a_grid_cards_fallen_preview_keeps_the_tables_variants():
+    card = {"probability": 0.95, "calibrated": 0.95, "prior_strength": PRIOR_STRENGTH, "limit": 0.9,
+            "nearby": {"walked": 0.0, "fell": 0.0}, "reason": "r", "table": {"walked": 9, "runs": 9},
+            "trial_calibration": list(TRIAL_RUNS_PRIOR_MEAN), "robot_factor": 1.0, "preview": None}
+    fell = as_if_preview_fell(card)
+    assert fell["trial_runs"] == {"walked": 8, "of": 9} and fell["preview"] == "fell"
+    assert fell == fold_preview(card, [False] + [True] * 8)
+    assert as_if_preview_fell(fell) is fell  # a card with its preview is what it says
 
 
 def test_the_preview_counts_as_one_more_run_at_the_point():
