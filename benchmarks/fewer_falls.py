@@ -246,6 +246,23 @@ def table_rows(results: dict[str, list[list[dict]]], trials: int, defaults: np.n
     return rows
 
 
+def origin_rows(results: dict[str, list[list[dict]]], family: str, trials: int) -> list[str]:
+    """The walk-limited methods' robot trials by what proposed them: how many, how many fell, and the P(walk) their
+    cards offered (the preview folded in)."""
+    rows = []
+    for key, runs in results.items():
+        m, start = key.split("|")
+        if m not in WALK_METHODS:
+            continue
+        for origin in ("neighbourhood", "bo", "grid"):
+            kept = [r for run in runs for r in run[:trials] if r["origin"] == origin and "p_walk" in r]
+            if kept:
+                offered = np.mean([r.get("p_walk_preview", r["p_walk"]) for r in kept])
+                rows.append(f"| {family} | {start} | {origin} | {len(kept)} | {sum(r['fell'] for r in kept)} | "
+                            f"{100 * np.mean([not r['fell'] for r in kept]):.0f}% | {offered:.2f} |")
+    return rows
+
+
 def brier(p: np.ndarray, y: np.ndarray) -> float:
     return float(np.mean((p - y) ** 2))
 
@@ -404,6 +421,12 @@ def main() -> None:
             walked = np.mean(defaults < 50)
             body += [f"The defaults on these robots: median cost {med:.2f} ({lo:.2f}-{hi:.2f}); they walk on "
                      f"{100 * walked:.0f}% of them.", ""]
+    body += ["Robot trials by what proposed them (a neighbour of a known controller, the grid's BO or its start):", "",
+             "| family | start | origin | trials | fell | walked | mean P(walk) offered |",
+             "|---|---|---|---|---|---|---|"]
+    for f in FAMILIES:
+        body += origin_rows(all_results.get(f, {}), "(a)" if f == "a" else "held-out", args.trials)
+    body.append("")
     lines, cal = calibration(all_results)
     body += lines
     if cal.get("bins") and args.section == "fewer-falls":  # the figure is the full run's

@@ -610,7 +610,7 @@ export interface StudyOut {
   fall_risk?: number;
   seed: number;
   grid_id: number | null;
-  robot: Record<string, unknown>;
+  robot: HardwareRobot | StandInRobot;
   trial_budget: number;
   status: StudyStatus;
   created_at: string;
@@ -709,7 +709,23 @@ export interface TrialOut {
   status: TrialStatus;
   proposal: Record<string, unknown>;
   preview_status: PreviewStatus;
-  preview: Record<string, unknown> | null;
+  preview: {
+  walked?: boolean | null;
+  fell?: boolean | null;
+  fall_time?: number | null;
+  x_fall?: number | null;
+  distance?: number | null;
+  duration?: number | null;
+  end_reason?: string | null;
+  steps?: number | null;
+  step_speeds?: number[] | null;
+  target_speeds?: number[] | null;
+  phi?: number | null;
+  cost?: number | null;
+  /** walked: of the runs on the model and its variants; of: how many */
+  runs?: Record<string, number> | null;
+  error?: string | null;
+} | null;
   fell: boolean | null;
   x_fall: number | null;
   step_speeds: number[] | null;

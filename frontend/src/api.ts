@@ -7,29 +7,15 @@ import type { AbortAction, GridOut, GridPoints, Meta, Operations, PoolState, Spa
 // where the server sends an untyped dict.
 export type { GridStatus, PreviewStatus, StudyStatus, TrialAction, TrialStatus } from "./api-types";
 
-export type Study = Omit<StudyOut, "robot" | "trial_counts" | "best_cost"> & {
-  robot: { kind: string; variant?: Record<string, unknown> };
+export type Study = Omit<StudyOut, "trial_counts" | "best_cost"> & {
   trial_counts: Record<string, number>;
   best_cost: number | null;
 };
 
-export interface Preview {
-  walked?: boolean;
-  fell?: boolean;
-  x_fall?: number | null;
-  distance?: number;
-  duration?: number;
-  steps?: number;
-  step_speeds?: number[];
-  target_speeds?: number[];
-  phi?: number;
-  cost?: number;
-  error?: string;
-}
+export type Preview = NonNullable<TrialOut["preview"]>;
 
-export type Trial = Omit<TrialOut, "proposal" | "preview" | "has_replay"> & {
+export type Trial = Omit<TrialOut, "proposal" | "has_replay"> & {
   proposal: Record<string, unknown> & { mean?: number; std?: number; phi_sim?: number; kernel?: string };
-  preview: Preview | null;
   has_replay: boolean;
 };
 

@@ -48,7 +48,7 @@ export function boundedCost(value: number): { value: number; clamped: boolean } 
 }
 
 /** The preview's run as its phi covers it: the whole trial, or the part it ran (it fell, or the profile ended). */
-export function previewSpan(duration: number | undefined, seconds: number): string {
-  if (duration === undefined || duration >= seconds - 0.05) return `over the whole ${seconds} s trial`;
+export function previewSpan(duration: number | null | undefined, seconds: number): string {
+  if (duration === undefined || duration === null || duration >= seconds - 0.05) return `over the whole ${seconds} s trial`;
   return `over the ${duration.toFixed(1)} s it ran, of the ${seconds} s trial`;
 }

@@ -8,7 +8,7 @@ from dogbo_sim.fields import ProfileText, Seconds, SpaceName
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
 from dogbo_sim.spaces import get_space
 from dogbo_sim.variants import ModelVariant
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema, field_validator, model_validator
 
 from dogbo.core.bounds import INPUT, MAX_INT, Seed, UtcDateTime, Version
 from dogbo.grids.schemas import GridCreate
@@ -44,6 +44,12 @@ class StandInRobot(BaseModel):
             self.variant = ModelVariant.perturbed(self.perturbed_seed) if self.perturbed_seed is not None else (
                 ModelVariant())
         return self
+
+
+# A study keeps its robot as created (``StudyCreate.robot``, the stand-in's variant resolved): a stored dict, with the
+# create spec's schema.
+RobotDict = Annotated[dict, WithJsonSchema({"oneOf": [{"$ref": "#/components/schemas/HardwareRobot"},
+                                                      {"$ref": "#/components/schemas/StandInRobot"}]})]
 
 
 # A line for each choice of the study form that is not a number (GET /spaces "choices"), from their registries.
@@ -151,7 +157,7 @@ class StudyOut(BaseModel):
     fall_risk: float = Field(DEFAULT_FALL_RISK, description=FALL_RISK_HELP)
     seed: int
     grid_id: int | None
-    robot: dict
+    robot: RobotDict
     trial_budget: int
     status: StudyStatus
     created_at: UtcDateTime

@@ -1,9 +1,9 @@
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, computed_field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema, computed_field, field_validator, model_validator
 
 from dogbo.core.bounds import INPUT, UtcDateTime, Version
 from dogbo.statuses import PreviewStatus, TrialAction, TrialStatus
@@ -93,6 +93,32 @@ class NotesUpdate(BaseModel):
     notes_version: Version = Field(description="the notes version you edited; a stale one gets 409")
 
 
+class PreviewSummary(BaseModel):
+    """A trial's simulated preview as its card shows it (``trials.previews.summary``): the run on the nominal model,
+    with ``runs`` counting it and the table's variants; ``error`` alone when the simulation failed."""
+
+    walked: bool | None = None
+    fell: bool | None = None
+    fall_time: float | None = None
+    x_fall: float | None = None
+    distance: float | None = None
+    duration: float | None = None
+    end_reason: str | None = None
+    steps: int | None = None
+    step_speeds: list[float] | None = None
+    target_speeds: list[float] | None = None
+    phi: float | None = None
+    cost: float | None = None
+    runs: dict[str, int] | None = Field(None, description="walked: of the runs on the model and its variants; of: "
+                                                          "how many")
+    error: str | None = None
+
+
+# The trial keeps the preview as the simulation wrote it (a stored dict, listed without a re-encoding): its schema
+# documents it for clients and the generated TypeScript.
+PreviewDict = Annotated[dict | None, WithJsonSchema({"anyOf": [PreviewSummary.model_json_schema(), {"type": "null"}]})]
+
+
 class TrialOut(BaseModel):
     model_config = ConfigDict(from_attributes=True)
 
@@ -105,7 +131,7 @@ class TrialOut(BaseModel):
     status: TrialStatus
     proposal: dict
     preview_status: PreviewStatus
-    preview: dict | None
+    preview: PreviewDict
     fell: bool | None
     x_fall: float | None
     step_speeds: list[float] | None
