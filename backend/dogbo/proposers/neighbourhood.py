@@ -28,7 +28,6 @@ from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
 from dogbo.proposers.walk_model import (
     NEIGHBOUR_ORIGIN,
     WalkModel,
-    as_if_preview_fell,
     fold_preview,
     offered_record,
     origin_offset,
@@ -188,28 +187,29 @@ def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> di
 
 def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
             pending: list[int], count: int, rng: np.random.Generator,
-            neighbourhood: Neighbourhood | None = None, stay_near: bool = False) -> list[Proposal]:
+            neighbourhood: Neighbourhood | None = None, withdrawn_walk: float | None = None) -> list[Proposal]:
     """A study's next ``count`` proposals: at most one from the neighbourhood, the rest from ``proposer`` over the
-    grid. The neighbour comes first when it promises a gain within the limit; it takes the grid's place when the
-    grid's proposal is over the limit, or (``stay_near``) the grid's proposals keep being withdrawn by their
-    previews, and a neighbour is at least as likely to walk as the grid's proposal (with ``stay_near``: as it would
-    be once its preview fell too). Both sides' P(walk) are recalibrated by this robot's trials of their kind
-    (``walk_model.origin_offset``): the simulator's search and the grid each err their own way."""
+    grid. The neighbour comes first when it promises a gain within the limit. It takes the grid's place when a
+    neighbour is at least as likely to walk as the grid's proposal: when that is over the limit, or when the grid's
+    proposals keep being withdrawn by their previews (``withdrawn_walk``: the mean P(walk) their previews left them
+    with, which the grid's next proposal can expect of its own). Both sides' P(walk) are recalibrated by this robot's
+    trials of their kind (``walk_model.origin_offset``): the simulator's search and the grid each err their own way."""
     made: list[Proposal] = []
     limit = getattr(getattr(proposer, "settings", None), "walk_limit", None)
     scored = None
     if neighbourhood is not None:
         scored = _score(grid, neighbourhood, observations, limit)
-        local = None if stay_near else local_proposal(grid, neighbourhood, observations, limit, None, scored)
-        if local is not None:
-            made.append(local)
+        if withdrawn_walk is None:
+            local = local_proposal(grid, neighbourhood, observations, limit, None, scored)
+            if local is not None:
+                made.append(local)
     if len(made) < count:
         made.extend(proposer.propose(grid, candidates, observations, pending, count - len(made), rng))
     if neighbourhood is None or not made or made[0].origin == NEIGHBOUR_ORIGIN:
         return made
     walk = made[0].seen.get("walk") or {}
-    if walk and (stay_near or (limit is not None and walk.get("over_limit"))):
-        grid_p = (as_if_preview_fell(walk) if stay_near else walk)["probability"]
+    if walk and (withdrawn_walk is not None or (limit is not None and walk.get("over_limit"))):
+        grid_p = withdrawn_walk if withdrawn_walk is not None else walk["probability"]
         least = recalibrate(grid_p, origin_offset(*offered_record(observations, neighbours=False)))
         local = local_proposal(grid, neighbourhood, observations, limit, least, scored)
         if local is not None:

@@ -272,16 +272,6 @@ def _combine(p: np.ndarray, walks: np.ndarray, falls: np.ndarray) -> np.ndarray:
     return (PRIOR_STRENGTH * p + walks) / (PRIOR_STRENGTH + walks + falls)
 
 
-def as_if_preview_fell(walk: dict) -> dict:
-    """A grid proposal's card as it would read once its preview fell on the nominal model, its variants walking as
-    the table's did (a card with its preview known is returned as it is)."""
-    if walk.get("preview") is not None:
-        return walk
-    s, n = walk["table"]["walked"], walk["table"]["runs"]
-    variants_walked = max(s - 1, 0)  # the table runs the variants only on its nominal walkers
-    return fold_preview(walk, [False] + [True] * variants_walked + [False] * (n - 1 - variants_walked))
-
-
 def fold_preview(walk: dict, runs: Sequence[bool]) -> dict:
     """``WalkModel.describe``'s output with the trial's own simulated runs at the point, whether each walked:
     the nominal model's first, then the variants'. One run (a nominal-only preview) counts as one more run at

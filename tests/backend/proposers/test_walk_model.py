@@ -18,7 +18,6 @@ from dogbo.proposers.walk_model import (
     TRIAL_RUNS_PRIOR_MEAN,
     TRIAL_RUNS_STRENGTH,
     WalkModel,
-    as_if_preview_fell,
     calibrate,
     fold_preview,
     offered_record,
@@ -128,16 +127,6 @@ def test_a_kinds_offset_is_the_posterior_mode_of_its_trials_offered_probabilitie
            Observation(None, [0.4], 4.0, None, origin="baseline", p_walk=None)]
     assert offered_record(obs, neighbours=True) == ([0.9], [False])
     assert offered_record(obs, neighbours=False) == ([0.8], [True])
-
-
-def test_a_grid_cards_fallen_preview_keeps_the_tables_variants():
-    card = {"probability": 0.95, "calibrated": 0.95, "prior_strength": PRIOR_STRENGTH, "limit": 0.9,
-            "nearby": {"walked": 0.0, "fell": 0.0}, "reason": "r", "table": {"walked": 9, "runs": 9},
-            "trial_calibration": list(TRIAL_RUNS_PRIOR_MEAN), "robot_factor": 1.0, "preview": None}
-    fell = as_if_preview_fell(card)
-    assert fell["trial_runs"] == {"walked": 8, "of": 9} and fell["preview"] == "fell"
-    assert fell == fold_preview(card, [False] + [True] * 8)
-    assert as_if_preview_fell(fell) is fell  # a card with its preview is what it says
 
 
 def test_the_preview_counts_as_one_more_run_at_the_point():
