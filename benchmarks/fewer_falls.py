@@ -104,13 +104,11 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
             # A cold study's first walker: the simulator searches around it (trials.neighbourhoods), as the service.
             k = int(np.nanmax(grid.columns["variants"])) if "variants" in grid.columns else 0
             nb = Neighbourhood.from_rows(walker_neighbourhood(obs[-1].params, k), [o.params for o in obs])
-        withdrawn: list[float] = []  # what the previews of this trial's withdrawn proposals left them with
+        withdrawn = 0
         while True:  # the default withdraws a proposal whose preview fell under the limit, as the service does
-            # After as many withdrawals in a row as the server makes, a neighbour likelier to walk than the grid's next
-            # proposal can expect to be takes its place (``trials.withdrawal.left_walking``).
-            left = float(np.mean(withdrawn)) if walk_limited and len(withdrawn) >= MAX_IN_A_ROW else None
-            (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t, len(withdrawn)]),
-                           nb, left)
+            # After as many withdrawals in a row as the server makes, the next stays near a walker if it can.
+            (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t, withdrawn]), nb,
+                           stay_near=walk_limited and withdrawn >= MAX_IN_A_ROW)
             walk = p.seen.get("walk")
             # Previews (for the withdrawals and the calibration figures) of the walk-limited methods' and dog_cost's
             # proposals; a neighbour's card holds its trial runs already.
@@ -120,13 +118,13 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
                 sim = [not m(p.params)["fell"] for m in models]
             after = walk if sim is None or walk.get("preview") else fold_preview(walk, sim)
             if (walk_limited and p.grid_index is not None and lowered_under_limit(after)
-                    and len(withdrawn) < MAX_IN_A_ROW):
+                    and withdrawn < MAX_IN_A_ROW):
                 candidates = candidates[candidates != p.grid_index]
-                withdrawn.append(after["probability"])
+                withdrawn += 1
                 continue
             break
         r = robot(p.params)
-        row = {"cost": r["cost"], "fell": r["fell"], "origin": p.origin, "withdrawn_before": len(withdrawn)}
+        row = {"cost": r["cost"], "fell": r["fell"], "origin": p.origin, "withdrawn_before": withdrawn}
         if walk is not None:
             row |= {"p_walk": walk["probability"], "over_limit": bool(walk["over_limit"]),
                     "phi": float(grid.phi[p.grid_index]) if p.grid_index is not None else None}
@@ -431,7 +429,7 @@ def main() -> None:
     body.append("")
     lines, cal = calibration(all_results)
     body += lines
-    if cal.get("bins") and args.section == "fewer-falls":  # the figure is the full run's
+    if cal.get("bins") and args.section == "fewer-falls" and not args.no_report:  # the figure is the full run's
         plot_reliability(cal["bins"], cal["train_bins"])
         body += ["", "![reliability diagram](benchmarks/figures/walk_model_reliability.png)", ""]
     text = "\n".join(body)

@@ -27,11 +27,10 @@ from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
 from dogbo.proposers.walk_model import (
     NEIGHBOUR_ORIGIN,
+    OVER_LIMIT_BAND,
     WalkModel,
     fold_preview,
-    offered_record,
-    origin_offset,
-    recalibrate,
+    neighbour_record,
     recalibrated_card,
 )
 
@@ -111,7 +110,7 @@ def _score(grid: GridTable, nb: Neighbourhood, observations: list[Observation],
         return None
     walk_grid, walk_obs = grid.with_observed_rows(observations)
     walk = WalkModel.fit(walk_grid, walk_obs)
-    offered, walked = offered_record(observations, neighbours=True)
+    offered, walked = neighbour_record(observations)  # the walk model's step 6: how this robot's neighbours went
     cards = [recalibrated_card(_card(walk, nb, int(i), walk_limit), offered, walked, "neighbour") for i in free]
     x_obs = grid.normalized(np.array([nb.points[i] for _, i in matched]))
     residual = np.array([np.log1p(max(o.cost, 0.0)) - np.log1p(nb.sim_cost[i]) for o, i in matched])
@@ -132,11 +131,11 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     those the walk model puts within ``walk_limit`` (the least P(walk) the study accepts; None: any). A
     neighbour's simulated run is the trial's own on the nominal model, its preview: it is folded in at once.
 
-    With ``least_walk`` (the grid's proposal is over the limit, or likely to be withdrawn again: its recalibrated
-    P(walk)), the neighbour of the largest expected improvement whatever its size, among those within the limit if
-    any is, else among those at least ``least_walk`` likely to walk: near a controller that walked on this robot
-    rather than a jump the walk model trusts less, and still the one that promises most there. ``scored``:
-    ``_score``'s, when the caller has it already."""
+    With ``least_walk`` (the grid's proposal is over the limit: its P(walk); 0 when the grid's proposals keep being
+    withdrawn), the neighbour of the largest expected improvement whatever its size, among those within the limit
+    if any is, else among those at least ``least_walk`` likely to walk (with 0: within ``OVER_LIMIT_BAND`` of the
+    likeliest): near a controller that walked on this robot rather than a jump the walk model trusts less, and
+    still the one that promises most there. ``scored``: ``_score``'s, when the caller has it already."""
     nb = neighbourhood
     sc = scored if scored is not None else _score(grid, nb, observations, walk_limit)
     if sc is None:
@@ -145,6 +144,8 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
     if least_walk is not None:  # as likely to walk as the grid's proposal, or within the limit where some are
         within = p_walk >= (walk_limit if walk_limit is not None else 1.0)
         keep = within if within.any() else (p_walk >= least_walk) & (p_walk > 0.0)
+        if least_walk <= 0.0 and not within.any():  # stay_near: the likeliest
+            keep = p_walk >= p_walk.max() - OVER_LIMIT_BAND
     elif walk_limit is not None:
         keep = p_walk >= walk_limit
     else:
@@ -187,31 +188,24 @@ def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> di
 
 def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observations: list[Observation],
             pending: list[int], count: int, rng: np.random.Generator,
-            neighbourhood: Neighbourhood | None = None, withdrawn_walk: float | None = None) -> list[Proposal]:
-    """A study's next ``count`` proposals: at most one from the neighbourhood, the rest from ``proposer`` over the
-    grid. The neighbour comes first when it promises a gain within the limit. It takes the grid's place when a
-    neighbour is at least as likely to walk as the grid's proposal: when that is over the limit, or when the grid's
-    proposals keep being withdrawn by their previews (``withdrawn_walk``: the mean P(walk) their previews left them
-    with, which the grid's next proposal can expect of its own). Both sides' P(walk) are recalibrated by this robot's
-    trials of their kind (``walk_model.origin_offset``): the simulator's search and the grid each err their own way."""
+            neighbourhood: Neighbourhood | None = None, stay_near: bool = False) -> list[Proposal]:
+    """A study's next ``count`` proposals: at most one from the neighbourhood (when it promises a gain, or when the
+    grid's proposal is less likely to walk than a neighbour, or with ``stay_near``: the grid's proposals keep
+    being withdrawn by their previews), the rest from ``proposer`` over the grid."""
     made: list[Proposal] = []
     limit = getattr(getattr(proposer, "settings", None), "walk_limit", None)
     scored = None
     if neighbourhood is not None:
         scored = _score(grid, neighbourhood, observations, limit)
-        if withdrawn_walk is None:
-            local = local_proposal(grid, neighbourhood, observations, limit, None, scored)
-            if local is not None:
-                made.append(local)
+        local = local_proposal(grid, neighbourhood, observations, limit, 0.0 if stay_near else None, scored)
+        if local is not None:
+            made.append(local)
     if len(made) < count:
         made.extend(proposer.propose(grid, candidates, observations, pending, count - len(made), rng))
-    if neighbourhood is None or not made or made[0].origin == NEIGHBOUR_ORIGIN:
-        return made
-    walk = made[0].seen.get("walk") or {}
-    if walk and (withdrawn_walk is not None or (limit is not None and walk.get("over_limit"))):
-        grid_p = withdrawn_walk if withdrawn_walk is not None else walk["probability"]
-        least = recalibrate(grid_p, origin_offset(*offered_record(observations, neighbours=False)))
-        local = local_proposal(grid, neighbourhood, observations, limit, least, scored)
-        if local is not None:
-            made[0] = local
+    if neighbourhood is not None and limit is not None and made and made[0].origin != NEIGHBOUR_ORIGIN:
+        walk = made[0].seen.get("walk") or {}
+        if walk.get("over_limit"):  # no grid candidate within the limit: a likelier neighbour, if there is one
+            local = local_proposal(grid, neighbourhood, observations, limit, walk["probability"], scored)
+            if local is not None:
+                made[0] = local
     return made

@@ -35,14 +35,14 @@ Three sources, in order of how much they know about the robot:
    them, S = ``ROBOT_FACTOR_STRENGTH`` trials' worth of belief in the simulation: a robot that walks as predicted
    keeps rho = 1, one that fell twice in six trials predicted at 97% gets 0.78, and every point far from its
    walkers drops under a 10% risk limit: the study stays near the controllers that walked on it.
-6. **Each kind of proposal against what it offered** (``origin_offset``). The simulator's search around a known
-   controller and the grid are two sources with two biases: the search is CMA-ES on the nominal model's cost, so
-   it drives toward controllers the nominal model flatters, and a neighbour's card (its nominal run walked, a
-   walker nearby) cannot see that (on (a)'s robots, neighbours offered at 0.83 walked 65% of the time, grid
-   proposals offered at 0.92 walked 97%). So where a study chooses between the two (a grid proposal over the limit,
-   the grid's proposals withdrawn by their previews), each side's P(walk) is recalibrated by what its own kind of
-   trial offered on this robot and how those trials went: logit P' = c + logit P, c at its posterior mode under
-   c ~ N(0, ``ORIGIN_PRIOR_STD``^2), given this robot's trials of that kind (their offered P(walk) and outcomes).
+6. **A neighbour against how this robot's neighbours went** (``origin_offset``, applied by
+   ``proposers.neighbourhood``). The simulator's search around a known controller is CMA-ES on the nominal model's
+   cost, so it drives toward controllers the nominal model flatters, and a neighbour's card (its runs walked, a
+   walker nearby) cannot see that: on (a)'s robots, neighbours offered at 0.83 walked 65% of the time (grid
+   proposals offered at 0.92 walked 97%). So a neighbour's P(walk) is recalibrated by what this robot's neighbour
+   trials offered and how they went: logit P' = c + logit P, c at its posterior mode under c ~ N(0,
+   ``ORIGIN_PRIOR_STD``^2). The grid's own proposals are not (measured in BENCHMARKS.md: recalibrating them too
+   fell more often, on both families).
 """
 
 from __future__ import annotations
@@ -232,22 +232,17 @@ def offered_walk(card: dict) -> float:
     return float(card.get("probability_before_origin_offset", card["probability"]))
 
 
-def offered_record(observations: Sequence[Observation], neighbours: bool) -> tuple[list[float], list[bool]]:
-    """What this robot's trials of one kind offered (``offered_walk``) and whether each walked: the simulator's
-    search's (``neighbours``) or the grid's."""
-    kept = [o for o in observations if o.p_walk is not None
-            and (o.origin == NEIGHBOUR_ORIGIN if neighbours else o.grid_index is not None)]
+def neighbour_record(observations: Sequence[Observation]) -> tuple[list[float], list[bool]]:
+    """What this robot's trials of the simulator's search around a known controller offered (``offered_walk``), and
+    whether each walked."""
+    kept = [o for o in observations if o.p_walk is not None and o.origin == NEIGHBOUR_ORIGIN]
     return [float(o.p_walk) for o in kept], [o.cost < WALKING_COST for o in kept]  # type: ignore[arg-type]
-
-
-def recalibrate(probability: float, offset: float) -> float:
-    return float(_sigmoid(offset + _logit(np.array(probability))))
 
 
 def recalibrated_card(card: dict, offered: Sequence[float], walked: Sequence[bool], kind: str) -> dict:
     """``card`` with its P(walk) recalibrated by this robot's trials of its kind (step 6), saying so when it moves."""
     offset = origin_offset(offered, walked)
-    prob = recalibrate(card["probability"], offset)
+    prob = float(_sigmoid(offset + _logit(np.array(card["probability"]))))
     out = {**card, "probability": prob, "origin_offset": offset,
            "probability_before_origin_offset": card["probability"],
            "over_limit": card.get("limit") is not None and prob < card["limit"]}

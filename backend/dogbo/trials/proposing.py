@@ -101,11 +101,10 @@ def plan(session: Session, ctx: TrialContext, study: Study, count: int) -> Plan:
     neighbour_pending = any(t.origin == "neighbourhood" and t.status in lifecycle.PENDING for t in held)
     nearby = None if neighbour_pending else neighbourhoods.load(session, ctx.data_dir, study, [t.params for t in held])
     seen = queries.observations(session, study, grid)
-    # The grid's proposals withdrawn by their previews as many times in a row as the server withdraws: the next may stay
-    # near the controllers that walked on the robot, if the study has searched around one and a neighbour is likelier
-    # to walk than the grid's next proposal, whose preview can be expected to fare as theirs did.
-    withdrawn_walk = withdrawal.left_walking(withdrawal.latest_withdrawn(session, study.id))
-    proposals = neighbourhood_propose(proposer, table, cands, seen, pending, count, rng, nearby, withdrawn_walk)
+    # The grid's proposals withdrawn by their previews as many times in a row as the server withdraws: the next stays
+    # near the controllers that walked on the robot, if the study has searched around one.
+    stay_near = withdrawal.in_a_row(session, study.id) >= withdrawal.MAX_IN_A_ROW
+    proposals = neighbourhood_propose(proposer, table, cands, seen, pending, count, rng, nearby, stay_near)
     return Plan(study.id, revision, proposals, nearby)
 
 

@@ -28,31 +28,19 @@ MAX_IN_A_ROW = 8
 ACTOR = "server (the preview)"
 
 
-def latest_withdrawn(session: Session, study_id: int, before: int | None = None) -> list[Trial]:
-    """The study's latest trials (by number, those before number ``before`` if given) that were withdrawn, back to one
-    that was not (at most ``MAX_IN_A_ROW`` + 1), the latest first."""
-    q = select(Trial).where(Trial.study_id == study_id)
+def in_a_row(session: Session, study_id: int, before: int | None = None) -> int:
+    """How many of the study's latest trials (by number, those before number ``before`` if given) were withdrawn,
+    back to one that was not."""
+    q = select(Trial.withdrawn).where(Trial.study_id == study_id)
     if before is not None:
         q = q.where(Trial.number < before)
-    latest = []
-    for trial in session.scalars(q.order_by(Trial.number.desc()).limit(MAX_IN_A_ROW + 1)):
-        if not trial.withdrawn:
+    flags = session.scalars(q.order_by(Trial.number.desc()).limit(MAX_IN_A_ROW + 1))
+    n = 0
+    for withdrawn in flags:
+        if not withdrawn:
             break
-        latest.append(trial)
-    return latest
-
-
-def in_a_row(session: Session, study_id: int, before: int | None = None) -> int:
-    """How many of the study's latest trials were withdrawn, back to one that was not (``latest_withdrawn``)."""
-    return len(latest_withdrawn(session, study_id, before))
-
-
-def left_walking(withdrawn: list[Trial]) -> float | None:
-    """The mean P(walk) the withdrawn proposals' previews left them with: what the grid's next proposal can expect of
-    its own, after as many withdrawals in a row as the server makes (None before that)."""
-    cards = [(t.proposal or {}).get("walk") or {} for t in withdrawn]
-    probabilities = [float(c["probability"]) for c in cards if c.get("probability") is not None]
-    return sum(probabilities) / len(probabilities) if len(withdrawn) >= MAX_IN_A_ROW and probabilities else None
+        n += 1
+    return n
 
 
 def lowered_under_limit(walk: dict) -> bool:

@@ -491,39 +491,38 @@ def test_with_the_grid_over_the_limit_the_likelier_neighbour_is_proposed_whateve
     assert made.seen["walk"]["probability"] > grid_pick.seen["walk"]["probability"]
     assert made.seen["walk"]["over_limit"] is False and made.seen["expected_gain"] < 0.01
     assert "rather than a jump on the grid" in made.seen["why"]
-    # Without a limit the grid takes over, as before. When the grid's proposals kept being withdrawn by their
-    # previews, the neighbour again if it is likelier to walk than those previews left them (``withdrawn_walk``),
-    # else the grid.
+    # Without a limit the grid takes over, as before; with ``stay_near`` (the grid's proposals kept being withdrawn
+    # by their previews) the neighbour again.
     free = get_proposer("dog", hyper_policy="fixed")
     (jump,) = neighbourhood_propose(free, grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0), nb)
     assert jump.origin == "bo"
-    near_p = made.seen["walk"]["probability"]
-    for left, origin in ((near_p - 0.01, "neighbourhood"), (near_p + 0.01, "bo")):
-        (pick,) = neighbourhood_propose(free, grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0), nb,
-                                        left)
-        assert pick.origin == origin
-    assert pick.params != [0.5, 0.53]
+    (near,) = neighbourhood_propose(free, grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0), nb,
+                                    stay_near=True)
+    assert near.origin == "neighbourhood" and near.params == [0.5, 0.53]
 
 
-def test_neighbours_that_fell_on_this_robot_lower_the_next_neighbours_card_and_the_grid_takes_their_place():
-    """The grid's proposals keep being withdrawn, their previews leaving them at 40%. With two of this robot's neighbour
-    trials offered at 95% and both fallen, the next neighbour's card is recalibrated (step 6 of the walk model:
-    c = -1.59, the posterior mode under c ~ N(0, 1)) below that: the grid's proposal. With one fall, the neighbour."""
+def test_neighbours_that_fell_on_this_robot_lower_the_next_neighbours_card():
+    """Step 6 of the walk model: with two of this robot's neighbour trials offered at 95% and both fallen, the next
+    neighbour's card is recalibrated by c = -1.59 (the posterior mode under c ~ N(0, 1)) and says so; when the grid's
+    proposals keep being withdrawn (``stay_near``), the likeliest neighbour is still the one offered."""
     grid, nb = neighbourhood_fixture()
     centre = Observation(None, [0.5, 0.5], 4.5, None, origin="baseline")
     fell = [Observation(None, [0.52, 0.5], 95.0, None, origin="neighbourhood", p_walk=0.95),
             Observation(None, [0.9, 0.2], 95.0, None, origin="neighbourhood", p_walk=0.95)]
-    free = get_proposer("dog", hyper_policy="fixed")
     nb = nb.with_tried([[0.52, 0.5]])
-    args = (grid, np.arange(2), [], 1, np.random.default_rng(0))
-    (trusted,) = neighbourhood_propose(free, args[0], args[1], [centre, *fell[:1]], *args[2:], nb, 0.4)
-    untrusting = [centre, *fell]
-    (grid_pick,) = neighbourhood_propose(free, args[0], args[1], untrusting, *args[2:], nb, 0.4)
-    assert trusted.origin == "neighbourhood" and grid_pick.origin == "bo"
-    card = local_proposal(grid, nb, untrusting, least_walk=0.0).seen["walk"]
+    risky = get_proposer("dog_cost", fall_risk=0.1)
+    plain = [centre, *(Observation(o.grid_index, o.params, o.cost, None) for o in fell)]
+    trusting = neighbourhood_propose(risky, grid, np.arange(2), plain, [], 1, np.random.default_rng(0), nb,
+                                     stay_near=True)[0].seen["walk"]
+    (near,) = neighbourhood_propose(risky, grid, np.arange(2), [centre, *fell], [], 1, np.random.default_rng(0), nb,
+                                    stay_near=True)
+    card = near.seen["walk"]
+    assert near.origin == "neighbourhood" and near.params == [0.5, 0.53]
     c = -1.59  # -2 sigmoid(c + logit 0.95) = c / 1^2, the mode's equation
-    assert card["origin_offset"] == pytest.approx(c, abs=0.01)
+    assert card["origin_offset"] == pytest.approx(c, abs=0.01) and "origin_offset" in trusting
     before = card["probability_before_origin_offset"]
-    assert card["probability"] < 0.4 < before
+    assert before == pytest.approx(trusting["probability"]) and trusting["origin_offset"] == 0.0
     assert card["probability"] == pytest.approx(1 / (1 + math.exp(-(c + math.log(before / (1 - before))))), abs=0.003)
+    assert card["probability"] < before - 0.2
     assert "this robot's 2 neighbour trials walked 0 times where their cards said 1.9" in card["reason"]
+    assert "neighbour trials" not in trusting["reason"]

@@ -20,7 +20,7 @@ from dogbo.proposers.walk_model import (
     WalkModel,
     calibrate,
     fold_preview,
-    offered_record,
+    neighbour_record,
     origin_offset,
 )
 
@@ -121,12 +121,11 @@ def test_a_kinds_offset_is_the_posterior_mode_of_its_trials_offered_probabilitie
     assert c < 0  # two falls where 3.25 walks were offered
     assert origin_offset([], []) == 0.0  # no trial of the kind: the cards as they are
     assert origin_offset([0.8] * 5, [True] * 5) > 0  # walking more often than offered raises them
-    # Which trials are of which kind: the search's by origin, the grid's by their row; none without an offered P.
+    # The search's trials by their origin; none without an offered P.
     obs = [Observation(None, [0.5], 90.0, None, origin="neighbourhood", p_walk=0.9),
            Observation(3, [0.2], 4.0, None, origin="bo", p_walk=0.8),
-           Observation(None, [0.4], 4.0, None, origin="baseline", p_walk=None)]
-    assert offered_record(obs, neighbours=True) == ([0.9], [False])
-    assert offered_record(obs, neighbours=False) == ([0.8], [True])
+           Observation(None, [0.4], 4.0, None, origin="neighbourhood", p_walk=None)]
+    assert neighbour_record(obs) == ([0.9], [False])
 
 
 def test_the_preview_counts_as_one_more_run_at_the_point():

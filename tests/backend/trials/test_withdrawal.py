@@ -121,9 +121,3 @@ def test_past_eight_in_a_row_the_proposal_is_offered_with_its_risk(db, tmp_path,
         assert trials[-1].status == "proposed" and trials[-1].proposal["walk"]["over_limit"] is True
         assert withdrawal.in_a_row(s, study.id) == 0
         assert withdrawal.in_a_row(s, study.id, before=trials[-1].number) == withdrawal.MAX_IN_A_ROW
-        # What their previews left them with: the grid's next proposal may expect as much of its own preview.
-        withdrawn = withdrawal.latest_withdrawn(s, study.id, before=trials[-1].number)
-        assert [t.number for t in withdrawn] == [t.number for t in reversed(trials[:-1])]
-        left = [t.proposal["walk"]["probability"] for t in trials[:-1]]
-        assert left[0] < 0.9 and withdrawal.left_walking(withdrawn) == pytest.approx(sum(left) / len(left))
-        assert withdrawal.left_walking(withdrawn[1:]) is None  # fewer than the server withdraws in a row
