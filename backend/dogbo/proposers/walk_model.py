@@ -40,9 +40,9 @@ Three sources, in order of how much they know about the robot:
    cost, so it drives toward controllers the nominal model flatters, and a neighbour's card (its runs walked, a
    walker nearby) cannot see that: on (a)'s robots, neighbours offered at 0.83 walked 65% of the time (grid
    proposals offered at 0.92 walked 97%). So a neighbour's P(walk) is recalibrated by what this robot's neighbour
-   trials offered and how they went: logit P' = c + logit P, c at its posterior mode under c ~ N(0,
-   ``ORIGIN_PRIOR_STD``^2). The grid's own proposals are not (measured in BENCHMARKS.md: recalibrating them too
-   fell more often, on both families).
+   trials offered and how they went: logit P' = c + logit P, c at its posterior mode under c ~
+   N(``NEIGHBOUR_OFFSET_PRIOR_MEAN``, ``ORIGIN_PRIOR_STD``^2), the mean fitted on (a)'s robots. The grid's own
+   proposals are not recalibrated so (measured in BENCHMARKS.md: recalibrating them too fell more often).
 """
 
 from __future__ import annotations
@@ -68,8 +68,10 @@ OVER_LIMIT_BAND = 0.02
 # The most the trial's runs in simulation vouch for: the probe's best band (7 or more of 9 walking) walked 99% of
 # the time on (a)'s robots. Beyond it only the robot's own trials nearby can raise a point.
 TRIAL_RUNS_MAX = 0.99
-# In logit units: two falls of proposals offered at 90% take the next one's 90% to 69%; five walks in five
-# at 80% raise it to about 88%.
+# Step 6, in logit units: a neighbour's offset before this robot has run one, fitted on (a)'s robots, whose
+# neighbour trials were offered at 0.87-0.88 on average and walked 77-78% of the time (a logit difference of -0.6 to
+# -0.75): 95% reads 90%; and how far this robot's own neighbours move it (two falls at 90% take the next 90% to 58%).
+NEIGHBOUR_OFFSET_PRIOR_MEAN = -0.7
 ORIGIN_PRIOR_STD = 1.0
 NEIGHBOUR_ORIGIN = "neighbourhood"  # a proposal of the simulator's search around a known controller
 WALKING_COST = 50.0  # as bo_proposer: a walker's cost is its speed error, a fall's 100 - the distance
@@ -211,16 +213,17 @@ class WalkModel:
                 "preview": None, "probability_before_preview": None, "trial_runs": None}
 
 
-def origin_offset(offered: Sequence[float], walked: Sequence[bool], iterations: int = 25) -> float:
+def origin_offset(offered: Sequence[float], walked: Sequence[bool], mean: float = NEIGHBOUR_OFFSET_PRIOR_MEAN,
+                  iterations: int = 25) -> float:
     """c (step 6): the posterior mode of logit P(walk) = c + logit(offered) given the outcomes ``walked`` (Newton's
-    method; the log posterior is concave), under c ~ N(0, ORIGIN_PRIOR_STD^2)."""
+    method; the log posterior is concave), under c ~ N(mean, ORIGIN_PRIOR_STD^2)."""
     z = _logit(np.asarray(offered, dtype=float))
     y = np.asarray(walked, dtype=float)
-    c = 0.0
+    precision = 1.0 / ORIGIN_PRIOR_STD**2
+    c = mean
     for _ in range(iterations if len(z) else 0):
         p = _sigmoid(c + z)
-        precision = 1.0 / ORIGIN_PRIOR_STD**2
-        step = (float((y - p).sum()) - c * precision) / (float((p * (1 - p)).sum()) + precision)
+        step = (float((y - p).sum()) - (c - mean) * precision) / (float((p * (1 - p)).sum()) + precision)
         c += step
         if abs(step) < 1e-10:
             break
@@ -246,7 +249,10 @@ def recalibrated_card(card: dict, offered: Sequence[float], walked: Sequence[boo
     out = {**card, "probability": prob, "origin_offset": offset,
            "probability_before_origin_offset": card["probability"],
            "over_limit": card.get("limit") is not None and prob < card["limit"]}
-    if abs(prob - card["probability"]) >= 0.005:
+    if not walked:
+        out["reason"] = (f"{card['reason']}; a {kind} walks less often than its simulation says (the search favours "
+                         f"controllers the model flatters): {card['probability']:.0%} becomes {prob:.0%}")
+    elif abs(prob - card["probability"]) >= 0.005:
         out["reason"] = (f"{card['reason']}; this robot's {len(walked)} {kind} trials walked {sum(walked)} times where "
                          f"their cards said {sum(offered):.1f}: {card['probability']:.0%} becomes {prob:.0%}")
     return out

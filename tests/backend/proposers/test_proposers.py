@@ -479,7 +479,8 @@ def test_a_disappointing_neighbour_moves_the_rest_and_then_the_grid_takes_over()
 
 def test_with_the_grid_over_the_limit_the_likelier_neighbour_is_proposed_whatever_its_gain():
     """The neighbours promise under 1% (the grid would take over), but every grid candidate is under the study's
-    10% fall risk while the neighbour next to two walkers is within it: the study stays near the walkers."""
+    10% fall risk and the neighbour next to two walkers is likelier to walk (over the limit too, once step 6's prior
+    discounts it): the study stays near the walkers."""
     grid, nb = neighbourhood_fixture()
     centre, worse = Observation(None, [0.5, 0.5], 4.5, None), Observation(None, [0.52, 0.5], 4.6, None)
     nb = nb.with_tried([[0.52, 0.5]])
@@ -489,7 +490,7 @@ def test_with_the_grid_over_the_limit_the_likelier_neighbour_is_proposed_whateve
     (made,) = neighbourhood_propose(risky, grid, np.arange(2), [centre, worse], [], 1, np.random.default_rng(0), nb)
     assert made.origin == "neighbourhood" and made.params == [0.5, 0.53]
     assert made.seen["walk"]["probability"] > grid_pick.seen["walk"]["probability"]
-    assert made.seen["walk"]["over_limit"] is False and made.seen["expected_gain"] < 0.01
+    assert made.seen["walk"]["probability_before_origin_offset"] >= 0.9 and made.seen["expected_gain"] < 0.01
     assert "rather than a jump on the grid" in made.seen["why"]
     # Without a limit the grid takes over, as before; with ``stay_near`` (the grid's proposals kept being withdrawn
     # by their previews) the neighbour again.
@@ -502,9 +503,10 @@ def test_with_the_grid_over_the_limit_the_likelier_neighbour_is_proposed_whateve
 
 
 def test_neighbours_that_fell_on_this_robot_lower_the_next_neighbours_card():
-    """Step 6 of the walk model: with two of this robot's neighbour trials offered at 95% and both fallen, the next
-    neighbour's card is recalibrated by c = -1.59 (the posterior mode under c ~ N(0, 1)) and says so; when the grid's
-    proposals keep being withdrawn (``stay_near``), the likeliest neighbour is still the one offered."""
+    """Step 6 of the walk model: a neighbour's card is recalibrated by c, the prior's -0.7 before this robot ran a
+    neighbour; with two neighbour trials offered at 95% and both fallen, c = -2.10 (the posterior mode under
+    c ~ N(-0.7, 1)), and the card says so. When the grid's proposals keep being withdrawn (``stay_near``), the
+    likeliest neighbour is still the one offered."""
     grid, nb = neighbourhood_fixture()
     centre = Observation(None, [0.5, 0.5], 4.5, None, origin="baseline")
     fell = [Observation(None, [0.52, 0.5], 95.0, None, origin="neighbourhood", p_walk=0.95),
@@ -518,11 +520,15 @@ def test_neighbours_that_fell_on_this_robot_lower_the_next_neighbours_card():
                                     stay_near=True)
     card = near.seen["walk"]
     assert near.origin == "neighbourhood" and near.params == [0.5, 0.53]
-    c = -1.59  # -2 sigmoid(c + logit 0.95) = c / 1^2, the mode's equation
-    assert card["origin_offset"] == pytest.approx(c, abs=0.01) and "origin_offset" in trusting
     before = card["probability_before_origin_offset"]
-    assert before == pytest.approx(trusting["probability"]) and trusting["origin_offset"] == 0.0
-    assert card["probability"] == pytest.approx(1 / (1 + math.exp(-(c + math.log(before / (1 - before))))), abs=0.003)
-    assert card["probability"] < before - 0.2
+    assert before == pytest.approx(trusting["probability_before_origin_offset"])
+
+    def shifted(c: float) -> float:
+        return 1 / (1 + math.exp(-(c + math.log(before / (1 - before)))))
+
+    assert trusting["origin_offset"] == -0.7 and trusting["probability"] == pytest.approx(shifted(-0.7))
+    assert "a neighbour walks less often than its simulation says" in trusting["reason"]
+    c = -2.10  # -2 sigmoid(c + logit 0.95) = (c + 0.7) / 1^2, the mode's equation
+    assert card["origin_offset"] == pytest.approx(c, abs=0.01)
+    assert card["probability"] == pytest.approx(shifted(c), abs=0.003) and card["probability"] < before - 0.2
     assert "this robot's 2 neighbour trials walked 0 times where their cards said 1.9" in card["reason"]
-    assert "neighbour trials" not in trusting["reason"]

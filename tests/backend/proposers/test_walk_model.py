@@ -11,6 +11,7 @@ from dogbo.proposers.registry import get_proposer
 from dogbo.proposers.walk_model import (
     CALIBRATION_PRIOR_MEAN,
     LENGTHSCALE_PER_SQRT_DIM,
+    NEIGHBOUR_OFFSET_PRIOR_MEAN,
     ORIGIN_PRIOR_STD,
     PRIOR_STRENGTH,
     ROBOT_FACTOR_STRENGTH,
@@ -115,12 +116,13 @@ def test_calibration_is_the_posterior_mode():
 
 def test_a_kinds_offset_is_the_posterior_mode_of_its_trials_offered_probabilities():
     offered, walked = np.array([0.95, 0.9, 0.8, 0.6]), np.array([0.0, 1.0, 0.0, 1.0])
-    c = origin_offset(offered, walked)
-    p = 1 / (1 + np.exp(-(c + np.log(offered / (1 - offered)))))
-    assert abs(np.sum(walked - p) - c / ORIGIN_PRIOR_STD**2) < 1e-9  # the mode's equation
-    assert c < 0  # two falls where 3.25 walks were offered
-    assert origin_offset([], []) == 0.0  # no trial of the kind: the cards as they are
-    assert origin_offset([0.8] * 5, [True] * 5) > 0  # walking more often than offered raises them
+    for mean in (0.0, NEIGHBOUR_OFFSET_PRIOR_MEAN):
+        c = origin_offset(offered, walked, mean)
+        p = 1 / (1 + np.exp(-(c + np.log(offered / (1 - offered)))))
+        assert abs(np.sum(walked - p) - (c - mean) / ORIGIN_PRIOR_STD**2) < 1e-9  # the mode's equation
+        assert c < mean  # two falls where 3.25 walks were offered
+    assert origin_offset([], []) == NEIGHBOUR_OFFSET_PRIOR_MEAN  # no neighbour trial yet: the prior's
+    assert origin_offset([0.8] * 5, [True] * 5, 0.0) > 0  # walking more often than offered raises them
     # The search's trials by their origin; none without an offered P.
     obs = [Observation(None, [0.5], 90.0, None, origin="neighbourhood", p_walk=0.9),
            Observation(3, [0.2], 4.0, None, origin="bo", p_walk=0.8),
