@@ -11,6 +11,8 @@ from test_roles_ui import scored_study
 def test_the_report_page_shows_the_study_on_one_page(browser, ui_server):
     with ui_server.client() as api:
         study = scored_study(api, "report: knee test")
+        for trial in api.trials(study.id).items:  # both previews done: the panel's counts stay as read below
+            api.wait_for_preview(trial.id)
     ctx, page = signed_in(browser, ui_server, "notebook", role="viewer")
     try:
         page.goto(f"/#/studies/{study.id}")
