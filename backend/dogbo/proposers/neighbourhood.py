@@ -25,14 +25,7 @@ import numpy as np
 from dogbo.proposers import acquisition
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
-from dogbo.proposers.walk_model import (
-    NEIGHBOUR_ORIGIN,
-    OVER_LIMIT_BAND,
-    WalkModel,
-    fold_preview,
-    neighbour_record,
-    recalibrated_card,
-)
+from dogbo.proposers.walk_model import NEIGHBOUR_ORIGIN, OVER_LIMIT_BAND, NeighbourOffset, WalkModel, fold_preview
 
 # The residual GP's fixed hyperparameters (a handful of robot trials cannot fit them), in log(1 + cost):
 # correlated over twice the search's step (dogbo_sim.neighbourhood.DEFAULT_SIGMA, a share of each axis),
@@ -110,8 +103,8 @@ def _score(grid: GridTable, nb: Neighbourhood, observations: list[Observation],
         return None
     walk_grid, walk_obs = grid.with_observed_rows(observations)
     walk = WalkModel.fit(walk_grid, walk_obs)
-    offered, walked = neighbour_record(observations)  # the walk model's step 6: how this robot's neighbours went
-    cards = [recalibrated_card(_card(walk, nb, int(i), walk_limit), offered, walked, "neighbour") for i in free]
+    offset = NeighbourOffset.of(observations)  # the walk model's step 6: how this robot's neighbours went
+    cards = [offset.recalibrated(_card(walk, nb, int(i), walk_limit)) for i in free]
     x_obs = grid.normalized(np.array([nb.points[i] for _, i in matched]))
     residual = np.array([np.log1p(max(o.cost, 0.0)) - np.log1p(nb.sim_cost[i]) for o, i in matched])
     offset = float(residual.mean())

@@ -235,27 +235,36 @@ def offered_walk(card: dict) -> float:
     return float(card.get("probability_before_origin_offset", card["probability"]))
 
 
-def neighbour_record(observations: Sequence[Observation]) -> tuple[list[float], list[bool]]:
-    """What this robot's trials of the simulator's search around a known controller offered (``offered_walk``), and
-    whether each walked."""
-    kept = [o for o in observations if o.p_walk is not None and o.origin == NEIGHBOUR_ORIGIN]
-    return [float(o.p_walk) for o in kept], [o.cost < WALKING_COST for o in kept]  # type: ignore[arg-type]
+@dataclass(frozen=True)
+class NeighbourOffset:
+    """Step 6 for a study's neighbours: this robot's neighbour trials (what their cards offered, how many walked) and
+    the offset they give."""
 
+    offered: tuple[float, ...]
+    walks: int
+    offset: float
 
-def recalibrated_card(card: dict, offered: Sequence[float], walked: Sequence[bool], kind: str) -> dict:
-    """``card`` with its P(walk) recalibrated by this robot's trials of its kind (step 6), saying so when it moves."""
-    offset = origin_offset(offered, walked)
-    prob = float(_sigmoid(offset + _logit(np.array(card["probability"]))))
-    out = {**card, "probability": prob, "origin_offset": offset,
-           "probability_before_origin_offset": card["probability"],
-           "over_limit": card.get("limit") is not None and prob < card["limit"]}
-    if not walked:
-        out["reason"] = (f"{card['reason']}; a {kind} walks less often than its simulation says (the search favours "
-                         f"controllers the model flatters): {card['probability']:.0%} becomes {prob:.0%}")
-    elif abs(prob - card["probability"]) >= 0.005:
-        out["reason"] = (f"{card['reason']}; this robot's {len(walked)} {kind} trials walked {sum(walked)} times where "
-                         f"their cards said {sum(offered):.1f}: {card['probability']:.0%} becomes {prob:.0%}")
-    return out
+    @classmethod
+    def of(cls, observations: Sequence[Observation]) -> NeighbourOffset:
+        kept = [o for o in observations if o.p_walk is not None and o.origin == NEIGHBOUR_ORIGIN]
+        offered = tuple(float(o.p_walk) for o in kept)  # type: ignore[arg-type]
+        walked = [o.cost < WALKING_COST for o in kept]
+        return cls(offered, sum(walked), origin_offset(offered, walked))
+
+    def recalibrated(self, card: dict) -> dict:
+        """A neighbour's ``card`` with its P(walk) recalibrated, saying so."""
+        prob = float(_sigmoid(self.offset + _logit(np.array(card["probability"]))))
+        out = {**card, "probability": prob, "origin_offset": self.offset,
+               "probability_before_origin_offset": card["probability"],
+               "over_limit": card.get("limit") is not None and prob < card["limit"]}
+        if not self.offered:
+            out["reason"] = (f"{card['reason']}; a neighbour walks less often than its simulation says (the search "
+                             f"favours controllers the model flatters): {card['probability']:.0%} becomes {prob:.0%}")
+        elif abs(prob - card["probability"]) >= 0.005:
+            out["reason"] = (f"{card['reason']}; this robot's {len(self.offered)} neighbour trials walked {self.walks} "
+                             f"times where their cards said {sum(self.offered):.1f}: {card['probability']:.0%} becomes "
+                             f"{prob:.0%}")
+        return out
 
 
 def trial_runs_estimate(trial_theta: np.ndarray | Sequence[float], walked: float, runs: float) -> float:

@@ -18,10 +18,10 @@ from dogbo.proposers.walk_model import (
     TRIAL_RUNS_MAX,
     TRIAL_RUNS_PRIOR_MEAN,
     TRIAL_RUNS_STRENGTH,
+    NeighbourOffset,
     WalkModel,
     calibrate,
     fold_preview,
-    neighbour_record,
     origin_offset,
 )
 
@@ -127,7 +127,8 @@ def test_a_kinds_offset_is_the_posterior_mode_of_its_trials_offered_probabilitie
     obs = [Observation(None, [0.5], 90.0, None, origin="neighbourhood", p_walk=0.9),
            Observation(3, [0.2], 4.0, None, origin="bo", p_walk=0.8),
            Observation(None, [0.4], 4.0, None, origin="neighbourhood", p_walk=None)]
-    assert neighbour_record(obs) == ([0.9], [False])
+    record = NeighbourOffset.of(obs)
+    assert (record.offered, record.walks, record.offset) == ((0.9,), 0, origin_offset([0.9], [False]))
 
 
 def test_the_preview_counts_as_one_more_run_at_the_point():
