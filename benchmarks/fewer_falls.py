@@ -13,8 +13,10 @@ dog_cost, DoG, SE, and peers given "fell" as a constraint, on two families of st
 
 The default, as the service, withdraws a proposal whose simulated preview (the nominal model on the trial's own
 profile) fell and took its P(walk) under the limit, and proposes again (``trials.withdrawal``; at most 8 in a
-row, then the next stays near a walker if it can); a withdrawn proposal is no robot trial. A cold study of the
-default gets the simulator's search around its first walker, as the service's.
+row, then the next stays near a walker if it can); a withdrawn proposal is no robot trial. A proposal the walk
+model still puts under 50% P(walk) then is withdrawn too, and the study's best walker so far is run again in its
+place (``proposers.repeat``). A cold study of the default gets the simulator's search around its first walker, as
+the service's.
 
 Every method runs on the same robust table (``--variants`` model variants per nominal walker; the methods
 other than the default ignore its extra columns, so for them it is the nominal table) and the same 30 s
@@ -58,6 +60,7 @@ from bo_experiments import (
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
+from dogbo.proposers.repeat import REPEAT_ORIGIN, best_walker, under_floor
 from dogbo.proposers.walk_model import fold_preview, offered_walk
 from dogbo.trials.withdrawal import MAX_IN_A_ROW, lowered_under_limit
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
@@ -123,6 +126,19 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
                 withdrawn += 1
                 continue
             break
+        b = best_walker([o.params for o in obs], [o.cost for o in obs]) if walk_limited else None
+        if b is not None and under_floor(after):  # the best walker again, the new one withdrawn (as the service)
+            if p.grid_index is None:
+                nb = nb.with_tried([p.params])
+            else:
+                candidates = candidates[candidates != p.grid_index]
+            best = obs[b]
+            r = robot(best.params)
+            out.append({"cost": r["cost"], "fell": r["fell"], "origin": REPEAT_ORIGIN, "withdrawn_before": withdrawn,
+                        "skipped_p_walk": after["probability"]})
+            obs.append(Observation(best.grid_index, best.params, r["cost"], r["phi_hw"], best.grid_row,
+                                   best.trial_runs, REPEAT_ORIGIN))
+            continue
         r = robot(p.params)
         row = {"cost": r["cost"], "fell": r["fell"], "origin": p.origin, "withdrawn_before": withdrawn}
         if walk is not None:

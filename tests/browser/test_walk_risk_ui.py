@@ -10,7 +10,12 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from browser_helpers import screenshot, signed_in
+from dogbo.core.config import DATABASE_FILE
+from dogbo.core.db import Database
 from dogbo.testing import RunningServer, start_server
+from dogbo.trials import queries, repeats
+from dogbo.trials.models import Trial
+from dogbo.trials.study import Study
 from playwright.sync_api import expect
 
 CONFIRM_MS = 6000  # risk.ts: how long an armed Approve waits for its second click
@@ -232,3 +237,51 @@ def test_the_new_study_form_sends_the_fall_risk(browser, ui_server):
         assert made.fall_risk == 0.05
     finally:
         ctx.close()
+
+
+def test_the_best_walker_run_again_in_place_of_a_proposal_under_half_says_why(browser, tmp_path_factory):
+    """A study whose likeliest new controller is more likely to fall than to walk: the server withdraws it and
+    proposes its best walker again (trials.repeats), and the card says which trial it repeats and why. The study's
+    state is made by the server's own code on its SQLite file, between two runs of the server."""
+    data = tmp_path_factory.mktemp("repeat") / "data"
+    walker_params, other = [0.2, 0.3, 0.05, -900.0, -120.0], [0.5, 0.45, 0.02, -400.0, -80.0]
+    srv = start_server(data, workers=2, chunk_size=16)
+    try:
+        with srv.client() as api:
+            study = small_study(api, "risk: the best walker again", fall_risk=0.1)
+            manual = api.wait_for_preview(api.add_manual_trial(study.id, walker_params).id, timeout=120)
+    finally:
+        srv.stop()
+    db = Database(f"sqlite:///{data / DATABASE_FILE}")
+    with db.session() as s:
+        walker = s.get(Trial, manual.id)
+        walker.status, walker.cost, walker.fell = "completed", 6.0, False
+        card = {"probability": 0.3, "limit": 0.9, "over_limit": True, "reason": "no candidate within the limit",
+                "preview": "walked", "probability_before_preview": 0.25}
+        under = Trial(study_id=study.id, number=queries.next_number(s, study.id), params=other, grid_index=None,
+                      origin="neighbourhood", status="proposed", proposal={"walk": card})
+        s.add(under)
+        s.flush()
+        again = repeats.replace_with_repeat(s, s.get(Study, study.id), under, "test")
+        assert again is not None
+        number, under_number = again.number, under.number
+    db.dispose()
+    srv = start_server(data, workers=0)
+    ctx, page = signed_in(browser, srv, "operator at a weak robot")
+    try:
+        page.goto(f"/#/studies/{study.id}")
+        card_el = page.locator("#trial-card")
+        expect(card_el.locator("h2")).to_have_text(f"Trial {number}")
+        expect(page.locator("#warnings")).to_contain_text(
+            f"A re-run of trial #{manual.number}: no new controller is more likely to walk than to fall on this robot "
+            f"(the likeliest left: 30% P(walk)")
+        expect(page.locator("#warnings")).to_contain_text("raise the fall risk to explore further")
+        # The walker's own preview: Approve takes one click.
+        expect(page.locator("#approve")).to_have_text("Approve")
+        screenshot(page, "repeat_of_the_best_walker")
+        with srv.client() as api:
+            withdrawn = api.trial(next(t.id for t in api.trials(study.id).items if t.number == under_number))
+        assert withdrawn.withdrawn and "run again in its place" in withdrawn.reason
+    finally:
+        ctx.close()
+        srv.stop()

@@ -43,6 +43,9 @@ Three sources, in order of how much they know about the robot:
    trials offered and how they went: logit P' = c + logit P, c at its posterior mode under c ~
    N(``NEIGHBOUR_OFFSET_PRIOR_MEAN``, ``ORIGIN_PRIOR_STD``^2), the mean fitted on (a)'s robots. The grid's own
    proposals are not recalibrated so (measured in BENCHMARKS.md: recalibrating them too fell more often).
+
+Every step counts each distinct controller once, its outcome the share of its robot trials that walked
+(``distinct``): the best walker run again (``proposers.repeat``) is no new evidence about the simulation.
 """
 
 from __future__ import annotations
@@ -141,7 +144,7 @@ class WalkModel:
     def fit(cls, grid: GridTable, observations: list[Observation]) -> WalkModel:
         """On ``grid`` already holding the off-grid observations' rows (as the proposer's)."""
         table = table_estimate(grid)
-        walked = np.array([float(o.cost < WALKING_COST) for o in observations])
+        observations, walked = distinct(observations)
         # Calibration learns from the rows the table describes in full: off-grid rows (baselines, neighbours,
         # manual trials) have their nominal run only, a coarser estimate that would bias a.
         k = np.nan_to_num(grid.columns.get("variants", np.zeros(len(grid))), nan=0.0)
@@ -211,6 +214,22 @@ class WalkModel:
                 "nearby": {"walked": walks, "fell": falls}, "prior_strength": PRIOR_STRENGTH,
                 "trial_calibration": [float(v) for v in self.trial_theta], "robot_factor": self.robot_factor,
                 "preview": None, "probability_before_preview": None, "trial_runs": None}
+
+
+def distinct(observations: Sequence[Observation]) -> tuple[list[Observation], np.ndarray]:
+    """Each distinct controller once (its first trial), with the share of its robot trials that walked: a controller
+    run again (``proposers.repeat``) says how repeatable it is, not how the simulation holds at another point."""
+    first: dict[tuple[float, ...], int] = {}
+    kept: list[Observation] = []
+    walks: list[list[float]] = []
+    for o in observations:
+        key = tuple(float(v) for v in o.params)
+        if key not in first:
+            first[key] = len(kept)
+            kept.append(o)
+            walks.append([])
+        walks[first[key]].append(float(o.cost < WALKING_COST))
+    return kept, np.array([np.mean(w) for w in walks], dtype=float)
 
 
 def origin_offset(offered: Sequence[float], walked: Sequence[bool], mean: float = NEIGHBOUR_OFFSET_PRIOR_MEAN,

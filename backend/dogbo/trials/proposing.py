@@ -22,7 +22,7 @@ from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.statuses import GridStatus, JobStatus, PreviewStatus, StudyStatus, TrialStatus
-from dogbo.trials import lifecycle, neighbourhoods, previews, queries, withdrawal
+from dogbo.trials import lifecycle, neighbourhoods, previews, queries, repeats, withdrawal
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import ManualTrialCreate, TrialOut
 from dogbo.trials.study import Study, get_study
@@ -114,19 +114,23 @@ def record_plan(session: Session, ctx: TrialContext, plan: Plan, actor: str) -> 
     if study_revision(session, plan.study_id) != plan.revision:
         return None
     study = session.get(Study, plan.study_id)
-    number = queries.next_number(session, study.id)
     made = []
-    for offset, p in enumerate(plan.proposals):
+    for p in plan.proposals:
         # A neighbour is off the grid and brings its own grid-window row (the preview need not redo it).
         nearby = plan.nearby
         row = nearby.grid_rows[nearby.index_of(p.params)] if p.grid_index is None and nearby else None
-        trial = Trial(study_id=study.id, number=number + offset, params=p.params, grid_index=p.grid_index,
-                      origin=p.origin, status=TrialStatus.PROPOSED, proposal=p.seen, grid_row=row)
+        trial = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=p.params,
+                      grid_index=p.grid_index, origin=p.origin, status=TrialStatus.PROPOSED, proposal=p.seen,
+                      grid_row=row)
         session.add(trial)
         session.flush()
-        _enqueue_preview(session, ctx, study, trial)
         record(session, actor, "trial", trial.id, "propose", after={"params": p.params, "grid_index": p.grid_index})
-        made.append(trial)
+        # A card holding its trial runs already (a neighbour's) is judged now; a grid proposal once its preview is in.
+        again = repeats.replace_with_repeat(session, study, trial, actor) if (
+            (p.seen.get("walk") or {}).get("preview") is not None) else None
+        if again is None:
+            _enqueue_preview(session, ctx, study, trial)
+        made.append(again or trial)
     return made
 
 
@@ -238,7 +242,8 @@ def after_preview(writes: WriteQueue, ctx: TrialContext, job_id: int) -> None:
     with writes.db.session(write=False) as session:
         job = session.get(SimJob, job_id)
         trial = session.get(Trial, job.trial_id) if job is not None else None
-        if trial is None or not trial.withdrawn or not _can_propose(session, trial.study_id):
+        if (trial is None or not trial.withdrawn or (trial.proposal or {}).get("replaced_by_repeat_of") is not None
+                or not _can_propose(session, trial.study_id)):
             return
         study_id, number = trial.study_id, trial.number
     _propose_or_record(writes, ctx, study_id, f"auto (in place of #{number}, withdrawn)")

@@ -47,7 +47,7 @@ SORTS: dict[str, Any] = {
     "p_walk": func.json_extract(Trial.proposal, "$.walk.probability"), "notes": Trial.notes,
 }
 MAX_PARAMS = 64  # the largest space has 50
-ORIGINS = ("baseline", "grid", "random", "bo", "manual", "neighbourhood")
+ORIGINS = ("baseline", "grid", "random", "bo", "manual", "neighbourhood", "repeat")
 OUTCOMES = ("walked", "fell", "unscored")
 
 

@@ -20,7 +20,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from dogbo.statuses import TrialStatus
-from dogbo.trials import transitions
+from dogbo.trials import repeats, transitions
 from dogbo.trials.models import Trial
 from dogbo.trials.study import Study
 
@@ -61,13 +61,15 @@ def preview_said(walk: dict) -> str:
 
 def withdraw_if_unsafe(session: Session, study: Study, trial: Trial) -> bool:
     """After ``trial``'s preview was stored (and folded into its ``proposal.walk``): withdraw it if it is still
-    a proposal and its preview lowered its P(walk) under the study's limit."""
+    a proposal and its preview lowered its P(walk) under the study's limit (another proposal follows, up to
+    ``MAX_IN_A_ROW`` in a row), or if its P(walk) is under the floor of a new controller while the study has a
+    walker (that walker is run again in its place: ``trials.repeats``)."""
     walk = (trial.proposal or {}).get("walk")
     limit = walk.get("limit") if walk else None
-    if trial.status != TrialStatus.PROPOSED or walk is None or limit is None or not lowered_under_limit(walk):
+    if trial.status != TrialStatus.PROPOSED or walk is None or limit is None:
         return False
-    if in_a_row(session, study.id, before=trial.number) >= MAX_IN_A_ROW:
-        return False
+    if not lowered_under_limit(walk) or in_a_row(session, study.id, before=trial.number) >= MAX_IN_A_ROW:
+        return repeats.replace_with_repeat(session, study, trial, ACTOR) is not None
     reason = (f"withdrawn before approval: {preview_said(walk)}, so P(walk) fell from "
               f"{100 * walk['probability_before_preview']:.0f}% to {100 * walk['probability']:.0f}%, under the "
               f"study's {100 * limit:.0f}%; another proposal takes its place")

@@ -163,6 +163,10 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
     const why = typeof t.proposal.why === "string" ? ` (${t.proposal.why})` : "";
     out.push(`From the grid's ranking until a trial walks: the most robust walker in simulation within the study's fall risk${why}.`);
   }
+  if (t.origin === "repeat") {
+    const why = typeof t.proposal.why === "string" ? `: ${t.proposal.why}` : "";
+    out.push(`A re-run of trial #${String(t.proposal.repeat_of)}${why}.`);
+  }
   if (t.origin === "neighbourhood") {
     const sim = typeof t.proposal.sim_cost === "number" ? ` It cost ${fmt(t.proposal.sim_cost)} in simulation; with the robot's offset so far the model expects ${fmt(t.proposal.mean)}.` : "";
     const stay = typeof t.proposal.why === "string" && t.proposal.why.includes("rather than a jump")

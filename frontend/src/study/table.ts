@@ -8,7 +8,7 @@ import { percent, statusLabel, walkPrediction } from "./risk";
 import { fmt, h } from "../ui";
 
 const PAGE = 50;
-const ORIGINS = ["baseline", "grid", "random", "bo", "manual", "neighbourhood"];
+const ORIGINS = ["baseline", "grid", "random", "bo", "manual", "neighbourhood", "repeat"];
 const OUTCOMES = ["walked", "fell", "unscored"];
 
 export interface TableState {
