@@ -60,8 +60,9 @@ from bo_experiments import (
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.neighbourhood import Neighbourhood, propose
 from dogbo.proposers.registry import get_proposer
-from dogbo.proposers.repeat import REPEAT_ORIGIN, best_walker, under_floor
+from dogbo.proposers.repeat import best_walker, under_floor
 from dogbo.proposers.walk_model import fold_preview, offered_walk
+from dogbo.statuses import TrialOrigin
 from dogbo.trials.withdrawal import MAX_IN_A_ROW, lowered_under_limit
 from dogbo_sim.neighbourhood import DEFAULT_EVALUATIONS
 from dogbo_sim.spaces import get_space
@@ -134,10 +135,10 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
                 candidates = candidates[candidates != p.grid_index]
             best = obs[b]
             r = robot(best.params)
-            out.append({"cost": r["cost"], "fell": r["fell"], "origin": REPEAT_ORIGIN, "withdrawn_before": withdrawn,
-                        "skipped_p_walk": after["probability"]})
+            out.append({"cost": r["cost"], "fell": r["fell"], "origin": TrialOrigin.REPEAT.value,
+                        "withdrawn_before": withdrawn, "skipped_p_walk": after["probability"]})
             obs.append(Observation(best.grid_index, best.params, r["cost"], r["phi_hw"], best.grid_row,
-                                   best.trial_runs, REPEAT_ORIGIN))
+                                   best.trial_runs, TrialOrigin.REPEAT))
             continue
         r = robot(p.params)
         row = {"cost": r["cost"], "fell": r["fell"], "origin": p.origin, "withdrawn_before": withdrawn}
@@ -264,16 +265,17 @@ def table_rows(results: dict[str, list[list[dict]]], trials: int, defaults: np.n
 
 def origin_rows(results: dict[str, list[list[dict]]], family: str, trials: int) -> list[str]:
     """The walk-limited methods' robot trials by what proposed them: how many, how many fell, and the P(walk) their
-    cards offered (the preview folded in)."""
+    cards offered (the preview folded in; for the best walker run again, that of the new controller it replaced)."""
     rows = []
     for key, runs in results.items():
         m, start = key.split("|")
         if m not in WALK_METHODS:
             continue
-        for origin in ("neighbourhood", "bo", "grid"):
-            kept = [r for run in runs for r in run[:trials] if r["origin"] == origin and "p_walk" in r]
+        for origin in ("neighbourhood", "bo", "grid", TrialOrigin.REPEAT.value):
+            kept = [r for run in runs for r in run[:trials] if r["origin"] == origin
+                    and ("p_walk" in r or "skipped_p_walk" in r)]
             if kept:
-                offered = np.mean([r.get("p_walk_preview", r["p_walk"]) for r in kept])
+                offered = np.mean([r.get("skipped_p_walk", r.get("p_walk_preview", r.get("p_walk"))) for r in kept])
                 rows.append(f"| {family} | {start} | {origin} | {len(kept)} | {sum(r['fell'] for r in kept)} | "
                             f"{100 * np.mean([not r['fell'] for r in kept]):.0f}% | {offered:.2f} |")
     return rows
@@ -437,7 +439,8 @@ def main() -> None:
             walked = np.mean(defaults < 50)
             body += [f"The defaults on these robots: median cost {med:.2f} ({lo:.2f}-{hi:.2f}); they walk on "
                      f"{100 * walked:.0f}% of them.", ""]
-    body += ["Robot trials by what proposed them (a neighbour of a known controller, the grid's BO or its start):", "",
+    body += ["Robot trials by what proposed them (a neighbour of a known controller, the grid's BO or its start, the "
+             "best walker run again: its P(walk) column is that of the new controller it replaced):", "",
              "| family | start | origin | trials | fell | walked | mean P(walk) offered |",
              "|---|---|---|---|---|---|---|"]
     for f in FAMILIES:

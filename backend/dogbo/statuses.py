@@ -68,6 +68,21 @@ class TrialStatus(StrEnum):
     FAILED = "failed"
 
 
+class TrialOrigin(StrEnum):
+    """What proposed a trial: the grid's ranking before the model (grid), the kernel's acquisition (bo), its random
+    initial trials (random), the simulator's search around a known controller (neighbourhood), the study's best
+    walker run again (repeat: ``proposers.repeat``); or the operator: a known controller first (baseline), one by
+    hand (manual)."""
+
+    BASELINE = "baseline"
+    GRID = "grid"
+    RANDOM = "random"
+    BO = "bo"
+    MANUAL = "manual"
+    NEIGHBOURHOOD = "neighbourhood"
+    REPEAT = "repeat"
+
+
 class TrialAction(StrEnum):
     """The moves of the trial state machine; which ones a state allows is ``trials.lifecycle.ACTIONS``."""
 

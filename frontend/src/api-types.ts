@@ -607,7 +607,7 @@ export interface StudyOut {
   initial_random: number;
   neighbourhood: number;
   /** the predicted fall probability a proposal may carry (the walk model, proposers.walk_model): 0.1 offers only controllers at least 90% likely to walk on this robot, unless none is left, and then the card says so; 1: no limit */
-  fall_risk?: number;
+  fall_risk: number;
   seed: number;
   grid_id: number | null;
   robot: HardwareRobot | StandInRobot;
@@ -615,8 +615,8 @@ export interface StudyOut {
   status: StudyStatus;
   created_at: string;
   version: number;
-  trial_counts?: Record<string, number>;
-  best_cost?: number | null;
+  trial_counts: Record<string, number>;
+  best_cost: number | null;
 }
 
 /** active: proposes; paused, done: no proposals, no new trials; archived: as done, and left out of the default study list. Any of them can be set again. */
@@ -699,13 +699,17 @@ export interface TrialFlag {
   message: string;
 }
 
+/** What proposed a trial: the grid's ranking before the model (grid), the kernel's acquisition (bo), its random initial trials (random), the simulator's search around a known controller (neighbourhood), the study's best walker run again (repeat: ``proposers.repeat``); or the operator: a known controller first (baseline), one by hand (manual). */
+export const TrialOrigin = ["baseline", "grid", "random", "bo", "manual", "neighbourhood", "repeat"] as const;
+export type TrialOrigin = (typeof TrialOrigin)[number];
+
 export interface TrialOut {
   id: number;
   study_id: number;
   number: number;
   params: number[];
   grid_index: number | null;
-  origin: string;
+  origin: TrialOrigin;
   status: TrialStatus;
   proposal: Record<string, unknown>;
   preview_status: PreviewStatus;

@@ -7,10 +7,7 @@ import type { AbortAction, GridOut, GridPoints, Meta, Operations, PoolState, Spa
 // where the server sends an untyped dict.
 export type { GridStatus, PreviewStatus, StudyStatus, TrialAction, TrialStatus } from "./api-types";
 
-export type Study = Omit<StudyOut, "trial_counts" | "best_cost"> & {
-  trial_counts: Record<string, number>;
-  best_cost: number | null;
-};
+export type Study = StudyOut;
 
 export type Preview = NonNullable<TrialOut["preview"]>;
 

@@ -27,6 +27,7 @@ from dogbo.proposers.base import GridTable, Observation, Proposal
 from dogbo.proposers.kernels import ACQUISITIONS, HYPER_POLICIES, KERNELS, MODEL_KERNELS, Kernel
 from dogbo.proposers.random_proposer import RandomProposer
 from dogbo.proposers.walk_model import OVER_LIMIT_BAND, WalkModel
+from dogbo.statuses import TrialOrigin
 
 # Until a trial walks, every kernel but SE (which knows no simulation) takes the best-phi candidate left. A
 # GP with a constant prior mean knows nothing of phi before it has seen a walker: after one fall at the top
@@ -131,7 +132,7 @@ class BOProposer:
             taken = [p.grid_index for p in made]
             free = candidates[~np.isin(candidates, taken)]
             for p in RandomProposer().propose(grid, free, observations, pending, n_random, rng):
-                made.append(Proposal(p.grid_index, p.params, "random",
+                made.append(Proposal(p.grid_index, p.params, TrialOrigin.RANDOM,
                                      {**p.seen, "kernel": s.kernel, "why": "initial random point"}))
         if len(made) < count:
             taken = {p.grid_index for p in made}
@@ -187,7 +188,7 @@ class BOProposer:
                     "walk": walk.describe(row, self.settings.walk_limit)}
             if not within:
                 seen["why"] += "; no candidate within the study's fall risk: the likeliest walker"
-            made.append(Proposal(row, [float(v) for v in grid.points[row]], "grid", seen))
+            made.append(Proposal(row, [float(v) for v in grid.points[row]], TrialOrigin.GRID, seen))
         return made
 
     def _bo(self, grid: GridTable, candidates: np.ndarray, observations: list[Observation], pending: list[int],
@@ -234,7 +235,7 @@ class BOProposer:
             seen["walk"] = walk.describe(row, s.walk_limit)
             if not within:
                 seen["why"] = "no candidate within the study's fall risk: the likeliest walker"
-            made.append(Proposal(row, [float(v) for v in grid.points[row]], "bo", seen))
+            made.append(Proposal(row, [float(v) for v in grid.points[row]], TrialOrigin.BO, seen))
             free[np.flatnonzero(candidates == row)[0]] = False
             if len(made) < count:  # believe the pick at its mean before choosing the next
                 x_train, y_train = np.vstack([x_train, f.grid[[row]]]), np.concatenate([y_train, mean])

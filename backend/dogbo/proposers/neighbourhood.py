@@ -25,7 +25,8 @@ import numpy as np
 from dogbo.proposers import acquisition
 from dogbo.proposers import gp as gps
 from dogbo.proposers.base import GridTable, Observation, Proposal, Proposer
-from dogbo.proposers.walk_model import NEIGHBOUR_ORIGIN, OVER_LIMIT_BAND, NeighbourOffset, WalkModel, fold_preview
+from dogbo.proposers.walk_model import OVER_LIMIT_BAND, NeighbourOffset, WalkModel, fold_preview
+from dogbo.statuses import TrialOrigin
 
 # The residual GP's fixed hyperparameters (a handful of robot trials cannot fit them), in log(1 + cost):
 # correlated over twice the search's step (dogbo_sim.neighbourhood.DEFAULT_SIGMA, a share of each axis),
@@ -162,7 +163,7 @@ def local_proposal(grid: GridTable, neighbourhood: Neighbourhood, observations: 
             "neighbours_left": len(kept) - 1, "walk": sc.cards[k]}
     if nb.grid_rows[row] is not None:
         seen["phi_sim"] = nb.grid_rows[row].get("phi")
-    return Proposal(None, [float(v) for v in nb.points[row]], NEIGHBOUR_ORIGIN, seen)
+    return Proposal(None, [float(v) for v in nb.points[row]], TrialOrigin.NEIGHBOURHOOD, seen)
 
 
 def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> dict:
@@ -195,7 +196,7 @@ def propose(proposer: Proposer, grid: GridTable, candidates: np.ndarray, observa
             made.append(local)
     if len(made) < count:
         made.extend(proposer.propose(grid, candidates, observations, pending, count - len(made), rng))
-    if neighbourhood is not None and limit is not None and made and made[0].origin != NEIGHBOUR_ORIGIN:
+    if neighbourhood is not None and limit is not None and made and made[0].origin != TrialOrigin.NEIGHBOURHOOD:
         walk = made[0].seen.get("walk") or {}
         if walk.get("over_limit"):  # no grid candidate within the limit: a likelier neighbour, if there is one
             local = local_proposal(grid, neighbourhood, observations, limit, walk["probability"], scored)

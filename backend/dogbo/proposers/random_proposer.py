@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from dogbo.proposers.base import GridTable, Observation, Proposal
+from dogbo.statuses import TrialOrigin
 
 
 class RandomProposer:
@@ -15,6 +16,6 @@ class RandomProposer:
         picks = rng.choice(len(candidates), size=min(count, len(candidates)), replace=False)
         return [
             Proposal(grid_index=int(candidates[i]), params=[float(v) for v in grid.points[candidates[i]]],
-                     origin="random", seen={"kernel": self.kernel, "phi_sim": float(grid.phi[candidates[i]])})
+                     origin=TrialOrigin.RANDOM, seen={"kernel": self.kernel, "phi_sim": float(grid.phi[candidates[i]])})
             for i in picks
         ]

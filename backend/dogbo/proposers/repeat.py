@@ -20,7 +20,6 @@ from collections.abc import Sequence
 from dogbo.proposers.walk_model import WALKING_COST
 
 NEW_CONTROLLER_FLOOR = 0.5
-REPEAT_ORIGIN = "repeat"
 
 
 def floor(limit: float) -> float:

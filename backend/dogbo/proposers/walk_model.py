@@ -56,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dogbo.proposers.base import GridTable, Observation
+from dogbo.statuses import TrialOrigin
 
 PRIOR_STRENGTH = 1.0
 LENGTHSCALE_PER_SQRT_DIM = 0.1
@@ -76,7 +77,6 @@ TRIAL_RUNS_MAX = 0.99
 # -0.75): 95% reads 90%; and how far this robot's own neighbours move it (two falls at 90% take the next 90% to 58%).
 NEIGHBOUR_OFFSET_PRIOR_MEAN = -0.7
 ORIGIN_PRIOR_STD = 1.0
-NEIGHBOUR_ORIGIN = "neighbourhood"  # a proposal of the simulator's search around a known controller
 WALKING_COST = 50.0  # as bo_proposer: a walker's cost is its speed error, a fall's 100 - the distance
 EPS = 1e-6
 
@@ -265,7 +265,7 @@ class NeighbourOffset:
 
     @classmethod
     def of(cls, observations: Sequence[Observation]) -> NeighbourOffset:
-        kept = [o for o in observations if o.p_walk is not None and o.origin == NEIGHBOUR_ORIGIN]
+        kept = [o for o in observations if o.p_walk is not None and o.origin == TrialOrigin.NEIGHBOURHOOD]
         offered = tuple(float(o.p_walk) for o in kept)  # type: ignore[arg-type]
         walked = [o.cost < WALKING_COST for o in kept]
         return cls(offered, sum(walked), origin_offset(offered, walked))

@@ -137,7 +137,7 @@ class StudyCreate(BaseModel):
 
 
 class StudyOut(BaseModel):
-    model_config = ConfigDict(from_attributes=True)
+    model_config = ConfigDict(from_attributes=True, json_schema_serialization_defaults_required=True)
 
     id: int
     name: str

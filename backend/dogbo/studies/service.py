@@ -12,7 +12,7 @@ from dogbo.audit.service import record
 from dogbo.core.errors import conflict, invalid
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid
-from dogbo.statuses import GridStatus, StudyStatus
+from dogbo.statuses import GridStatus, StudyStatus, TrialOrigin
 from dogbo.studies.models import Study
 from dogbo.studies.schemas import StudyCreate, StudyOut
 from dogbo.trials import lifecycle
@@ -80,8 +80,8 @@ def copy_spec(session: Session, study: Study, name: str) -> StudyCreate:
     if grid is not None and grid.status == GridStatus.CANCELLED:
         raise conflict(f"study {study.id}'s grid {grid.id} was cancelled before it was complete, so a copy could "
                        "not propose from it; create a new study with a new grid instead", status=grid.status)
-    baselines = list(session.scalars(select(Trial.params).where(Trial.study_id == study.id,
-                                                                Trial.origin == "baseline").order_by(Trial.number)))
+    baselines = list(session.scalars(select(Trial.params).where(
+        Trial.study_id == study.id, Trial.origin == TrialOrigin.BASELINE).order_by(Trial.number)))
     try:
         return StudyCreate(
             name=name, space=study.space, safe_lower=study.safe_lower, safe_upper=study.safe_upper,

@@ -21,7 +21,7 @@ from dogbo.proposers.base import Proposal
 from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
-from dogbo.statuses import GridStatus, JobStatus, PreviewStatus, StudyStatus, TrialStatus
+from dogbo.statuses import GridStatus, JobStatus, PreviewStatus, StudyStatus, TrialOrigin, TrialStatus
 from dogbo.trials import lifecycle, neighbourhoods, previews, queries, repeats, withdrawal
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import ManualTrialCreate, TrialOut
@@ -98,7 +98,7 @@ def plan(session: Session, ctx: TrialContext, study: Study, count: int) -> Plan:
                             study.initial_random, study.fall_risk)
     held = list(session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status.in_(lifecycle.OCCUPYING))))
     # One neighbour at a time: the next is chosen with the robot's score of the last.
-    neighbour_pending = any(t.origin == "neighbourhood" and t.status in lifecycle.PENDING for t in held)
+    neighbour_pending = any(t.origin == TrialOrigin.NEIGHBOURHOOD and t.status in lifecycle.PENDING for t in held)
     nearby = None if neighbour_pending else neighbourhoods.load(session, ctx.data_dir, study, [t.params for t in held])
     seen = queries.observations(session, study, grid)
     # The grid's proposals withdrawn by their previews as many times in a row as the server withdraws: the next stays
@@ -187,7 +187,8 @@ def create_baselines(session: Session, ctx: TrialContext, study: Study, baseline
         params = space.defaults if b == "default" else space.validate(b)
         why = "the space's hand-tuned defaults" if b == "default" else "a controller the operator knows"
         trial = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=params,
-                      origin="baseline", status=TrialStatus.PROPOSED, proposal={"kernel": "baseline", "why": why})
+                      origin=TrialOrigin.BASELINE, status=TrialStatus.PROPOSED,
+                      proposal={"kernel": "baseline", "why": why})
         session.add(trial)
         session.flush()
         _enqueue_preview(session, ctx, study, trial)
@@ -214,8 +215,9 @@ def create_manual(session: Session, ctx: TrialContext, study: Study, spec: Manua
     existing = queries.count(session, study.id)
     if existing >= study.trial_budget:
         raise conflict(f"study {study.id} has used all {study.trial_budget} trials")
-    trial = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=params, origin="manual",
-                  status=TrialStatus.PROPOSED, notes=spec.notes, proposal={"kernel": "manual"})
+    trial = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=params,
+                  origin=TrialOrigin.MANUAL, status=TrialStatus.PROPOSED, notes=spec.notes,
+                  proposal={"kernel": "manual"})
     session.add(trial)
     session.flush()
     _enqueue_preview(session, ctx, study, trial)

@@ -19,6 +19,7 @@ from dogbo.grids import service as grids
 from dogbo.grids.models import Grid
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.walk_model import offered_walk
+from dogbo.statuses import TrialOrigin
 from dogbo.trials import lifecycle
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import TrialOut
@@ -47,7 +48,7 @@ SORTS: dict[str, Any] = {
     "p_walk": func.json_extract(Trial.proposal, "$.walk.probability"), "notes": Trial.notes,
 }
 MAX_PARAMS = 64  # the largest space has 50
-ORIGINS = ("baseline", "grid", "random", "bo", "manual", "neighbourhood", "repeat")
+ORIGINS = tuple(TrialOrigin)
 OUTCOMES = ("walked", "fell", "unscored")
 
 
@@ -223,5 +224,5 @@ def _trial_runs(trial: Trial) -> tuple[int, int] | None:
 
 
 def unscored_baseline(session: Session, study: Study) -> Trial | None:
-    return session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.origin == "baseline",
+    return session.scalars(select(Trial).where(Trial.study_id == study.id, Trial.origin == TrialOrigin.BASELINE,
                                                Trial.status.in_(lifecycle.PENDING)).order_by(Trial.number)).first()

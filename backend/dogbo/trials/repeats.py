@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
 from dogbo.proposers import repeat
-from dogbo.statuses import TrialStatus
+from dogbo.statuses import TrialOrigin, TrialStatus
 from dogbo.trials import queries, transitions
 from dogbo.trials.models import Trial
 from dogbo.trials.study import Study
@@ -40,10 +40,10 @@ def replace_with_repeat(session: Session, study: Study, trial: Trial, actor: str
     trial.withdrawn = True
     trial.proposal = {**trial.proposal, "replaced_by_repeat_of": best.number}
     again = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=list(best.params),
-                  grid_index=best.grid_index, grid_row=best.grid_row, origin=repeat.REPEAT_ORIGIN,
+                  grid_index=best.grid_index, grid_row=best.grid_row, origin=TrialOrigin.REPEAT,
                   status=TrialStatus.PROPOSED, preview=dict(best.preview) if best.preview else None,
                   preview_status=best.preview_status, preview_path=best.preview_path,
-                  proposal={"kernel": repeat.REPEAT_ORIGIN, "repeat_of": best.number, "in_place_of": trial.number,
+                  proposal={"kernel": TrialOrigin.REPEAT.value, "repeat_of": best.number, "in_place_of": trial.number,
                             "why": repeat.why(best.number, float(best.cost), float(walk["probability"]), limit)})
     session.add(again)
     session.flush()

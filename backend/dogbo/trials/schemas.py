@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema, computed_field, field_validator, model_validator
 
 from dogbo.core.bounds import INPUT, UtcDateTime, Version
-from dogbo.statuses import PreviewStatus, TrialAction, TrialStatus
+from dogbo.statuses import PreviewStatus, TrialAction, TrialOrigin, TrialStatus
 from dogbo.trials.lifecycle import allowed_actions
 
 MAX_STEPS = 10_000
@@ -127,7 +127,7 @@ class TrialOut(BaseModel):
     number: int
     params: list[float]
     grid_index: int | None
-    origin: str
+    origin: TrialOrigin
     status: TrialStatus
     proposal: dict
     preview_status: PreviewStatus

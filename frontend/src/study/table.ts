@@ -2,13 +2,12 @@
 // outcome, words in the notes), so thousands of trials stay fast.
 
 import { type Trial, api } from "../api";
-import { TrialStatus } from "../api-types";
+import { TrialOrigin, TrialStatus } from "../api-types";
 import { PHI_HELP } from "../numbers";
 import { percent, statusLabel, walkPrediction } from "./risk";
 import { fmt, h } from "../ui";
 
 const PAGE = 50;
-const ORIGINS = ["baseline", "grid", "random", "bo", "manual", "neighbourhood", "repeat"];
 const OUTCOMES = ["walked", "fell", "unscored"];
 
 export interface TableState {
@@ -110,7 +109,7 @@ export async function trialsTable(studyId: number, state: TableState, selected: 
   const paramPicker = parameterPicker(paramNames, state, onState);
   const filters = h("div", { class: "row", id: "trial-filters" },
     choice("status-filter", "filter by status", [...TrialStatus], state.status, "all statuses", refilter("status")),
-    choice("origin-filter", "filter by origin", ORIGINS, state.origin, "all origins", refilter("origin")),
+    choice("origin-filter", "filter by origin", [...TrialOrigin], state.origin, "all origins", refilter("origin")),
     choice("outcome-filter", "filter by outcome", OUTCOMES, state.outcome, "all outcomes", refilter("outcome")),
     notes, paramPicker);
   const cols = columns(paramNames, state.params);
