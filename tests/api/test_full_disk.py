@@ -21,6 +21,7 @@ from dogbo.core import files
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import install_handlers
+from dogbo.grids import chunks as grid_chunks
 from dogbo.grids import service as grids
 from dogbo.grids.models import Grid, GridChunk
 from dogbo.grids.schemas import GridCreate
@@ -180,7 +181,7 @@ def _two_chunk_grid(db: Database, data: Path) -> tuple[int, list[int]]:
         ids = [c.id for c in s.query(GridChunk).filter_by(grid_id=grid.id).order_by(GridChunk.index)]
         gid = grid.id
     with db.session() as s:
-        grids.claim_chunks(s, gid, -1, set())
+        grid_chunks.claim_chunks(s, gid, -1, set())
     return gid, ids
 
 
@@ -214,8 +215,8 @@ def test_a_chunk_whose_file_cannot_be_written_fails_with_the_reason_and_is_retri
     assert failures[0].startswith(f"chunk 0: its results could not be written: {FULL_MESSAGE}")
     assert temporaries(data) == []
     with db.session() as s:
-        grids.retry_failed(s, s.get(Grid, gid))
-        grids.claim_chunks(s, gid, -1, set())
+        grid_chunks.retry_failed(s, s.get(Grid, gid))
+        grid_chunks.claim_chunks(s, gid, -1, set())
     dispatcher._store_chunk(first, _result(2), None)
     assert _grid(db, gid)[:3] == ("complete", None, ["done", "done"])
     assert np.load(data / "grids" / str(gid) / "grid.npz")["phi"].shape == (4,)
@@ -240,7 +241,7 @@ def test_a_grid_whose_table_cannot_be_written_fails_and_a_retry_writes_it(offlin
     assert temporaries(data) == []
     monkeypatch.setattr(np, "savez", real_savez)
     with db.session() as s:
-        assert grids.retry_failed(s, s.get(Grid, gid)) == []  # no chunk to run again: the grid's own file
+        assert grid_chunks.retry_failed(s, s.get(Grid, gid)) == []  # no chunk to run again: the grid's own file
     assert _grid(db, gid)[:2] == ("building", None)
     with db.session(write=False) as s:
         grid = s.get(Grid, gid)

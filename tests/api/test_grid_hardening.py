@@ -237,6 +237,7 @@ def test_a_build_whose_chunk_rows_were_not_all_made_resumes_them_exactly(tmp_pat
     rest (nor wrote its points): the next server makes them; killed again mid-build, the one after runs
     exactly the chunks not done, and the grid is the simulator's, row for row."""
     from dogbo.core.db import Database, upgrade
+    from dogbo.grids import chunks as grid_chunks
     from dogbo.grids import service
     from dogbo.grids.schemas import GridCreate
     from dogbo_sim.grid_chunk import run_grid_chunk
@@ -250,7 +251,7 @@ def test_a_build_whose_chunk_rows_were_not_all_made_resumes_them_exactly(tmp_pat
     with db.session() as s:
         grid_id = service.create_grid(s, data, GridCreate(space="raibert5d", size=700, seconds=0.3), chunk_size=1).id
     db.dispose()
-    assert sum(chunk_statuses(data, grid_id).values()) == service.INLINE_CHUNK_ROWS < 700
+    assert sum(chunk_statuses(data, grid_id).values()) == grid_chunks.INLINE_CHUNK_ROWS < 700
     assert not (data / "grids" / str(grid_id) / "points.npy").exists()
 
     srv = start_server(data, workers=2, chunk_size=1)

@@ -10,7 +10,9 @@ from dogbo.core.bounds import IdPath
 from dogbo.core.errors import invalid
 from dogbo.core.writes import transaction
 from dogbo.deps import ReadSessionDep, SettingsDep
+from dogbo.grids import chunks as grid_chunks
 from dogbo.grids import service
+from dogbo.grids import storage as grid_storage
 from dogbo.grids.estimate import GridEstimate, estimate
 from dogbo.grids.models import Grid
 from dogbo.grids.schemas import DEFAULT_VARIANTS, MAX_GRID_SIZE, MAX_VARIANTS, GridCreate, GridOut, GridPoints
@@ -52,7 +54,7 @@ def get_grid(grid_id: IdPath, session: ReadSessionDep, _: Viewer, jobs: JobsDep)
 @transaction
 def retry_grid(grid_id: IdPath, session: Session, _: Operator, jobs: JobsDep) -> GridOut:
     grid = service.get_grid(session, grid_id)
-    service.retry_failed(session, grid)
+    grid_chunks.retry_failed(session, grid)
     jobs.dispatch_grid_after_commit(session, grid.id)
     return service.grid_out(session, grid, jobs.pool())
 
@@ -73,7 +75,7 @@ def grid_points(grid_id: IdPath, session: ReadSessionDep, _: Viewer,
                 indices: str | None = Query(None, description="comma-separated rows; default: all (sampled)"),
                 limit: int = Query(5000, ge=1, le=MAX_POINTS_PER_REQUEST)) -> GridPoints:
     """Parameters, phi and cost of grid rows: the phi for any point, and the cloud for plots."""
-    table = service.load_table(service.get_grid(session, grid_id))
+    table = grid_storage.load_table(service.get_grid(session, grid_id))
     n = len(table["phi"])
     if indices:
         try:

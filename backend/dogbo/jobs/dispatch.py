@@ -36,7 +36,9 @@ from dogbo.core import files
 from dogbo.core.config import Settings
 from dogbo.core.db import Database, utcnow
 from dogbo.core.tls import check_scheduler_address, security
+from dogbo.grids import chunks as grid_chunks
 from dogbo.grids import service as grids
+from dogbo.grids import storage as grid_storage
 from dogbo.grids.models import Grid, GridChunk
 from dogbo.grids.schemas import PoolState
 from dogbo.jobs.handlers import JobHandler
@@ -143,9 +145,9 @@ class Dispatcher:
             if grid is None or grid.status != GridStatus.BUILDING:
                 return
             spec = (grid.space, grid.profile, grid.seconds, grid.variant, grid.variants, grid.seed)
-            rows_missing = grid_id not in self._rows_complete and grids.missing_chunk_rows(s, grid) > 0
+            rows_missing = grid_id not in self._rows_complete and grid_chunks.missing_chunk_rows(s, grid) > 0
         try:
-            points = np.load(grids.ensure_points(self.settings.data_dir, grid), mmap_mode="r")
+            points = np.load(grid_storage.ensure_points(self.settings.data_dir, grid), mmap_mode="r")
         except OSError as exc:  # a full disk: the grid fails with the reason, and a retry builds it
             self._fail_grid(grid_id, files.failure_reason(exc, f"grid {grid_id}'s points file"))
             return
@@ -154,7 +156,7 @@ class Dispatcher:
                 current = s.get(Grid, grid_id)
                 if current.status != GridStatus.BUILDING:
                     return
-                rows_missing = grids.add_chunk_rows(s, current, grids.ROW_BATCH) > 0
+                rows_missing = grid_chunks.add_chunk_rows(s, current, grid_chunks.ROW_BATCH) > 0
         self._rows_complete.add(grid_id)
         after: int | None = -1
         while after is not None:
@@ -164,12 +166,12 @@ class Dispatcher:
             if room <= 0:
                 return
             with self.db.session() as s:
-                claimed, after = grids.claim_chunks(s, grid_id, after, in_flight, limit=room)
+                claimed, after = grid_chunks.claim_chunks(s, grid_id, after, in_flight, limit=room)
             if claimed:
                 self._submit_chunks(grid_id, claimed, spec, points)
         self._settle_if_idle(grid)
 
-    def _submit_chunks(self, grid_id: int, claimed: list[grids.Claimed], spec: tuple, points: np.ndarray) -> None:
+    def _submit_chunks(self, grid_id: int, claimed: list[grid_chunks.Claimed], spec: tuple, points: np.ndarray) -> None:
         """One ``map`` per batch: the scheduler takes the whole batch in one message, not one per chunk."""
         space, profile, seconds, variant, variants, seed = spec
         n = len(claimed)
@@ -193,15 +195,15 @@ class Dispatcher:
             return
         if p.chunks_done == p.chunks_total:
             try:
-                grids.write_table(self.settings.data_dir, grid)
+                grid_storage.write_table(self.settings.data_dir, grid)
             except OSError as exc:
                 self._fail_grid(grid.id, files.failure_reason(exc, f"grid {grid.id}'s table"))
                 return
-        self._write(lambda s: grids.settle_grid(s, self.settings.data_dir, grid.id), f"grid {grid.id}'s end")
+        self._write(lambda s: grid_chunks.settle_grid(s, self.settings.data_dir, grid.id), f"grid {grid.id}'s end")
 
     def _fail_grid(self, grid_id: int, reason: str) -> None:
         log.error("grid %s failed: %s", grid_id, reason)
-        self._write(lambda s: grids.fail_grid(s, grid_id, reason), f"grid {grid_id}'s failure")
+        self._write(lambda s: grid_chunks.fail_grid(s, grid_id, reason), f"grid {grid_id}'s failure")
 
     def _write(self, unit: Callable[[Session], None], what: str, then: Callable[[], None] | None = None) -> None:
         """One short write transaction of a job's outcome, then ``then``. On a full disk (the database cannot
@@ -254,8 +256,8 @@ class Dispatcher:
         """Resubmit every job the database says is not done (grids in the background); returns how many."""
         self._resumed = True
         with self.db.session(write=False) as s:
-            building = grids.building_grids(s)
-            open_chunks = grids.open_chunk_count(s)
+            building = grid_chunks.building_grids(s)
+            open_chunks = grid_chunks.open_chunk_count(s)
             job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == JobStatus.PENDING)))
         for g in building:
             self.submit_grid(g.id)
@@ -271,7 +273,7 @@ class Dispatcher:
     def _resubmit_lost(self) -> None:
         """Everything the database says is open and that has no live job (after the pool was restarted)."""
         with self.db.session(write=False) as s:
-            building = [g.id for g in grids.building_grids(s)]
+            building = [g.id for g in grid_chunks.building_grids(s)]
             job_ids = list(s.scalars(select(SimJob.id).where(SimJob.status == JobStatus.PENDING)))
         for grid_id in building:
             self.submit_grid(grid_id)
@@ -342,7 +344,7 @@ class Dispatcher:
             return
         with self.db.session(write=False) as s:
             chunk = s.get(GridChunk, ident)
-            grid_id = chunk.grid_id if chunk is not None and chunk.status in grids.OPEN else None
+            grid_id = chunk.grid_id if chunk is not None and chunk.status in grid_chunks.OPEN else None
         if grid_id is not None:
             self.submit_grid(grid_id)  # claims the open chunks that have no live job, this one among them
 
@@ -379,13 +381,13 @@ class Dispatcher:
         if error is None:
             with self.db.session(write=False) as s:
                 chunk = s.get(GridChunk, chunk_id)
-                if chunk is None or chunk.status not in grids.OPEN:
+                if chunk is None or chunk.status not in grid_chunks.OPEN:
                     return
                 grid_id, index, rows = chunk.grid_id, chunk.index, chunk.stop - chunk.start
-                columns = grids.columns_of(chunk.grid)
-                last = grids.completes_grid(s, chunk_id)
+                columns = grid_storage.columns_of(chunk.grid)
+                last = grid_chunks.completes_grid(s, chunk_id)
             try:
-                grids.write_chunk_file(data, grid_id, index, rows, value, columns)
+                grid_storage.write_chunk_file(data, grid_id, index, rows, value, columns)
             except ValueError as exc:
                 reason = f"a result that cannot be stored: {exc}"
             except OSError as exc:  # a full disk: the chunk fails with the reason, and a retry runs it again
@@ -394,19 +396,19 @@ class Dispatcher:
                 table_error = None
                 if last is not None:
                     try:
-                        grids.write_table(data, last)
+                        grid_storage.write_table(data, last)
                     except OSError as exc:
                         table_error = files.failure_reason(exc, f"grid {grid_id}'s table")
                         log.error("grid %s failed: %s", grid_id, table_error)
 
                 def done(s: Session) -> None:
                     if table_error is not None:  # the chunk is done; the grid waits for a retry to write its table
-                        grids.fail_grid(s, grid_id, table_error)
-                    grids.store_chunk_result(s, data, chunk_id, value)
+                        grid_chunks.fail_grid(s, grid_id, table_error)
+                    grid_chunks.store_chunk_result(s, data, chunk_id, value)
 
                 self._write(done, f"chunk {chunk_id}'s result")
                 return
-        self._write(lambda s: grids.mark_chunk_failed(s, data, chunk_id, reason), f"chunk {chunk_id}'s failure")
+        self._write(lambda s: grid_chunks.mark_chunk_failed(s, data, chunk_id, reason), f"chunk {chunk_id}'s failure")
 
     def pending(self) -> int:
         with self._lock:

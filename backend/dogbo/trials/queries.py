@@ -15,7 +15,7 @@ from sqlalchemy.types import NullType
 
 from dogbo.audit.models import AuditEntry
 from dogbo.core.errors import conflict, invalid, not_found
-from dogbo.grids import service as grids
+from dogbo.grids import storage as grid_storage
 from dogbo.grids.models import Grid
 from dogbo.proposers.base import GridTable, Observation
 from dogbo.proposers.walk_model import offered_walk
@@ -181,8 +181,8 @@ def grid_table(session: Session, study: Study) -> tuple[Grid, GridTable]:
     if study.grid_id is None:
         raise conflict(f"study {study.id} has no grid to propose from; create it with a grid")
     grid = session.get(Grid, study.grid_id)
-    table = GridTable.from_arrays(grids.load_table(grid), np.asarray(study.safe_lower), np.asarray(study.safe_upper),
-                                  grid.seconds)
+    table = GridTable.from_arrays(grid_storage.load_table(grid), np.asarray(study.safe_lower),
+                                  np.asarray(study.safe_upper), grid.seconds)
     return grid, table
 
 

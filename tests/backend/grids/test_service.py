@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from dogbo.core.errors import ServiceError
+from dogbo.grids import chunks as grid_chunks
 from dogbo.grids import service
+from dogbo.grids import storage as grid_storage
 from dogbo.grids.schemas import GridCreate
 from dogbo_sim.grid_chunk import COLUMNS
 
@@ -21,25 +23,25 @@ def test_chunk_past_retries_is_failed_with_reason_and_can_be_retried(db, tmp_pat
         ids = [c.id for c in grid.chunks]
     assert len(ids) == 3
     with db.session() as s:
-        service.store_chunk_result(s, tmp_path, ids[0], fake_arrays(10, 0))
-        service.mark_chunk_failed(s, tmp_path, ids[1], "KilledWorker: worker died 3 times")
+        grid_chunks.store_chunk_result(s, tmp_path, ids[0], fake_arrays(10, 0))
+        grid_chunks.mark_chunk_failed(s, tmp_path, ids[1], "KilledWorker: worker died 3 times")
         assert service.get_grid(s, gid).status == "building"  # chunk 2 still open
-        service.store_chunk_result(s, tmp_path, ids[2], fake_arrays(5, 20))
+        grid_chunks.store_chunk_result(s, tmp_path, ids[2], fake_arrays(5, 20))
         grid = service.get_grid(s, gid)
         assert grid.status == "failed"
         assert service.grid_out(s, grid).failures == ["chunk 1: KilledWorker: worker died 3 times"]
     with db.session() as s:
-        retried = service.retry_failed(s, service.get_grid(s, gid))
+        retried = grid_chunks.retry_failed(s, service.get_grid(s, gid))
         assert [c.index for c in retried] == [1]
         assert service.get_grid(s, gid).status == "building"
-        assert [c.id for c in service.chunks_to_run(s, gid)] == [ids[1]]
+        assert [c.id for c in grid_chunks.chunks_to_run(s, gid)] == [ids[1]]
     with db.session() as s:
-        done = service.store_chunk_result(s, tmp_path, ids[1], fake_arrays(10, 10))
+        done = grid_chunks.store_chunk_result(s, tmp_path, ids[1], fake_arrays(10, 10))
         assert done is not None and done.status == "complete"
-        table = service.load_table(done)
+        table = grid_storage.load_table(done)
     assert np.array_equal(table["phi"], np.arange(25, dtype=float))  # chunks joined in order, once each
     with db.session() as s, pytest.raises(ServiceError, match="no failed chunks"):
-        service.retry_failed(s, service.get_grid(s, gid))
+        grid_chunks.retry_failed(s, service.get_grid(s, gid))
 
 
 def test_a_result_arriving_twice_is_written_once(db, tmp_path):
@@ -47,14 +49,14 @@ def test_a_result_arriving_twice_is_written_once(db, tmp_path):
         grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=10, variants=0), chunk_size=10)
         cid = grid.chunks[0].id
     with db.session() as s:
-        assert service.store_chunk_result(s, tmp_path, cid, fake_arrays(10, 0)) is not None
+        assert grid_chunks.store_chunk_result(s, tmp_path, cid, fake_arrays(10, 0)) is not None
     with db.session() as s:
-        assert service.store_chunk_result(s, tmp_path, cid, fake_arrays(10, 99)) is None
-        assert service.load_table(service.get_grid(s, grid.id))["phi"][0] == 0.0
+        assert grid_chunks.store_chunk_result(s, tmp_path, cid, fake_arrays(10, 99)) is None
+        assert grid_storage.load_table(service.get_grid(s, grid.id))["phi"][0] == 0.0
 
 
 def test_wrong_row_count_is_refused(db, tmp_path):
     with db.session() as s:
         grid = service.create_grid(s, tmp_path, GridCreate(space="raibert5d", size=10, variants=0), chunk_size=10)
         with pytest.raises(ValueError, match="wrong number of rows"):
-            service.store_chunk_result(s, tmp_path, grid.chunks[0].id, fake_arrays(9, 0))
+            grid_chunks.store_chunk_result(s, tmp_path, grid.chunks[0].id, fake_arrays(9, 0))

@@ -6,6 +6,7 @@ from datetime import timedelta
 
 import numpy as np
 import pytest
+from dogbo.grids import chunks as grid_chunks
 from dogbo.grids import service
 from dogbo.grids.models import GridChunk
 from dogbo.grids.schemas import GridCreate
@@ -22,7 +23,7 @@ def test_eta_is_the_points_left_at_the_rate_of_the_last_chunks(db, tmp_path):
         assert progress.points_per_s is None and progress.eta_s is None  # nothing finished: no rate yet
     with db.session() as s:
         for cid in ids[:4]:
-            service.store_chunk_result(s, tmp_path, cid, {c: np.zeros(10) for c in COLUMNS})
+            grid_chunks.store_chunk_result(s, tmp_path, cid, {c: np.zeros(10) for c in COLUMNS})
     # The four finished 0, 2, 4 and 6 s after the first: 30 points in the 6 s after it, 5 points a second.
     with db.session() as s:
         start = service.get_grid(s, gid).created_at
