@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
 from dogbo.proposers import repeat
-from dogbo.statuses import TrialOrigin, TrialStatus
+from dogbo.statuses import PreviewStatus, TrialOrigin, TrialStatus
 from dogbo.trials import queries, transitions
 from dogbo.trials.models import Trial
 from dogbo.trials.study import Study
@@ -30,8 +30,10 @@ def replace_with_repeat(session: Session, study: Study, trial: Trial, actor: str
     again in its place; None (nothing changed) when it is not a proposal or the study has no walker yet (a cold study
     still looking for one is offered the likeliest controller, over its limit)."""
     walk = (trial.proposal or {}).get("walk") or {}
+    if trial.status != TrialStatus.PROPOSED or not repeat.under_floor(walk):
+        return None
     best = best_walker(session, study)
-    if best is None or trial.status != TrialStatus.PROPOSED or not repeat.under_floor(walk):
+    if best is None:
         return None
     limit = float(walk["limit"])
     transitions.reject(session, trial, trial.version, (
@@ -39,10 +41,12 @@ def replace_with_repeat(session: Session, study: Study, trial: Trial, actor: str
         f"likely to fall than to walk; trial #{best.number}, the best walker so far, is run again in its place"), actor)
     trial.withdrawn = True
     trial.proposal = {**trial.proposal, "replaced_by_repeat_of": best.number}
+    shared = best.preview_status == PreviewStatus.DONE  # a walker approved before its preview finished has none
     again = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=list(best.params),
                   grid_index=best.grid_index, grid_row=best.grid_row, origin=TrialOrigin.REPEAT,
-                  status=TrialStatus.PROPOSED, preview=dict(best.preview) if best.preview else None,
-                  preview_status=best.preview_status, preview_path=best.preview_path,
+                  status=TrialStatus.PROPOSED, preview=dict(best.preview) if shared else None,
+                  preview_status=best.preview_status if shared else PreviewStatus.NONE,
+                  preview_path=best.preview_path if shared else None,
                   proposal={"kernel": TrialOrigin.REPEAT.value, "repeat_of": best.number, "in_place_of": trial.number,
                             "why": repeat.why(best.number, float(best.cost), float(walk["probability"]), limit)})
     session.add(again)
