@@ -11,8 +11,10 @@ Three sources, in order of how much they know about the robot:
    the robot says otherwise). A robot weaker than every variant makes its falls lower a, and with it
    every point's probability, including those far from any trial.
 3. **Nearby robot trials.** Each scored trial counts, at a candidate, with weight w = exp(-d^2 / 2 l^2) (d
-   the distance in the safe box scaled to [0, 1], l = ``LENGTHSCALE_PER_SQRT_DIM`` sqrt(dim), the
-   mismatch GP's length scale): P = (a0 p + sum w y) / (a0 + sum w), y = 1 for a walk, 0 for a fall,
+   the distance in the safe box scaled to [0, 1], l = ``LENGTHSCALE_PER_SQRT_DIM`` sqrt(dim): 0.075 in the 9-D
+   box, where a robot's own outcomes predict its others best by leave-one-out on (a)'s robots,
+   benchmarks/walk_lengthscale.py; an outcome carries little further, 0.3 predicted worse than none): P = (a0 p +
+   sum w y) / (a0 + sum w), y = 1 for a walk, 0 for a fall,
    a0 = ``PRIOR_STRENGTH`` (the table's estimate counts as one robot trial at the point). A fall next to a
    candidate lowers it; a walker raises its neighbours: the region the model trusts grows from the known
    walkers.
@@ -59,7 +61,7 @@ from dogbo.proposers.base import GridTable, Observation
 from dogbo.statuses import TrialOrigin
 
 PRIOR_STRENGTH = 1.0
-LENGTHSCALE_PER_SQRT_DIM = 0.1
+LENGTHSCALE_PER_SQRT_DIM = 0.025
 CALIBRATION_PRIOR_MEAN = np.array([0.0, 1.0])
 CALIBRATION_PRIOR_STD = np.array([0.5, 0.25])
 TRIAL_RUNS_PRIOR_MEAN = np.array([2.36, 2.4])
