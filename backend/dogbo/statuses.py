@@ -1,6 +1,7 @@
-"""Every status list of the service, in one place: the database stores these values, the API declares them
-(the UI's types are generated from the OpenAPI document: ``dogbo.openapi_ts``), and the code compares with
-them. Each is a ``StrEnum``, so a member equals its stored string."""
+"""Every status list of the service (and what may propose a trial: ``TrialOrigin``), in one place: the database
+stores these values, the API declares them (the UI's types are generated from the OpenAPI document:
+``dogbo.openapi_ts``), and the code compares with them. Each is a ``StrEnum``, so a member equals its stored
+string."""
 
 from __future__ import annotations
 

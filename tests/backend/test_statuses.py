@@ -11,8 +11,10 @@ from dogbo import statuses
 
 PACKAGE = Path(statuses.__file__).resolve().parent
 ALLOWED = {PACKAGE / "statuses.py"}
+# Trial origins are no status: "neighbourhood" is also the key of a baseline's search record, "random" a kernel.
 VALUES = frozenset(member.value for enum in vars(statuses).values()
-                   if isinstance(enum, type) and issubclass(enum, statuses.StrEnum) and enum is not statuses.StrEnum
+                   if isinstance(enum, type) and issubclass(enum, statuses.StrEnum)
+                   and enum not in (statuses.StrEnum, statuses.TrialOrigin)
                    for member in enum)
 
 
