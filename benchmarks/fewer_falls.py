@@ -271,7 +271,7 @@ def origin_rows(results: dict[str, list[list[dict]]], family: str, trials: int) 
         m, start = key.split("|")
         if m not in WALK_METHODS:
             continue
-        for origin in ("neighbourhood", "bo", "grid", TrialOrigin.REPEAT.value):
+        for origin in (TrialOrigin.NEIGHBOURHOOD, TrialOrigin.BO, TrialOrigin.GRID, TrialOrigin.REPEAT):
             kept = [r for run in runs for r in run[:trials] if r["origin"] == origin
                     and ("p_walk" in r or "skipped_p_walk" in r)]
             if kept:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from dogbo.proposers.walk_model import WALKING_COST
+from dogbo.proposers.walk_model import WALKING_COST, controller_key
 
 NEW_CONTROLLER_FLOOR = 0.5
 
@@ -37,16 +37,15 @@ def under_floor(walk: dict | None) -> bool:
 def best_walker(params: Sequence[Sequence[float]], costs: Sequence[float]) -> int | None:
     """Of a study's scored trials (their parameters and costs, in order), the index of the cheapest walker among the
     controllers that never fell on the robot; None if none walked."""
-    fell = {tuple(map(float, p)) for p, c in zip(params, costs, strict=True) if c >= WALKING_COST}
+    fell = {controller_key(p) for p, c in zip(params, costs, strict=True) if c >= WALKING_COST}
     walkers = [i for i, (p, c) in enumerate(zip(params, costs, strict=True))
-               if c < WALKING_COST and tuple(map(float, p)) not in fell]
+               if c < WALKING_COST and controller_key(p) not in fell]
     return min(walkers, key=lambda i: costs[i]) if walkers else None
 
 
-def why(best_number: int | None, best_cost: float, skipped: float, limit: float) -> str:
-    """The repeat's reason, for its card."""
-    which = f"trial #{best_number}" if best_number is not None else "the best walker"
+def why(best_number: int, best_cost: float, skipped: float, limit: float) -> str:
+    """The repeat's reason, for its card: trial ``best_number`` run again instead of a new one at ``skipped``."""
     return (f"no new controller is more likely to walk than to fall on this robot (the likeliest left: "
             f"{skipped:.0%} P(walk), under the study's {1 - limit:.0%} fall risk and under {floor(limit):.0%}): "
-            f"{which}, the best walker so far (cost {best_cost:.2f}), is run again in its place; raise the fall risk "
-            f"to explore further")
+            f"trial #{best_number}, the best walker so far (cost {best_cost:.2f}), is run again in its place; raise "
+            f"the fall risk to explore further")

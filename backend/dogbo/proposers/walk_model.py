@@ -218,6 +218,11 @@ class WalkModel:
                 "preview": None, "probability_before_preview": None, "trial_runs": None}
 
 
+def controller_key(params: Sequence[float]) -> tuple[float, ...]:
+    """What makes two trials the same controller: the same parameters."""
+    return tuple(float(v) for v in params)
+
+
 def distinct(observations: Sequence[Observation]) -> tuple[list[Observation], np.ndarray]:
     """Each distinct controller once (its first trial), with the share of its robot trials that walked: a controller
     run again (``proposers.repeat``) says how repeatable it is, not how the simulation holds at another point."""
@@ -225,7 +230,7 @@ def distinct(observations: Sequence[Observation]) -> tuple[list[Observation], np
     kept: list[Observation] = []
     walks: list[list[float]] = []
     for o in observations:
-        key = tuple(float(v) for v in o.params)
+        key = controller_key(o.params)
         if key not in first:
             first[key] = len(kept)
             kept.append(o)
