@@ -9,9 +9,9 @@ import errno
 import os
 import sqlite3
 import subprocess
-import threading
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
@@ -23,9 +23,10 @@ from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import install_handlers
 from dogbo.grids import chunks as grid_chunks
 from dogbo.grids import service as grids
+from dogbo.grids.chunk_jobs import GridChunkJobs
 from dogbo.grids.models import Grid, GridChunk
 from dogbo.grids.schemas import GridCreate
-from dogbo.jobs.dispatch import Dispatcher
+from dogbo.jobs.writer import ResultWriter
 from dogbo.testing import start_server
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
@@ -160,18 +161,30 @@ def test_the_start_removes_what_earlier_versions_left_half_written(tmp_path: Pat
     assert [p.exists() for p in left] == [False] * 4 and all(p.exists() for p in kept)
 
 
+@dataclass
+class Offline:
+    """What a grid's chunk jobs need of the dispatcher, without Dask: the database, the settings and the result
+    writer (its drain thread idle: the tests store results themselves)."""
+
+    settings: Settings
+    db: Database
+    writer: ResultWriter
+    chunks: GridChunkJobs | None = None
+
+
 @pytest.fixture
-def offline(tmp_path: Path) -> Iterator[tuple[Dispatcher, Database, Path]]:
-    """The dispatcher's result path without Dask: a migrated database, and a Dispatcher that only stores."""
+def offline(tmp_path: Path) -> Iterator[tuple[Offline, Database, Path]]:
+    """The chunk kind's result path without Dask: a migrated database, a real result writer, no pool."""
     data = tmp_path / "data"
     data.mkdir()
     url = f"sqlite:///{data / 'dogbo.sqlite'}"
     upgrade(url)
     db = Database(url)
-    dispatcher = Dispatcher.__new__(Dispatcher)
-    dispatcher.settings, dispatcher.db = Settings(data_dir=data, task_retries=2), db
-    dispatcher._lock, dispatcher._unrecorded = threading.Lock(), []
-    yield dispatcher, db, data
+    writer = ResultWriter(db, settle=lambda *_: None)
+    jobs = Offline(Settings(data_dir=data, task_retries=2), db, writer)
+    jobs.chunks = GridChunkJobs(jobs)  # type: ignore[arg-type]
+    yield jobs, db, data
+    writer.close()
     db.dispose()
 
 
@@ -198,7 +211,7 @@ def _grid(db: Database, gid: int) -> tuple[str, str | None, list[str], list[str]
 
 
 def test_a_chunk_whose_file_cannot_be_written_fails_with_the_reason_and_is_retried(offline, monkeypatch) -> None:
-    dispatcher, db, data = offline
+    jobs, db, data = offline
     gid, (first, second) = _two_chunk_grid(db, data)
     real_savez = np.savez
 
@@ -207,9 +220,9 @@ def test_a_chunk_whose_file_cannot_be_written_fails_with_the_reason_and_is_retri
         raise enospc(file)
 
     monkeypatch.setattr(np, "savez", savez_on_a_full_disk)
-    dispatcher._store_chunk(first, _result(2), None)
+    jobs.chunks.store(first, _result(2), None)
     monkeypatch.setattr(np, "savez", real_savez)
-    dispatcher._store_chunk(second, _result(2), None)
+    jobs.chunks.store(second, _result(2), None)
     status, error, chunks, failures = _grid(db, gid)
     assert (status, error, chunks) == ("failed", None, ["failed", "done"])
     assert failures[0].startswith(f"chunk 0: its results could not be written: {FULL_MESSAGE}")
@@ -217,15 +230,15 @@ def test_a_chunk_whose_file_cannot_be_written_fails_with_the_reason_and_is_retri
     with db.session() as s:
         grid_chunks.retry_failed(s, s.get(Grid, gid))
         grid_chunks.claim_chunks(s, gid, -1, set())
-    dispatcher._store_chunk(first, _result(2), None)
+    jobs.chunks.store(first, _result(2), None)
     assert _grid(db, gid)[:3] == ("complete", None, ["done", "done"])
     assert np.load(data / "grids" / str(gid) / "grid.npz")["phi"].shape == (4,)
 
 
 def test_a_grid_whose_table_cannot_be_written_fails_and_a_retry_writes_it(offline, monkeypatch) -> None:
-    dispatcher, db, data = offline
+    jobs, db, data = offline
     gid, (first, second) = _two_chunk_grid(db, data)
-    dispatcher._store_chunk(first, _result(2), None)
+    jobs.chunks.store(first, _result(2), None)
     real_savez = np.savez
 
     def savez(file: object, **arrays: object) -> None:
@@ -234,7 +247,7 @@ def test_a_grid_whose_table_cannot_be_written_fails_and_a_retry_writes_it(offlin
         real_savez(file, **arrays)
 
     monkeypatch.setattr(np, "savez", savez)
-    dispatcher._store_chunk(second, _result(2), None)
+    jobs.chunks.store(second, _result(2), None)
     status, error, chunks, failures = _grid(db, gid)
     assert (status, chunks) == ("failed", ["done", "done"])  # what is done stays done
     assert error.startswith(f"grid {gid}'s table could not be written: {FULL_MESSAGE}") and failures == [error]
@@ -245,12 +258,12 @@ def test_a_grid_whose_table_cannot_be_written_fails_and_a_retry_writes_it(offlin
     assert _grid(db, gid)[:2] == ("building", None)
     with db.session(write=False) as s:
         grid = s.get(Grid, gid)
-    dispatcher._settle_if_idle(grid)  # what the builder does for a grid with no chunk left to run
+    jobs.chunks._settle_if_idle(grid)  # what the builder does for a grid with no chunk left to run
     assert _grid(db, gid)[:3] == ("complete", None, ["done", "done"])
 
 
 def test_an_outcome_the_database_cannot_take_is_recorded_once_it_can(offline, monkeypatch) -> None:
-    dispatcher, db, data = offline
+    jobs, db, data = offline
     gid, (first, _) = _two_chunk_grid(db, data)
     real_session = db.session
     full = [True]
@@ -263,13 +276,13 @@ def test_an_outcome_the_database_cannot_take_is_recorded_once_it_can(offline, mo
             yield s
 
     monkeypatch.setattr(db, "session", session)
-    dispatcher._store_chunk(first, _result(2), None)
-    assert len(dispatcher._unrecorded) == 1 and _grid(db, gid)[2] == ["running", "running"]
-    dispatcher._write_unrecorded()  # still full: it waits
-    assert len(dispatcher._unrecorded) == 1
+    jobs.chunks.store(first, _result(2), None)
+    assert jobs.writer.unrecorded() == 1 and _grid(db, gid)[2] == ["running", "running"]
+    jobs.writer.write_unrecorded()  # still full: it waits
+    assert jobs.writer.unrecorded() == 1
     full[0] = False
-    dispatcher._write_unrecorded()
-    assert dispatcher._unrecorded == [] and _grid(db, gid)[2] == ["done", "running"]
+    jobs.writer.write_unrecorded()
+    assert jobs.writer.unrecorded() == 0 and _grid(db, gid)[2] == ["done", "running"]
 
 
 # -- on a real full disk -----------------------------------------------------------------------------------

@@ -67,6 +67,11 @@ def test_no_domain_imports_the_viewer() -> None:
     assert [e for source in ("trials", "studies", "grids", "jobs") for e in edges(imports, source, ("viewer",))] == []
 
 
+def test_jobs_imports_none_of_the_domains_whose_jobs_it_runs() -> None:
+    """Grid chunks, previews and searches are job kinds registered with the dispatcher where the app is wired."""
+    assert edges(graph(), "jobs", ("grids", "trials", "studies")) == []
+
+
 def test_the_reader_sees_every_import() -> None:
     """Top-level and function-level imports, absolute and relative."""
     sample = PACKAGE / "trials" / "example.py"

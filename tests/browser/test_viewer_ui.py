@@ -101,18 +101,22 @@ def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(
         while not np.allclose(_offset(scene)[0], CAMERA_FROM_ROBOT[0], atol=0.1) and time.monotonic() < deadline:
             time.sleep(0.1)
         scene.speed.value = "1"
+        start_x = float(scene._camera.position[0])
         scene.playing.value = True
-        # Played in real time, over 3 m: the camera stays where it started from the robot (the browser's report
-        # trails the robot by its round trip, at about 1 m/s).
+        # Played in real time for 3 s (about 1 m): the follow keeps the camera where it started from the robot. The
+        # browser's reports trail the robot by their round trip (0.1-0.7 s on a busy machine), so the follow's own
+        # offset is checked while playing, and the browser's camera once paused and settled.
         for _ in range(6):
             time.sleep(0.5)
-            position, look_at = _offset(scene)
-            assert np.allclose(position, CAMERA_FROM_ROBOT[0], atol=0.1), position
-            assert np.allclose(look_at, CAMERA_FROM_ROBOT[1], atol=0.1), look_at
+            assert np.allclose(scene._from_robot[0], CAMERA_FROM_ROBOT[0], atol=1e-6), scene._from_robot
+            assert np.allclose(scene._from_robot[1], CAMERA_FROM_ROBOT[1], atol=1e-6), scene._from_robot
         assert scene.shown > 100  # playback keeps the replay's time: about 150 frames of 50 Hz in 3 s
         # The operator turns the camera while paused; played on, it follows from there.
         scene.playing.value = False
-        time.sleep(0.3)
+        position, look_at = _settled_offset(scene)
+        assert np.allclose(position, CAMERA_FROM_ROBOT[0], atol=0.1), position
+        assert np.allclose(look_at, CAMERA_FROM_ROBOT[1], atol=0.1), look_at
+        assert float(scene._camera.position[0]) - start_x > 0.5  # the browser's camera went along with the robot (1 m)
         box = page.locator("canvas").first.bounding_box()
         assert box is not None
         page.mouse.move(box["x"] + box["width"] * 0.3, box["y"] + box["height"] * 0.5)
@@ -121,11 +125,16 @@ def test_the_camera_follows_the_robot_through_play_and_keeps_the_operators_view(
         page.mouse.up()
         turned, _ = _settled_offset(scene)
         assert not np.allclose(turned, CAMERA_FROM_ROBOT[0], atol=0.1)
+        assert np.allclose(scene._from_robot[0], turned, atol=1e-3)  # the drag is the follow's new offset
+        shown = scene.shown
         scene.playing.value = True
         for _ in range(4):
             time.sleep(0.5)
-            position, _ = _offset(scene)
-            assert np.allclose(position, turned, atol=0.1), (position, turned)
+            assert np.allclose(scene._from_robot[0], turned, atol=1e-3), (scene._from_robot, turned)
+        scene.playing.value = False
+        assert scene.shown > shown + 50
+        position, _ = _settled_offset(scene)
+        assert np.allclose(position, turned, atol=0.1), (position, turned)
     finally:
         page.close()
         scenes.close()

@@ -10,8 +10,8 @@ from dogbo.core.bounds import IdPath
 from dogbo.core.errors import invalid
 from dogbo.core.writes import transaction
 from dogbo.deps import ReadSessionDep, SettingsDep
+from dogbo.grids import chunk_jobs, service
 from dogbo.grids import chunks as grid_chunks
-from dogbo.grids import service
 from dogbo.grids import storage as grid_storage
 from dogbo.grids.estimate import GridEstimate, estimate
 from dogbo.grids.models import Grid
@@ -27,7 +27,7 @@ MAX_POINTS_PER_REQUEST = 100_000
 def create_grid(body: GridCreate, session: Session, settings: SettingsDep, _: Operator, jobs: JobsDep) -> GridOut:
     """Start a build: the answer comes at once, whatever the size (points and jobs are made after commit)."""
     grid = service.create_grid(session, settings.data_dir, body, settings.chunk_size)
-    jobs.dispatch_grid_after_commit(session, grid.id)
+    jobs.fill_after_commit(session, chunk_jobs.KIND, grid.id)
     return service.grid_out(session, grid, jobs.pool())
 
 
@@ -55,7 +55,7 @@ def get_grid(grid_id: IdPath, session: ReadSessionDep, _: Viewer, jobs: JobsDep)
 def retry_grid(grid_id: IdPath, session: Session, _: Operator, jobs: JobsDep) -> GridOut:
     grid = service.get_grid(session, grid_id)
     grid_chunks.retry_failed(session, grid)
-    jobs.dispatch_grid_after_commit(session, grid.id)
+    jobs.fill_after_commit(session, chunk_jobs.KIND, grid.id)
     return service.grid_out(session, grid, jobs.pool())
 
 
@@ -66,7 +66,7 @@ def cancel_grid(grid_id: IdPath, session: Session, settings: SettingsDep, who: O
     the workers; it is never resumed, and its files are deleted. Cancelling a cancelled grid changes nothing;
     a complete one is a 409."""
     grid = service.cancel_grid(session, settings.data_dir, service.get_grid(session, grid_id), who.name)
-    jobs.cancel_grid_after_commit(session, grid.id)
+    jobs.cancel_after_commit(session, chunk_jobs.KIND, grid.id)
     return service.grid_out(session, grid)
 
 

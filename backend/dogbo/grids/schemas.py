@@ -1,12 +1,11 @@
 from __future__ import annotations
 
-from typing import Literal
-
 from dogbo_sim.fields import ProfileText, Seconds, SpaceName
 from dogbo_sim.variants import ModelVariant
 from pydantic import BaseModel, ConfigDict, Field
 
 from dogbo.core.bounds import INPUT, Seed, UtcDateTime
+from dogbo.jobs.schemas import PoolState
 from dogbo.statuses import GridStatus
 
 MAX_GRID_SIZE = 1_000_000
@@ -41,17 +40,6 @@ class GridProgress(BaseModel):
     points_per_s: float | None = Field(None, description="while building: the rate of the last chunks to finish "
                                        "(null until two have)")
     eta_s: float | None = Field(None, description="while building: seconds left at that rate")
-
-
-class PoolState(BaseModel):
-    """The simulation workers as the dispatcher's watchdog last saw them."""
-
-    kind: Literal["local", "scheduler"] = Field(description="a LocalCluster in the server, or an external scheduler")
-    workers: int = Field(description="workers connected now")
-    ok: bool = Field(description="false once there has been no worker for no_worker_timeout seconds")
-    no_workers_for_s: float | None = Field(None, description="how long there has been no worker; null while some are")
-    restarts: int = Field(0, description="times the watchdog restarted the local pool's workers")
-    message: str | None = Field(None, description="what is wrong and what the server does about it")
 
 
 class GridOut(BaseModel):

@@ -14,8 +14,9 @@ from dogbo.audit.service import record
 from dogbo.core.errors import conflict, not_found
 from dogbo.grids.chunks import INLINE_CHUNK_ROWS, OPEN, add_chunk_rows, status_counts
 from dogbo.grids.models import Grid, GridChunk
-from dogbo.grids.schemas import GridCreate, GridOut, GridProgress, PoolState
+from dogbo.grids.schemas import GridCreate, GridOut, GridProgress
 from dogbo.grids.storage import chunk_count, remove_files_after_commit
+from dogbo.jobs.schemas import PoolState
 from dogbo.statuses import ChunkStatus, GridStatus
 
 MAX_FAILURES_SHOWN = 50
@@ -23,7 +24,7 @@ RATE_WINDOW = 32  # finished chunks the build rate (and so the ETA) is measured 
 
 
 def create_grid(session: Session, data_dir: Path, spec: GridCreate, chunk_size: int) -> Grid:
-    """The grid row and its first chunk rows; the dispatcher makes the rest after commit (``submit_grid``)."""
+    """The grid row and its first chunk rows; the dispatcher makes the rest after commit (``grids.chunk_jobs``)."""
     grid = Grid(space=spec.space, size=spec.size, seed=spec.seed, seconds=spec.seconds, profile=spec.profile,
                 variant=spec.variant.model_dump(mode="json"), variants=spec.variants, chunk_size=chunk_size,
                 status=GridStatus.BUILDING)

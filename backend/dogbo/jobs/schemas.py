@@ -2,9 +2,20 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, Field
 
-from dogbo.grids.schemas import PoolState
+
+class PoolState(BaseModel):
+    """The simulation workers as the dispatcher's watchdog last saw them."""
+
+    kind: Literal["local", "scheduler"] = Field(description="a LocalCluster in the server, or an external scheduler")
+    workers: int = Field(description="workers connected now")
+    ok: bool = Field(description="false once there has been no worker for no_worker_timeout seconds")
+    no_workers_for_s: float | None = Field(None, description="how long there has been no worker; null while some are")
+    restarts: int = Field(0, description="times the watchdog restarted the local pool's workers")
+    message: str | None = Field(None, description="what is wrong and what the server does about it")
 
 
 class WorkerOut(BaseModel):

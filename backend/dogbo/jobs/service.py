@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from sqlalchemy import Select, func, select
+from sqlalchemy import Select
 from sqlalchemy.orm import Session
 
 from dogbo.core.db import after_commit
-from dogbo.grids.models import GridChunk
-from dogbo.grids.schemas import PoolState
 from dogbo.jobs.dispatch import Dispatcher
+from dogbo.jobs.kinds import Scope
 from dogbo.jobs.models import SimJob
-from dogbo.jobs.schemas import JobsSummary
+from dogbo.jobs.schemas import JobsSummary, PoolState
+from dogbo.jobs.sim_jobs import SimJobs
 
 
 class Jobs:
@@ -19,19 +19,21 @@ class Jobs:
     def __init__(self, dispatcher: Dispatcher) -> None:
         self.dispatcher = dispatcher
 
-    def dispatch_grid_after_commit(self, session: Session, grid_id: int) -> None:
-        """Build the grid in the background."""
-        after_commit(session, lambda: self.dispatcher.submit_grid(grid_id))
+    def fill_after_commit(self, session: Session, kind: str, group: int) -> None:
+        """Submit a windowed kind's group (a grid's chunks) in the background."""
+        after_commit(session, lambda: self.dispatcher.fill(kind, group))
 
-    def cancel_grid_after_commit(self, session: Session, grid_id: int) -> None:
-        after_commit(session, lambda: self.dispatcher.cancel_grid(grid_id))
+    def cancel_after_commit(self, session: Session, kind: str, group: int) -> None:
+        after_commit(session, lambda: self.dispatcher.cancel(kind, group))
 
     def enqueue(self, session: Session, kind: str, trial_id: int, spec_json: str) -> SimJob:
         """A SimJob row of a registered ``kind`` for the trial, submitted with ``spec_json`` after commit."""
+        sim_jobs = self.dispatcher.kinds[kind]
+        assert isinstance(sim_jobs, SimJobs)
         job = SimJob(kind=kind, trial_id=trial_id)
         session.add(job)
         session.flush()
-        after_commit(session, lambda: self.dispatcher.submit_job(job.id, spec_json))
+        after_commit(session, lambda: sim_jobs.submit(job.id, spec_json))
         return job
 
     def resume(self) -> int:
@@ -44,18 +46,7 @@ class Jobs:
                 grid_id: int | None = None) -> JobsSummary:
         """The jobs by kind and status: every study's, or one study's (its trials' jobs, its grid's chunks; the
         caller says which rows are the study's). ``in_flight`` and the workers are the shared pool's."""
-        chunks = select(GridChunk.status, func.count()).group_by(GridChunk.status)
-        if study_id is not None:
-            chunks = chunks.where(GridChunk.grid_id == grid_id)
-
-        def by_status(kind: str) -> dict[str, int]:
-            q = select(SimJob.status, func.count()).where(SimJob.kind == kind).group_by(SimJob.status)
-            if trial_ids is not None:
-                q = q.where(SimJob.trial_id.in_(trial_ids))
-            return {str(k): n for k, n in session.execute(q).all()}
-
-        panels = {h.panel: by_status(kind) for kind, h in self.dispatcher.handlers.items()}
-        return JobsSummary.model_validate({
-            "study_id": study_id, "in_flight": self.dispatcher.pending(),
-            "grid_chunks": {str(k): n for k, n in session.execute(chunks).all()}, **panels,
-            "workers": self.dispatcher.workers(), "pool": self.pool()})
+        scope = Scope(study_id, trial_ids, grid_id)
+        panels = {k.panel: k.counts(session, scope) for k in self.dispatcher.kinds.values()}
+        return JobsSummary.model_validate({"study_id": study_id, "in_flight": self.dispatcher.pending(), **panels,
+                                           "workers": self.dispatcher.workers(), "pool": self.pool()})

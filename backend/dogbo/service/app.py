@@ -22,11 +22,13 @@ from dogbo.core.db import Database, upgrade
 from dogbo.core.errors import ERROR_RESPONSES, install_handlers
 from dogbo.core.limits import BodyLimit
 from dogbo.core.writes import HookThread, WriteAdmission, WriteQueue
+from dogbo.grids.chunk_jobs import GridChunkJobs
 from dogbo.grids.router import router as grids_router
 from dogbo.jobs.dispatch import Dispatcher
 from dogbo.jobs.handlers import JobHandler
 from dogbo.jobs.router import router as jobs_router
 from dogbo.jobs.service import Jobs
+from dogbo.jobs.sim_jobs import SimJobs
 from dogbo.meta import Meta, meta
 from dogbo.service.web_ui import mount_frontend
 from dogbo.studies.router import router as studies_router
@@ -52,15 +54,16 @@ class Health(BaseModel):
 def register_jobs(dispatcher: Dispatcher, writes: WriteQueue, ctx: TrialContext) -> None:
     """Each kind of simulation job: what workers run, and where its results land (in this order on the jobs
     panel)."""
+    dispatcher.register(GridChunkJobs(dispatcher))
     # A preview that fell may withdraw its proposal (trials.withdrawal): another takes its place.
-    dispatcher.register(previews.KIND, JobHandler(run=run_preview_json, spec=previews.spec_json, store=previews.store,
-                                                  failed=previews.mark_failed, panel="previews",
-                                                  after=lambda job_id: after_preview(writes, ctx, job_id)))
+    dispatcher.register(SimJobs(previews.KIND, JobHandler(
+        run=run_preview_json, spec=previews.spec_json, store=previews.store, failed=previews.mark_failed,
+        panel="previews", after=lambda job_id: after_preview(writes, ctx, job_id)), dispatcher))
     # A finished neighbourhood search may be what an idle study waits for: propose then.
-    dispatcher.register(neighbourhoods.KIND, JobHandler(
+    dispatcher.register(SimJobs(neighbourhoods.KIND, JobHandler(
         run=run_neighbourhood_json, spec=neighbourhoods.spec_json, store=neighbourhoods.store,
         failed=neighbourhoods.mark_failed, panel="neighbourhood_searches",
-        after=lambda job_id: after_job(writes, ctx, job_id)))
+        after=lambda job_id: after_job(writes, ctx, job_id)), dispatcher))
 
 
 def create_app(settings: Settings, on_ready: Callable[[FastAPI], None] | None = None) -> FastAPI:

@@ -15,6 +15,7 @@ from dogbo.core.config import Settings
 from dogbo.core.errors import invalid
 from dogbo.core.writes import WritesDep, transaction
 from dogbo.deps import ReadSessionDep, SettingsDep
+from dogbo.grids import chunk_jobs
 from dogbo.jobs.deps import JobsDep
 from dogbo.jobs.schemas import JobsSummary
 from dogbo.studies import diagnostics, log_mapping, report, service
@@ -49,7 +50,7 @@ def _create(body: StudyCreate, session: Session, settings: Settings, actor: str,
     if body.baselines:
         proposing.create_baselines(session, ctx, study, body.baselines, actor)
     if body.grid is not None:
-        ctx.jobs.dispatch_grid_after_commit(session, study.grid_id)
+        ctx.jobs.fill_after_commit(session, chunk_jobs.KIND, study.grid_id)
     return service.study_out(session, study)
 
 
