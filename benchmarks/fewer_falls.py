@@ -138,7 +138,7 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
             out.append({"cost": r["cost"], "fell": r["fell"], "origin": TrialOrigin.REPEAT.value,
                         "withdrawn_before": withdrawn, "skipped_p_walk": after["probability"]})
             obs.append(Observation(best.grid_index, best.params, r["cost"], r["phi_hw"], best.grid_row,
-                                   best.trial_runs, TrialOrigin.REPEAT, run_outcomes=best.run_outcomes))
+                                   best.trial_runs, TrialOrigin.REPEAT))
             continue
         r = robot(p.params)
         row = {"cost": r["cost"], "fell": r["fell"], "origin": p.origin, "withdrawn_before": withdrawn}
@@ -148,9 +148,8 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
         if sim is not None:
             row |= {"p_walk_preview": after["probability"], "preview_fell": not sim[0],
                     "trial_runs": after.get("trial_runs")}
-        card_runs = (after or {}).get("trial_runs")
-        runs = (card_runs["walked"], card_runs["of"]) if card_runs and card_runs["of"] > 1 else None
-        each = tuple(card_runs["each"]) if card_runs and card_runs.get("each") else None
+        runs = (after or {}).get("trial_runs")
+        runs = (runs["walked"], runs["of"]) if runs and runs["of"] > 1 else None
         offered = offered_walk(after) if after else None
         if p.grid_index is None:  # a neighbour: off the grid, with its own grid-window row
             nb = nb.with_tried([p.params])
@@ -158,8 +157,7 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
                                    p.origin, offered))
         else:
             candidates = candidates[candidates != p.grid_index]
-            obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"], None, runs, p.origin, offered,
-                                   each))
+            obs.append(Observation(p.grid_index, p.params, r["cost"], r["phi_hw"], None, runs, p.origin, offered))
         out.append(row)
     return out
 

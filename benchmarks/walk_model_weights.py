@@ -1,14 +1,15 @@
-"""Which simulated models a robot is like: the walk model's per-model weights on a preview's runs (``walk_model``
-step 4), chosen by how well they predict the stand-in robots' own trials.
+"""Which simulated models a robot is like: a preview's runs weighed by how often each simulated model (the nominal
+one, the table's variants) agreed with the robot's earlier trials, scored by how well that predicts the stand-in
+robots' own trials. Measured for issue 22 and not kept in the walk model (BENCHMARKS.md, "walk-model-weights").
 
     python benchmarks/walk_model_weights.py [--runs-a 50] [--runs-unlike 20]
 
 Reads the evaluations that benchmarks/fewer_falls.py cached: every controller any study ran on each robot and
 whether it walked (``results/exp_a``, ``results/exp_u``), and the robust preview of each controller on the nominal
 model and the table's 8 variants (``results/exp_nominal``, ``results/exp_rp0``-``7``). Each robot trial is
-predicted, in the order the robot ran them, from the preview's runs weighted by ``walk_model.model_weights`` over
-the robot's previous 19 trials (a 20-trial study), as q = (n sum_k w_k r_k + 1/2) / (n + 1); eps = 1/2 weighs
-every model alike (the plain share of walking runs, the walk model before this section). q is mapped to P(walk) by
+predicted, in the order the robot ran them, from the preview's runs weighted by ``model_weights`` over the
+robot's previous 19 trials (a 20-trial study), as q = (n sum_k w_k r_k + 1/2) / (n + 1); eps = 1/2 weighs
+every model alike (the plain share of walking runs, as the walk model counts them). q is mapped to P(walk) by
 a logistic fit on (a)'s trials, for every eps alike. The score is the mean log likelihood and the Brier score:
 eps is chosen on (a); the held-out family is shown, not used.
 """
@@ -21,13 +22,24 @@ import json
 import numpy as np
 from _report import write_section
 from bo_experiments import RESULTS
-from dogbo.proposers.walk_model import RUN_DISAGREEMENT, calibrate, model_weights
+from dogbo.proposers.walk_model import calibrate
 
 DISAGREEMENTS = (0.5, 0.475, 0.45, 0.4, 0.3, 0.2, 0.1)
 FAMILIES = {"a": "exp_a", "unlike": "exp_u"}
 STUDY = 20  # trials a study: each is predicted from the 19 before it
 VARIANTS = 8
 NEAR_BEST = 0.002  # nats a trial, as benchmarks/walk_lengthscale.py
+
+
+def model_weights(runs: np.ndarray, walked: np.ndarray, eps: float) -> np.ndarray:
+    """Each simulated model's weight: ``runs`` (trials, models) whether each model's run of the trial's preview
+    walked, ``walked`` (trials,) whether the robot walked; w_k is proportional to prod_t P(y_t | k), P(walk | k) =
+    1 - eps where model k's run walked, eps where it fell."""
+    walk_given_model = np.where(np.asarray(runs, dtype=bool), 1.0 - eps, eps)
+    y = np.asarray(walked, dtype=float)[:, None]
+    log_w = np.log(y * walk_given_model + (1.0 - y) * (1.0 - walk_given_model)).sum(0)
+    w = np.exp(log_w - log_w.max())
+    return w / w.sum()
 
 
 def _outcomes(folder: str, run: int = 0) -> list[tuple[str, bool]]:
@@ -47,7 +59,7 @@ def weighted_shares(runs: np.ndarray, walked: np.ndarray, eps: float) -> np.ndar
     q = np.empty(len(walked))
     for t in range(len(walked)):
         before = slice(max(0, t - (STUDY - 1)), t)
-        w = model_weights(runs[before].astype(bool), walked[before], eps)
+        w = model_weights(runs[before], walked[before], eps)
         q[t] = (n * float(w @ runs[t]) + 0.5) / (n + 1)
     return q
 
@@ -83,7 +95,6 @@ def main() -> None:
     for eps in DISAGREEMENTS:
         (lla, ba), (llu, bu) = table[eps]["a"], table[eps]["unlike"]
         mark = " (every model alike: the plain share)" if eps == 0.5 else ""
-        mark += " (the walk model's)" if abs(eps - RUN_DISAGREEMENT) < 1e-9 else ""
         near = " (within 0.002 of the best)" if lla >= top - NEAR_BEST else ""
         body.append(f"| {eps:g}{mark} | {lla:.4f}{near} | {ba:.4f} | {llu:.4f} | {bu:.4f} |")
     text = "\n".join(body)

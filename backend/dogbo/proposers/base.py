@@ -73,8 +73,6 @@ class Observation:
     trial_runs: tuple[int, int] | None = None
     origin: str | None = None  # the proposal's: bo | grid | random | neighbourhood | baseline | manual
     p_walk: float | None = None  # the P(walk) its card offered, its preview folded in (``walk_model.offered_walk``)
-    # whether each run of ``trial_runs`` walked, the nominal model's first, then the variants' (a robust preview's)
-    run_outcomes: tuple[bool, ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -176,7 +176,7 @@ def _card(walk: WalkModel, nb: Neighbourhood, i: int, limit: float | None) -> di
     k = 0 if nb.variants is None else int(nb.variants[i])
     if k > 0:
         s = int(nb.variants_walked[i])  # type: ignore[index]
-        return fold_preview(card, [True] + [True] * s + [False] * (k - s), per_model=False)  # counts, no order
+        return fold_preview(card, [True] + [True] * s + [False] * (k - s))
     return fold_preview(card, [True])
 
 

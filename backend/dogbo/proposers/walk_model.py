@@ -29,13 +29,6 @@ Three sources, in order of how much they know about the robot:
    that had such runs, and at most ``TRIAL_RUNS_MAX``. It counts as ``TRIAL_RUNS_STRENGTH`` robot trials at the
    point against the nearby ones.
    A preview on the nominal model only (a nominal table) is one more run at the point, with weight 1.
-   The runs are not counted alike once the robot has said which simulated models it is like (``model_weights``):
-   a robot unlike the model (weaker motors, a slipperier floor, a longer loop) walks where some variants walk and
-   falls where they fall. Each model k (the nominal one, the K variants) has weight w_k proportional to
-   prod_t (1 - eps) where its run of trial t's preview agreed with the robot, eps where it did not, eps =
-   ``RUN_DISAGREEMENT`` (chosen on (a)'s robots, benchmarks/walk_model_weights.py; 1/2 would weigh every model
-   alike), and s is n sum_k w_k r_k. Only trials whose preview ran on every model count, and only a trial on
-   which the models disagreed moves the weights.
 5. **This robot against every simulated estimate** (``robot_factor``). Steps 2 and 4 recalibrate on a logit
    scale, where a share near 1 barely moves: a robot weaker than every variant (its motors, its floor) falls on
    controllers that walked on all nine runs, and no logistic offset learnt from a few trials says so. So the
@@ -81,9 +74,6 @@ OVER_LIMIT_BAND = 0.02
 # The most the trial's runs in simulation vouch for: the probe's best band (7 or more of 9 walking) walked 99% of
 # the time on (a)'s robots. Beyond it only the robot's own trials nearby can raise a point.
 TRIAL_RUNS_MAX = 0.99
-# Step 4's per-model weights: how likely a simulated model's run is to disagree with the robot at a controller
-# (1/2: every model alike, the plain share of walking runs).
-RUN_DISAGREEMENT = 0.475
 # Step 6, in logit units: a neighbour's offset before this robot has run one, fitted on (a)'s robots, whose
 # neighbour trials were offered at 0.87-0.88 on average and walked 77-78% of the time (a logit difference of -0.6 to
 # -0.75): 95% reads 90%; and how far this robot's own neighbours move it (two falls at 90% take the next 90% to 58%).
@@ -148,7 +138,6 @@ class WalkModel:
     theta: np.ndarray  # [a, b], calibration to this robot
     trial_theta: np.ndarray  # [c, e], the trial's own runs' calibration to this robot
     robot_factor: float  # rho: how often this robot walks where the simulation said it would (step 5)
-    model_weights: np.ndarray | None  # (1 + K,) step 4's weight of each simulated model, None without robust runs
     x_obs: np.ndarray  # (n, d) the scored trials, normalized
     y_obs: np.ndarray  # (n,) 1 walked, 0 fell
     lengthscale: float
@@ -174,12 +163,7 @@ class WalkModel:
             expected[i] = trial_runs_estimate(trial_theta, s, n)
         d = grid.points.shape[1]
         x = grid.normalized(np.array([o.params for o in observations], dtype=float).reshape(len(observations), d))
-        models = 1 + int(np.max(k)) if len(k) and np.any(k > 0) else 0
-        each = [(o.run_outcomes, w) for o, w in zip(observations, walked, strict=True)
-                if o.run_outcomes is not None and len(o.run_outcomes) == models]
-        weights = model_weights(np.array([r for r, _ in each], dtype=bool).reshape(len(each), models),
-                                np.array([w for _, w in each])) if models > 1 else None
-        return cls(grid, table, theta, trial_theta, robot_walk_factor(walked, expected), weights, x, walked,
+        return cls(grid, table, theta, trial_theta, robot_walk_factor(walked, expected), x, walked,
                    LENGTHSCALE_PER_SQRT_DIM * float(np.sqrt(d)))
 
     def weights(self, points: np.ndarray) -> np.ndarray:
@@ -231,7 +215,6 @@ class WalkModel:
                 "reason": "; ".join(parts), "table": table, "calibrated": p,
                 "nearby": {"walked": walks, "fell": falls}, "prior_strength": PRIOR_STRENGTH,
                 "trial_calibration": [float(v) for v in self.trial_theta], "robot_factor": self.robot_factor,
-                "model_weights": None if self.model_weights is None else [float(v) for v in self.model_weights],
                 "preview": None, "probability_before_preview": None, "trial_runs": None}
 
 
@@ -316,26 +299,6 @@ def trial_runs_estimate(trial_theta: np.ndarray | Sequence[float], walked: float
     return min(TRIAL_RUNS_MAX, float(_sigmoid(c + e * _logit(share_estimate(walked, runs)))))
 
 
-def model_weights(runs: np.ndarray, walked: np.ndarray, eps: float = RUN_DISAGREEMENT) -> np.ndarray:
-    """Step 4's weight of each simulated model: ``runs`` (trials, models) whether each model's run of the trial's
-    preview walked, ``walked`` (trials,) the robot's share of walks at the trial's controller. w_k is proportional
-    to prod_t P(y_t | k), P(walk | k) = 1 - eps where model k's run walked, eps where it fell."""
-    runs = np.asarray(runs, dtype=bool)
-    walk_given_model = np.where(runs, 1.0 - eps, eps)
-    y = np.asarray(walked, dtype=float)[:, None]
-    log_w = np.log(y * walk_given_model + (1.0 - y) * (1.0 - walk_given_model)).sum(0)
-    w = np.exp(log_w - log_w.max())
-    return w / w.sum()
-
-
-def weighted_walks(runs: Sequence[bool], weights: Sequence[float] | None) -> float:
-    """Step 4's s: the walking runs of a preview on every model, each weighed by its model's weight (n w . r);
-    the plain count without weights, or for runs of other models."""
-    if weights is None or len(weights) != len(runs):
-        return float(sum(map(bool, runs)))
-    return len(runs) * float(np.dot(np.asarray(weights, dtype=float), np.asarray(runs, dtype=float)))
-
-
 def robot_walk_factor(walked: np.ndarray, expected: np.ndarray) -> float:
     """rho (step 5): the robot's walks ``walked`` (1/0 per trial) against the estimates ``expected`` of them."""
     return float(min(1.0, (walked.sum() + ROBOT_FACTOR_STRENGTH) / (expected.sum() + ROBOT_FACTOR_STRENGTH)))
@@ -345,31 +308,24 @@ def _combine(p: np.ndarray, walks: np.ndarray, falls: np.ndarray) -> np.ndarray:
     return (PRIOR_STRENGTH * p + walks) / (PRIOR_STRENGTH + walks + falls)
 
 
-def fold_preview(walk: dict, runs: Sequence[bool], per_model: bool = True) -> dict:
+def fold_preview(walk: dict, runs: Sequence[bool]) -> dict:
     """``WalkModel.describe``'s output with the trial's own simulated runs at the point, whether each walked:
-    the nominal model's first, then the variants'. One run (a nominal-only preview) counts as one more run at the
-    point, with weight 1; the nominal and K variants replace the table's estimate by their own calibrated
-    share (the module's step 4), each run weighed by its model's weight. ``per_model`` False: ``runs`` are counts
-    only, in no model's order (a neighbour's search), so every run counts alike."""
+    the nominal model's first, then the variants'. One run (a nominal-only preview) counts as one more run at
+    the point, with weight 1; the nominal and K variants replace the table's estimate by their own calibrated
+    share (the module's step 4)."""
     a0, p = walk["prior_strength"], walk["calibrated"]
     walks, falls = walk["nearby"]["walked"], walk["nearby"]["fell"]
     walked, n = sum(map(bool, runs)), len(runs)
-    said = (f"the trial's own run in simulation walked on {walked} of {n} (the model and {n - 1} variants)" if n > 1
-            else f"the trial's own run in simulation {'walked' if walked else 'fell'}")
-    trial_runs: dict = {"walked": walked, "of": n}
     if n > 1:
-        s = weighted_walks(runs, walk.get("model_weights") if per_model else None)
-        if per_model:
-            trial_runs["each"] = [bool(r) for r in runs]
-        if abs(s - walked) >= 0.05:
-            said += (f", {s:.1f} by the models this robot walks like (weighted by how often each agreed with its "
-                     "trials)")
         p_runs = walk.get("robot_factor", 1.0) * trial_runs_estimate(
-            walk.get("trial_calibration") or TRIAL_RUNS_PRIOR_MEAN, s, n)
+            walk.get("trial_calibration") or TRIAL_RUNS_PRIOR_MEAN, walked, n)
         prob = (TRIAL_RUNS_STRENGTH * p_runs + walks) / (TRIAL_RUNS_STRENGTH + walks + falls)
     else:
         prob = (a0 * p + walks + float(walked)) / (a0 + walks + falls + 1.0)
     limit = walk.get("limit")
+    said = (f"the trial's own run in simulation walked on {walked} of {n} (the model and {n - 1} variants)" if n > 1
+            else f"the trial's own run in simulation {'walked' if walked else 'fell'}")
     return {**walk, "probability": prob, "probability_before_preview": walk["probability"],
             "reason": f"{walk['reason']}; {said}", "preview": "walked" if runs[0] else "fell",
-            "trial_runs": trial_runs, "over_limit": limit is not None and prob < limit}
+            "trial_runs": {"walked": walked, "of": n},
+            "over_limit": limit is not None and prob < limit}

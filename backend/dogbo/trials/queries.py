@@ -206,7 +206,7 @@ def scored_trials(session: Session, study: Study) -> list[Trial]:
 def observations(session: Session, study: Study, grid: Grid) -> list[Observation]:
     """Scored trials (completed, and aborts scored as falls), the robot's phi on the grid's window."""
     return [Observation(t.grid_index, t.params, t.cost, t.phi_hw_window, t.grid_row, _trial_runs(t), t.origin,
-                        _offered_walk(t), _run_outcomes(t)) for t in scored_trials(session, study)]
+                        _offered_walk(t)) for t in scored_trials(session, study)]
 
 
 def _offered_walk(trial: Trial) -> float | None:
@@ -220,13 +220,6 @@ def _trial_runs(trial: Trial) -> tuple[int, int] | None:
     holds them (``walk_model.fold_preview``)."""
     runs = ((trial.proposal or {}).get("walk") or {}).get("trial_runs")
     return (int(runs["walked"]), int(runs["of"])) if runs else None
-
-
-def _run_outcomes(trial: Trial) -> tuple[bool, ...] | None:
-    """Whether each of those runs walked, the nominal model's first (a robust preview's; a neighbour's search keeps
-    counts only)."""
-    each = (((trial.proposal or {}).get("walk") or {}).get("trial_runs") or {}).get("each")
-    return tuple(bool(r) for r in each) if each else None
 
 
 

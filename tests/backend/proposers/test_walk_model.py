@@ -15,7 +15,6 @@ from dogbo.proposers.walk_model import (
     ORIGIN_PRIOR_STD,
     PRIOR_STRENGTH,
     ROBOT_FACTOR_STRENGTH,
-    RUN_DISAGREEMENT,
     TRIAL_RUNS_MAX,
     TRIAL_RUNS_PRIOR_MEAN,
     TRIAL_RUNS_STRENGTH,
@@ -23,7 +22,6 @@ from dogbo.proposers.walk_model import (
     WalkModel,
     calibrate,
     fold_preview,
-    model_weights,
     origin_offset,
 )
 
@@ -156,8 +154,7 @@ def test_a_robust_preview_replaces_the_tables_estimate_by_its_own_calibrated_sha
     four = fold_preview(card, [True, True, True, True, False, False, False, False, False])
     assert four["probability"] == pytest.approx(_sig(c + e * math.log(0.45 / 0.55)))  # no nearby trials
     assert four["probability"] < 0.9 and four["over_limit"] is True and four["preview"] == "walked"
-    assert four["trial_runs"] == {"walked": 4, "of": 9, "each": [True] * 4 + [False] * 5}
-    assert "walked on 4 of 9" in four["reason"] and "walks like" not in four["reason"]  # every model alike so far
+    assert four["trial_runs"] == {"walked": 4, "of": 9} and "walked on 4 of 9" in four["reason"]
     six = fold_preview(card, [False] + [True] * 6 + [False] * 2)  # the nominal run fell, 6 of 9 walked
     assert six["probability"] == pytest.approx(_sig(c + e * math.log(0.65 / 0.35))) and six["probability"] > 0.9
     assert six["preview"] == "fell" and six["over_limit"] is False
@@ -171,46 +168,6 @@ def test_a_robust_preview_replaces_the_tables_estimate_by_its_own_calibrated_sha
     assert w == pytest.approx(1.0) and near["robot_factor"] == pytest.approx(
         ROBOT_FACTOR_STRENGTH / (near["calibrated"] / near["robot_factor"] + ROBOT_FACTOR_STRENGTH))
     assert folded["probability"] == pytest.approx(TRIAL_RUNS_STRENGTH * p6 / (TRIAL_RUNS_STRENGTH + w))
-
-
-def test_each_models_weight_is_the_likelihood_of_its_runs_given_the_robots_outcomes():
-    e = RUN_DISAGREEMENT
-    # Trial 1: the nominal model and variant 1 walked, variant 2 fell; the robot fell. Trial 2: variant 1 fell, the
-    # others walked; the robot walked. A controller run twice, walking once (share 1/2), says nothing.
-    runs = np.array([[True, True, False], [True, False, True], [True, True, False]])
-    w = model_weights(runs, np.array([0.0, 1.0, 0.5]))
-    like = np.array([e * (1 - e), e * e, (1 - e) * (1 - e)])
-    assert w == pytest.approx(like / like.sum())
-    assert model_weights(runs, np.array([0.0, 1.0, 0.5]), eps=0.5) == pytest.approx(np.full(3, 1 / 3))
-    assert model_weights(np.zeros((0, 3), dtype=bool), np.zeros(0)) == pytest.approx(np.full(3, 1 / 3))
-
-
-def test_a_robot_that_fell_where_one_variant_fell_lowers_the_previews_that_fall_there_too():
-    grid = robust_grid([0.1, 0.3, 0.9], [True, True, True], [2, 2, 2], k=2)
-    # Two falls of controllers whose preview walked on the model and variant 1 and fell on variant 2 only.
-    falls = [Observation(i, [x], 95.0, None, trial_runs=(2, 3), run_outcomes=(True, True, False))
-             for i, x in enumerate((0.1, 0.3))]
-    model = WalkModel.fit(grid, falls)
-    e = RUN_DISAGREEMENT
-    like = np.array([e * e, e * e, (1 - e) ** 2])  # variant 2 agreed with both falls
-    assert model.model_weights == pytest.approx(like / like.sum())
-    card = model.describe(2, 0.9)
-    like_v2 = fold_preview(card, [True, True, False])  # 2 of 3 walked, variant 2 among the falls
-    like_v1 = fold_preview(card, [True, False, True])  # 2 of 3 walked, variant 2 among the walkers
-    assert like_v2["probability"] < like_v1["probability"] - 0.01
-    s = 3 * float(model.model_weights @ [1.0, 1.0, 0.0])
-    c, d = card["trial_calibration"]
-    assert like_v2["probability"] == pytest.approx(card["robot_factor"] * _sig(c + d * math.log((s + 0.5) / (3.5 - s))))
-    assert like_v2["trial_runs"]["each"] == [True, True, False] and "walks like" in like_v2["reason"]
-    # The same falls without each run's outcome (a neighbour's counts) weigh every model alike.
-    counts = WalkModel.fit(grid, [Observation(o.grid_index, o.params, o.cost, None, trial_runs=(2, 3)) for o in falls])
-    plain = counts.describe(2, 0.9)
-    assert plain["model_weights"] == pytest.approx([1 / 3] * 3)
-    assert fold_preview(plain, [True, True, False])["probability"] == pytest.approx(
-        fold_preview(plain, [True, False, True])["probability"])
-    # A neighbour's runs are counts in no model's order: the weights do not apply to them.
-    assert fold_preview(card, [True, True, False], per_model=False)["probability"] == pytest.approx(
-        fold_preview(card, [True, False, True], per_model=False)["probability"])
 
 
 def test_falls_of_controllers_whose_trial_runs_walked_lower_that_calibration():
