@@ -1,6 +1,7 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
-import { counts, exclusionAction, exclusionWarnings, isScored } from "../src/study/exclusion";
+import { counts, exclusionAction, exclusionWarnings } from "../src/study/exclusion";
+import { isScored } from "../src/study/plotData";
 import { bestCostLabel, bestSoFar } from "../src/study/plotData";
 import { fell, trial, walked } from "./trials";
 

@@ -2,11 +2,7 @@
 // from the model, as the trial card shows them; the rules live on the server (trials.plausibility).
 
 import type { Trial } from "../api";
-
-/** A trial with a score (completed, or aborted as a fall): the optimizer learns from it unless it is excluded. */
-export function isScored(t: Trial): boolean {
-  return (t.status === "completed" || t.status === "aborted") && t.cost !== null;
-}
+import { isScored } from "./plotData";
 
 /** Whether the trial counts for the model and the best cost so far. */
 export function counts(t: Trial): boolean {
