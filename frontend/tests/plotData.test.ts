@@ -1,8 +1,8 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
 import { readFileSync } from "node:fs";
-import { PARALLEL_AXES, SCORED, bestCostLabel, bestSoFar, costPoints, defaultParallelAxes, gridPhiCost, mismatch, mismatchPoint, outcomes, parallelRows, scoredTrials,
-  trialPhiCost } from "../src/study/plotData";
+import { PARALLEL_AXES, SCORED, bestCostLabel, bestSoFar, defaultParallelAxes, gridPhiCost, mismatch, outcomes, scoredTrials, trialPhiCost }
+  from "../src/study/plotData";
 import { fell, trial, walked } from "./trials";
 
 // Trial 1 fell, 2 and 4 walked (4 without phi_sim, a manual trial's), 3 is still proposed, 5 was abandoned, 6 aborted
@@ -36,10 +36,6 @@ describe("best cost so far", () => {
   test("the lowest cost up to each trial", () => {
     assert.deepEqual(bestSoFar(scored), [[1, 97.5], [2, 0.8], [4, 0.8], [6, 0.8]]);
   });
-  test("each outcome's [trial, cost]", () => {
-    assert.deepEqual(costPoints(scored, false), [[2, 0.8], [4, 1.2]]);
-    assert.deepEqual(costPoints(scored, true), [[1, 97.5], [6, 99.1]]);
-  });
   test("in words", () => {
     assert.equal(bestCostLabel(scored), "best cost 0.80 after 4 trials");
     assert.equal(bestCostLabel([]), "best cost none after 0 trials");
@@ -57,17 +53,6 @@ describe("phi against cost", () => {
 });
 
 describe("parallel coordinates", () => {
-  test("parameters then the cost, at least 1e-3 for the log axis; a fall dashed", () => {
-    const rows = parallelRows([...scored, walked(7, 0, { params: [0.5, -800] })]);
-    assert.deepEqual(rows, [
-      { value: [0.1, -1500, 97.5], lineStyle: { type: "dashed" } },
-      { value: [0.3, -1000, 0.8] },
-      { value: [0.4, -900, 1.2] },
-      { value: [0.2, -1200, 99.1], lineStyle: { type: "dashed" } },
-      { value: [0.5, -800, 1e-3] },
-    ]);
-    assert.deepEqual(parallelRows(scored.slice(1, 2), [1]), [{ value: [-1000, 0.8] }]);
-  });
   test("every axis of a small space; the widest spread of a large one", () => {
     assert.deepEqual(defaultParallelAxes(scored, [0, -2000], [1, 0]), [0, 1]);
     const lower = Array(50).fill(0), upper = Array(50).fill(1);
@@ -86,7 +71,6 @@ describe("phi simulated against phi on the robot", () => {
     assert.deepEqual(m.trials.map((t) => t.number), [1, 2]);
     assert.equal(m.lo, -1);
     assert.equal(m.hi, 7);
-    assert.deepEqual(m.trials.map(mismatchPoint), [[0.2, -0.4, 1], [6.3, 5.2, 2]]);
   });
   test("no such trial: the unit square", () => {
     const m = mismatch([walked(1, 0.5)]);

@@ -86,8 +86,10 @@ def test_the_model_plots_render_with_data_and_marked_outcomes(browser, ui_server
     expect(shown).to_have_attribute("aria-label", f"best predicted cost over {x_param} and {y_param}")
     page.select_option("#contour-show", "mean")
     expect(shown).to_have_attribute("aria-label", f"mean predicted cost over {x_param} and {y_param}")
-    # The history plot marks falls too (ECharts: walked and fell series).
+    # The history plot marks falls too: a circle walked, a triangle fell, as in every plot.
     expect(page.locator("#plot-history")).to_have_attribute("data-points", "4")
+    expect(page.locator("#plot-history circle.trial")).to_have_count(3)
+    expect(page.locator("#plot-history path.trial.fell")).to_have_count(1)
 
     # Downloads: the SVG as drawn, and a PNG made from it.
     with page.expect_download() as got:
@@ -103,10 +105,11 @@ def test_the_model_plots_render_with_data_and_marked_outcomes(browser, ui_server
         page.locator("#plot-loo button[data-format=png]").click()
     assert got.value.suggested_filename == f"study_{a}_model_four_trials_predicted_vs_observed.png"
     assert Path(got.value.path()).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    with page.expect_download() as got:  # an ECharts plot, drawn again as SVG
+    with page.expect_download() as got:  # the optimizer's plots download as the model's do
         page.locator("#plots figure:has(#plot-history) button[data-format=svg]").click()
     assert got.value.suggested_filename == f"study_{a}_model_four_trials_history.svg"
-    assert f"model: four trials (study {a}): Best cost so far" in Path(got.value.path()).read_text()
+    text = Path(got.value.path()).read_text()
+    assert f"model: four trials (study {a}): Best cost so far" in text and text.count('class="trial ') == 4
 
     # Parallel coordinates: every parameter of a 5-D study by default; the operator picks the axes.
     parallel = page.locator("#plot-parallel")
@@ -118,6 +121,8 @@ def test_the_model_plots_render_with_data_and_marked_outcomes(browser, ui_server
     names.nth(1).uncheck()
     expect(parallel).to_have_attribute("data-axes", ",".join([all_axes[0], *all_axes[2:], "cost"]))
     expect(page.locator("#parallel-axes summary")).to_have_text("axes (4 of 5)")
+    expect(parallel.locator("path.trial")).to_have_count(4)  # a line per scored trial
+    expect(parallel.locator("path.trial.fell")).to_have_attribute("stroke-dasharray", "5 3")
 
     # Three studies on one history plot, each named whole in the legend with its falls.
     compare = page.locator("#plot-compare svg")

@@ -140,7 +140,6 @@ def test_a_proposal_over_the_risk_limit_warns_and_takes_a_second_click(browser, 
         page.set_viewport_size({"width": 390, "height": 844})
         assert page.evaluate("""() => [...document.querySelectorAll('#trial-card *')]
             .filter((el) => el.getBoundingClientRect().right > document.documentElement.clientWidth + 1)
-            .filter((el) => !el.closest('.chart'))  // (the speed chart keeps the width it was drawn at)
             .map((el) => `${el.tagName}#${el.id}.${el.className}`)""") == []
         approve.click()
         expect(page.locator("#trial-status")).to_have_text("approved")

@@ -1,12 +1,12 @@
 // The trial card: what is proposed (parameters against their bounds, prediction, preview, warnings), the
 // lifecycle's actions for its state, the score form, and the notes editor.
 
-import * as echarts from "echarts/core";
 import { may, offeredActions } from "../access";
 import { type Study, type Trial, api } from "../api";
 import { PHI_HELP, boundedCost, costHelp, fmtParam, gridWindowHelp, predictionHelp, previewSpan } from "../numbers";
 import { act, ask, fmt, h, toast } from "../ui";
 import { exclusionAction, exclusionWarnings } from "./exclusion";
+import { speedPlot } from "./plots";
 import { ARM_MS, CONFIRM_MS, type WalkPrediction, approvalCautions, approveLabels, limitPercent, percent, previewEffect, riskWarning,
   statusLabel, walkDetails, walkPrediction } from "./risk";
 
@@ -177,22 +177,8 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
 }
 
 function speedChart(speeds: number[], targets: number[], robot: number[]): HTMLElement {
-  const el = h("div", { class: "chart small", id: "speed-chart", "aria-label": "per-step speed of the preview against the target" });
-  requestAnimationFrame(() => {
-    if (!el.isConnected) return; // the card was replaced before it was drawn
-    const chart = echarts.init(el);
-    chart.setOption({
-      animation: false, grid: { left: 40, right: 10, top: 24, bottom: 28 }, legend: { top: 0, textStyle: { fontSize: 10 } },
-      tooltip: { trigger: "axis" }, xAxis: { type: "category", data: speeds.map((_, i) => i + 1), name: "step" },
-      yAxis: { type: "value", name: "m/s" },
-      series: [
-        { name: "preview", type: "line", data: speeds, showSymbol: false },
-        { name: "target", type: "line", data: targets, step: "middle", showSymbol: false, lineStyle: { type: "dashed" } },
-        ...(robot.length ? [{ name: "robot", type: "line", data: robot, showSymbol: false }] : []),
-      ],
-    });
-  });
-  return el;
+  return h("div", { class: "plot-area small", id: "speed-chart", "aria-label": "per-step speed of the preview against the target" },
+    speedPlot(speeds, targets, robot));
 }
 
 function actions(t: Trial, ctx: CardContext): HTMLElement {

@@ -3,7 +3,6 @@
 // revision says what changed, and only that is fetched again: the study, the grid, or the trials changed
 // since the last one seen (never the whole export after the first load).
 
-import * as echarts from "echarts/core";
 import { type Grid, type GridPoints, type Study, type StudyStatus, type Trial, type TrialPage, api, request } from "../api";
 import { may } from "../access";
 import { gridWindowHelp } from "../numbers";
@@ -89,9 +88,7 @@ class StudyPage {
   }
 
   dispose(): void {
-    this.plots.dispose();
     this.viewer.close();
-    disposeCharts(this.cardSlot);
   }
 
   /** After this browser's own action: refresh now, and draw the card again even over unsaved edits. */
@@ -174,7 +171,6 @@ class StudyPage {
     }
     this.cardKey = key;
     this.stale.hidden = true;
-    disposeCharts(oldCard);
     const space = this.meta.spaces[study.space];
     const card = trialCard(current, {
       study, spaceLower: space.lower, spaceUpper: space.upper, units: space.units, gridSeconds: grid?.seconds ?? null, allFell: allFell(this.trials),
@@ -346,11 +342,6 @@ class StudyPage {
       void this.renderJobs();
     }
   }
-}
-
-/** Dispose the ECharts instances inside an element about to leave the page (the card's speed chart). */
-function disposeCharts(root: Element | null): void {
-  root?.querySelectorAll<HTMLElement>(".chart").forEach((el) => echarts.getInstanceByDom(el)?.dispose());
 }
 
 /** A download link; with a bearer token (signed in by pasting it) the file is fetched with it. */

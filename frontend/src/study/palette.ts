@@ -1,4 +1,4 @@
-// The colours every plot of the study page uses (ECharts and the hand-drawn SVG alike) and the server's report:
+// The colours every plot of the study page uses (all drawn with svgplot.ts) and the server's report:
 // a walked trial is blue and a circle, a fall red and a triangle, in every chart (backend/dogbo/studies/report.py
 // repeats the four first colours for its page, which has no script).
 

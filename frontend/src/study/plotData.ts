@@ -36,11 +36,6 @@ export function bestCostLabel(scored: Trial[]): string {
   return `best cost ${counted.length ? Math.min(...counted.map((t) => t.cost!)).toFixed(2) : "none"} after ${scored.length} trials${left ? ` (${left} excluded)` : ""}`;
 }
 
-/** [trial number, cost] of the scored trials that walked (`fell` false) or fell. */
-export function costPoints(scored: Trial[], fell: boolean): [number, number][] {
-  return scored.filter((t) => Boolean(t.fell) === fell).map((t) => [t.number, t.cost!]);
-}
-
 /** The grid's points as [phi, cost], those that fell and those that walked. */
 export function gridPhiCost(grid: GridPoints): { fell: [number, number][]; walked: [number, number][] } {
   const pick = (fell: boolean) => grid.phi.flatMap((p, i): [number, number][] => (Boolean(grid.fell[i]) === fell ? [[p, grid.cost[i]]] : []));
@@ -51,12 +46,6 @@ export function gridPhiCost(grid: GridPoints): { fell: [number, number][]; walke
 export function trialPhiCost(trials: Trial[]): [number, number, number][] {
   return trials.map((t) => [t.proposal.phi_sim ?? null, t.cost, t.number] as [number | null, number, number])
     .filter((d): d is [number, number, number] => d[0] !== null);
-}
-
-/** The parallel-coordinates rows: the parameters then the cost (at least 1e-3, for the log axis); a fall dashed. */
-export function parallelRows(scored: Trial[], axes?: number[]): { value: number[]; lineStyle?: { type: "dashed" } }[] {
-  return scored.map((t) => ({ value: [...(axes ? axes.map((i) => t.params[i]) : t.params), Math.max(t.cost!, 1e-3)],
-    ...(t.fell ? { lineStyle: { type: "dashed" as const } } : {}) }));
 }
 
 /** How many parameter axes the parallel coordinates show unless the operator picks: every one up to this, else
@@ -84,7 +73,3 @@ export function mismatch(scored: Trial[]): { trials: Trial[]; lo: number; hi: nu
   return { trials, lo: Math.floor(Math.min(...all, 0)), hi: Math.ceil(Math.max(...all, 1)) };
 }
 
-/** [phi_sim, phi_hw_comparable, trial number] of a trial in the mismatch plot. */
-export function mismatchPoint(t: Trial): [number, number, number] {
-  return [t.proposal.phi_sim as number, t.phi_hw_comparable!, t.number];
-}
