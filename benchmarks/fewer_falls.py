@@ -14,9 +14,9 @@ dog_cost, DoG, SE, and peers given "fell" as a constraint, on two families of st
 The default, as the service, withdraws a proposal whose simulated preview (the nominal model on the trial's own
 profile) fell and took its P(walk) under the limit, and proposes again (``trials.withdrawal``; at most 8 in a
 row, then the next stays near a walker if it can); a withdrawn proposal is no robot trial. A proposal the walk
-model still puts under 50% P(walk) then is withdrawn too, and the study's best walker so far is run again in its
-place (``proposers.repeat``). A cold study of the default gets the simulator's search around its first walker, as
-the service's.
+model still puts under the floor of a new controller (``proposers.repeat.floor``: 80% P(walk) at a 10% fall risk)
+then is withdrawn too, and the study's best walker so far is run again in its place (``proposers.repeat``). A cold
+study of the default gets the simulator's search around its first walker, as the service's.
 
 Every method runs on the same robust table (``--variants`` model variants per nominal walker; the methods
 other than the default ignore its extra columns, so for them it is the nominal table) and the same 30 s

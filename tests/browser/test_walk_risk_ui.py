@@ -272,8 +272,8 @@ def test_the_best_walker_run_again_in_place_of_a_proposal_under_half_says_why(br
         card_el = page.locator("#trial-card")
         expect(card_el.locator("h2")).to_have_text(f"Trial {number}")
         expect(page.locator("#warnings")).to_contain_text(
-            f"A re-run of trial #{manual.number}: no new controller is more likely to walk than to fall on this robot "
-            f"(the likeliest left: 30% P(walk)")
+            f"A re-run of trial #{manual.number}: no new controller is within twice the study's 10% fall risk on this "
+            f"robot (the likeliest left: 30% P(walk), under 80%)")
         expect(page.locator("#warnings")).to_contain_text("raise the fall risk to explore further")
         # The walker's own preview: Approve takes one click.
         expect(page.locator("#approve")).to_have_text("Approve")

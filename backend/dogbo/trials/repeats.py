@@ -37,8 +37,9 @@ def replace_with_repeat(session: Session, study: Study, trial: Trial, actor: str
         return None
     limit = float(walk["limit"])
     transitions.reject(session, trial, trial.version, (
-        f"withdrawn before approval: P(walk) {walk['probability']:.0%} is under {repeat.floor(limit):.0%}, more "
-        f"likely to fall than to walk; trial #{best.number}, the best walker so far, is run again in its place"), actor)
+        f"withdrawn before approval: P(walk) {walk['probability']:.0%} is under {repeat.floor(limit):.0%}, the least "
+        f"a new controller is offered at under this study's fall risk; trial #{best.number}, the best walker so far, "
+        f"is run again in its place"), actor)
     trial.withdrawn = True
     trial.proposal = {**trial.proposal, "replaced_by_repeat_of": best.number}
     shared = best.preview_status == PreviewStatus.DONE  # a walker approved before its preview finished has none

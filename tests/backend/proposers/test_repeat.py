@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from dogbo.proposers.base import GridTable, Observation
-from dogbo.proposers.repeat import NEW_CONTROLLER_FLOOR, best_walker, floor, under_floor
+from dogbo.proposers.repeat import NEW_CONTROLLER_FLOOR, RISK_MULTIPLE, best_walker, floor, under_floor
 from dogbo.proposers.walk_model import WalkModel, distinct
 
 
@@ -19,12 +19,18 @@ def test_the_best_walker_is_the_cheapest_controller_that_never_fell():
 
 
 @pytest.mark.parametrize("probability, limit, under", [
-    (0.45, 0.9, True), (0.55, 0.9, False), (0.5, 0.9, False),
+    # the default 10% fall risk: new controllers down to a 20% risk
+    (0.79, 0.9, True), (0.8, 0.9, False), (0.85, 0.9, False),
+    # a 25% risk: down to 50%, no lower (more likely to fall than to walk)
+    (0.49, 0.75, True), (0.5, 0.75, False), (0.45, 0.6, True), (0.55, 0.6, False),
     # an operator who takes a 70% fall risk gets new controllers down to 30%: the floor never exceeds the limit
     (0.35, 0.3, False), (0.25, 0.3, True),
 ])
-def test_a_new_controller_is_under_the_floor_below_half_or_below_the_studys_own_limit(probability, limit, under):
-    assert floor(0.9) == NEW_CONTROLLER_FLOOR == 0.5 and floor(0.3) == 0.3
+def test_a_new_controller_is_under_the_floor_past_twice_the_risk_below_half_or_below_the_limit(probability, limit,
+                                                                                                under):
+    assert floor(0.9) == pytest.approx(1 - RISK_MULTIPLE * 0.1) == pytest.approx(0.8)
+    assert floor(0.75) == floor(0.6) == NEW_CONTROLLER_FLOOR == 0.5 and floor(0.3) == 0.3
+    assert floor(0.99) == pytest.approx(0.98)
     assert under_floor({"probability": probability, "limit": limit}) is under
 
 

@@ -35,11 +35,12 @@ def _with_walkers(session, study: Study, data: Path, walker_preview: str) -> Tri
 
 def _under_floor_after_its_preview(fallen_preview: str) -> str:
     """1 of 9 runs walked: P(walk) about 14% once folded in, up from the card's 10% (so not withdrawn for lowering
-    it), yet under 50%."""
+    it), yet under the floor (80% at the study's 10% fall risk)."""
     return _with_variants(fallen_preview, [True] + [False] * 7)
 
 
-def test_a_proposal_left_under_half_by_its_preview_gives_its_place_to_the_best_walker(db, tmp_path, fallen_preview):
+def test_a_proposal_left_under_the_floor_by_its_preview_gives_its_place_to_the_best_walker(
+        db, tmp_path, fallen_preview):
     with db.session() as s:
         study, (t,) = _study_with_trials(s, [_walk(0.10, 0.9)])
         walker = _with_walkers(s, study, tmp_path, fallen_preview)
@@ -48,7 +49,8 @@ def test_a_proposal_left_under_half_by_its_preview_gives_its_place_to_the_best_w
         walk = t.proposal["walk"]
         assert 0.10 < walk["probability"] < 0.5 and not withdrawal.lowered_under_limit(walk)
         assert t.status == "rejected" and t.withdrawn is True
-        assert t.reason.startswith(f"withdrawn before approval: P(walk) {walk['probability']:.0%} is under 50%")
+        assert t.reason.startswith(f"withdrawn before approval: P(walk) {walk['probability']:.0%} is under 80%, the "
+                                   "least a new controller is offered at under this study's fall risk")
         assert f"trial #{walker.number}, the best walker so far, is run again" in t.reason
         again = s.scalars(select(Trial).where(Trial.study_id == study.id, Trial.origin == "repeat")).one()
         assert again.number == queries.next_number(s, study.id) - 1
@@ -69,7 +71,7 @@ def test_without_a_walker_the_likeliest_new_controller_is_still_offered(db, tmp_
         assert t.status == "proposed" and t.withdrawn is False and t.proposal["walk"]["over_limit"] is True
 
 
-def test_past_eight_in_a_row_a_study_with_a_walker_runs_it_again_rather_than_a_controller_under_half(
+def test_past_eight_in_a_row_a_study_with_a_walker_runs_it_again_rather_than_a_controller_under_the_floor(
         db, tmp_path, fallen_preview):
     with db.session() as s:
         study, trials = _study_with_trials(s, [_walk(0.95, 0.9)] * (withdrawal.MAX_IN_A_ROW + 1))
@@ -82,7 +84,7 @@ def test_past_eight_in_a_row_a_study_with_a_walker_runs_it_again_rather_than_a_c
         assert latest.origin == "repeat" and latest.params == walker.params
 
 
-def test_a_neighbour_under_half_is_replaced_as_it_is_recorded(db, tmp_path, fallen_preview):
+def test_a_neighbour_under_the_floor_is_replaced_as_it_is_recorded(db, tmp_path, fallen_preview):
     """A neighbour's card holds its trial runs already: judged when the plan is recorded, with no preview job."""
     with db.session() as s:
         study, _ = _study_with_trials(s, [])
