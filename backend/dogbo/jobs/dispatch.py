@@ -59,8 +59,10 @@ class Dispatcher:
         return sum(kind.resume() for kind in self.kinds.values())
 
     def _resubmit_lost(self) -> None:
-        if self._resumed:
-            for kind in self.kinds.values():
+        """After the local pool was restarted: what has no live task. A windowed kind's fill claims only what is open
+        and not in flight, so it is safe before ``resume``; the others wait for it (it submits them all)."""
+        for kind in self.kinds.values():
+            if self._resumed or isinstance(kind, WindowedKind):
                 kind.resubmit_lost()
 
     def _settle(self, kind_name: str, row: int, future: Any) -> None:

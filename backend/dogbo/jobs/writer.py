@@ -89,7 +89,10 @@ class ResultWriter:
                 return
             log.warning("%s recorded once the disk had room again", what)
             if then is not None:
-                then()
+                try:
+                    then()
+                except Exception:  # what follows a recorded outcome must not lose the outcomes after it
+                    log.exception("after %s", what)
 
     def close(self) -> None:
         self._results.put(None)

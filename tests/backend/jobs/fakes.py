@@ -42,6 +42,12 @@ class FakeClient:
             ) -> list[FakeFuture]:
         return self._made(key, list(zip(*columns, strict=True)))
 
+    def nthreads(self) -> dict[str, int]:
+        return {"tcp://127.0.0.1:4000": 1}
+
+    def close(self, timeout: float | None = None) -> None:
+        pass
+
     def cancel(self, futures: list[FakeFuture]) -> None:
         self.cancels.append([f.key for f in futures])
         for f in futures:

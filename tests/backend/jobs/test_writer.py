@@ -49,8 +49,13 @@ def test_outcomes_a_full_disk_kept_back_are_written_in_order_once_there_is_room(
 
     monkeypatch.setattr(db, "session", session)
     try:
+        def after(what: str) -> None:
+            then.append(what)
+            if what == "chunk 1":  # a follow-up that fails loses none of the outcomes after it
+                raise RuntimeError("the study's next proposal failed")
+
         for what in ("chunk 1", "chunk 2", "preview 3"):
-            writer.write(_record(what), what, then=lambda w=what: then.append(w))
+            writer.write(_record(what), what, then=lambda w=what: after(w))
         assert writer.unrecorded() == 3 and then == [] and _outcomes(db) == []
         writer.write_unrecorded()  # still full: all three wait
         assert writer.unrecorded() == 3
