@@ -9,9 +9,10 @@ from collections import deque
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
+from enum import StrEnum
 from pathlib import Path
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, Enum, create_engine, event
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
 
@@ -22,6 +23,13 @@ BUSY_TIMEOUT_MS = 10_000
 
 class Base(DeclarativeBase):
     pass
+
+
+def status_type(enum: type[StrEnum]) -> Enum:
+    """A status column's type: the enum's values as VARCHAR(16) (no CHECK constraint: the schema is the migrations'),
+    read back as members of ``enum``."""
+    return Enum(enum, native_enum=False, create_constraint=False, length=16,
+                values_callable=lambda e: [m.value for m in e])
 
 
 def utcnow() -> datetime:

@@ -5,7 +5,7 @@ from datetime import datetime
 from sqlalchemy import JSON, Float, ForeignKey, Index, Integer, String, Text, UniqueConstraint
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
-from dogbo.core.db import Base, utcnow
+from dogbo.core.db import Base, status_type, utcnow
 from dogbo.statuses import ChunkStatus, GridStatus
 
 
@@ -24,7 +24,7 @@ class Grid(Base):
     # A robust table: each nominal walker also run on this many model variants (0: the nominal model only).
     variants: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
     chunk_size: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(16), default=GridStatus.BUILDING.value)  # a GridStatus
+    status: Mapped[GridStatus] = mapped_column(status_type(GridStatus), default=GridStatus.BUILDING)
     path: Mapped[str | None] = mapped_column(String(500), nullable=True)  # assembled .npz when complete
     # Why it failed when its own files (points, table) could not be written; its chunks' reasons are theirs.
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
@@ -48,7 +48,7 @@ class GridChunk(Base):
     index: Mapped[int] = mapped_column(Integer)
     start: Mapped[int] = mapped_column(Integer)
     stop: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(16), default=ChunkStatus.PENDING.value)  # a ChunkStatus
+    status: Mapped[ChunkStatus] = mapped_column(status_type(ChunkStatus), default=ChunkStatus.PENDING)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
     path: Mapped[str | None] = mapped_column(String(500), nullable=True)

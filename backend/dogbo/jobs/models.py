@@ -5,7 +5,7 @@ from datetime import datetime
 from sqlalchemy import ForeignKey, Integer, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
-from dogbo.core.db import Base, utcnow
+from dogbo.core.db import Base, status_type, utcnow
 from dogbo.statuses import JobStatus
 
 
@@ -18,7 +18,7 @@ class SimJob(Base):
     id: Mapped[int] = mapped_column(primary_key=True)
     kind: Mapped[str] = mapped_column(String(16))  # preview | neighbourhood
     trial_id: Mapped[int] = mapped_column(ForeignKey("trials.id", ondelete="CASCADE"), index=True)
-    status: Mapped[str] = mapped_column(String(16), default=JobStatus.PENDING.value)  # a JobStatus
+    status: Mapped[JobStatus] = mapped_column(status_type(JobStatus), default=JobStatus.PENDING)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)

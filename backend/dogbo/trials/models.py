@@ -5,8 +5,8 @@ from datetime import datetime
 from sqlalchemy import JSON, Boolean, Float, ForeignKey, Index, Integer, String, Text, UniqueConstraint, false
 from sqlalchemy.orm import Mapped, mapped_column
 
-from dogbo.core.db import Base, utcnow
-from dogbo.statuses import PreviewStatus
+from dogbo.core.db import Base, status_type, utcnow
+from dogbo.statuses import PreviewStatus, TrialStatus
 
 
 class Trial(Base):
@@ -21,11 +21,11 @@ class Trial(Base):
     params: Mapped[list[float]] = mapped_column(JSON)
     grid_index: Mapped[int | None] = mapped_column(Integer, nullable=True)
     origin: Mapped[str] = mapped_column(String(16))  # baseline | grid | random | bo | manual
-    status: Mapped[str] = mapped_column(String(16), index=True)  # a TrialStatus (trials.lifecycle)
+    status: Mapped[TrialStatus] = mapped_column(status_type(TrialStatus), index=True)  # trials.lifecycle
     # What the proposer saw.
     proposal: Mapped[dict] = mapped_column(JSON, default=dict)
     # The preview: a full-length simulation on the nominal model, trajectory kept in a file.
-    preview_status: Mapped[str] = mapped_column(String(16), default=PreviewStatus.NONE.value)  # a PreviewStatus
+    preview_status: Mapped[PreviewStatus] = mapped_column(status_type(PreviewStatus), default=PreviewStatus.NONE)
     preview: Mapped[dict | None] = mapped_column(JSON, nullable=True)
     preview_path: Mapped[str | None] = mapped_column(String(500), nullable=True)
     # The result.

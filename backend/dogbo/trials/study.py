@@ -13,7 +13,7 @@ from datetime import datetime
 from sqlalchemy import JSON, Float, ForeignKey, Integer, String, text
 from sqlalchemy.orm import Mapped, Session, mapped_column
 
-from dogbo.core.db import Base, utcnow
+from dogbo.core.db import Base, status_type, utcnow
 from dogbo.core.errors import not_found
 from dogbo.statuses import ChunkStatus, PreviewStatus, StudyStatus
 
@@ -43,7 +43,7 @@ class Study(Base):
     grid_id: Mapped[int | None] = mapped_column(ForeignKey("grids.id"), nullable=True)
     robot: Mapped[dict] = mapped_column(JSON)  # {"kind": "hardware"} | {"kind": "stand-in", "variant": {...}}
     trial_budget: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(16), default=StudyStatus.ACTIVE.value)  # a StudyStatus
+    status: Mapped[StudyStatus] = mapped_column(status_type(StudyStatus), default=StudyStatus.ACTIVE)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     version: Mapped[int] = mapped_column(Integer, default=1)
 
