@@ -1,6 +1,6 @@
 import assert from "node:assert/strict";
 import { describe, test } from "node:test";
-import { costColour, path, scale, tickText } from "../src/study/svgplot";
+import { costColour, costDomain, path, scale, tickText } from "../src/study/svgplot";
 
 describe("scales", () => {
   test("linear: the domain onto the range, round ticks inside it", () => {
@@ -39,5 +39,17 @@ describe("paths and colours", () => {
     assert.equal(costColour(0.5), "rgb(241,196,15)");
     assert.equal(costColour(1), "rgb(192,57,43)");
     assert.equal(costColour(2), "rgb(192,57,43)");
+  });
+});
+
+describe("a cost axis's domain", () => {
+  test("from 0 when the lowest cost is under 1, else a little under it; a little over the highest", () => {
+    assert.deepEqual(costDomain([0.6, 97.5]), [0, 97.5 * 1.15 + 0.1]);
+    assert.deepEqual(costDomain([3.6, 4.8, NaN]), [3.6 / 1.2, 4.8 * 1.15 + 0.1]);
+    assert.deepEqual(costDomain([-2, 5]), [0, 5 * 1.15 + 0.1]); // a prediction under 0 sits at 0
+  });
+  test("no finite cost: 0 to 100", () => {
+    assert.deepEqual(costDomain([]), [0, 100]);
+    assert.deepEqual(costDomain([Infinity]), [0, 100]);
   });
 });

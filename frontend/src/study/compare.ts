@@ -4,7 +4,7 @@
 import type { Trial } from "../api";
 import { scoredTrials as scored } from "./plotData";
 import { MUTED, WALKED } from "./palette";
-import { frame, marker, path, s, tickText } from "./svgplot";
+import { costDomain, frame, marker, path, s, tickText } from "./svgplot";
 
 export interface History { studyId: number; name: string; colour: string; trials: Trial[] }
 
@@ -16,12 +16,10 @@ const ROW = 16;
 
 export function historyComparison(histories: History[]): SVGSVGElement {
   const all = histories.flatMap((hs) => scored(hs.trials));
-  const costs = all.map((t) => t.cost!);
-  const lo = costs.length ? Math.max(0, Math.min(...costs)) : 0, hi = costs.length ? Math.max(...costs) : 100;
   const n = Math.max(2, ...all.map((t) => t.number));
   const rows = histories.length + 1; // a row per study, then the outcome markers
   const height = 260 + rows * ROW;
-  const f = frame(480, height, { domain: [1, n], label: "trial" }, { domain: [lo < 1 ? 0 : lo / 1.2, hi * 1.15 + 0.1], label: "cost", log: true },
+  const f = frame(480, height, { domain: [1, n], label: "trial" }, { domain: costDomain(all.map((t) => t.cost!)), label: "cost", log: true },
     `best cost so far: ${histories.map((hs) => hs.name).join(" against ")}`, { l: 46, r: 10, t: 10, b: 38 + rows * ROW });
   f.svg.setAttribute("data-studies", String(histories.length));
   for (const hs of histories) {

@@ -4,15 +4,13 @@
 
 import type { ModelMap, ParameterSlice, StudyModel, TrialCheck } from "./modelApi";
 import { BEST, FELL, INK, MUTED, WALKED } from "./palette";
-import { type Axis, costColour, frame, legend, marker, outcomeLegend, path, s, tickText } from "./svgplot";
+import { type Axis, costColour, costDomain, frame, legend, marker, outcomeLegend, path, s, tickText } from "./svgplot";
 
 const W = 360;
 
 /** A cost axis on the log(1 + cost) scale (svgplot.scale), from 0 or the lowest value to the highest. */
 function costAxis(values: number[], label: string): Axis {
-  const v = values.filter((x) => Number.isFinite(x));
-  const lo = Math.max(0, Math.min(...v)), hi = Math.max(...v);
-  return { domain: [lo < 1 ? 0 : lo / 1.2, hi * 1.15 + 0.1], label, log: true };
+  return { domain: costDomain(values), label, log: true };
 }
 
 const trialTitle = (t: TrialCheck) => `trial ${t.number}: cost ${tickText(t.cost)} (${t.fell ? "fell" : "walked"})`;

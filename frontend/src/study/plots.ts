@@ -9,18 +9,10 @@ import { DiagnosticsPanel } from "./diagnostics";
 import { downloadButtons } from "./download";
 import { BEST, GRID_FELL, GRID_WALKED, INK, MUTED } from "./palette";
 import { bestCostLabel, bestSoFar, defaultParallelAxes, gridPhiCost, mismatch, outcomes, scoredTrials, trialPhiCost } from "./plotData";
-import { type Frame, costColour, frame, legend, marker, outcomeLegend, path, s, scale, tickText } from "./svgplot";
+import { type Frame, costColour, costDomain, frame, legend, marker, outcomeLegend, path, s, scale, tickText } from "./svgplot";
 
 const W = 480, H = 280;
 const PHI_BINS = 48, COST_BINS = 30; // the grid under the trials, binned: 100,000 points are not 100,000 marks
-
-/** A cost axis on the log(1 + cost) scale, from 0 or the lowest value to the highest. */
-function costDomain(values: number[]): [number, number] {
-  const v = values.filter((x) => Number.isFinite(x));
-  if (!v.length) return [0, 100];
-  const lo = Math.max(0, Math.min(...v)), hi = Math.max(...v);
-  return [lo < 1 ? 0 : lo / 1.2, hi * 1.15 + 0.1];
-}
 
 const trialTitle = (t: Trial) => `trial ${t.number}: cost ${tickText(t.cost!)} (${t.fell ? "fell" : "walked"})`;
 

@@ -61,6 +61,15 @@ export function scale(domain: [number, number], r0: number, r1: number, log = fa
   return sc;
 }
 
+/** A cost axis's domain on the log(1 + cost) scale: from 0 (or a little under the lowest value, when that is over 1)
+ * to a little over the highest; [0, 100] without a finite value. */
+export function costDomain(values: number[]): [number, number] {
+  const v = values.filter((x) => Number.isFinite(x));
+  if (!v.length) return [0, 100];
+  const lo = Math.max(0, Math.min(...v)), hi = Math.max(...v);
+  return [lo < 1 ? 0 : lo / 1.2, hi * 1.15 + 0.1];
+}
+
 export function tickText(v: number): string {
   const a = Math.abs(v);
   if (a === 0) return "0";
