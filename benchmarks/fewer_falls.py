@@ -99,7 +99,9 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
         r = robot(space.defaults)
         obs.append(Observation(None, space.defaults, r["cost"], r["phi_hw"], defaults_grid_row(SPACE, GRID_SECONDS)))
         out.append({"cost": r["cost"], "fell": r["fell"], "origin": "baseline"})
-        if method in (*WALK_METHODS, "dog_cost"):
+        # A baseline that fell on the robot is no controller to search around (as the service: trials.neighbourhoods);
+        # the study searches around its first walker, as a cold one.
+        if method in (*WALK_METHODS, "dog_cost") and not (walk_limited and r["fell"]):
             k = int(np.nanmax(grid.columns["variants"])) if walk_limited and "variants" in grid.columns else 0
             rows = defaults_neighbourhood(SPACE, PROFILE, SECONDS, GRID_SECONDS, k)
             nb = Neighbourhood.from_rows(rows, [space.defaults])
@@ -108,7 +110,9 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
             # A cold study's first walker: the simulator searches around it (trials.neighbourhoods), as the service.
             k = int(np.nanmax(grid.columns["variants"])) if "variants" in grid.columns else 0
             nb = Neighbourhood.from_rows(walker_neighbourhood(obs[-1].params, k), [o.params for o in obs])
+        b = best_walker([o.params for o in obs], [o.cost for o in obs]) if walk_limited else None
         withdrawn = 0
+        streak: list[tuple] = []  # this streak's withdrawn proposals: (proposal, card, card with the preview, runs)
         while True:  # the default withdraws a proposal whose preview fell under the limit, as the service does
             # After as many withdrawals in a row as the server makes, the next stays near a walker if it can.
             (p,) = propose(proposer, grid, candidates, obs, [], 1, np.random.default_rng([seed, t, withdrawn]), nb,
@@ -121,13 +125,14 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
                 models = previews if method == "default" and walk.get("preview") is None else previews[:1]
                 sim = [not m(p.params)["fell"] for m in models]
             after = walk if sim is None or walk.get("preview") else fold_preview(walk, sim)
-            if (walk_limited and p.grid_index is not None and lowered_under_limit(after)
-                    and withdrawn < MAX_IN_A_ROW):
+            if walk_limited and p.grid_index is not None and lowered_under_limit(after) and withdrawn < MAX_IN_A_ROW:
                 candidates = candidates[candidates != p.grid_index]
+                streak.append((p, walk, after, sim))
                 withdrawn += 1
                 continue
+            if streak and b is None:  # no walker to run again: the likeliest of the streak (as trials.withdrawal)
+                p, walk, after, sim = max([*streak, (p, walk, after, sim)], key=lambda c: c[2]["probability"])
             break
-        b = best_walker([o.params for o in obs], [o.cost for o in obs]) if walk_limited else None
         if b is not None and under_floor(after):  # the best walker again, the new one withdrawn (as the service)
             if p.grid_index is None:
                 nb = nb.with_tried([p.params])

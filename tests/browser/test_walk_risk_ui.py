@@ -13,7 +13,7 @@ from browser_helpers import screenshot, signed_in
 from dogbo.core.config import DATABASE_FILE
 from dogbo.core.db import Database
 from dogbo.testing import RunningServer, start_server
-from dogbo.trials import queries, repeats
+from dogbo.trials import queries, reoffers, repeats
 from dogbo.trials.models import Trial
 from dogbo.trials.study import Study
 from playwright.sync_api import expect
@@ -281,6 +281,53 @@ def test_the_best_walker_run_again_in_place_of_a_proposal_under_half_says_why(br
         with srv.client() as api:
             withdrawn = api.trial(next(t.id for t in api.trials(study.id).items if t.number == under_number))
         assert withdrawn.withdrawn and "run again in its place" in withdrawn.reason
+    finally:
+        ctx.close()
+        srv.stop()
+
+
+def test_a_withdrawn_proposal_offered_again_at_a_streaks_end_says_so(browser, tmp_path_factory):
+    """A study with no walker: the last of a run of withdrawn proposals is less likely to walk than one withdrawn
+    before it, so the server offers that one again in its place (trials.reoffers), and the card says which and why.
+    The study's state is made by the server's own code on its SQLite file, between two runs of the server."""
+    data = tmp_path_factory.mktemp("reoffer") / "data"
+    likelier, last = [0.2, 0.3, 0.05, -900.0, -120.0], [0.5, 0.45, 0.02, -400.0, -80.0]
+    srv = start_server(data, workers=2, chunk_size=16)
+    try:
+        with srv.client() as api:
+            study = small_study(api, "risk: offered again", fall_risk=0.1)
+            made = [api.wait_for_preview(api.add_manual_trial(study.id, p).id, timeout=120) for p in (likelier, last)]
+    finally:
+        srv.stop()
+    db = Database(f"sqlite:///{data / DATABASE_FILE}")
+    with db.session() as s:
+        first, second = (s.get(Trial, t.id) for t in made)
+        for t, p in ((first, 0.62), (second, 0.31)):  # grid proposals whose previews took them under the limit
+            t.origin, t.grid_index = "grid", None
+            t.proposal = {"kernel": "dog_cost", "why": "highest phi in the safe box (no trial has walked yet)",
+                          "walk": {"probability": p, "limit": 0.9, "over_limit": True, "reason": "test",
+                                   "preview": "walked", "probability_before_preview": 0.7}}
+        first.status, first.withdrawn, first.reason = "rejected", True, "withdrawn before approval: test"
+        again = reoffers.reoffer_likeliest(s, s.get(Study, study.id), second, 8, "test")
+        assert again is not None
+        number, first_number, second_number = again.number, first.number, second.number
+    db.dispose()
+    srv = start_server(data, workers=0)
+    ctx, page = signed_in(browser, srv, "operator at a robot with no walker yet")
+    try:
+        page.goto(f"/#/studies/{study.id}")
+        expect(page.locator("#trial-card h2")).to_have_text(f"Trial {number}")
+        expect(page.locator("#warnings")).to_contain_text(
+            f"Offered again in place of #{second_number}: trial #{first_number}, withdrawn earlier in the same run of "
+            "previews, is the likeliest of them to walk, and the study has no walker to run again.")
+        expect(page.locator("#trial-card")).to_contain_text("62%")
+        # Its own preview, shared: nothing to wait for; still over the study's limit, and the button says so.
+        expect(page.locator("#approve")).to_have_text("Approve over the risk limit")
+        screenshot(page, "offered_again_at_a_streaks_end")
+        with srv.client() as api:
+            withdrawn = api.trial(made[1].id)
+        assert withdrawn.withdrawn and f"trial #{first_number}" in withdrawn.reason
+        assert "62% against 31%" in withdrawn.reason
     finally:
         ctx.close()
         srv.stop()

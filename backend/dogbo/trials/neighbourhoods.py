@@ -4,7 +4,12 @@ directory, and they join the study's proposals (``proposers.neighbourhood``) onc
 
 A study without a baseline (a cold start) gets one search too, around its first controller that walked on the
 robot (``search_around_walker``): before it, every proposal is a jump on the grid; after it, the study can stay
-near a controller this robot walks with whenever the grid's candidates are riskier."""
+near a controller this robot walks with whenever the grid's candidates are riskier.
+
+A baseline that fell on the robot is no controller to stay near: its search's neighbours are not proposed, the
+study does not wait for it, and the study searches around its first walker as a cold one does. The search is a
+CMA-ES on the nominal model around the centre, so its neighbours keep what made the centre fall (the held-out
+robots of benchmarks/fewer_falls.py whose defaults fell then fell on 2 neighbours of them in a row)."""
 
 from __future__ import annotations
 
@@ -14,7 +19,7 @@ from pathlib import Path
 
 from dogbo_sim.neighbourhood import NeighbourhoodJob, NeighbourRow
 from pydantic import TypeAdapter
-from sqlalchemy import Select, select
+from sqlalchemy import ColumnElement, Select, and_, not_, select
 from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
@@ -64,10 +69,16 @@ def mark_pending(trial: Trial, simulations: int) -> None:
     _note(trial, status=SearchStatus.PENDING, simulations=simulations)
 
 
+def _centre_stands() -> ColumnElement[bool]:
+    """The searched trial did not fall on the robot (unscored, walked, or its fall excluded from the model)."""
+    return not_(and_(Trial.fell.is_(True), Trial.excluded.is_(False)))
+
+
 def has_search(session: Session, study: Study) -> bool:
-    """Whether any search of the study exists, of any status."""
+    """Whether the study has a search, of any status, around a trial that did not fall on the robot."""
     return session.scalar(select(SimJob.id).join(Trial, SimJob.trial_id == Trial.id)
-                          .where(Trial.study_id == study.id, SimJob.kind == KIND).limit(1)) is not None
+                          .where(Trial.study_id == study.id, SimJob.kind == KIND, _centre_stands())
+                          .limit(1)) is not None
 
 
 def search_around_walker(session: Session, jobs: Jobs, study: Study) -> Trial | None:
@@ -109,9 +120,10 @@ def mark_failed(session: Session, job: SimJob, error: str) -> None:
 
 def _searches(study: Study, status: JobStatus) -> Select[tuple[Trial]]:
     # A rejected baseline is a controller the operator will not run: neither its search nor its neighbours count.
+    # Nor does one that fell on the robot (the module's docstring).
     return (select(Trial).join(SimJob, SimJob.trial_id == Trial.id)
             .where(Trial.study_id == study.id, Trial.status != TrialStatus.REJECTED, SimJob.kind == KIND,
-                   SimJob.status == status).order_by(Trial.number))
+                   SimJob.status == status, _centre_stands()).order_by(Trial.number))
 
 
 def waiting_for(session: Session, study: Study) -> Trial | None:
@@ -120,7 +132,8 @@ def waiting_for(session: Session, study: Study) -> Trial | None:
 
 
 def load(session: Session, data_dir: Path, study: Study, tried: list[list[float]]) -> Neighbourhood | None:
-    """Every finished search of the study's baselines as one set of neighbours; None without any."""
+    """Every finished search of the study (around its baselines, or its first walker) as one set of neighbours,
+    less those around a trial that fell on the robot; None without any."""
     rows: list[dict] = []
     for trial in session.scalars(_searches(study, JobStatus.DONE)):
         file = path(data_dir, trial.id)

@@ -244,8 +244,8 @@ def after_preview(writes: WriteQueue, ctx: TrialContext, job_id: int) -> None:
     with writes.db.session(write=False) as session:
         job = session.get(SimJob, job_id)
         trial = session.get(Trial, job.trial_id) if job is not None else None
-        if (trial is None or not trial.withdrawn or (trial.proposal or {}).get("replaced_by_repeat_of") is not None
-                or not _can_propose(session, trial.study_id)):
+        replaced = {"replaced_by_repeat_of", "replaced_by_reoffer_of"} & set(trial.proposal or {}) if trial else set()
+        if trial is None or not trial.withdrawn or replaced or not _can_propose(session, trial.study_id):
             return
         study_id, number = trial.study_id, trial.number
     _propose_or_record(writes, ctx, study_id, f"auto (in place of #{number}, withdrawn)")

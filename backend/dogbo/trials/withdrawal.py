@@ -11,7 +11,8 @@ point is used up like any rejected one; a withdrawn trial does not count against
 
 At most ``MAX_IN_A_ROW`` proposals are withdrawn in a row (since the last trial that was not): past that the
 preview's proposal is offered with its risk on the card, so that a study whose candidates all fall in
-simulation still gets a proposal the operator can judge.
+simulation still gets a proposal the operator can judge. While the study has no walker, the one offered at a
+streak's end is the likeliest of the streak's proposals (``trials.reoffers``).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from dogbo.statuses import TrialStatus
-from dogbo.trials import repeats, transitions
+from dogbo.trials import reoffers, repeats, transitions
 from dogbo.trials.models import Trial
 from dogbo.trials.study import Study
 
@@ -63,12 +64,15 @@ def withdraw_if_unsafe(session: Session, study: Study, trial: Trial) -> bool:
     """After ``trial``'s preview was stored (and folded into its ``proposal.walk``): withdraw it if it is still
     a proposal and its preview lowered its P(walk) under the study's limit (another proposal follows, up to
     ``MAX_IN_A_ROW`` in a row), or if its P(walk) is under the floor of a new controller while the study has a
-    walker (that walker is run again in its place: ``trials.repeats``)."""
+    walker (that walker is run again in its place: ``trials.repeats``), or if the study has no walker and a proposal
+    withdrawn just before it is likelier to walk (that one is offered again: ``trials.reoffers``)."""
     walk = (trial.proposal or {}).get("walk")
     limit = walk.get("limit") if walk else None
     if trial.status != TrialStatus.PROPOSED or walk is None or limit is None:
         return False
     if not lowered_under_limit(walk) or in_a_row(session, study.id, before=trial.number) >= MAX_IN_A_ROW:
+        if reoffers.reoffer_likeliest(session, study, trial, MAX_IN_A_ROW, ACTOR) is not None:
+            return True
         return repeats.replace_with_repeat(session, study, trial, ACTOR) is not None
     reason = (f"withdrawn before approval: {preview_said(walk)}, so P(walk) fell from "
               f"{100 * walk['probability_before_preview']:.0f}% to {100 * walk['probability']:.0f}%, under the "

@@ -156,7 +156,8 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
   if (nb?.status === "pending") out.push(`The simulator is searching around it in simulation (${nb.simulations} runs); the next proposal waits for it.`);
   if (nb?.status === "done") {
     const gain = typeof nb.best_sim_cost === "number" ? ` best neighbour ${fmt(nb.best_sim_cost)} against its own ${fmt(nb.centre_sim_cost)} in simulation` : " no neighbour walked in simulation";
-    out.push(`The simulator's search around it: ${nb.simulations} simulations,${gain}.`);
+    const unused = t.fell === true && !t.excluded ? " It fell on the robot, so its neighbours are not proposed: the study searches around its first walker instead." : "";
+    out.push(`The simulator's search around it: ${nb.simulations} simulations,${gain}.${unused}`);
   }
   if (nb?.status === "failed") out.push("The simulator's search around it failed; the optimizer goes on from the grid.");
   if (t.origin === "grid") {
@@ -166,6 +167,9 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
   if (t.origin === "repeat") {
     const why = typeof t.proposal.why === "string" ? `: ${t.proposal.why}` : "";
     out.push(`A re-run of trial #${String(t.proposal.repeat_of)}${why}.`);
+  }
+  if (typeof t.proposal.reoffer_of === "number") {
+    out.push(`Offered again in place of #${String(t.proposal.in_place_of)}: trial #${String(t.proposal.reoffer_of)}, withdrawn earlier in the same run of previews, is the likeliest of them to walk, and the study has no walker to run again.`);
   }
   if (t.origin === "neighbourhood") {
     const sim = typeof t.proposal.sim_cost === "number" ? ` It cost ${fmt(t.proposal.sim_cost)} in simulation; with the robot's offset so far the model expects ${fmt(t.proposal.mean)}.` : "";
