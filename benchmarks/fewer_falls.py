@@ -130,8 +130,14 @@ def grid_study(method: str, grid: GridTable, robot: Objective, previews: list[Ob
                 streak.append((p, walk, after, sim))
                 withdrawn += 1
                 continue
-            if streak and b is None:  # no walker to run again: the likeliest of the streak (as trials.withdrawal)
-                p, walk, after, sim = max([*streak, (p, walk, after, sim)], key=lambda c: c[2]["probability"])
+            if streak and b is None:  # no walker to run again: the likeliest of the streak (as trials.reoffers)
+                last = p  # a tie keeps the last one, as the service
+                p, walk, after, sim = max([(p, walk, after, sim), *streak], key=lambda c: c[2]["probability"])
+                if p is not last:  # the last one is withdrawn in the other's place: its point is used up
+                    if last.grid_index is None:
+                        nb = nb.with_tried([last.params])
+                    else:
+                        candidates = candidates[candidates != last.grid_index]
             break
         if b is not None and under_floor(after):  # the best walker again, the new one withdrawn (as the service)
             if p.grid_index is None:

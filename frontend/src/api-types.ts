@@ -746,7 +746,7 @@ export interface TrialOut {
   abort_outcome: string | null;
   /** what about the result looks unlike any simulated gait; a flagged result is excluded until an operator includes it */
   flags?: TrialFlag[];
-  /** rejected by the server before approval: its simulated preview took its P(walk) under the study's fall risk (proposal.walk); it does not count against the trial budget */
+  /** rejected by the server before approval (the reason says why): its simulated preview took its P(walk) under the study's fall risk (proposal.walk), or another trial takes its place (the best walker run again, or a likelier proposal of the same run of withdrawals offered again); it does not count against the trial budget */
   withdrawn?: boolean;
   /** left out of the model (the optimizer's observations) and of the best cost, the trial kept */
   excluded?: boolean;

@@ -104,8 +104,8 @@ def _show(trial: TrialOut, as_json: bool) -> None:
 
 def describe_trial(t: TrialOut) -> str:
     """One line a person reads: which trial, its state and what is known of its outcome."""
-    status = (f"{t.status} (withdrawn by the server: its preview took it under the fall risk)" if t.withdrawn
-              else t.status)
+    status = (f"{t.status} (withdrawn by the server before approval: {t.reason})" if t.withdrawn and t.reason
+              else f"{t.status} (withdrawn by the server before approval)" if t.withdrawn else t.status)
     parts = [f"trial {t.id} (#{t.number} of study {t.study_id}, {t.origin}): {status}, version {t.version}"]
     walk = t.proposal.get("walk") if t.proposal else None
     if walk:

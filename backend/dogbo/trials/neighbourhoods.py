@@ -75,10 +75,11 @@ def _centre_stands() -> ColumnElement[bool]:
 
 
 def has_search(session: Session, study: Study) -> bool:
-    """Whether the study has a search, of any status, around a trial that did not fall on the robot."""
+    """Whether the study has a search, of any status, around a trial that did not fall on the robot and was not
+    rejected (neither lends neighbours: ``_searches``)."""
     return session.scalar(select(SimJob.id).join(Trial, SimJob.trial_id == Trial.id)
-                          .where(Trial.study_id == study.id, SimJob.kind == KIND, _centre_stands())
-                          .limit(1)) is not None
+                          .where(Trial.study_id == study.id, SimJob.kind == KIND, Trial.status != TrialStatus.REJECTED,
+                                 _centre_stands()).limit(1)) is not None
 
 
 def search_around_walker(session: Session, jobs: Jobs, study: Study) -> Trial | None:

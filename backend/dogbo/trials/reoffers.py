@@ -18,9 +18,17 @@ from sqlalchemy.orm import Session
 
 from dogbo.audit.service import record
 from dogbo.statuses import PreviewStatus, TrialStatus
-from dogbo.trials import queries, repeats, transitions
+from dogbo.trials import lifecycle, queries, repeats, transitions
 from dogbo.trials.models import Trial
 from dogbo.trials.study import Study
+
+REPLACED_BY = ("replaced_by_repeat_of", "replaced_by_reoffer_of")
+
+
+def replaced(trial: Trial) -> bool:
+    """Whether a withdrawn trial's place went at once to another the server proposed (the best walker run again, or a
+    proposal offered again): no further proposal follows it, and it ends a run of withdrawals."""
+    return bool(set(REPLACED_BY) & set(trial.proposal or {}))
 
 
 def _p_walk(trial: Trial) -> float | None:
@@ -29,16 +37,18 @@ def _p_walk(trial: Trial) -> float | None:
 
 
 def streak(session: Session, study_id: int, before: int, longest: int) -> list[Trial]:
-    """The proposals the previews withdrew just before trial number ``before`` (at most ``longest``, back to a trial
-    that was not withdrawn), latest first; not those replaced by a re-run or offered again already."""
+    """The proposals the previews withdrew just before trial number ``before`` (at most ``longest``), latest first,
+    back to a trial that was not withdrawn or one that ended an earlier streak (replaced by a re-run or a re-offer);
+    not those whose controller a pending trial holds already (a batch's other proposal offered it again)."""
     latest = session.scalars(select(Trial).where(Trial.study_id == study_id, Trial.number < before)
                              .order_by(Trial.number.desc()).limit(longest))
+    held = {tuple(t.params) for t in session.scalars(select(Trial).where(
+        Trial.study_id == study_id, Trial.status.in_(lifecycle.PENDING)))}
     out = []
     for t in latest:
-        if not t.withdrawn:
+        if not t.withdrawn or replaced(t):
             break
-        replaced = {"replaced_by_repeat_of", "replaced_by_reoffer_of"} & set(t.proposal or {})
-        if not replaced and t.preview_status == PreviewStatus.DONE and _p_walk(t) is not None:
+        if t.preview_status == PreviewStatus.DONE and _p_walk(t) is not None and tuple(t.params) not in held:
             out.append(t)
     return out
 

@@ -150,8 +150,10 @@ class TrialOut(BaseModel):
         "what about the result looks unlike any simulated gait; a flagged result is excluded until an operator "
         "includes it"))
     withdrawn: bool = Field(False, description=(
-        "rejected by the server before approval: its simulated preview took its P(walk) under the study's "
-        "fall risk (proposal.walk); it does not count against the trial budget"))
+        "rejected by the server before approval (the reason says why): its simulated preview took its P(walk) "
+        "under the study's fall risk (proposal.walk), or another trial takes its place (the best walker run again, "
+        "or a likelier proposal of the same run of withdrawals offered again); it does not count against the trial "
+        "budget"))
     excluded: bool = Field(False, description=(
         "left out of the model (the optimizer's observations) and of the best cost, the trial kept"))
     exclusion_reason: str | None = Field(None, description="why it is excluded, or why an operator included it")

@@ -153,11 +153,12 @@ function warningsFor(t: Trial, ctx: CardContext): string[] {
   if (t.origin === "manual") out.push("Manual trial: not proposed by the optimizer.");
   if (t.origin === "baseline") out.push("Baseline: a known controller, run before the optimizer proposes anything; its score is the optimizer's first observation.");
   const nb = t.proposal.neighbourhood as { status: string; simulations: number; centre_sim_cost?: number; best_sim_cost?: number | null } | undefined;
-  if (nb?.status === "pending") out.push(`The simulator is searching around it in simulation (${nb.simulations} runs); the next proposal waits for it.`);
+  const fellHere = t.fell === true && !t.excluded;  // its search lends no neighbours, and is not waited for
+  const unused = " It fell on the robot, so its neighbours are not proposed: the study searches around its first walker instead.";
+  if (nb?.status === "pending") out.push(fellHere ? `The simulator is still searching around it (${nb.simulations} runs).${unused}` : `The simulator is searching around it in simulation (${nb.simulations} runs); the next proposal waits for it.`);
   if (nb?.status === "done") {
     const gain = typeof nb.best_sim_cost === "number" ? ` best neighbour ${fmt(nb.best_sim_cost)} against its own ${fmt(nb.centre_sim_cost)} in simulation` : " no neighbour walked in simulation";
-    const unused = t.fell === true && !t.excluded ? " It fell on the robot, so its neighbours are not proposed: the study searches around its first walker instead." : "";
-    out.push(`The simulator's search around it: ${nb.simulations} simulations,${gain}.${unused}`);
+    out.push(`The simulator's search around it: ${nb.simulations} simulations,${gain}.${fellHere ? unused : ""}`);
   }
   if (nb?.status === "failed") out.push("The simulator's search around it failed; the optimizer goes on from the grid.");
   if (t.origin === "grid") {

@@ -82,3 +82,12 @@ def test_after_a_fallen_baseline_the_study_searches_around_its_first_walker(db, 
         assert jobs.kinds == [(neighbourhoods.KIND, walker.id)]
         assert walker.proposal["neighbourhood"] == {"status": "pending", "simulations": 2}
         assert neighbourhoods.search_around_walker(s, jobs, study) is None  # one search around a walker
+
+
+def test_after_a_rejected_baseline_the_study_searches_around_its_first_walker(db, tmp_path):
+    """A baseline the operator will not run lends no neighbours (``load``) and is no search either."""
+    with db.session() as s:
+        study, base = _baseline_with_search(s, tmp_path, "done", None)
+        base.status = "rejected"
+        s.flush()
+        assert neighbourhoods.load(s, tmp_path, study, []) is None and not neighbourhoods.has_search(s, study)

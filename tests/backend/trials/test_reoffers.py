@@ -3,7 +3,7 @@ from real preview simulations stored into a real SQLite file."""
 
 from __future__ import annotations
 
-from dogbo.trials import queries, withdrawal
+from dogbo.trials import queries, reoffers, withdrawal
 from dogbo.trials.models import Trial
 from sqlalchemy import select
 
@@ -15,8 +15,15 @@ from tests.backend.trials.test_withdrawal import _store, _study_with_trials, _wa
 SHARES = [1, 2, 4, 0, 3, 1, 2, 0]
 
 
+def _distinct(trials: list[Trial]) -> None:
+    """Each trial its own controller (the previews are FALLS' whatever the params: the share decides)."""
+    for t in trials:
+        t.params = [*t.params[:3], -1000.0 + 10.0 * t.number, -150.0]
+
+
 def _streak(s, tmp_path, fallen_preview, walks: list[dict]) -> tuple[object, list[Trial]]:
     study, trials = _study_with_trials(s, walks)
+    _distinct(trials)
     for t, k in zip(trials, [*SHARES, 0], strict=False):
         _store(s, tmp_path, t, _with_variants(fallen_preview, [True] * k + [False] * (8 - k)))
     return study, trials
@@ -34,7 +41,7 @@ def test_without_a_walker_the_streaks_likeliest_is_offered_again_in_place_of_its
         again = s.scalars(select(Trial).where(Trial.study_id == study.id).order_by(Trial.number.desc())).first()
         assert again.number == last.number + 1 and again.status == "proposed" and not again.withdrawn
         assert again.params == trials[2].params and again.grid_index == trials[2].grid_index
-        assert again.origin == trials[2].origin == "bo"
+        assert again.params != last.params and again.origin == trials[2].origin == "bo"
         assert again.proposal["reoffer_of"] == trials[2].number and again.proposal["in_place_of"] == last.number
         assert again.proposal["walk"] == trials[2].proposal["walk"]  # its card, with its preview folded in
         assert "the likeliest to walk" in again.proposal["why"]
@@ -50,6 +57,7 @@ def test_a_streak_that_ends_early_still_ends_on_its_likeliest(db, tmp_path, fall
     the first, withdrawn, is likelier to walk."""
     with db.session() as s:
         _, trials = _study_with_trials(s, [_walk(0.95, 0.9), _walk(0.95, 0.9), _walk(0.10, 0.9)])
+        _distinct(trials)
         for t, k in zip(trials, [4, 1, 1], strict=True):
             _store(s, tmp_path, t, _with_variants(fallen_preview, [True] * k + [False] * (8 - k)))
         assert not withdrawal.lowered_under_limit(trials[2].proposal["walk"])
@@ -59,6 +67,7 @@ def test_a_streak_that_ends_early_still_ends_on_its_likeliest(db, tmp_path, fall
 def test_a_streaks_last_proposal_that_is_its_likeliest_is_offered_itself(db, tmp_path, fallen_preview):
     with db.session() as s:
         _, trials = _study_with_trials(s, [_walk(0.95, 0.9), _walk(0.10, 0.9)])
+        _distinct(trials)
         for t, k in zip(trials, [0, 8], strict=True):
             _store(s, tmp_path, t, _with_variants(fallen_preview, [True] * k + [False] * (8 - k)))
         assert trials[0].withdrawn and not trials[1].withdrawn and trials[1].status == "proposed"
@@ -69,9 +78,33 @@ def test_with_a_walker_nothing_withdrawn_is_offered_again(db, tmp_path, fallen_p
     """A study with a walker runs it again in place of a controller under the floor (trials.repeats) instead."""
     with db.session() as s:
         study, trials = _study_with_trials(s, [_walk(0.95, 0.9)] * (withdrawal.MAX_IN_A_ROW + 1))
+        _distinct(trials)
         walker = _with_walkers(s, study, tmp_path, fallen_preview)
         for t, k in zip(trials, [*SHARES, 0], strict=True):
             _store(s, tmp_path, t, _with_variants(fallen_preview, [True] * k + [False] * (8 - k)))
         assert not any("replaced_by_reoffer_of" in t.proposal for t in trials)
         latest = s.scalars(select(Trial).where(Trial.study_id == study.id).order_by(Trial.number.desc())).first()
         assert latest.origin == "repeat" and latest.params == walker.params
+
+
+def test_a_proposal_offered_again_is_not_offered_twice(db, tmp_path, fallen_preview):
+    """A batch: two proposals were pending at once, so two runs of withdrawals end one after the other over the same
+    withdrawn trials. The first offers the likeliest again; the second offers the next likeliest (its own last one,
+    here), never the one a pending trial holds already."""
+    with db.session() as s:
+        study, trials = _study_with_trials(s, [_walk(0.95, 0.9)] * 4)
+        _distinct(trials)
+        likeliest, other, ends_first, ends_next = trials
+        for t, k in ((likeliest, 4), (other, 1)):
+            _store(s, tmp_path, t, _with_variants(fallen_preview, [True] * k + [False] * (8 - k)))
+        for t in (ends_first, ends_next):  # each ends its run: over the limit, its preview raised it
+            t.proposal = {"walk": _walk(0.10, 0.9)}
+        _store(s, tmp_path, ends_first, _with_variants(fallen_preview, [True] + [False] * 7))
+        again = s.scalars(select(Trial).where(Trial.study_id == study.id).order_by(Trial.number.desc())).first()
+        assert again.proposal["reoffer_of"] == likeliest.number and ends_first.withdrawn
+        assert reoffers.replaced(ends_first) and not reoffers.replaced(likeliest)
+        _store(s, tmp_path, ends_next, _with_variants(fallen_preview, [True] + [False] * 7))
+        assert not ends_next.withdrawn and ends_next.status == "proposed"  # the run stops at ends_first
+        offered = s.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status == "proposed")).all()
+        assert sorted(t.number for t in offered) == [ends_next.number, again.number]
+        assert len({tuple(t.params) for t in offered}) == 2
