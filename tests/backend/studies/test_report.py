@@ -76,6 +76,12 @@ def study(server, ready_study) -> dict:
                 api.post_result(t.id, t.version, fell=False,
                                 step_speeds=[float(v) for v in PROFILE_TARGET + cost * STEP_SHARES])
         api.add_manual_trial(sid, params[0], notes="not run yet")
+        # Every preview in (the server's own proposal after the first result too), so that two reads of the page
+        # see the same study.
+        while waiting := [t.id for t in api.trials(sid, status="proposed").items
+                          if t.preview_status not in ("done", "failed")]:
+            for trial_id in waiting:  # a withdrawn proposal's replacement comes once its preview is in: look again
+                api.wait_for_preview(trial_id, timeout=120)
         scored = {t.number: t for t in api.trials(sid, limit=100).items}
     return {"id": sid, "params": params, "trials": scored}
 
