@@ -5,7 +5,7 @@ place (``trials.withdrawal``), up to ``withdrawal.MAX_IN_A_ROW`` in a row; the o
 whatever its preview said. A study with a walker then runs that walker again if the new one is under the floor
 (``trials.repeats``). A study still looking for its first walker has nothing safe to run instead, and there the end
 of the streak was often its worst: on the held-out robots of benchmarks/fewer_falls.py, a cold study's second trial
-was a controller whose preview fell on all 9 of its runs, after 8 withdrawn ones that walked on 5-7 of 9. So the
+was a controller whose preview fell on all 9 of its runs, after 8 withdrawn ones, one of which walked on 5 of 9. So the
 streak's end offers whichever of the streak's proposals, itself included, the previews left likeliest to walk: a
 withdrawn one is proposed again with its own card and preview (the same controller, profile and length: nothing to
 simulate), and the one that ended the streak is withdrawn in its place, naming why.
