@@ -238,19 +238,26 @@ def test_the_new_study_form_sends_the_fall_risk(browser, ui_server):
         ctx.close()
 
 
+def previewed_study(data, name: str, params: list[list[float]]):
+    """A small study at a 10% fall risk with a manual trial of each of ``params``, their previews in, made by a
+    server with workers on the SQLite file under ``data``; the server stopped again (the study's state is then set by
+    the server's own code on that file, before a second run of the server shows it)."""
+    srv = start_server(data, workers=2, chunk_size=16)
+    try:
+        with srv.client() as api:
+            study = small_study(api, name, fall_risk=0.1)
+            return study, [api.wait_for_preview(api.add_manual_trial(study.id, x).id, timeout=120) for x in params]
+    finally:
+        srv.stop()
+
+
 def test_the_best_walker_run_again_in_place_of_a_proposal_under_half_says_why(browser, tmp_path_factory):
     """A study whose likeliest new controller is more likely to fall than to walk: the server withdraws it and
     proposes its best walker again (trials.repeats), and the card says which trial it repeats and why. The study's
     state is made by the server's own code on its SQLite file, between two runs of the server."""
     data = tmp_path_factory.mktemp("repeat") / "data"
     walker_params, other = [0.2, 0.3, 0.05, -900.0, -120.0], [0.5, 0.45, 0.02, -400.0, -80.0]
-    srv = start_server(data, workers=2, chunk_size=16)
-    try:
-        with srv.client() as api:
-            study = small_study(api, "risk: the best walker again", fall_risk=0.1)
-            manual = api.wait_for_preview(api.add_manual_trial(study.id, walker_params).id, timeout=120)
-    finally:
-        srv.stop()
+    study, (manual,) = previewed_study(data, "risk: the best walker again", [walker_params])
     db = Database(f"sqlite:///{data / DATABASE_FILE}")
     with db.session() as s:
         walker = s.get(Trial, manual.id)
@@ -292,13 +299,7 @@ def test_a_withdrawn_proposal_offered_again_at_a_streaks_end_says_so(browser, tm
     The study's state is made by the server's own code on its SQLite file, between two runs of the server."""
     data = tmp_path_factory.mktemp("reoffer") / "data"
     likelier, last = [0.2, 0.3, 0.05, -900.0, -120.0], [0.5, 0.45, 0.02, -400.0, -80.0]
-    srv = start_server(data, workers=2, chunk_size=16)
-    try:
-        with srv.client() as api:
-            study = small_study(api, "risk: offered again", fall_risk=0.1)
-            made = [api.wait_for_preview(api.add_manual_trial(study.id, p).id, timeout=120) for p in (likelier, last)]
-    finally:
-        srv.stop()
+    study, made = previewed_study(data, "risk: offered again", [likelier, last])
     db = Database(f"sqlite:///{data / DATABASE_FILE}")
     with db.session() as s:
         first, second = (s.get(Trial, t.id) for t in made)

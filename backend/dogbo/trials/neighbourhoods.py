@@ -69,17 +69,18 @@ def mark_pending(trial: Trial, simulations: int) -> None:
     _note(trial, status=SearchStatus.PENDING, simulations=simulations)
 
 
-def _centre_stands() -> ColumnElement[bool]:
-    """The searched trial did not fall on the robot (unscored, walked, or its fall excluded from the model)."""
-    return not_(and_(Trial.fell.is_(True), Trial.excluded.is_(False)))
+def _standing(study: Study) -> tuple[ColumnElement[bool], ...]:
+    """The study's searches that count (joined to their trials): not around a rejected baseline (a controller the
+    operator will not run), nor around a trial that fell on the robot (the module's docstring) unless that fall is
+    excluded from the model."""
+    return (Trial.study_id == study.id, SimJob.kind == KIND, Trial.status != TrialStatus.REJECTED,
+            not_(and_(Trial.fell.is_(True), Trial.excluded.is_(False))))
 
 
 def has_search(session: Session, study: Study) -> bool:
-    """Whether the study has a search, of any status, around a trial that did not fall on the robot and was not
-    rejected (neither lends neighbours: ``_searches``)."""
+    """Whether the study has a search that counts (``_standing``), of any status."""
     return session.scalar(select(SimJob.id).join(Trial, SimJob.trial_id == Trial.id)
-                          .where(Trial.study_id == study.id, SimJob.kind == KIND, Trial.status != TrialStatus.REJECTED,
-                                 _centre_stands()).limit(1)) is not None
+                          .where(*_standing(study)).limit(1)) is not None
 
 
 def search_around_walker(session: Session, jobs: Jobs, study: Study) -> Trial | None:
@@ -120,11 +121,8 @@ def mark_failed(session: Session, job: SimJob, error: str) -> None:
 
 
 def _searches(study: Study, status: JobStatus) -> Select[tuple[Trial]]:
-    # A rejected baseline is a controller the operator will not run: neither its search nor its neighbours count.
-    # Nor does one that fell on the robot (the module's docstring).
     return (select(Trial).join(SimJob, SimJob.trial_id == Trial.id)
-            .where(Trial.study_id == study.id, Trial.status != TrialStatus.REJECTED, SimJob.kind == KIND,
-                   SimJob.status == status, _centre_stands()).order_by(Trial.number))
+            .where(*_standing(study), SimJob.status == status).order_by(Trial.number))
 
 
 def waiting_for(session: Session, study: Study) -> Trial | None:

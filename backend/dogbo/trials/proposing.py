@@ -22,7 +22,7 @@ from dogbo.proposers.neighbourhood import Neighbourhood
 from dogbo.proposers.neighbourhood import propose as neighbourhood_propose
 from dogbo.proposers.registry import get_proposer
 from dogbo.statuses import GridStatus, JobStatus, PreviewStatus, StudyStatus, TrialOrigin, TrialStatus
-from dogbo.trials import lifecycle, neighbourhoods, previews, queries, reoffers, repeats, withdrawal
+from dogbo.trials import lifecycle, neighbourhoods, previews, queries, repeats, replacements, withdrawal
 from dogbo.trials.models import Trial
 from dogbo.trials.schemas import ManualTrialCreate, TrialOut
 from dogbo.trials.study import Study, get_study
@@ -244,7 +244,7 @@ def after_preview(writes: WriteQueue, ctx: TrialContext, job_id: int) -> None:
     with writes.db.session(write=False) as session:
         job = session.get(SimJob, job_id)
         trial = session.get(Trial, job.trial_id) if job is not None else None
-        if (trial is None or not trial.withdrawn or reoffers.replaced(trial)
+        if (trial is None or not trial.withdrawn or replacements.replaced(trial)
                 or not _can_propose(session, trial.study_id)):
             return
         study_id, number = trial.study_id, trial.number

@@ -16,19 +16,10 @@ from __future__ import annotations
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from dogbo.audit.service import record
 from dogbo.statuses import PreviewStatus, TrialStatus
-from dogbo.trials import lifecycle, queries, repeats, transitions
+from dogbo.trials import lifecycle, repeats, replacements
 from dogbo.trials.models import Trial
 from dogbo.trials.study import Study
-
-REPLACED_BY = ("replaced_by_repeat_of", "replaced_by_reoffer_of")
-
-
-def replaced(trial: Trial) -> bool:
-    """Whether a withdrawn trial's place went at once to another the server proposed (the best walker run again, or a
-    proposal offered again): no further proposal follows it, and it ends a run of withdrawals."""
-    return bool(set(REPLACED_BY) & set(trial.proposal or {}))
 
 
 def _p_walk(trial: Trial) -> float | None:
@@ -46,7 +37,7 @@ def streak(session: Session, study_id: int, before: int, longest: int) -> list[T
         Trial.study_id == study_id, Trial.status.in_(lifecycle.PENDING)))}
     out = []
     for t in latest:
-        if not t.withdrawn or replaced(t):
+        if not t.withdrawn or replacements.replaced(t):
             break
         if t.preview_status == PreviewStatus.DONE and _p_walk(t) is not None and tuple(t.params) not in held:
             out.append(t)
@@ -65,21 +56,10 @@ def reoffer_likeliest(session: Session, study: Study, trial: Trial, longest: int
     q = _p_walk(best) if best is not None else None
     if best is None or q is None or q <= p:
         return None
-    transitions.reject(session, trial, trial.version, (
-        f"withdrawn before approval: trial #{best.number}, withdrawn earlier in this run of previews, is likelier to "
-        f"walk ({q:.0%} against {p:.0%} with the previews) and is offered again in its place, as the study has no "
-        f"walker to run again"), actor)
-    trial.withdrawn = True
-    trial.proposal = {**trial.proposal, "replaced_by_reoffer_of": best.number}
+    reason = (f"withdrawn before approval: trial #{best.number}, withdrawn earlier in this run of previews, is "
+              f"likelier to walk ({q:.0%} against {p:.0%} with the previews) and is offered again in its place, as "
+              f"the study has no walker to run again")
     why = (f"offered again: the likeliest to walk ({q:.0%}) of the {len(rivals) + 1} proposals previewed in a row "
            f"(the others' previews took them lower); the study has no walker to run again")
-    again = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=list(best.params),
-                  grid_index=best.grid_index, grid_row=best.grid_row, origin=best.origin, status=TrialStatus.PROPOSED,
-                  preview=dict(best.preview), preview_status=PreviewStatus.DONE, preview_path=best.preview_path,
-                  proposal={**best.proposal, "reoffer_of": best.number, "in_place_of": trial.number,
-                            "why": f"{best.proposal.get('why', '')}; {why}".lstrip("; ")})
-    session.add(again)
-    session.flush()
-    record(session, actor, "trial", again.id, "propose",
-           after={"params": again.params, "grid_index": again.grid_index, "reoffer_of": best.number})
-    return again
+    proposal = {**best.proposal, "why": f"{best.proposal.get('why', '')}; {why}".lstrip("; ")}
+    return replacements.in_place_of(session, study, trial, best, "reoffer", reason, best.origin, proposal, actor)

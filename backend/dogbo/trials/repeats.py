@@ -10,10 +10,9 @@ from __future__ import annotations
 
 from sqlalchemy.orm import Session
 
-from dogbo.audit.service import record
 from dogbo.proposers import repeat
-from dogbo.statuses import PreviewStatus, TrialOrigin, TrialStatus
-from dogbo.trials import queries, transitions
+from dogbo.statuses import TrialOrigin, TrialStatus
+from dogbo.trials import queries, replacements
 from dogbo.trials.models import Trial
 from dogbo.trials.study import Study
 
@@ -36,22 +35,9 @@ def replace_with_repeat(session: Session, study: Study, trial: Trial, actor: str
     if best is None:
         return None
     limit = float(walk["limit"])
-    transitions.reject(session, trial, trial.version, (
-        f"withdrawn before approval: P(walk) {walk['probability']:.0%} is under {repeat.floor(limit):.0%}, the least "
-        f"a new controller is offered at under this study's fall risk; trial #{best.number}, the best walker so far, "
-        f"is run again in its place"), actor)
-    trial.withdrawn = True
-    trial.proposal = {**trial.proposal, "replaced_by_repeat_of": best.number}
-    shared = best.preview_status == PreviewStatus.DONE  # a walker approved before its preview finished has none
-    again = Trial(study_id=study.id, number=queries.next_number(session, study.id), params=list(best.params),
-                  grid_index=best.grid_index, grid_row=best.grid_row, origin=TrialOrigin.REPEAT,
-                  status=TrialStatus.PROPOSED, preview=dict(best.preview) if shared else None,
-                  preview_status=best.preview_status if shared else PreviewStatus.NONE,
-                  preview_path=best.preview_path if shared else None,
-                  proposal={"kernel": TrialOrigin.REPEAT.value, "repeat_of": best.number, "in_place_of": trial.number,
-                            "why": repeat.why(best.number, float(best.cost), float(walk["probability"]), limit)})
-    session.add(again)
-    session.flush()
-    record(session, actor, "trial", again.id, "propose",
-           after={"params": again.params, "grid_index": again.grid_index, "repeat_of": best.number})
-    return again
+    reason = (f"withdrawn before approval: P(walk) {walk['probability']:.0%} is under {repeat.floor(limit):.0%}, the "
+              f"least a new controller is offered at under this study's fall risk; trial #{best.number}, the best "
+              f"walker so far, is run again in its place")
+    proposal = {"kernel": TrialOrigin.REPEAT.value,
+                "why": repeat.why(best.number, float(best.cost), float(walk["probability"]), limit)}
+    return replacements.in_place_of(session, study, trial, best, "repeat", reason, TrialOrigin.REPEAT, proposal, actor)

@@ -3,7 +3,7 @@ from real preview simulations stored into a real SQLite file."""
 
 from __future__ import annotations
 
-from dogbo.trials import queries, reoffers, withdrawal
+from dogbo.trials import queries, replacements, withdrawal
 from dogbo.trials.models import Trial
 from sqlalchemy import select
 
@@ -102,7 +102,7 @@ def test_a_proposal_offered_again_is_not_offered_twice(db, tmp_path, fallen_prev
         _store(s, tmp_path, ends_first, _with_variants(fallen_preview, [True] + [False] * 7))
         again = s.scalars(select(Trial).where(Trial.study_id == study.id).order_by(Trial.number.desc())).first()
         assert again.proposal["reoffer_of"] == likeliest.number and ends_first.withdrawn
-        assert reoffers.replaced(ends_first) and not reoffers.replaced(likeliest)
+        assert replacements.replaced(ends_first) and not replacements.replaced(likeliest)
         _store(s, tmp_path, ends_next, _with_variants(fallen_preview, [True] + [False] * 7))
         assert not ends_next.withdrawn and ends_next.status == "proposed"  # the run stops at ends_first
         offered = s.scalars(select(Trial).where(Trial.study_id == study.id, Trial.status == "proposed")).all()
